@@ -1,0 +1,1 @@
+"""The central server: visitation grid, block selection, pheromone waypoints, durable store."""

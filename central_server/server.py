@@ -1,0 +1,111 @@
+"""The central server core: ``handle(request) -> reply`` over grid, pheromones and store.
+
+Requests are checked first and a refused one changes nothing; an upload is
+acknowledged only after the store has committed it, and a repeated upload
+(same robot, boot and trip) is acknowledged again but counted once.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+
+import numpy as np
+
+from central_server.grid import VisitationGrid, select_block
+from central_server.pheromones import Pheromones
+from central_server.store import Change, MemoryStore, Store
+from protocol.messages import ServerReply, ServerRequest
+from protocol.scenario import Scenario
+
+
+class CentralServer:
+    def __init__(self, scenario: Scenario, rng: np.random.Generator, store: Store | None = None):
+        p = scenario.params
+        self.scenario = scenario
+        self.rng = rng
+        self.store = store or MemoryStore()
+        self.grid = VisitationGrid(scenario.arena_m, scenario.cell_m)
+        self.pheromones = Pheromones(p.cpfa.pheromone_decay, p.pheromone.min_weight,
+                                     p.pheromone.max_waypoints)
+        self.block_side = p.gcfa.block_cells
+        self.reserve = p.gcfa.reserve_block
+        self.queue_max = p.gcfa.queue_max
+        self.last_upload: dict[int, tuple[int, int]] = {}  # robot -> (boot, trip): O(robots)
+        self.counters: Counter[str] = Counter()
+        self._restored = (0, 0)
+        self._restore()
+
+    def _restore(self) -> None:
+        snap = self.store.load()
+        if snap is None:
+            return
+        for (ix, iy), c in snap.visits.items():
+            self.grid.visits[ix, iy] = c
+        for (ix, iy), c in snap.reservations.items():
+            self.grid.reservations[ix, iy] = c
+        self.last_upload = dict(snap.last_upload)
+        self.pheromones.waypoints = list(snap.waypoints)[-self.pheromones.capacity:]
+        self._restored = (int(self.grid.visits.sum()), int(self.grid.reservations.sum()))
+
+    def handle(self, req: ServerRequest, in_nest: bool, now_s: float) -> ServerReply:
+        error = self._check(req, in_nest)
+        if error:
+            self.counters["rejected"] += 1
+            self.counters[f"rejected.{error.split(':')[0]}"] += 1
+            return ServerReply(robot_id=req.robot_id, trip=req.trip, acked=False, error=error)
+        upload, visits = None, ()
+        if req.batch:
+            seen = self.last_upload.get(req.robot_id)
+            if seen is not None and seen[0] == req.boot_id and req.trip <= seen[1]:
+                self.counters["uploads.duplicate"] += 1
+            else:
+                upload = (req.robot_id, req.boot_id, req.trip)
+                visits = tuple(self.grid.cell_of(x, y) for x, y in req.batch)
+        laid = None
+        if req.lay_at is not None:
+            self.pheromones.lay(req.lay_at[0], req.lay_at[1], now_s)
+            laid = self.pheromones.waypoints[-1]
+        waypoint = self.pheromones.choose(now_s, self.rng) if req.want_waypoint else None
+        self.grid.add_visits(visits)  # the robot's own visits count before it is assigned
+        block = reservation = None
+        if req.want_block and waypoint is None:
+            block = select_block(self.grid, self.block_side, self.rng)
+            if self.reserve:
+                reservation = block
+                self.grid.reservations[reservation] += 1
+        self.store.commit(Change(upload=upload, visits=visits, reservation=reservation, laid=laid))
+        if upload is not None:
+            self.last_upload[req.robot_id] = (req.boot_id, req.trip)
+            self.counters["uploads.accepted"] += 1
+            self.counters["visits"] += len(visits)
+        if block is not None:
+            self.counters["blocks"] += 1
+        if reservation is not None:
+            self.counters["reservations"] += 1
+        if waypoint is not None:
+            self.counters["waypoints"] += 1
+        if laid is not None:
+            self.counters["laid"] += 1
+        return ServerReply(robot_id=req.robot_id, trip=req.trip, acked=True,
+                           waypoint=waypoint, block=block)
+
+    def _check(self, req: ServerRequest, in_nest: bool) -> str | None:
+        if not 0 <= req.robot_id < self.scenario.robots:
+            return f"unknown-robot: no robot {req.robot_id} in this run"
+        if not in_nest:
+            return "outside-nest: uploads and assignments are served only inside the nest"
+        if len(req.batch) > self.queue_max:
+            return f"batch-too-long: {len(req.batch)} positions, at most {self.queue_max}"
+        points = list(req.batch) + ([req.lay_at] if req.lay_at is not None else [])
+        for x, y in points:
+            if not (math.isfinite(x) and math.isfinite(y) and self.grid.inside(x, y)):
+                return f"out-of-arena: position ({x}, {y}) lies outside the arena"
+        return None
+
+    def audit(self) -> bool:
+        """The grid holds exactly the acknowledged visits and reservations of this run
+        (plus what was restored from the store at start)."""
+        return (int(self.grid.visits.sum()) == self._restored[0] + self.counters["visits"]
+                and int(self.grid.reservations.sum())
+                == self._restored[1] + self.counters["reservations"])

@@ -1,0 +1,51 @@
+"""The server's durable store, as an adapter handed to the core.
+
+The core calls ``commit(change)`` before it acknowledges anything, and
+``load()`` once at start to rebuild its state. ``MemoryStore`` keeps nothing
+beyond the process (the in-process engine); ``central_server.sqlite_store``
+keeps it in a SQLite file (the distributed emulation).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol
+
+from central_server.pheromones import Waypoint
+
+
+@dataclass(frozen=True)
+class Change:
+    """Everything one request changed, committed atomically."""
+
+    upload: tuple[int, int, int] | None = None  # (robot_id, boot_id, trip) acknowledged
+    visits: tuple[tuple[int, int], ...] = ()
+    reservation: tuple[int, int] | None = None
+    laid: Waypoint | None = None
+
+
+@dataclass
+class Snapshot:
+    visits: dict[tuple[int, int], int] = field(default_factory=dict)
+    reservations: dict[tuple[int, int], int] = field(default_factory=dict)
+    last_upload: dict[int, tuple[int, int]] = field(default_factory=dict)  # robot -> (boot, trip)
+    waypoints: list[Waypoint] = field(default_factory=list)
+
+
+class Store(Protocol):
+    def load(self) -> Snapshot | None: ...
+
+    def commit(self, change: Change) -> None: ...
+
+
+class MemoryStore:
+    """No durability: the in-process engine's state lives as long as the trial."""
+
+    def __init__(self) -> None:
+        self.commits = 0
+
+    def load(self) -> Snapshot | None:
+        return None
+
+    def commit(self, change: Change) -> None:
+        self.commits += 1

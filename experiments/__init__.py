@@ -1,0 +1,1 @@
+"""In-process engine, run records, sweeps and statistics."""

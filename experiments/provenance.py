@@ -1,0 +1,33 @@
+"""Which versions produced a record (without importing zenoh)."""
+
+from __future__ import annotations
+
+import functools
+import subprocess
+from importlib import metadata
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _version(dist: str) -> str | None:
+    try:
+        return metadata.version(dist)
+    except metadata.PackageNotFoundError:
+        return None
+
+
+@functools.cache
+def provenance() -> dict[str, str | None]:
+    try:
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True,
+                                text=True, timeout=5).stdout.strip() or None
+    except (OSError, subprocess.SubprocessError):
+        commit = None
+    return {
+        "version": _version("swarm-forage"),
+        "git_commit": commit,
+        "zenoh_version": _version("eclipse-zenoh"),
+        "pymunk_version": _version("pymunk"),
+        "numpy_version": _version("numpy"),
+    }

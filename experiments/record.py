@@ -1,0 +1,66 @@
+"""The run record: one flat row per trial, the same in both harnesses."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from experiments.provenance import provenance
+from protocol.scenario import Scenario
+
+
+def tenth_thresholds(total: int) -> list[int]:
+    """Delivery counts at which each tenth is reached: ceil(k*N/10), k = 1..10, in integers."""
+    return [-(-k * total // 10) for k in range(1, 11)]
+
+
+def fraction_times(delivery_times: list[float], total: int) -> list[float | None]:
+    return [delivery_times[n - 1] if n <= len(delivery_times) else None
+            for n in tenth_thresholds(total)]
+
+
+def build_record(scenario: Scenario, *, delivery_ticks: list[int], pickup_ticks: list[int],
+                 distance_m: float, sim_steps: int, wall_s: float,
+                 counters: dict[str, int], harness: str) -> dict[str, Any]:
+    dt = scenario.params.world.tick_s
+    times = [t * dt for t in delivery_ticks]
+    total = scenario.resources
+    complete = len(times) == total
+    return {
+        "algorithm": scenario.algorithm,
+        "preset": scenario.preset,
+        "seed": scenario.seed,
+        "robots": scenario.robots,
+        "arena_m": scenario.arena_m,
+        "resources": total,
+        "distribution": scenario.distribution,
+        "cell_m": scenario.cell_m,
+        "time_limit_s": scenario.time_limit_s,
+        "overrides": dict(scenario.overrides),
+        "scenario_hash": scenario.hash(),
+        "harness": harness,
+        "collected": len(times),
+        "completion_time_s": times[-1] if complete else None,
+        "censored": not complete,
+        "last_pickup_s": pickup_ticks[-1] * dt if pickup_ticks else None,
+        "fraction_times_s": fraction_times(times, total),
+        "collection_times_s": times,
+        "distance_m": round(distance_m, 6),
+        "sim_steps": sim_steps,
+        "sim_time_s": sim_steps * dt,
+        "wall_s": wall_s,
+        "counters": dict(sorted(counters.items())),
+        **provenance(),
+    }
+
+
+# Fields that differ between harnesses by nature (clock and transport), not by behaviour.
+NON_BEHAVIOURAL = ("wall_s", "harness", "counters")
+
+
+def behaviour(record: dict[str, Any]) -> dict[str, Any]:
+    return {k: v for k, v in record.items() if k not in NON_BEHAVIOURAL}
+
+
+def speed(record: dict[str, Any]) -> float:
+    return record["sim_time_s"] / record["wall_s"] if record["wall_s"] else math.inf

@@ -1,0 +1,1 @@
+"""Shared vocabulary of every process: scenario, messages, keys, codec (no transport here)."""

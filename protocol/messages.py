@@ -1,0 +1,65 @@
+"""The messages between world, brain and server, as plain frozen dataclasses.
+
+Both harnesses pass these very objects: the in-process engine by direct calls,
+the distributed emulation encoded by ``protocol.codec``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+Point = tuple[float, float]
+
+
+@dataclass(frozen=True, slots=True)
+class ServerRequest:
+    """What a brain standing in the nest asks of the server (one per nest visit)."""
+
+    robot_id: int
+    boot_id: int
+    trip: int  # the upload's key with robot_id and boot_id; 0 = nothing to upload
+    batch: tuple[Point, ...] = ()  # frozen visit queue (GCFA), uploaded once
+    lay_at: Point | None = None  # lay a pheromone waypoint here
+    want_waypoint: bool = False  # choose a pheromone waypoint for me
+    want_block: bool = False  # no waypoint: assign a least-visited block (GCFA)
+
+
+@dataclass(frozen=True, slots=True)
+class ServerReply:
+    robot_id: int
+    trip: int
+    acked: bool  # the batch (if any) is stored durably
+    waypoint: Point | None = None
+    block: tuple[int, int] | None = None  # centre cell (ix, iy) of the assigned block
+    error: str | None = None  # a clear reason when the request was refused
+
+
+@dataclass(frozen=True, slots=True)
+class Observation:
+    """What the world tells a brain when it wakes it."""
+
+    robot_id: int
+    tick: int
+    x: float
+    y: float
+    heading: float
+    in_nest: bool
+    carrying: bool
+    arrived: bool = False  # reached the set-point since the last command
+    picked_up: bool = False  # the gripper took a resource at this wake
+    density: int = 0  # 1 + remaining resources within the density radius of the find
+    delivered: bool = False  # dropped a resource in the nest since the last wake
+    reply: ServerReply | None = None  # filled in by the harness, never by the world
+    server_lost: bool = False  # harness: the server did not answer in time
+
+
+@dataclass(frozen=True, slots=True)
+class Command:
+    """A brain's answer: a set-point, when to wake it, and maybe a server request."""
+
+    target: Point | None  # None: stop where you are
+    wake_tick: int  # wake me at this tick at the latest
+    tolerance_m: float = 0.05  # the set-point counts as reached within this
+    sense: bool = False  # pick up a resource within reach when woken
+    state: str = ""  # brain state name, for telemetry
+    request: ServerRequest | None = None

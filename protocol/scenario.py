@@ -1,0 +1,358 @@
+"""The scenario: one schema for every harness, with the paper's defaults.
+
+A scenario is the arena, the swarm, the resources, the algorithm and its
+parameters. Parameters are grouped (``search.arrival_m``); every one has the
+paper's or the reference implementation's value as default, and a preset
+(``paper`` | ``canonical``) swaps in another named set before overrides.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+DISTRIBUTIONS = ("random", "clustered", "powerlaw")
+PRESETS = ("paper", "canonical")
+
+
+class ScenarioError(ValueError):
+    """A scenario value is invalid; the message names the field."""
+
+
+def _p(default: Any, doc: str, lo: float | None = None, hi: float | None = None, choices=()):
+    return field(default=default, metadata={"doc": doc, "lo": lo, "hi": hi, "choices": choices})
+
+
+@dataclass(frozen=True)
+class WorldParams:
+    tick_s: float = _p(1 / 16, "simulation tick (canonical ARGoS XML: 16 ticks/s)", 1e-3, 1.0)
+    nest_radius_m: float = _p(0.25, "nest disc radius (canonical)", 0.05, 2.0)
+    forage_margin_m: float = _p(0.085, "targets lie within side/2 minus this (canonical)", 0.0, 1.0)
+
+
+@dataclass(frozen=True)
+class RobotParams:
+    radius_m: float = _p(0.085, "body radius (canonical foot-bot)", 0.01, 0.5)
+    speed_mps: float = _p(0.16, "forward speed (canonical 16 cm/s)", 0.01, 2.0)
+    turn_rate_rps: float = _p(1.14, "turn rate: wheels +-0.08 m/s over a 0.14 m axle", 0.1, 20.0)
+    turn_tolerance_rad: float = _p(0.1, "turn in place until within this of the target", 0.001, 1.0)
+    arrival_m: float = _p(0.05, "a travel target counts as reached within this (canonical)", 1e-3, 1.0)
+    start_spacing_m: float = _p(0.3, "start lattice spacing around the nest (decided)", 0.18, 2.0)
+
+
+@dataclass(frozen=True)
+class SensingParams:
+    reach_m: float = _p(0.13, "pick-up reach, resource centre to robot centre (canonical)", 0.01, 1.0)
+    density_radius_m: float = _p(0.283, "radius of the density count at a find (canonical)", 0.0, 5.0)
+    proximity_m: float = _p(0.1, "obstacle sensing range beyond the body (decided)", 0.0, 1.0)
+    detect_while_travelling: bool = _p(
+        False, "sense resources while departing too (CPFA senses only while searching)"
+    )
+
+
+@dataclass(frozen=True)
+class SearchParams:
+    step_m: float = _p(0.08, "correlated random walk step (canonical)", 0.005, 1.0)
+    gate_s: float = _p(0.5, "decisions while searching every this many seconds", 1 / 16, 10.0)
+    arrival_m: float = _p(
+        0.224, "a step or spiral point counts as reached within this (reference: d^2 < 0.05)",
+        1e-3, 1.0,
+    )
+
+
+@dataclass(frozen=True)
+class CpfaParams:
+    p_switch_search: float = _p(0.765, "Ps: switch to searching while departing uninformed", 0, 1)
+    switch_gate_s: float = _p(5.0, "Ps is drawn once every this many seconds", 1 / 16, 60)
+    p_give_up: float = _p(0.0189, "Pr: give up searching, drawn at each give-up gate", 0, 1)
+    give_up_gate_s: float = _p(5.0, "Pr is drawn once every this many seconds", 1 / 16, 60)
+    uninformed_sigma_deg: float = _p(3.67, "sigma_u: uninformed walk turn spread (degrees)", 0, 180)
+    informed_decay: float = _p(0.346, "lambda_id: informed search decay per informed step", 0, 10)
+    site_fidelity_rate: float = _p(1.376, "lambda_sf: site fidelity rate", 0, 100)
+    lay_pheromone_rate: float = _p(14.44, "lambda_lp: pheromone laying rate", 0, 100)
+    pheromone_decay: float = _p(0.3375, "lambda_pd: pheromone decay per second", 0, 10)
+    informed_turn: str = _p(
+        "looping", "informed turn formula: looping (paper code base) | spread (canonical)",
+        choices=("looping", "spread"),
+    )
+
+
+@dataclass(frozen=True)
+class AvoidParams:
+    bearing_deg: float = _p(80.0, "react to obstacles within +-this of the heading", 0, 180)
+    drive_min_s: float = _p(0.5, "after turning away, drive straight at least this long", 0, 10)
+    drive_max_s: float = _p(1.0, "... and at most this long", 0, 10)
+
+
+@dataclass(frozen=True)
+class PheromoneParams:
+    min_weight: float = _p(0.001, "a waypoint is removed below this weight (canonical)", 0, 1)
+    max_waypoints: int = _p(64, "server keeps at most this many waypoints (bounded memory)", 1, 10_000)
+
+
+@dataclass(frozen=True)
+class GcfaParams:
+    queue_max: int = _p(20, "Q_max: visit queue capacity (paper)", 1, 1000)
+    log_interval_s: float = _p(25.0, "log the position every this many seconds searching (paper)",
+                               0.5, 1000)
+    block_cells: int = _p(3, "side of the assigned block in cells (paper: 3 x 3)", 1, 9,
+                          choices=(1, 3, 5, 7, 9))
+    spiral_radius_m: float = _p(0.5, "the 8 spiral points lie this far around a cell point", 0, 5)
+    spiral_give_up: bool = _p(True, "Pr applies inside the spiral (reference code, Fig. 3b)")
+    reserve_block: bool = _p(True, "the chosen block's centre cell gets +1 at once (reference)")
+
+
+PARAM_GROUPS: dict[str, type] = {
+    "world": WorldParams,
+    "robot": RobotParams,
+    "sensing": SensingParams,
+    "search": SearchParams,
+    "cpfa": CpfaParams,
+    "avoid": AvoidParams,
+    "pheromone": PheromoneParams,
+    "gcfa": GcfaParams,
+}
+
+# The canonical CPFA-ARGoS set (ALGORITHMS.md): Ps and Pr drawn every 0.5 s.
+PRESET_VALUES: dict[str, dict[str, Any]] = {
+    "paper": {},
+    "canonical": {
+        "cpfa.p_switch_search": 0.504,
+        "cpfa.switch_gate_s": 0.5,
+        "cpfa.p_give_up": 0.001,
+        "cpfa.give_up_gate_s": 0.5,
+        "cpfa.uninformed_sigma_deg": 7.0,
+        "cpfa.informed_decay": 0.28,
+        "cpfa.site_fidelity_rate": 4.27,
+        "cpfa.lay_pheromone_rate": 3.75,
+        "cpfa.pheromone_decay": 0.03,
+        "cpfa.informed_turn": "spread",
+    },
+}
+
+
+@dataclass(frozen=True)
+class Params:
+    world: WorldParams = WorldParams()
+    robot: RobotParams = RobotParams()
+    sensing: SensingParams = SensingParams()
+    search: SearchParams = SearchParams()
+    cpfa: CpfaParams = CpfaParams()
+    avoid: AvoidParams = AvoidParams()
+    pheromone: PheromoneParams = PheromoneParams()
+    gcfa: GcfaParams = GcfaParams()
+
+    def get(self, name: str) -> Any:
+        group, key = _split(name)
+        return getattr(getattr(self, group), key)
+
+
+def parameter_names() -> list[str]:
+    """Every settable parameter name, ``group.field``."""
+    return [f"{g}.{f.name}" for g, cls in PARAM_GROUPS.items() for f in dataclasses.fields(cls)]
+
+
+def parameter_doc(name: str) -> tuple[Any, str]:
+    group, key = _split(name)
+    f = {f.name: f for f in dataclasses.fields(PARAM_GROUPS[group])}[key]
+    return f.default, f.metadata["doc"]
+
+
+def _split(name: str) -> tuple[str, str]:
+    group, _, key = name.partition(".")
+    cls = PARAM_GROUPS.get(group)
+    if cls is None or key not in {f.name for f in dataclasses.fields(cls)}:
+        raise ScenarioError(f"{name}: unknown parameter (see `forage params` for the list)")
+    return group, key
+
+
+def coerce_param(name: str, value: Any) -> Any:
+    """Check one parameter value against its type, range and choices."""
+    group, key = _split(name)
+    f = {f.name: f for f in dataclasses.fields(PARAM_GROUPS[group])}[key]
+    kind = type(f.default)
+    if isinstance(value, str) and kind is not str:
+        value = _parse_text(name, value, kind)
+    if kind is bool:
+        if not isinstance(value, bool):
+            raise ScenarioError(f"{name}: expected true or false, got {value!r}")
+    elif kind is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            if isinstance(value, float) and value.is_integer():
+                value = int(value)
+            else:
+                raise ScenarioError(f"{name}: expected a whole number, got {value!r}")
+    elif kind is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ScenarioError(f"{name}: expected a number, got {value!r}")
+        value = float(value)
+        if not math.isfinite(value):
+            raise ScenarioError(f"{name}: expected a finite number, got {value!r}")
+    elif not isinstance(value, str):
+        raise ScenarioError(f"{name}: expected text, got {value!r}")
+    md = f.metadata
+    if md["choices"] and value not in md["choices"]:
+        raise ScenarioError(f"{name}: {value!r} is not one of {', '.join(map(str, md['choices']))}")
+    if md["lo"] is not None and kind in (int, float) and not md["lo"] <= value <= md["hi"]:
+        raise ScenarioError(f"{name}: {value} is outside [{md['lo']}, {md['hi']}]")
+    return value
+
+
+def _parse_text(name: str, text: str, kind: type) -> Any:
+    t = text.strip()
+    if kind is bool:
+        if t.lower() in ("true", "1", "yes", "on"):
+            return True
+        if t.lower() in ("false", "0", "no", "off"):
+            return False
+        raise ScenarioError(f"{name}: expected true or false, got {text!r}")
+    try:
+        return int(t) if kind is int else float(t)
+    except ValueError:
+        raise ScenarioError(f"{name}: expected a {'whole ' if kind is int else ''}number, "
+                            f"got {text!r}") from None
+
+
+def resolve_params(preset: str, overrides: dict[str, Any]) -> Params:
+    values: dict[str, dict[str, Any]] = {g: {} for g in PARAM_GROUPS}
+    for name, value in {**PRESET_VALUES[preset], **overrides}.items():
+        group, key = _split(name)
+        values[group][key] = coerce_param(name, value)
+    p = Params(**{g: cls(**values[g]) for g, cls in PARAM_GROUPS.items()})
+    if p.avoid.drive_min_s > p.avoid.drive_max_s:
+        raise ScenarioError("avoid.drive_min_s: must not exceed avoid.drive_max_s")
+    return p
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Everything that defines a trial. The default is the paper's Experiment II."""
+
+    arena_m: float = 14.0  # paper, Exp. I and II
+    robots: int = 16  # paper
+    resources: int = 48  # paper, Exp. II
+    distribution: str = "random"
+    algorithm: str = "gcfa"
+    preset: str = "paper"
+    seed: int = 0
+    cell_m: float = 1.0  # grid cell side (paper: 14 x 14 cells at 14 m)
+    time_limit_s: float = 20_000.0
+    overrides: tuple[tuple[str, Any], ...] = ()
+
+    def __post_init__(self) -> None:
+        _check_number("arena_m", self.arena_m, 2.0, 200.0)
+        _check_int("robots", self.robots, 1, 1024)
+        _check_int("resources", self.resources, 1, 10_000)
+        _check_int("seed", self.seed, 0, 2**63 - 1)
+        _check_number("cell_m", self.cell_m, 0.1, 50.0)
+        _check_number("time_limit_s", self.time_limit_s, 1.0, 1e7)
+        if self.distribution not in DISTRIBUTIONS:
+            raise ScenarioError(f"distribution: {self.distribution!r} is not one of "
+                                f"{', '.join(DISTRIBUTIONS)}")
+        if self.preset not in PRESETS:
+            raise ScenarioError(f"preset: {self.preset!r} is not one of {', '.join(PRESETS)}")
+        if not isinstance(self.algorithm, str) or not self.algorithm:
+            raise ScenarioError(f"algorithm: expected a name, got {self.algorithm!r}")
+        object.__setattr__(self, "overrides", tuple(sorted(dict(self.overrides).items())))
+        object.__setattr__(self, "_params", resolve_params(self.preset, dict(self.overrides)))
+        lattice = math.ceil(math.sqrt(self.robots)) * self.params.robot.start_spacing_m
+        if lattice > self.arena_m - 1.0:
+            raise ScenarioError(f"robots: {self.robots} robots do not fit the start lattice in a "
+                                f"{self.arena_m} m arena")
+
+    @property
+    def params(self) -> Params:
+        return self._params  # type: ignore[attr-defined]
+
+    @property
+    def grid_n(self) -> int:
+        return math.ceil(self.arena_m / self.cell_m - 1e-9)
+
+    def replace(self, **changes: Any) -> Scenario:
+        return dataclasses.replace(self, **changes)
+
+    def with_overrides(self, **named: Any) -> Scenario:
+        return self.replace(overrides=tuple({**dict(self.overrides), **named}.items()))
+
+    def to_dict(self) -> dict[str, Any]:
+        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        d["overrides"] = dict(self.overrides)
+        return d
+
+    def hash(self) -> str:
+        """Stable hash of everything but the seed, for grouping and resume keys."""
+        d = self.to_dict()
+        d.pop("seed")
+        blob = json.dumps(d, sort_keys=True, default=str).encode()
+        return hashlib.sha256(blob).hexdigest()[:16]
+
+
+SCENARIO_FIELDS = tuple(f.name for f in dataclasses.fields(Scenario) if f.name != "overrides")
+
+
+def _check_number(name: str, value: Any, lo: float, hi: float) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ScenarioError(f"{name}: expected a number, got {value!r}")
+    if not lo <= value <= hi:
+        raise ScenarioError(f"{name}: {value} is outside [{lo}, {hi}]")
+
+
+def _check_int(name: str, value: Any, lo: int, hi: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ScenarioError(f"{name}: expected a whole number, got {value!r}")
+    if not lo <= value <= hi:
+        raise ScenarioError(f"{name}: {value} is outside [{lo}, {hi}]")
+
+
+def scenario_from_mapping(data: dict[str, Any], base: Scenario | None = None) -> Scenario:
+    """Build a scenario from a TOML-like mapping; ``params`` may nest or use dotted keys."""
+    data = dict(data)
+    overrides = dict((base or Scenario()).overrides)
+    params = data.pop("params", {})
+    if not isinstance(params, dict):
+        raise ScenarioError("params: expected a table of parameter values")
+    overrides.update(_flatten(params))
+    unknown = set(data) - set(SCENARIO_FIELDS)
+    if unknown:
+        raise ScenarioError(f"{sorted(unknown)[0]}: unknown scenario field "
+                            f"(known: {', '.join(SCENARIO_FIELDS)}, params)")
+    if isinstance(data.get("arena_m"), int):
+        data["arena_m"] = float(data["arena_m"])
+    return (base or Scenario()).replace(**data, overrides=tuple(overrides.items()))
+
+
+def _flatten(table: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in table.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            out.update(_flatten(value, name + "."))
+        else:
+            out[name] = value
+    return out
+
+
+def load_scenario(path: str | Path, base: Scenario | None = None) -> Scenario:
+    try:
+        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ScenarioError(f"scenario file {path}: not found") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"scenario file {path}: not valid TOML ({exc})") from None
+    return scenario_from_mapping(data, base)
+
+
+def parse_assignment(text: str) -> tuple[str, str]:
+    """Split ``NAME=VALUE`` from ``--set``."""
+    name, sep, value = text.partition("=")
+    if not sep or not name.strip():
+        raise ScenarioError(f"--set {text!r}: expected NAME=VALUE, e.g. search.arrival_m=0.05")
+    name = name.strip()
+    _split(name)
+    return name, value.strip()

@@ -1,0 +1,1 @@
+"""Robot brains (CPFA, GCFA), their bounded memory, motion primitives and the body firmware."""

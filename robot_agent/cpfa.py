@@ -1,0 +1,216 @@
+"""The Central Place Foraging Algorithm brain (ALGORITHMS.md, "CPFA").
+
+A small state machine: ``step(observation) -> command``. It is woken only at
+the gates it asks for (global multiples of the 0.5 s and 5 s periods, as in
+the reference code) or on an event (arrived, picked up, entered the nest,
+server reply), and answers with a set-point and its next wake-up.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from protocol.messages import Command, Observation, ServerReply, ServerRequest
+from protocol.scenario import Scenario
+from robot_agent import motion
+
+DEPARTING, SEARCHING, SURVEYING, RETURNING, NEST = (
+    "departing", "searching", "surveying", "returning", "nest")
+NEVER = 2**62
+
+
+class CpfaBrain:
+    """CPFA: uninformed departure, random walk, site fidelity and pheromone recruitment."""
+
+    uses_grid = False
+
+    def __init__(self, robot_id: int, scenario: Scenario, rng: np.random.Generator,
+                 boot_id: int = 0):
+        self.robot_id = robot_id
+        self.boot_id = boot_id
+        self.rng = rng
+        p = self.p = scenario.params
+        self.scenario = scenario
+        self.half = scenario.arena_m / 2 - p.world.forage_margin_m
+        tick = p.world.tick_s
+        self.search_gate = max(1, round(p.search.gate_s / tick))
+        self.give_up_gate = max(1, round(p.cpfa.give_up_gate_s / tick))
+        self.switch_gate = max(1, round(p.cpfa.switch_gate_s / tick))
+        self.survey_ticks = round(2 * math.pi / p.robot.turn_rate_rps / tick)
+        self.sigma = math.radians(p.cpfa.uninformed_sigma_deg)
+        # the bounded state: O(1) fields
+        self.state = NEST
+        self.trip = 0
+        self.target: tuple[float, float] | None = None
+        self.informed = False  # departing to / searching around a known site
+        self.informed_steps = 0
+        self.walk_heading = 0.0
+        self.site: tuple[float, float] | None = None  # site fidelity location
+        self.site_density = 0
+        self.gave_up = False
+        self.found = False
+        self.follow_site = False
+        self.survey_end = 0
+
+    # -- the decision loop ---------------------------------------------------
+    def step(self, obs: Observation) -> Command:
+        if self.state == NEST:
+            if obs.reply is not None or obs.server_lost:
+                return self._leave_nest(obs, obs.reply)
+            if self.trip == 0:  # a fresh brain: at time 0, or rebooted in place
+                if obs.tick == 0 or obs.in_nest:
+                    return self._nest_decision(obs)
+                return self._start_search(obs, informed=False)
+            return self._hold(obs, NEST)
+        if obs.picked_up:
+            return self._survey(obs)
+        if self.state == DEPARTING:
+            return self._departing(obs)
+        if self.state == SEARCHING:
+            return self._searching(obs)
+        if self.state == SURVEYING:
+            if obs.tick >= self.survey_end:
+                return self._return(obs)
+            return self._hold(obs, SURVEYING, self.survey_end)
+        if obs.in_nest:  # RETURNING
+            return self._nest_decision(obs)
+        return self._command(obs, RETURNING, (0.0, 0.0), NEVER, self.p.robot.arrival_m)
+
+    # -- states ------------------------------------------------------------
+    def _departing(self, obs: Observation) -> Command:
+        if self.informed:
+            if obs.arrived:
+                return self._start_search(obs, informed=True)
+            return self._travel(obs)
+        if obs.tick % self.switch_gate == 0 and self.rng.random() < self.p.cpfa.p_switch_search:
+            return self._start_search(obs, informed=False)
+        if obs.arrived:
+            self.target = motion.wall_point(self.half, self.rng)
+        return self._travel(obs)
+
+    def _travel(self, obs: Observation) -> Command:
+        wake = motion.next_multiple(obs.tick, self.switch_gate) if not self.informed else NEVER
+        sense = self.p.sensing.detect_while_travelling
+        if sense:
+            wake = min(wake, motion.next_multiple(obs.tick, self.search_gate))
+        return self._command(obs, DEPARTING, self.target, wake, self.p.robot.arrival_m, sense)
+
+    def _start_search(self, obs: Observation, informed: bool) -> Command:
+        self.state = SEARCHING
+        self.informed = informed
+        self.informed_steps = 0
+        self.walk_heading = obs.heading
+        return self._walk(obs)
+
+    def _searching(self, obs: Observation) -> Command:
+        if obs.tick % self.search_gate != 0:  # reached the step early: wait for the gate
+            return self._command(obs, self.state_name(), None,
+                                 motion.next_multiple(obs.tick, self.search_gate), 0.0, True)
+        self.on_search_gate(obs)
+        if self._gives_up(obs):
+            self.gave_up = True
+            return self._return(obs)
+        return self._walk(obs)
+
+    def _gives_up(self, obs: Observation) -> bool:
+        return obs.tick % self.give_up_gate == 0 and self.rng.random() < self.p.cpfa.p_give_up
+
+    def _walk(self, obs: Observation) -> Command:
+        """One step of the correlated random walk, from the walk's own heading."""
+        c = self.p.cpfa
+        if self.informed:
+            turn = motion.informed_turn(c.informed_turn, self.sigma, c.informed_decay,
+                                        self.informed_steps, self.rng)
+            self.informed_steps += 1
+        else:
+            turn = motion.uninformed_turn(self.sigma, self.rng)
+        self.target, self.walk_heading = motion.step_target(
+            obs.x, obs.y, self.walk_heading + turn, self.p.search.step_m, self.half)
+        return self._search_command(obs, tolerance=0.0)
+
+    def _search_command(self, obs: Observation, tolerance: float | None = None) -> Command:
+        tol = self.p.search.arrival_m if tolerance is None else tolerance
+        return self._command(obs, self.state_name(), self.target,
+                             motion.next_multiple(obs.tick, self.search_gate), tol, True)
+
+    def state_name(self) -> str:
+        return SEARCHING
+
+    def on_search_gate(self, obs: Observation) -> None:
+        """Hook for GCFA's visit queue."""
+
+    def _survey(self, obs: Observation) -> Command:
+        self.state = SURVEYING
+        self.found = True
+        self.gave_up = False
+        self.site = (obs.x, obs.y)
+        self.site_density = obs.density
+        self.survey_end = obs.tick + self.survey_ticks
+        return self._hold(obs, SURVEYING, self.survey_end)
+
+    def _return(self, obs: Observation) -> Command:
+        self.state = RETURNING
+        self.target = (0.0, 0.0)
+        if obs.in_nest:
+            return self._nest_decision(obs)
+        return self._command(obs, RETURNING, self.target, NEVER, self.p.robot.arrival_m)
+
+    # -- in the nest -----------------------------------------------------------
+    def _nest_decision(self, obs: Observation) -> Command:
+        """Deliver (the world did), then choose how to leave; ask the server."""
+        self.state = NEST
+        self.trip += 1
+        c = self.p.cpfa
+        lay_at = None
+        self.follow_site = False
+        if self.found and not self.gave_up:
+            if self.rng.random() < motion.poisson_cdf(self.site_density, c.lay_pheromone_rate):
+                lay_at = self.site
+            self.follow_site = (self.rng.random()
+                                < motion.poisson_cdf(self.site_density, c.site_fidelity_rate))
+        want_waypoint = not self.follow_site and not self.gave_up
+        request = self.make_request(lay_at, want_waypoint)
+        return Command(target=None, wake_tick=obs.tick + 1, tolerance_m=self.p.robot.arrival_m,
+                       state=NEST, request=request)
+
+    def make_request(self, lay_at, want_waypoint: bool) -> ServerRequest:
+        return ServerRequest(robot_id=self.robot_id, boot_id=self.boot_id, trip=self.trip,
+                             lay_at=lay_at, want_waypoint=want_waypoint)
+
+    def _leave_nest(self, obs: Observation, reply: ServerReply | None) -> Command:
+        self.on_reply(reply)
+        self.found = False
+        self.gave_up = False
+        if self.follow_site and self.site is not None:
+            return self._depart_informed(obs, self.site)
+        if reply is not None and reply.waypoint is not None:
+            return self._depart_informed(obs, reply.waypoint)
+        if reply is not None and reply.block is not None and self.uses_grid:
+            return self.depart_to_block(obs, reply.block)
+        self.state = DEPARTING
+        self.informed = False
+        self.target = motion.wall_point(self.half, self.rng)
+        return self._travel(obs)
+
+    def _depart_informed(self, obs: Observation, point) -> Command:
+        self.state = DEPARTING
+        self.informed = True
+        self.target = (float(point[0]), float(point[1]))
+        return self._travel(obs)
+
+    def on_reply(self, reply: ServerReply | None) -> None:
+        """Hook for GCFA's upload acknowledgement."""
+
+    def depart_to_block(self, obs: Observation, block) -> Command:
+        raise NotImplementedError
+
+    # -- helpers -------------------------------------------------------------
+    def _hold(self, obs: Observation, state: str, wake: int | None = None) -> Command:
+        return Command(target=None, wake_tick=obs.tick + 1 if wake is None else wake,
+                       state=state)
+
+    def _command(self, obs, state, target, wake, tolerance, sense=False) -> Command:
+        return Command(target=target, wake_tick=wake, tolerance_m=tolerance, sense=sense,
+                       state=state)

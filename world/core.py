@@ -1,0 +1,184 @@
+"""The world: the only owner of ground truth (bodies, resources, the clock).
+
+``step()`` advances one tick: every body's firmware runs, pymunk moves the
+bodies, deliveries happen in the nest, and the brains that asked to be woken
+(or had an event) get an Observation. ``command()`` hands a brain's answer
+to its body. Commands apply in robot-id order, so nothing depends on the
+order in which answers arrive.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from protocol.messages import Command, Observation
+from protocol.scenario import Scenario
+from robot_agent.firmware import Firmware
+from world import distributions, sensing
+from world.physics import Physics
+
+
+@dataclass
+class Tally:
+    """Per-run counters and ground-truth history the record is built from."""
+
+    delivery_ticks: list[int] = field(default_factory=list)
+    pickup_ticks: list[int] = field(default_factory=list)
+    wakes: int = 0
+    drops: int = 0  # resources dropped by a dead body
+
+
+def start_lattice(n: int, spacing: float) -> np.ndarray:
+    """A square lattice of n points centred on the nest (row by row)."""
+    cols = math.ceil(math.sqrt(n))
+    rows = math.ceil(n / cols)
+    pts = [((c - (cols - 1) / 2) * spacing, (r - (rows - 1) / 2) * spacing)
+           for r in range(rows) for c in range(cols)]
+    return np.array(pts[:n])
+
+
+class World:
+    def __init__(self, scenario: Scenario, layout_rng: np.random.Generator,
+                 world_rng: np.random.Generator):
+        self.scenario = scenario
+        p = self.p = scenario.params
+        self.n = scenario.robots
+        self.half = scenario.arena_m / 2
+        self.forage_half = self.half - p.world.forage_margin_m
+        self.resources = distributions.place(scenario.distribution, scenario.resources,
+                                             self.forage_half, layout_rng)
+        self.in_arena = np.ones(len(self.resources), dtype=bool)
+        starts = start_lattice(self.n, p.robot.start_spacing_m)
+        self.physics = Physics(scenario.arena_m, p.robot.radius_m, starts, np.zeros(self.n))
+        self.x, self.y, self.heading = self.physics.read()
+        self.firmware = Firmware(self.n, p, world_rng)
+        self.tick = 0
+        self.carrying = np.full(self.n, -1, dtype=np.int64)  # resource index, -1 = none
+        self.alive = np.ones(self.n, dtype=bool)
+        self.wake_tick = np.zeros(self.n, dtype=np.int64)
+        self.sense = np.zeros(self.n, dtype=bool)
+        self.states = [""] * self.n
+        self.in_nest = self._in_nest()
+        self.distance = np.zeros(self.n)
+        self.pending_event = np.zeros(self.n, dtype=bool)
+        self._arrived = np.zeros(self.n, dtype=bool)
+        self._delivered = np.zeros(self.n, dtype=bool)
+        self.tally = Tally()
+
+    # -- ground truth -------------------------------------------------------
+    @property
+    def delivered(self) -> int:
+        return len(self.tally.delivery_ticks)
+
+    @property
+    def done(self) -> bool:
+        return self.delivered == len(self.resources)
+
+    def resources_conserved(self) -> bool:
+        """delivered + in the arena + carried == total, at this tick."""
+        carried = int(np.count_nonzero(self.carrying >= 0))
+        return self.delivered + int(self.in_arena.sum()) + carried == len(self.resources)
+
+    def _in_nest(self) -> np.ndarray:
+        return self.x * self.x + self.y * self.y <= self.p.world.nest_radius_m ** 2
+
+    def robot_in_nest(self, rid: int) -> bool:
+        return bool(self.in_nest[rid])
+
+    # -- the tick -----------------------------------------------------------
+    def observe_all(self) -> dict[int, Observation]:
+        """Wake every live brain (time 0: each makes the nest decision where it stands)."""
+        return {i: self._observe(i) for i in range(self.n) if self.alive[i]}
+
+    def step(self) -> dict[int, Observation]:
+        p = self.p
+        self.tick += 1
+        bearing, _ = sensing.obstacle_bearings(self.x, self.y, self.heading, p.robot.radius_m,
+                                               p.sensing.proximity_m, self.half)
+        speed, turn, arrived = self.firmware.step(self.tick, self.x, self.y, self.heading, bearing)
+        speed[~self.alive] = 0.0
+        turn[~self.alive] = 0.0
+        x0, y0 = self.x, self.y
+        self.x, self.y, self.heading = self.physics.step(speed, turn, self.heading, p.world.tick_s)
+        self.distance += np.hypot(self.x - x0, self.y - y0)
+        was_in = self.in_nest
+        self.in_nest = self._in_nest()
+        entered = self.in_nest & ~was_in
+        self._arrived |= arrived
+        events = arrived | entered
+        dropping = self.in_nest & (self.carrying >= 0) & self.alive
+        if dropping.any():
+            for i in np.flatnonzero(dropping):
+                self.carrying[i] = -1
+                self.tally.delivery_ticks.append(self.tick)
+                self._delivered[i] = True
+            events |= dropping
+        due = self.alive & ((self.wake_tick <= self.tick) | events | self.pending_event)
+        self.pending_event[:] = False
+        return {int(i): self._observe(int(i)) for i in np.flatnonzero(due)}
+
+    def _observe(self, i: int) -> Observation:
+        picked, density = False, 0
+        if self.sense[i] and self.carrying[i] < 0:
+            picked, density = self._try_pickup(i)
+        obs = Observation(
+            robot_id=i, tick=self.tick, x=float(self.x[i]), y=float(self.y[i]),
+            heading=float(self.heading[i]), in_nest=bool(self.in_nest[i]),
+            carrying=bool(self.carrying[i] >= 0), arrived=bool(self._arrived[i]),
+            picked_up=picked, density=density, delivered=bool(self._delivered[i]),
+        )
+        self._arrived[i] = False
+        self._delivered[i] = False
+        self.tally.wakes += 1
+        return obs
+
+    def _try_pickup(self, i: int) -> tuple[bool, int]:
+        s = self.p.sensing
+        k = sensing.nearest_within(self.x[i], self.y[i], self.resources, self.in_arena, s.reach_m)
+        if k < 0:
+            return False, 0
+        self.in_arena[k] = False
+        self.carrying[i] = k
+        self.tally.pickup_ticks.append(self.tick)
+        rx, ry = self.resources[k]
+        return True, 1 + sensing.count_within(rx, ry, self.resources, self.in_arena,
+                                              s.density_radius_m)
+
+    def command(self, rid: int, cmd: Command) -> None:
+        """Apply a brain's answer to its body (call in robot-id order)."""
+        if not self.alive[rid]:
+            return
+        self.firmware.set_point(rid, cmd.target, cmd.tolerance_m)
+        self.wake_tick[rid] = max(cmd.wake_tick, self.tick + 1)
+        self.sense[rid] = cmd.sense
+        self.states[rid] = cmd.state
+
+    # -- faults ---------------------------------------------------------------
+    def kill(self, rid: int) -> None:
+        """A dead brain: the body stops where it stands and drops what it carries there."""
+        if not self.alive[rid]:
+            return
+        self.alive[rid] = False
+        self.firmware.halt(rid)
+        k = self.carrying[rid]
+        if k >= 0:
+            self.resources[k] = (self.x[rid], self.y[rid])
+            self.in_arena[k] = True
+            self.carrying[rid] = -1
+            self.tally.drops += 1
+        self.states[rid] = "dead"
+
+    def revive(self, rid: int) -> None:
+        """A restarted brain takes the same body over; it is woken at the next tick."""
+        self.alive[rid] = True
+        self.wake_tick[rid] = self.tick + 1
+        self.sense[rid] = False
+        self.states[rid] = "rebooting"
+
+    def stall(self, rid: int) -> None:
+        """A brain that did not answer in time: its body coasts to a stop."""
+        self.firmware.halt(rid)
+        self.wake_tick[rid] = self.tick + 1

@@ -1,0 +1,126 @@
+"""Resource placements: random, clustered and power-law (ALGORITHMS.md, "Distributions").
+
+All placements keep resources inside the forage range, at least
+``MIN_SPACING_M`` apart and clear of the nest, and draw from the generator
+handed in, so a seed gives one layout whatever the algorithm.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+MIN_SPACING_M = 0.10  # ALGORITHMS.md: resources at least 0.10 m apart
+NEST_CLEARANCE_M = 0.30  # ALGORITHMS.md: none within 0.30 m of the nest centre
+CLUSTER_SPACING_M = 0.15  # ALGORITHMS.md: cluster lattice spacing
+CLUSTERS = 4  # ALGORITHMS.md: clustered = 4 clusters of N/4
+MAX_TRIES = 100_000
+
+
+class PlacementError(RuntimeError):
+    """The resources cannot be placed in this arena."""
+
+
+def place(distribution: str, count: int, half: float, rng: np.random.Generator) -> np.ndarray:
+    """Return ``count`` resource positions, shape (count, 2), inside [-half, half]^2."""
+    if distribution == "random":
+        return place_random(count, half, rng)
+    if distribution == "clustered":
+        sizes = [count // CLUSTERS + (1 if i < count % CLUSTERS else 0) for i in range(CLUSTERS)]
+        return place_clusters([_near_square(s) for s in sizes if s], sizes, half, rng)
+    if distribution == "powerlaw":
+        shapes, sizes = powerlaw_clusters(count)
+        return place_clusters(shapes, sizes, half, rng)
+    raise PlacementError(f"distribution: unknown {distribution!r}")
+
+
+def place_random(count: int, half: float, rng: np.random.Generator) -> np.ndarray:
+    placed = np.empty((0, 2))
+    for _ in range(MAX_TRIES):
+        if len(placed) == count:
+            return placed
+        p = rng.uniform(-half, half, size=2)
+        if _clear_of_nest(p) and _spaced(p[None, :], placed):
+            placed = np.vstack([placed, p])
+    raise PlacementError(f"resources: could not place {count} random resources in the arena")
+
+
+def _near_square(n: int) -> tuple[int, int]:
+    """Columns and rows of a near-square lattice holding n (48/4 = 12 -> 4 x 3)."""
+    cols = math.ceil(math.sqrt(n))
+    rows = math.ceil(n / cols)
+    return cols, rows
+
+
+def powerlaw_clusters(count: int) -> tuple[list[tuple[int, int]], list[int]]:
+    """The canonical power-law construction: cluster shapes and item counts, level by level.
+
+    The smallest p >= 1 with 4^p + p*4^p >= N gives R = p + 1 levels; level h has
+    4^h square clusters of side 2^(R-1-h); each level gets N/R items (remainder to the
+    first levels), filling cluster by cluster and stopping when its share is placed.
+    """
+    p = 1
+    while 4**p + p * 4**p < count:
+        p += 1
+    levels = p + 1
+    shapes: list[tuple[int, int]] = []
+    sizes: list[int] = []
+    for h in range(levels):
+        share = count // levels + (1 if h < count % levels else 0)
+        side = 2 ** (levels - 1 - h)
+        for _ in range(4**h):
+            if share <= 0:
+                break
+            n = min(share, side * side)
+            shapes.append((side, math.ceil(n / side)))
+            sizes.append(n)
+            share -= n
+    return shapes, sizes
+
+
+def place_clusters(shapes, sizes, half: float, rng: np.random.Generator) -> np.ndarray:
+    """Place lattice clusters (cols x rows at CLUSTER_SPACING_M) with a uniform corner each.
+
+    Clusters are placed largest first; a cluster may not come within MIN_SPACING_M of
+    another cluster's bounding box, nor of the nest clearance.
+    """
+    order = sorted(range(len(shapes)), key=lambda i: -sizes[i])
+    placed_boxes: list[tuple[float, float, float, float]] = []
+    points: dict[int, np.ndarray] = {}
+    for i in order:
+        cols, _rows = shapes[i]
+        n = sizes[i]
+        offsets = np.array([(k % cols, k // cols) for k in range(n)], dtype=float)
+        offsets *= CLUSTER_SPACING_M
+        w, h = offsets[:, 0].max(), offsets[:, 1].max()
+        for _ in range(MAX_TRIES):
+            corner = rng.uniform([-half, -half], [half - w, half - h])
+            box = (corner[0], corner[1], corner[0] + w, corner[1] + h)
+            pts = corner + offsets
+            if not all(_clear_of_nest(q) for q in pts):
+                continue
+            if any(_boxes_close(box, other) for other in placed_boxes):
+                continue
+            placed_boxes.append(box)
+            points[i] = pts
+            break
+        else:
+            raise PlacementError(f"resources: could not place a {shapes[i]} cluster in the arena")
+    return np.vstack([points[i] for i in range(len(shapes))])
+
+
+def _clear_of_nest(p: np.ndarray) -> bool:
+    return float(p[0] * p[0] + p[1] * p[1]) >= NEST_CLEARANCE_M**2
+
+
+def _spaced(p: np.ndarray, placed: np.ndarray) -> bool:
+    if len(placed) == 0:
+        return True
+    d2 = ((placed - p) ** 2).sum(axis=1)
+    return bool(d2.min() >= MIN_SPACING_M**2)
+
+
+def _boxes_close(a, b) -> bool:
+    m = MIN_SPACING_M
+    return not (a[2] + m <= b[0] or b[2] + m <= a[0] or a[3] + m <= b[1] or b[3] + m <= a[1])
