@@ -8,7 +8,6 @@ end of the tick, and their replies reach the brains at the next tick.
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from collections.abc import Callable
 from typing import Any
@@ -50,7 +49,7 @@ class Trial:
         for rid in sorted(self.observations):
             obs = self.observations[rid]
             if rid in replies:
-                obs = dataclasses.replace(obs, reply=replies.pop(rid))
+                obs = obs._replace(reply=replies.pop(rid))
             cmd = self.brains[rid].step(obs)
             world.command(rid, cmd)
             if cmd.request is not None:

@@ -1,18 +1,19 @@
-"""The messages between world, brain and server, as plain frozen dataclasses.
+"""The messages between world, brain and server, as immutable named tuples.
 
 Both harnesses pass these very objects: the in-process engine by direct calls,
-the distributed emulation encoded by ``protocol.codec``.
+the distributed emulation encoded by ``protocol.codec``. (Named tuples rather
+than frozen dataclasses: a brain is woken tens of thousands of times per
+simulated hour, and a tuple is built several times faster.)
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 Point = tuple[float, float]
 
 
-@dataclass(frozen=True, slots=True)
-class ServerRequest:
+class ServerRequest(NamedTuple):
     """What a brain standing in the nest asks of the server (one per nest visit)."""
 
     robot_id: int
@@ -24,8 +25,7 @@ class ServerRequest:
     want_block: bool = False  # no waypoint: assign a least-visited block (GCFA)
 
 
-@dataclass(frozen=True, slots=True)
-class ServerReply:
+class ServerReply(NamedTuple):
     robot_id: int
     trip: int
     acked: bool  # the batch (if any) is stored durably
@@ -34,8 +34,7 @@ class ServerReply:
     error: str | None = None  # a clear reason when the request was refused
 
 
-@dataclass(frozen=True, slots=True)
-class Observation:
+class Observation(NamedTuple):
     """What the world tells a brain when it wakes it."""
 
     robot_id: int
@@ -53,8 +52,7 @@ class Observation:
     server_lost: bool = False  # harness: the server did not answer in time
 
 
-@dataclass(frozen=True, slots=True)
-class Command:
+class Command(NamedTuple):
     """A brain's answer: a set-point, when to wake it, and maybe a server request."""
 
     target: Point | None  # None: stop where you are

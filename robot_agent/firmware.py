@@ -1,11 +1,12 @@
 """The body firmware: turn-then-drive to a set-point, reflexive avoidance, arrival.
 
 It runs every tick inside the world for all bodies at once (numpy arrays, one
-row a body), so the per-tick cost does not grow with Python calls per robot.
-Avoidance (ALGORITHMS.md): an obstacle within the proximity range at a bearing
-within +-``avoid.bearing_deg`` of the heading makes the body turn away until
-the obstacle lies square to its side (decided: a turn of pi/2 - |bearing|),
-then drive straight for a random ``avoid.drive_min_s``..``drive_max_s``.
+entry a body; positions are complex x + iy), so the per-tick cost does not
+grow with Python calls per robot. Avoidance (ALGORITHMS.md): an obstacle
+within the proximity range at a bearing within +-``avoid.bearing_deg`` of the
+heading makes the body turn away until the obstacle lies square to its side
+(decided: a turn of pi/2 - |bearing|), then drive straight for a random
+``avoid.drive_min_s``..``drive_max_s``.
 """
 
 from __future__ import annotations
@@ -29,9 +30,9 @@ class Firmware:
         self.p = params
         self.rng = rng
         self.dt = params.world.tick_s
-        self.target = np.zeros((n, 2))
+        self.target = np.zeros(n, dtype=np.complex128)
         self.has_target = np.zeros(n, dtype=bool)
-        self.tolerance = np.full(n, params.robot.arrival_m)
+        self._tol = np.full(n, params.robot.arrival_m)
         self.avoid_until = np.full(n, -1, dtype=np.int64)  # tick the manoeuvre ends
         self.avoid_heading = np.zeros(n)
         self._bearing_limit = math.radians(params.avoid.bearing_deg)
@@ -40,50 +41,50 @@ class Firmware:
         if target is None:
             self.has_target[i] = False
         else:
-            self.target[i] = target
+            self.target[i] = complex(target[0], target[1])
             self.has_target[i] = True
-            self.tolerance[i] = tolerance
+            self._tol[i] = max(tolerance, 1e-3)  # 0 = drive through: arrive only when on it
 
     def halt(self, i: int) -> None:
         self.has_target[i] = False
         self.avoid_until[i] = -1
 
-    def step(self, tick: int, x, y, heading, obstacle_bearing):
+    def step(self, tick: int, z, heading, obstacles: dict[int, float]):
         """Return (speed, turn, arrived) for this tick.
 
-        ``obstacle_bearing`` holds the nearest obstacle's bearing relative to the
-        heading, or NaN where none is within range. ``arrived`` marks bodies that
-        reached their set-point now; their set-point is cleared.
+        ``obstacles`` maps a body to the bearing (relative to its heading) of the
+        nearest obstacle in range. ``arrived`` marks bodies that reached their
+        set-point now; their set-point is cleared.
         """
         p = self.p.robot
-        dx = self.target[:, 0] - x
-        dy = self.target[:, 1] - y
-        dist = np.hypot(dx, dy)
-        # a tolerance of 0 means "drive through": arrive only when practically on it
-        arrived = self.has_target & (dist <= np.maximum(self.tolerance, 1e-3))
-        self.has_target &= ~arrived
+        dz = self.target - z
+        dist = np.abs(dz)
+        arrived = self.has_target & (dist <= self._tol)
+        if np.count_nonzero(arrived):
+            self.has_target &= ~arrived
         moving = self.has_target
-
-        avoiding = moving & (self.avoid_until >= tick)
-        trigger = (moving & ~avoiding & ~np.isnan(obstacle_bearing)
-                   & (np.abs(np.nan_to_num(obstacle_bearing, nan=9.0)) <= self._bearing_limit))
-        if trigger.any():
-            for i in np.flatnonzero(trigger):  # in body order, for one deterministic rng stream
-                b = float(obstacle_bearing[i])
+        for i, b in obstacles.items():  # in body order, for one deterministic rng stream
+            if moving[i] and self.avoid_until[i] < tick and abs(b) <= self._bearing_limit:
                 turn = -math.copysign(math.pi / 2 - abs(b), b if b != 0 else 1.0)
                 self.avoid_heading[i] = wrap(heading[i] + turn)
                 turn_ticks = math.ceil(abs(turn) / p.turn_rate_rps / self.dt)
                 drive_s = self.rng.uniform(self.p.avoid.drive_min_s, self.p.avoid.drive_max_s)
                 self.avoid_until[i] = tick + turn_ticks + round(drive_s / self.dt)
-            avoiding = avoiding | trigger
-
-        desired = np.where(avoiding, self.avoid_heading, np.arctan2(dy, dx))
-        err = wrap(desired - heading)
-        max_turn = p.turn_rate_rps
-        turn = np.clip(err / self.dt, -max_turn, max_turn)
-        aligned = np.abs(err) <= p.turn_tolerance_rad
-        # never overshoot the set-point within one tick
-        speed = np.where(avoiding, p.speed_mps, np.minimum(p.speed_mps, dist / self.dt))
-        speed = np.where(aligned & moving, speed, 0.0)
-        turn = np.where(moving, turn, 0.0)
+        desired = np.arctan2(dz.imag, dz.real)
+        speed = dist * (1 / self.dt)
+        if self.avoid_until.max() >= tick:
+            avoiding = self.avoid_until >= tick
+            desired[avoiding] = self.avoid_heading[avoiding]
+            speed[avoiding] = p.speed_mps
+        err = desired - heading
+        err += math.pi
+        err %= TWO_PI
+        err -= math.pi
+        turn = err * (1 / self.dt)
+        np.minimum(turn, p.turn_rate_rps, out=turn)
+        np.maximum(turn, -p.turn_rate_rps, out=turn)
+        turn *= moving
+        # drive when aligned, never overshooting the set-point within one tick
+        np.minimum(speed, p.speed_mps, out=speed)
+        speed *= moving & (np.abs(err) <= p.turn_tolerance_rad)
         return speed, turn, arrived

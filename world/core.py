@@ -21,6 +21,10 @@ from world import distributions, sensing
 from world.physics import Physics
 
 
+NEVER = 2**62
+FAR = complex(1e9, 1e9)
+
+
 @dataclass
 class Tally:
     """Per-run counters and ground-truth history the record is built from."""
@@ -48,22 +52,29 @@ class World:
         self.n = scenario.robots
         self.half = scenario.arena_m / 2
         self.forage_half = self.half - p.world.forage_margin_m
-        self.resources = distributions.place(scenario.distribution, scenario.resources,
-                                             self.forage_half, layout_rng)
+        placed = distributions.place(scenario.distribution, scenario.resources,
+                                     self.forage_half, layout_rng)
+        self.resources = placed[:, 0] + 1j * placed[:, 1]  # complex positions
         self.in_arena = np.ones(len(self.resources), dtype=bool)
+        # where the gripper looks: a resource out of the arena moves far away, so the
+        # nearest-resource search needs no mask
+        self._sensed = self.resources.copy()
         starts = start_lattice(self.n, p.robot.start_spacing_m)
-        self.physics = Physics(scenario.arena_m, p.robot.radius_m, starts, np.zeros(self.n))
-        self.x, self.y, self.heading = self.physics.read()
+        self.physics = Physics(scenario.arena_m, p.robot.radius_m, starts)
+        self.z = self.physics.read()
+        self.heading = np.zeros(self.n)  # start heading 0 (ALGORITHMS.md)
         self.firmware = Firmware(self.n, p, world_rng)
+        self.proximity = sensing.ProximitySensor(p.robot.radius_m, p.sensing.proximity_m,
+                                                 self.half, p.robot.speed_mps * p.world.tick_s)
         self.tick = 0
         self.carrying = np.full(self.n, -1, dtype=np.int64)  # resource index, -1 = none
+        self.carried = np.zeros(self.n, dtype=bool)
         self.alive = np.ones(self.n, dtype=bool)
         self.wake_tick = np.zeros(self.n, dtype=np.int64)
         self.sense = np.zeros(self.n, dtype=bool)
         self.states = [""] * self.n
         self.in_nest = self._in_nest()
         self.distance = np.zeros(self.n)
-        self.pending_event = np.zeros(self.n, dtype=bool)
         self._arrived = np.zeros(self.n, dtype=bool)
         self._delivered = np.zeros(self.n, dtype=bool)
         self.tally = Tally()
@@ -79,11 +90,11 @@ class World:
 
     def resources_conserved(self) -> bool:
         """delivered + in the arena + carried == total, at this tick."""
-        carried = int(np.count_nonzero(self.carrying >= 0))
+        carried = int(np.count_nonzero(self.carried))
         return self.delivered + int(self.in_arena.sum()) + carried == len(self.resources)
 
     def _in_nest(self) -> np.ndarray:
-        return self.x * self.x + self.y * self.y <= self.p.world.nest_radius_m ** 2
+        return np.abs(self.z) <= self.p.world.nest_radius_m
 
     def robot_in_nest(self, rid: int) -> bool:
         return bool(self.in_nest[rid])
@@ -95,40 +106,44 @@ class World:
 
     def step(self) -> dict[int, Observation]:
         p = self.p
+        dt = p.world.tick_s
         self.tick += 1
-        bearing, _ = sensing.obstacle_bearings(self.x, self.y, self.heading, p.robot.radius_m,
-                                               p.sensing.proximity_m, self.half)
-        speed, turn, arrived = self.firmware.step(self.tick, self.x, self.y, self.heading, bearing)
-        speed[~self.alive] = 0.0
-        turn[~self.alive] = 0.0
-        x0, y0 = self.x, self.y
-        self.x, self.y, self.heading = self.physics.step(speed, turn, self.heading, p.world.tick_s)
-        self.distance += np.hypot(self.x - x0, self.y - y0)
+        near = self.proximity.sense(self.tick, self.z, self.heading)
+        speed, turn, arrived = self.firmware.step(self.tick, self.z, self.heading, near)
+        z0 = self.z
+        self.z = self.physics.step(speed * np.exp(1j * self.heading), dt)
+        heading = self.heading + turn * dt  # a new array: observations hold no views
+        heading += math.pi
+        heading %= 2 * math.pi
+        heading -= math.pi
+        self.heading = heading
+        self.distance += np.abs(self.z - z0)
         was_in = self.in_nest
         self.in_nest = self._in_nest()
-        entered = self.in_nest & ~was_in
-        self._arrived |= arrived
-        events = arrived | entered
-        dropping = self.in_nest & (self.carrying >= 0) & self.alive
-        if dropping.any():
-            for i in np.flatnonzero(dropping):
+        events = arrived | (self.in_nest & ~was_in)
+        if np.count_nonzero(arrived):
+            self._arrived |= arrived
+        dropping = self.in_nest & self.carried
+        if np.count_nonzero(dropping):
+            for i in dropping.nonzero()[0]:
                 self.carrying[i] = -1
+                self.carried[i] = False
                 self.tally.delivery_ticks.append(self.tick)
                 self._delivered[i] = True
             events |= dropping
-        due = self.alive & ((self.wake_tick <= self.tick) | events | self.pending_event)
-        self.pending_event[:] = False
-        return {int(i): self._observe(int(i)) for i in np.flatnonzero(due)}
+        due = ((self.wake_tick <= self.tick) | events & self.alive).nonzero()[0]
+        return {int(i): self._observe(int(i)) for i in due}
 
     def _observe(self, i: int) -> Observation:
         picked, density = False, 0
-        if self.sense[i] and self.carrying[i] < 0:
+        if self.sense[i] and not self.carried[i]:
             picked, density = self._try_pickup(i)
+        zi = complex(self.z[i])
         obs = Observation(
-            robot_id=i, tick=self.tick, x=float(self.x[i]), y=float(self.y[i]),
-            heading=float(self.heading[i]), in_nest=bool(self.in_nest[i]),
-            carrying=bool(self.carrying[i] >= 0), arrived=bool(self._arrived[i]),
-            picked_up=picked, density=density, delivered=bool(self._delivered[i]),
+            robot_id=i, tick=self.tick, x=zi.real, y=zi.imag, heading=float(self.heading[i]),
+            in_nest=bool(self.in_nest[i]), carrying=bool(self.carried[i]),
+            arrived=bool(self._arrived[i]), picked_up=picked, density=density,
+            delivered=bool(self._delivered[i]),
         )
         self._arrived[i] = False
         self._delivered[i] = False
@@ -137,14 +152,15 @@ class World:
 
     def _try_pickup(self, i: int) -> tuple[bool, int]:
         s = self.p.sensing
-        k = sensing.nearest_within(self.x[i], self.y[i], self.resources, self.in_arena, s.reach_m)
+        k = sensing.nearest_within(complex(self.z[i]), self._sensed, s.reach_m)
         if k < 0:
             return False, 0
         self.in_arena[k] = False
+        self._sensed[k] = FAR
         self.carrying[i] = k
+        self.carried[i] = True
         self.tally.pickup_ticks.append(self.tick)
-        rx, ry = self.resources[k]
-        return True, 1 + sensing.count_within(rx, ry, self.resources, self.in_arena,
+        return True, 1 + sensing.count_within(complex(self.resources[k]), self._sensed,
                                               s.density_radius_m)
 
     def command(self, rid: int, cmd: Command) -> None:
@@ -162,12 +178,14 @@ class World:
         if not self.alive[rid]:
             return
         self.alive[rid] = False
+        self.wake_tick[rid] = NEVER
         self.firmware.halt(rid)
         k = self.carrying[rid]
         if k >= 0:
-            self.resources[k] = (self.x[rid], self.y[rid])
+            self.resources[k] = self._sensed[k] = self.z[rid]
             self.in_arena[k] = True
             self.carrying[rid] = -1
+            self.carried[rid] = False
             self.tally.drops += 1
         self.states[rid] = "dead"
 

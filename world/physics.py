@@ -1,11 +1,16 @@
 """Differential-drive disc bodies in a walled square arena, stepped by pymunk.
 
-Bodies are velocity-controlled: each tick the firmware's forward speed and turn
-rate are written for all bodies in one batch call, pymunk resolves contacts
-with walls and other bodies, and the poses are read back in one batch call.
+Bodies are velocity-controlled: each tick the firmware's forward speeds are
+written for all bodies in one batch call, pymunk resolves contacts with walls
+and other bodies, and the positions are read back in one batch call.
+Positions are complex numbers (x + iy), so whole-swarm geometry is a few
+numpy operations. Bodies have an infinite moment, so contacts never turn
+them: the heading is integrated here from the commanded turn rate.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 import pymunk
@@ -14,10 +19,11 @@ import pymunk.batch as batch
 WALL_RADIUS_M = 0.01  # thin wall segments
 COLLISION_SLOP_M = 0.0005  # pymunk's default (0.1) assumes pixels; we work in metres
 SOLVER_ITERATIONS = 10
+FIELDS = batch.BodyFields.POSITION  # read; VELOCITY is written (same packing: x, y)
 
 
 class Physics:
-    def __init__(self, side: float, radius: float, starts: np.ndarray, headings: np.ndarray):
+    def __init__(self, side: float, radius: float, starts: np.ndarray):
         self.space = pymunk.Space()
         self.space.collision_slop = COLLISION_SLOP_M
         self.space.iterations = SOLVER_ITERATIONS
@@ -28,23 +34,22 @@ class Physics:
             wall.friction = 0.0
             self.space.add(wall)
         self.bodies = []
-        for (x, y), th in zip(starts, headings):
-            body = pymunk.Body(1.0, float("inf"))  # infinite moment: contacts never spin a body
+        for x, y in starts:
+            body = pymunk.Body(1.0, math.inf)
             body.position = (float(x), float(y))
-            body.angle = float(th)
             disc = pymunk.Circle(body, radius)
             disc.friction = 0.0
             self.space.add(body, disc)
             self.bodies.append(body)
         self.n = len(self.bodies)
-        self._set_fields = batch.BodyFields.VELOCITY | batch.BodyFields.ANGULAR_VELOCITY
-        self._get_fields = batch.BodyFields.ANGLE | batch.BodyFields.POSITION
-        self._order = self._native_order()
-        self._mine = self._order >= 0
-        self._idx = self._order[self._mine]
-        self._set_arr = np.zeros(len(self._order) * 3)  # the static body's row stays zero
+        order = self._native_order()
+        rows = np.flatnonzero(order >= 0)
+        self._mine = rows  # the batch rows of our bodies (the static body has a row too)
+        self._idx = order[rows]  # body index of each of those rows
+        self._identity = bool((self._idx == np.arange(self.n)).all())
+        self._vel = np.zeros(len(order), dtype=np.complex128)  # the static body's stays 0
         self._set_buf = batch.Buffer()
-        self._set_buf.set_float_buf(self._set_arr)
+        self._set_buf.set_float_buf(self._vel.view(np.float64))
         self._get_buf = batch.Buffer()
 
     def _native_order(self) -> np.ndarray:
@@ -56,24 +61,19 @@ class Physics:
         by_id = {b.id: i for i, b in enumerate(self.bodies)}
         return np.array([by_id.get(int(k), -1) for k in ids])
 
-    def step(self, speed: np.ndarray, turn: np.ndarray, heading: np.ndarray, dt: float):
-        """Drive every body at ``speed`` along its heading and turn at ``turn``; step dt.
-
-        Returns (x, y, heading) arrays in body order.
-        """
-        o, m = self._idx, self._mine
-        arr = self._set_arr.reshape(-1, 3)
-        arr[m, 0] = speed[o] * np.cos(heading[o])
-        arr[m, 1] = speed[o] * np.sin(heading[o])
-        arr[m, 2] = turn[o]
-        batch.set_space_bodies(self.space, self._set_fields, self._set_buf)
+    def step(self, velocity: np.ndarray, dt: float) -> np.ndarray:
+        """Drive every body at the complex ``velocity`` (m/s) for dt; return positions."""
+        self._vel[self._mine] = velocity if self._identity else velocity[self._idx]
+        batch.set_space_bodies(self.space, batch.BodyFields.VELOCITY, self._set_buf)
         self.space.step(dt)
         return self.read()
 
-    def read(self):
+    def read(self) -> np.ndarray:
+        """Positions as complex numbers, in body order."""
         self._get_buf.clear()
-        batch.get_space_bodies(self.space, self._get_fields, self._get_buf)
-        raw = np.frombuffer(self._get_buf.float_buf(), dtype=np.float64).reshape(-1, 3)
-        out = np.empty((self.n, 3))
-        out[self._idx] = raw[self._mine]
-        return out[:, 1].copy(), out[:, 2].copy(), out[:, 0].copy()
+        batch.get_space_bodies(self.space, FIELDS, self._get_buf)
+        raw = np.frombuffer(self._get_buf.float_buf(), dtype=np.float64).view(np.complex128)
+        z = raw[self._mine]  # fancy indexing copies: the batch buffer is reused
+        if not self._identity:
+            z[self._idx] = z.copy()
+        return z

@@ -2,50 +2,71 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from robot_agent.firmware import wrap
+
+class ProximitySensor:
+    """Senses, for every body, the nearest wall or body within ``proximity`` of its surface.
+
+    Body pairs are screened with a full distance matrix only when two bodies could
+    have come that close: after a screen whose closest pair had a surface gap g, no
+    pair can close in on ``proximity`` for (g - proximity) / (2 * max_closing) ticks.
+    The answer is the same as screening every tick, at a fraction of the cost.
+    """
+
+    def __init__(self, radius: float, proximity: float, half: float, max_step: float):
+        self.radius = radius
+        self.proximity = proximity
+        self.half = half
+        self.max_closing = 2.0 * max_step  # bodies can be pushed: a margin of 2 on their speed
+        self.next_screen = 0
+
+    def sense(self, tick: int, z, heading) -> dict[int, float]:
+        """{body index: bearing of its nearest obstacle relative to its heading}."""
+        r, prox = self.radius, self.proximity
+        x, y = z.real, z.imag
+        near = (self.half - np.maximum(np.abs(x), np.abs(y))) <= r + prox
+        d = None
+        if len(z) > 1 and tick >= self.next_screen:
+            d = np.abs(z[None, :] - z[:, None])
+            np.fill_diagonal(d, np.inf)
+            nearest = d.min(axis=1)
+            pair_near = nearest <= 2 * r + prox
+            near |= pair_near
+            if np.count_nonzero(pair_near):
+                self.next_screen = tick + 1
+            else:
+                gap = float(nearest.min()) - 2 * r
+                self.next_screen = tick + max(1, int((gap - prox) / (2 * self.max_closing)))
+        if not np.count_nonzero(near):
+            return {}
+        found = {}
+        h = self.half
+        for i in near.nonzero()[0]:
+            zi = complex(z[i])
+            xi, yi = zi.real, zi.imag
+            gap, ox, oy = min(((h - xi, h, yi), (xi + h, -h, yi),
+                               (h - yi, xi, h), (yi + h, xi, -h)))
+            gap -= r
+            if d is not None:
+                j = int(d[i].argmin())
+                dj = float(d[i, j]) - 2 * r
+                if dj < gap:
+                    gap, ox, oy = dj, float(z[j].real), float(z[j].imag)
+            if gap <= prox + 1e-12:
+                b = math.atan2(oy - yi, ox - xi) - float(heading[i])
+                found[int(i)] = (b + math.pi) % (2 * math.pi) - math.pi
+        return found
 
 
-def obstacle_bearings(x, y, heading, radius: float, proximity: float, half: float):
-    """Bearing (relative to heading) of the nearest wall or body within ``proximity`` of
-    each body's surface; NaN where there is none."""
-    n = len(x)
-    best = np.full(n, np.inf)
-    ox = np.zeros(n)
-    oy = np.zeros(n)
-    reach = radius + proximity
-    # walls: the closest point on each of the four walls
-    for wx, wy, gap in ((half, y, half - x), (-half, y, x + half),
-                        (x, half, half - y), (x, -half, y + half)):
-        closer = gap < best
-        best = np.where(closer, gap, best)
-        ox = np.where(closer, wx, ox)
-        oy = np.where(closer, wy, oy)
-    best_surface = best - radius
-    if n > 1:
-        dx = x[None, :] - x[:, None]
-        dy = y[None, :] - y[:, None]
-        d = np.hypot(dx, dy)
-        np.fill_diagonal(d, np.inf)
-        j = d.argmin(axis=1)
-        dj = d[np.arange(n), j] - 2 * radius
-        closer = dj < best_surface
-        best_surface = np.where(closer, dj, best_surface)
-        ox = np.where(closer, x[j], ox)
-        oy = np.where(closer, y[j], oy)
-    bearing = wrap(np.arctan2(oy - y, ox - x) - heading)
-    return np.where(best_surface <= proximity + 1e-12, bearing, np.nan), reach
+def nearest_within(z: complex, points: np.ndarray, r: float) -> int:
+    """Index of the nearest point (complex array) within r of z, or -1."""
+    d = np.abs(points - z)
+    k = int(d.argmin())
+    return k if d[k] <= r else -1
 
 
-def nearest_within(px: float, py: float, points: np.ndarray, alive: np.ndarray, r: float):
-    """Index of the nearest alive point within r of (px, py), or -1."""
-    d2 = (points[:, 0] - px) ** 2 + (points[:, 1] - py) ** 2
-    d2 = np.where(alive, d2, np.inf)
-    k = int(d2.argmin())
-    return k if d2[k] <= r * r else -1
-
-
-def count_within(px: float, py: float, points: np.ndarray, alive: np.ndarray, r: float) -> int:
-    d2 = (points[:, 0] - px) ** 2 + (points[:, 1] - py) ** 2
-    return int(np.count_nonzero(alive & (d2 <= r * r)))
+def count_within(z: complex, points: np.ndarray, r: float) -> int:
+    return int(np.count_nonzero(np.abs(points - z) <= r))
