@@ -1,0 +1,159 @@
+"""The ``forage`` command line: sim, up, demo, params."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Any
+
+from protocol.scenario import (
+    DISTRIBUTIONS,
+    PRESETS,
+    Scenario,
+    ScenarioError,
+    load_scenario,
+    parameter_doc,
+    parameter_names,
+    parse_assignment,
+)
+
+
+def add_scenario_options(parser: argparse.ArgumentParser) -> None:
+    g = parser.add_argument_group("scenario (default: the paper's Experiment II)")
+    g.add_argument("--scenario", metavar="FILE", help="TOML scenario file (options override it)")
+    g.add_argument("--algorithm", help="cpfa | gcfa | any registered controller")
+    g.add_argument("--preset", choices=PRESETS, help="parameter preset")
+    g.add_argument("--robots", type=int)
+    g.add_argument("--arena", type=float, metavar="M", help="arena side in metres")
+    g.add_argument("--resources", type=int)
+    g.add_argument("--distribution", choices=DISTRIBUTIONS)
+    g.add_argument("--seed", type=int)
+    g.add_argument("--cell", type=float, metavar="M", help="visitation grid cell side")
+    g.add_argument("--time-limit", type=float, metavar="S", help="simulated seconds")
+    g.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="override one parameter, e.g. search.arrival_m=0.05 (repeatable)")
+
+
+def scenario_from_args(args: argparse.Namespace) -> Scenario:
+    base = load_scenario(args.scenario) if args.scenario else Scenario()
+    fields = {"algorithm": args.algorithm, "preset": args.preset, "robots": args.robots,
+              "arena_m": args.arena, "resources": args.resources,
+              "distribution": args.distribution, "seed": args.seed, "cell_m": args.cell,
+              "time_limit_s": args.time_limit}
+    changes = {k: v for k, v in fields.items() if v is not None}
+    overrides = dict(base.overrides)
+    overrides.update(parse_assignment(a) for a in args.set)
+    scenario = base.replace(**changes, overrides=tuple(overrides.items()))
+    from robot_agent.registry import controller
+
+    controller(scenario.algorithm)
+    return scenario
+
+
+def summary_lines(record: dict[str, Any]) -> list[tuple[str, str]]:
+    def fmt(t):
+        return "-" if t is None else f"{t:,.1f} s"
+
+    done = record["completion_time_s"]
+    rows = [
+        ("scenario", f"{record['algorithm']} ({record['preset']}), {record['robots']} robots, "
+                     f"{record['arena_m']:g} m, {record['resources']} {record['distribution']}, "
+                     f"seed {record['seed']}"),
+        ("collected", f"{record['collected']} / {record['resources']}"),
+        ("completion", fmt(done) if done is not None
+         else f"censored at {record['time_limit_s']:,.0f} s"),
+        ("each 10 %", "  ".join("-" if t is None else f"{t:.0f}"
+                                for t in record["fraction_times_s"])),
+        ("distance", f"{record['distance_m']:,.1f} m"),
+        ("speed", f"{record['sim_time_s'] / max(record['wall_s'], 1e-9):,.0f} x real time "
+                  f"({record['wall_s']:.2f} s wall)"),
+    ]
+    return rows
+
+
+def print_summary(record: dict[str, Any]) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(show_header=False, box=None, pad_edge=False)
+    table.add_column(style="bold")
+    table.add_column()
+    for k, v in summary_lines(record):
+        table.add_row(k, v)
+    Console().print(table)
+
+
+def cmd_sim(args: argparse.Namespace) -> int:
+    from experiments.engine import run_trial
+
+    scenario = scenario_from_args(args)
+    if args.json:
+        print(json.dumps(run_trial(scenario)))
+        return 0
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    with Progress(TextColumn("[bold]{task.description}"), BarColumn(),
+                  TextColumn("{task.completed}/{task.total} delivered"),
+                  TextColumn("t = {task.fields[sim]:,.0f} s"), TimeElapsedColumn(),
+                  transient=True) as bar:
+        task = bar.add_task(scenario.algorithm, total=scenario.resources, sim=0.0)
+        dt = scenario.params.world.tick_s
+
+        def progress(tick: int, delivered: int) -> None:
+            bar.update(task, completed=delivered, sim=tick * dt)
+
+        record = run_trial(scenario, progress=progress)
+    print_summary(record)
+    return 0
+
+
+def cmd_params(args: argparse.Namespace) -> int:
+    for name in parameter_names():
+        default, doc = parameter_doc(name)
+        print(f"{name:34} {default!r:>10}  {doc}")
+    return 0
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    """The main job: a local multi-process deployment of the default scenario."""
+    try:
+        from deploy.launcher import demo
+    except ImportError:  # the distributed emulation is not installed: one in-process trial
+        return cmd_sim(build_parser().parse_args(["sim"]))
+    return demo(args)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="forage", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    sim = sub.add_parser("sim", help="run one in-process trial and print its record")
+    add_scenario_options(sim)
+    sim.add_argument("--json", action="store_true", help="print exactly one JSON record")
+    sim.set_defaults(func=cmd_sim)
+    params = sub.add_parser("params", help="list every parameter with its default")
+    params.set_defaults(func=cmd_params)
+    demo = sub.add_parser("demo", help="the main job on built-in defaults")
+    demo.set_defaults(func=cmd_demo)
+    try:
+        from deploy.cli import add_up_command
+    except ImportError:
+        pass
+    else:
+        add_up_command(sub, add_scenario_options)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except ScenarioError as exc:
+        print(f"forage: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
