@@ -259,7 +259,8 @@ class Scenario:
             raise ScenarioError(f"preset: {self.preset!r} is not one of {', '.join(PRESETS)}")
         if not isinstance(self.algorithm, str) or not self.algorithm:
             raise ScenarioError(f"algorithm: expected a name, got {self.algorithm!r}")
-        object.__setattr__(self, "overrides", tuple(sorted(dict(self.overrides).items())))
+        typed = {name: coerce_param(name, v) for name, v in dict(self.overrides).items()}
+        object.__setattr__(self, "overrides", tuple(sorted(typed.items())))
         object.__setattr__(self, "_params", resolve_params(self.preset, dict(self.overrides)))
         lattice = math.ceil(math.sqrt(self.robots)) * self.params.robot.start_spacing_m
         if lattice > self.arena_m - 1.0:

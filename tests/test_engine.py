@@ -1,0 +1,94 @@
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from experiments.engine import Trial, run_trial
+from experiments.record import behaviour, tenth_thresholds
+from protocol.scenario import Scenario
+
+RECORD_FIELDS = {"algorithm", "preset", "seed", "robots", "arena_m", "resources", "distribution",
+                 "collected", "completion_time_s", "fraction_times_s", "distance_m", "sim_steps",
+                 "wall_s", "version", "git_commit", "zenoh_version", "pymunk_version",
+                 "numpy_version"}
+
+
+@pytest.mark.parametrize("distribution", ["random", "clustered", "powerlaw"])
+@pytest.mark.parametrize("algorithm", ["cpfa", "gcfa"])
+def test_both_algorithms_collect_everything_on_the_default_scenario(algorithm, distribution):
+    for seed in (11, 12):
+        r = run_trial(Scenario(algorithm=algorithm, distribution=distribution, seed=seed))
+        assert r["collected"] == 48 and not r["censored"], (algorithm, distribution, seed)
+        assert r["completion_time_s"] == r["fraction_times_s"][-1]
+        times = r["fraction_times_s"]
+        assert all(a <= b for a, b in zip(times, times[1:]))
+
+
+def test_same_seed_same_record():
+    sc = Scenario(robots=8, arena_m=8.0, resources=12, seed=3)
+    a, b = run_trial(sc), run_trial(sc)
+    assert behaviour(a) == behaviour(b)
+    assert behaviour(a) != behaviour(run_trial(sc.replace(seed=4)))
+
+
+def test_layout_does_not_depend_on_the_algorithm():
+    for dist in ("random", "clustered", "powerlaw"):
+        a = Trial(Scenario(algorithm="cpfa", distribution=dist, seed=9)).world.resources
+        b = Trial(Scenario(algorithm="gcfa", distribution=dist, seed=9)).world.resources
+        assert np.array_equal(a, b)
+
+
+def test_resources_are_conserved_at_every_tick():
+    t = Trial(Scenario(robots=8, arena_m=8.0, resources=12, seed=5))
+    while not t.finished:
+        t.tick()
+        assert t.world.resources_conserved()
+    assert t.world.delivered == 12
+
+
+def test_tenths_are_integer_ceilings():
+    assert tenth_thresholds(48) == [5, 10, 15, 20, 24, 29, 34, 39, 44, 48]
+    assert tenth_thresholds(12) == [2, 3, 4, 5, 6, 8, 9, 10, 11, 12]
+
+
+def test_a_short_time_limit_censors_the_trial():
+    r = run_trial(Scenario(seed=1, time_limit_s=60.0))
+    assert r["censored"] and r["completion_time_s"] is None
+    assert r["sim_steps"] == 960 and None in r["fraction_times_s"]
+
+
+def test_forage_sim_json_prints_one_record(root):
+    out = subprocess.run([sys.executable, "-m", "experiments.cli", "sim", "--json",
+                          "--robots", "4", "--arena", "6", "--resources", "6", "--seed", "2",
+                          "--algorithm", "cpfa", "--set", "search.arrival_m=0.1"],
+                         cwd=root, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    record = json.loads(out.stdout)
+    assert RECORD_FIELDS <= set(record)
+    assert record["overrides"] == {"search.arrival_m": 0.1}
+    assert len(record["fraction_times_s"]) == 10
+
+
+def test_forage_sim_bad_value_is_a_clear_error(root):
+    out = subprocess.run([sys.executable, "-m", "experiments.cli", "sim", "--robots", "-2"],
+                         cwd=root, capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2 and "robots" in out.stderr and not out.stdout
+
+
+def test_an_inprocess_trial_never_imports_zenoh(root):
+    code = ("import sys; from experiments.engine import run_trial; from protocol.scenario "
+            "import Scenario; run_trial(Scenario(robots=4, arena_m=6.0, resources=4)); "
+            "print('zenoh' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], cwd=root, capture_output=True, text=True,
+                         timeout=120)
+    assert out.stdout.strip() == "False", out.stderr
+
+
+def test_layering_rule_holds(root):
+    check = root.parent / "shared" / "checks" / "layering.py"
+    if not check.exists():
+        pytest.skip(f"{check} is not beside this checkout")
+    out = subprocess.run([sys.executable, str(check)], cwd=root, capture_output=True, text=True)
+    assert out.returncode == 0, out.stdout

@@ -1,0 +1,79 @@
+import numpy as np
+import pytest
+
+from central_server.pheromones import Pheromones
+from central_server.server import CentralServer
+from protocol.messages import ServerRequest
+from protocol.scenario import Scenario
+
+
+@pytest.fixture
+def server():
+    return CentralServer(Scenario(robots=4, arena_m=8.0), np.random.default_rng(0))
+
+
+def upload(robot=0, boot=7, trip=1, batch=((1.0, 1.0), (2.5, -3.0)), **kw):
+    return ServerRequest(robot_id=robot, boot_id=boot, trip=trip, batch=batch, **kw)
+
+
+def test_upload_counts_each_position_in_its_cell(server):
+    reply = server.handle(upload(), True, 10.0)
+    assert reply.acked and reply.error is None
+    assert server.grid.visits[5, 5] == 1 and server.grid.visits[6, 1] == 1
+    assert server.grid.visits.sum() == 2 and server.audit()
+
+
+def test_a_repeated_upload_is_acknowledged_again_but_counted_once(server):
+    assert server.handle(upload(), True, 10.0).acked
+    again = server.handle(upload(), True, 20.0)
+    assert again.acked and server.grid.visits.sum() == 2
+    assert server.counters["uploads.duplicate"] == 1
+    # a new boot of the same robot restarts its trip numbers
+    assert server.handle(upload(boot=8, trip=1), True, 30.0).acked
+    assert server.grid.visits.sum() == 4 and server.audit()
+
+
+@pytest.mark.parametrize("req, in_nest, reason", [
+    (upload(), False, "outside-nest"),
+    (upload(robot=99), True, "unknown-robot"),
+    (upload(robot=-1), True, "unknown-robot"),
+    (upload(batch=((50.0, 0.0),)), True, "out-of-arena"),
+    (upload(batch=((float("nan"), 0.0),)), True, "out-of-arena"),
+    (upload(batch=((0.0, 0.0),) * 21), True, "batch-too-long"),
+    (upload(lay_at=(0.0, 9.0)), True, "out-of-arena"),
+])
+def test_bad_requests_get_a_clear_error_and_change_nothing(server, req, in_nest, reason):
+    before = (server.grid.counts.copy(), dict(server.last_upload), len(server.pheromones.waypoints))
+    reply = server.handle(req, in_nest, 5.0)
+    assert not reply.acked and reply.error.startswith(reason)
+    assert np.array_equal(server.grid.counts, before[0])
+    assert server.last_upload == before[1] and len(server.pheromones.waypoints) == before[2]
+    assert server.counters[f"rejected.{reason}"] == 1
+
+
+def test_block_assignment_reserves_its_centre(server):
+    reply = server.handle(ServerRequest(0, 1, 1, want_block=True), True, 0.0)
+    assert reply.block is not None
+    assert server.grid.reservations[reply.block] == 1 and server.grid.visits.sum() == 0
+    assert server.audit()
+
+
+def test_pheromone_first_then_block(server):
+    server.handle(ServerRequest(1, 1, 1, lay_at=(2.0, 2.0)), True, 0.0)
+    r = server.handle(ServerRequest(0, 1, 1, want_waypoint=True, want_block=True), True, 1.0)
+    assert r.waypoint == (2.0, 2.0) and r.block is None
+
+
+def test_pheromones_decay_and_are_chosen_by_weight():
+    ph = Pheromones(decay=0.5, min_weight=0.001, capacity=3)
+    ph.lay(1, 1, 0.0)
+    assert ph.weight(ph.waypoints[0], 2.0) == pytest.approx(np.exp(-1.0))
+    ph.lay(2, 2, 10.0)  # the first has decayed to e^-5 = 0.0067
+    rng = np.random.default_rng(0)
+    picks = [ph.choose(10.0, rng) for _ in range(2000)]
+    share = picks.count((1.0, 1.0)) / len(picks)
+    assert 0.0 < share < 0.02  # ~0.0067 / 1.0067
+    assert ph.choose(100.0, rng) is None  # all below the minimum weight: removed
+    for k in range(5):
+        ph.lay(k, k, 200.0)
+    assert len(ph.waypoints) == 3  # bounded
