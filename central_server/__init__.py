@@ -1,1 +1,1 @@
-"""The central server: visitation grid, block selection, pheromone waypoints, durable store."""
+"""The central server: visitation grid, block selection, pheromone waypoints, store (core) and node."""

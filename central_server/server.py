@@ -62,31 +62,41 @@ class CentralServer:
             else:
                 upload = (req.robot_id, req.boot_id, req.trip)
                 visits = tuple(self.grid.cell_of(x, y) for x, y in req.batch)
+        # apply, then commit; undo if the store refuses, so memory never runs ahead of disk
+        self.grid.add_visits(visits)  # the robot's own visits count before it is assigned
+        saved_waypoints = list(self.pheromones.waypoints)
         laid = None
         if req.lay_at is not None:
             self.pheromones.lay(req.lay_at[0], req.lay_at[1], now_s)
             laid = self.pheromones.waypoints[-1]
         waypoint = self.pheromones.choose(now_s, self.rng) if req.want_waypoint else None
-        self.grid.add_visits(visits)  # the robot's own visits count before it is assigned
         block = reservation = None
         if req.want_block and waypoint is None:
             block = select_block(self.grid, self.block_side, self.rng)
             if self.reserve:
                 reservation = block
                 self.grid.reservations[reservation] += 1
-        self.store.commit(Change(upload=upload, visits=visits, reservation=reservation, laid=laid))
+        try:
+            self.store.commit(Change(upload=upload, visits=visits, reservation=reservation,
+                                     laid=laid))
+        except Exception as exc:
+            for cell in visits:
+                self.grid.visits[cell] -= 1
+            if reservation is not None:
+                self.grid.reservations[reservation] -= 1
+            self.pheromones.waypoints = saved_waypoints
+            self.counters["rejected.store-failed"] += 1
+            return ServerReply(robot_id=req.robot_id, trip=req.trip, acked=False,
+                               error=f"store-failed: {type(exc).__name__}: {exc}"[:200])
         if upload is not None:
             self.last_upload[req.robot_id] = (req.boot_id, req.trip)
             self.counters["uploads.accepted"] += 1
             self.counters["visits"] += len(visits)
-        if block is not None:
-            self.counters["blocks"] += 1
-        if reservation is not None:
-            self.counters["reservations"] += 1
-        if waypoint is not None:
-            self.counters["waypoints"] += 1
-        if laid is not None:
-            self.counters["laid"] += 1
+        for name, happened in (("blocks", block), ("reservations", reservation),
+                               ("waypoints", waypoint), ("laid", laid)):
+            if happened is not None:
+                self.counters[name] += 1
+        self.counters["requests"] += 1
         return ServerReply(robot_id=req.robot_id, trip=req.trip, acked=True,
                            waypoint=waypoint, block=block)
 

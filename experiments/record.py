@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import json
 import math
+from pathlib import Path
 from typing import Any
 
 from experiments.provenance import provenance
@@ -64,3 +66,11 @@ def behaviour(record: dict[str, Any]) -> dict[str, Any]:
 
 def speed(record: dict[str, Any]) -> float:
     return record["sim_time_s"] / record["wall_s"] if record["wall_s"] else math.inf
+
+
+def write_json(path: str | None, data: dict[str, Any]) -> None:
+    """Write a record atomically (a reader never sees half a file)."""
+    if path:
+        tmp = Path(str(path) + ".tmp")
+        tmp.write_text(json.dumps(data))
+        tmp.replace(path)

@@ -319,6 +319,10 @@ def scenario_from_mapping(data: dict[str, Any], base: Scenario | None = None) ->
     if not isinstance(params, dict):
         raise ScenarioError("params: expected a table of parameter values")
     overrides.update(_flatten(params))
+    flat = data.pop("overrides", {})  # the form to_dict() writes
+    if not isinstance(flat, dict):
+        raise ScenarioError("overrides: expected a table of parameter values")
+    overrides.update(flat)
     unknown = set(data) - set(SCENARIO_FIELDS)
     if unknown:
         raise ScenarioError(f"{sorted(unknown)[0]}: unknown scenario field "

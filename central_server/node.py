@@ -1,0 +1,171 @@
+"""The server node: the server core behind a Zenoh queryable.
+
+Robots query ``server/upload``; a reply is sent only after the request was
+stored in SQLite. In ``lockstep`` requests wait for the world's end of tick
+(``server/tick``) and are handled in robot-id order with the world's in-nest
+truth it carries; in ``paced`` each request is handled as it comes, after
+asking the world (``world/truth``) whether the robot stands in the nest.
+Zenoh callbacks only queue; the core runs on the main thread.
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import time
+from typing import Any
+
+import numpy as np
+import zenoh
+
+from central_server.server import CentralServer
+from central_server.sqlite_store import SqliteStore
+from experiments.seeds import SERVER, streams
+from protocol import codec
+from protocol.keys import Keys
+from protocol.messages import ServerRequest
+from protocol.scenario import Scenario
+
+log = logging.getLogger("server")
+GRID_PERIOD_S = 0.5
+
+
+class ServerNode:
+    def __init__(self, session: zenoh.Session, keys: Keys, scenario: Scenario, db_path: str,
+                 clock: str):
+        self.session = session
+        self.keys = keys
+        self.clock = clock
+        self.store = SqliteStore(db_path, scenario.hash() + f"/{scenario.seed}",
+                                 scenario.params.pheromone.max_waypoints)
+        # a restarted server cannot know how far its stream had got: it takes a fresh one
+        rng = streams(scenario.seed, scenario.robots)[SERVER]
+        self.core = CentralServer(scenario, rng, self.store)
+        restarted = self.core.last_upload or self.core.grid.counts.any()
+        if restarted:
+            self.core.rng = np.random.default_rng([scenario.seed, int(time.time_ns() % 2**32)])
+        self.inbox: queue.Queue = queue.Queue()
+        # lockstep: requests waiting for the world's end of tick, by (robot, boot, tick)
+        self.pending: dict[tuple[int, int, int], tuple[zenoh.Query, ServerRequest]] = {}
+        self.world_gone = False
+        self.last_grid = 0.0
+        s = session
+        self.token = s.liveliness().declare_token(keys.alive_server)
+        self.grid_pub = s.declare_publisher(keys.grid)
+        self.upload_q = s.declare_queryable(keys.upload, lambda q: self.inbox.put(("upload", q)))
+        self.tick_q = s.declare_queryable(keys.tick, lambda q: self.inbox.put(("tick", q)))
+        self.world_sub = s.liveliness().declare_subscriber(
+            keys.alive_world, lambda sm: self.inbox.put(("world", sm.kind)), history=True)
+
+    def close(self) -> None:
+        for ent in (self.upload_q, self.tick_q, self.world_sub, self.grid_pub, self.token):
+            try:
+                ent.undeclare()
+            except Exception:
+                pass
+        self.store.close()
+
+    @property
+    def counters(self) -> dict[str, int]:
+        return dict(self.core.counters)
+
+    def _reject(self, query: zenoh.Query, reason: str, text: str) -> None:
+        self.core.counters["rejected"] += 1
+        self.core.counters[f"rejected.{reason}"] += 1
+        log.warning("rejected: %s", text)
+        query.reply_err(text.encode())
+
+    def _on_upload(self, query: zenoh.Query) -> None:
+        try:
+            payload = query.payload.to_bytes() if query.payload is not None else b""
+            fields = codec.decode("request", payload)
+        except codec.ProtocolError as exc:
+            self._reject(query, exc.reason, str(exc))
+            return
+        req = ServerRequest(**{k: v for k, v in fields.items() if k in ServerRequest._fields})
+        if self.clock == "paced":
+            self._answer(query, req, self._in_nest(req.robot_id), fields["tick"])
+            return
+        key = (req.robot_id, req.boot_id, fields["tick"])
+        old = self.pending.pop(key, None)
+        if old is not None:  # one request per robot, boot and tick: the newer replaces it
+            self._reject(old[0], "superseded", f"request {key} superseded")
+        self.pending[key] = (query, req)
+
+    def _in_nest(self, robot_id: int) -> bool:
+        payload = codec.encode("truth_query", {"robot_id": robot_id})
+        for reply in self.session.get(self.keys.truth, payload=payload, timeout=1.0):
+            if reply.ok is not None:
+                try:
+                    truth = codec.decode("truth", reply.ok.payload.to_bytes())
+                except codec.ProtocolError:
+                    continue
+                return truth["in_nest"] and truth["alive"]
+        return False  # no ground truth: refuse rather than trust the robot
+
+    def _answer(self, query: zenoh.Query, req: ServerRequest, in_nest: bool, tick: int) -> None:
+        dt = self.core.scenario.params.world.tick_s
+        reply = self.core.handle(req, in_nest, tick * dt)
+        query.reply(query.key_expr, codec.encode("reply", reply))
+
+    def _on_tick(self, query: zenoh.Query) -> None:
+        try:
+            fields = codec.decode("tick_end", query.payload.to_bytes())
+        except codec.ProtocolError as exc:
+            self._reject(query, exc.reason, f"tick_end: {exc}")
+            return
+        tick = fields["tick"]
+        wanted = {(rid, boot, tick): in_nest for rid, in_nest, boot in fields["requests"]}
+        deadline = time.perf_counter() + 2.0
+        while not wanted.keys() <= self.pending.keys() and time.perf_counter() < deadline:
+            try:  # the robots' requests may still be on their way
+                self._dispatch(self.inbox.get(timeout=max(0.0, deadline - time.perf_counter())))
+            except queue.Empty:
+                break
+        handled = 0
+        for key in sorted(wanted):  # robot-id order
+            item = self.pending.pop(key, None)
+            if item is None:
+                self.core.counters["missing"] += 1
+                continue
+            self._answer(item[0], item[1], wanted[key], tick)
+            handled += 1
+        for key in [k for k in self.pending if k[2] <= tick]:  # never announced by the world
+            q, _ = self.pending.pop(key)
+            self._reject(q, "unannounced", f"robot {key[0]} boot {key[1]}: the world reported "
+                                           f"no such request at tick {key[2]}")
+        query.reply(query.key_expr, codec.encode("tick_done", {"tick": tick, "handled": handled}))
+        self._publish_grid()
+
+    def _publish_grid(self, force: bool = False) -> None:
+        now = time.perf_counter()
+        if not force and now - self.last_grid < GRID_PERIOD_S:
+            return
+        self.last_grid = now
+        g = self.core.grid
+        ph = self.core.pheromones
+        self.grid_pub.put(codec.encode("grid", {
+            "n": g.n, "cell_m": g.cell_m, "visits": g.visits.ravel().tolist(),
+            "reservations": g.reservations.ravel().tolist(),
+            "waypoints": [[w.x, w.y, w.laid_s] for w in ph.waypoints],
+            "counters": self.counters}))
+
+    def _dispatch(self, item: tuple[str, Any]) -> None:
+        kind, obj = item
+        if kind == "upload":
+            self._on_upload(obj)
+        elif kind == "tick":
+            self._on_tick(obj)
+        elif kind == "world":
+            self.world_gone = obj == zenoh.SampleKind.DELETE
+
+    def serve(self) -> None:
+        """Serve until the world goes away."""
+        while not self.world_gone:
+            try:
+                self._dispatch(self.inbox.get(timeout=0.5))
+            except queue.Empty:
+                pass
+            self._publish_grid()
+        self._publish_grid(force=True)
+

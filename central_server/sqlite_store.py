@@ -1,0 +1,95 @@
+"""The durable store: a SQLite file in WAL mode, one transaction per request.
+
+The server acknowledges a request only after ``commit`` returned, so a crash
+loses nothing acknowledged; ``load`` rebuilds the grid, the reservations, the
+last upload key of each robot and the pheromone waypoints. Only counters,
+keys and waypoints are kept, never raw positions.
+"""
+
+from __future__ import annotations
+
+import sqlite3
+from pathlib import Path
+
+from central_server.pheromones import Waypoint
+from central_server.store import Change, Snapshot
+
+SCHEMA = """
+CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS visits (ix INTEGER, iy INTEGER, count INTEGER NOT NULL,
+                                   PRIMARY KEY (ix, iy));
+CREATE TABLE IF NOT EXISTS reservations (ix INTEGER, iy INTEGER, count INTEGER NOT NULL,
+                                         PRIMARY KEY (ix, iy));
+CREATE TABLE IF NOT EXISTS uploads (robot_id INTEGER PRIMARY KEY, boot_id INTEGER NOT NULL,
+                                    trip INTEGER NOT NULL);
+CREATE TABLE IF NOT EXISTS waypoints (id INTEGER PRIMARY KEY AUTOINCREMENT, x REAL NOT NULL,
+                                      y REAL NOT NULL, laid_s REAL NOT NULL);
+"""
+
+
+class StoreMismatch(RuntimeError):
+    """The file belongs to another scenario."""
+
+
+class SqliteStore:
+    def __init__(self, path: str | Path, scenario_key: str, max_waypoints: int = 64):
+        self.path = str(path)
+        self.max_waypoints = max_waypoints
+        self.db = sqlite3.connect(self.path, isolation_level=None, check_same_thread=False)
+        self.db.execute("PRAGMA journal_mode=WAL")
+        self.db.execute("PRAGMA synchronous=FULL")  # durable once COMMIT returns
+        self.db.executescript(SCHEMA)
+        row = self.db.execute("SELECT value FROM meta WHERE key='scenario'").fetchone()
+        if row is None:
+            self.db.execute("INSERT INTO meta VALUES ('scenario', ?)", (scenario_key,))
+        elif row[0] != scenario_key:
+            raise StoreMismatch(f"{self.path} holds the state of scenario {row[0]}, "
+                                f"not {scenario_key}; use a fresh file")
+
+    def load(self) -> Snapshot | None:
+        q = self.db.execute
+        snap = Snapshot(
+            visits={(ix, iy): c for ix, iy, c in q("SELECT ix, iy, count FROM visits")},
+            reservations={(ix, iy): c for ix, iy, c in
+                          q("SELECT ix, iy, count FROM reservations")},
+            last_upload={r: (b, t) for r, b, t in q("SELECT robot_id, boot_id, trip FROM uploads")},
+            waypoints=[Waypoint(x, y, t) for x, y, t in
+                       q("SELECT x, y, laid_s FROM waypoints ORDER BY id")],
+        )
+        empty = not (snap.visits or snap.reservations or snap.last_upload or snap.waypoints)
+        return None if empty else snap
+
+    def commit(self, change: Change) -> None:
+        db = self.db
+        db.execute("BEGIN IMMEDIATE")
+        try:
+            for ix, iy in change.visits:
+                db.execute("INSERT INTO visits VALUES (?, ?, 1) ON CONFLICT(ix, iy) "
+                           "DO UPDATE SET count = count + 1", (ix, iy))
+            if change.reservation is not None:
+                db.execute("INSERT INTO reservations VALUES (?, ?, 1) ON CONFLICT(ix, iy) "
+                           "DO UPDATE SET count = count + 1", change.reservation)
+            if change.upload is not None:
+                robot, boot, trip = change.upload
+                db.execute("INSERT INTO uploads VALUES (?, ?, ?) ON CONFLICT(robot_id) "
+                           "DO UPDATE SET boot_id = excluded.boot_id, trip = excluded.trip",
+                           (robot, boot, trip))
+            if change.laid is not None:
+                w = change.laid
+                db.execute("INSERT INTO waypoints (x, y, laid_s) VALUES (?, ?, ?)",
+                           (w.x, w.y, w.laid_s))
+                db.execute("DELETE FROM waypoints WHERE id <= (SELECT MAX(id) FROM waypoints) - ?",
+                           (self.max_waypoints,))
+            db.execute("COMMIT")
+        except BaseException:
+            db.execute("ROLLBACK")
+            raise
+
+    def totals(self) -> tuple[int, int]:
+        """(visits, reservations) as stored, for audits."""
+        v = self.db.execute("SELECT COALESCE(SUM(count), 0) FROM visits").fetchone()[0]
+        r = self.db.execute("SELECT COALESCE(SUM(count), 0) FROM reservations").fetchone()[0]
+        return int(v), int(r)
+
+    def close(self) -> None:
+        self.db.close()

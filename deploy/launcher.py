@@ -1,0 +1,277 @@
+"""The local launcher: starts the world, the server and one OS process per robot,
+supervises them, and shuts everything down on completion, Ctrl-C or SIGTERM.
+
+Children are started with ``subprocess`` (no ``preexec_fn``: ZENOH_NOTES.md),
+each in its own process group so one signal reaches all its threads, and each
+is told the launcher's PID so it exits by itself should the launcher die.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import secrets
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import psutil
+
+from experiments.record import behaviour  # noqa: F401  (re-exported for tests)
+from protocol.scenario import Scenario
+from robot_agent.__main__ import MEMORY_EXIT
+
+STOP_GRACE_S = 3.0
+SAMPLE_PERIOD_S = 1.0
+
+
+@dataclass
+class Child:
+    name: str
+    argv: list[str]
+    proc: subprocess.Popen | None = None
+    restarts: int = 0
+    peak_uss: int = 0
+    peak_rss: int = 0
+    exits: list[int] = field(default_factory=list)
+    restart_at: float | None = None
+
+    @property
+    def pid(self) -> int | None:
+        return self.proc.pid if self.proc else None
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _wait_port(port: int, timeout: float, proc: subprocess.Popen) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if proc.poll() is not None:
+            raise RuntimeError(f"the world exited with code {proc.returncode} at start-up")
+        with socket.socket() as s:
+            if s.connect_ex(("127.0.0.1", port)) == 0:
+                return
+        time.sleep(0.05)
+    raise TimeoutError(f"the world's router did not listen on port {port}")
+
+
+class Launcher:
+    def __init__(self, scenario: Scenario, clock: str = "lockstep", speed: float = 1.0,
+                 restart: bool = False, restart_delay_s: float = 1.0, run_dir: str | None = None,
+                 mem_mib: int | None = None, deadline_s: float = 2.0,
+                 extra_world_args: list[str] | None = None):
+        self.scenario = scenario
+        self.clock = clock
+        self.speed = speed
+        self.restart = restart
+        self.restart_delay_s = restart_delay_s
+        self.run = f"run-{os.getpid()}-{secrets.token_hex(3)}"
+        self.dir = Path(run_dir or tempfile.mkdtemp(prefix="forage-"))
+        self.dir.mkdir(parents=True, exist_ok=True)
+        self.port = _free_port()
+        self.endpoint = f"tcp/127.0.0.1:{self.port}"
+        self.mem_mib = mem_mib
+        self.deadline_s = deadline_s
+        self.extra_world_args = extra_world_args or []
+        (self.dir / "scenario.json").write_text(json.dumps(scenario.to_dict()))
+        self.world: Child | None = None
+        self.server: Child | None = None
+        self.robots: list[Child] = []
+        self.last_sample = 0.0
+        self.memory_errors: list[int] = []
+        self.events: list[tuple[float, str]] = []
+
+    # -- processes --------------------------------------------------------------
+    def _common(self) -> list[str]:
+        return ["--run", self.run, "--scenario-json", str(self.dir / "scenario.json")]
+
+    def _spawn(self, child: Child) -> None:
+        env = dict(os.environ, FORAGE_PARENT_PID=str(os.getpid()))
+        log = open(self.dir / f"{child.name}.log", "ab")
+        child.proc = subprocess.Popen(child.argv, stdin=subprocess.DEVNULL, stdout=log,
+                                      stderr=log, env=env, start_new_session=True)
+        log.close()
+
+    def robot_argv(self, rid: int, restarts: int) -> list[str]:
+        argv = [sys.executable, "-m", "robot_agent", "--id", str(rid), *self._common(),
+                "--connect", self.endpoint, "--restarts", str(restarts),
+                "--result", str(self.dir / f"robot-{rid}.json")]
+        if self.mem_mib is not None:
+            argv += ["--mem-mib", str(self.mem_mib)]
+        return argv
+
+    def server_argv(self) -> list[str]:
+        return [sys.executable, "-m", "central_server", *self._common(), "--connect",
+                self.endpoint, "--db", str(self.dir / "server.sqlite"), "--clock", self.clock,
+                "--result", str(self.dir / "server.json")]
+
+    def start(self) -> None:
+        world_argv = [sys.executable, "-m", "world", *self._common(), "--mode", "router",
+                      "--listen", self.endpoint, "--clock", self.clock, "--speed",
+                      str(self.speed), "--deadline", str(self.deadline_s), "--result",
+                      str(self.dir / "world.json"), *self.extra_world_args]
+        self.world = Child("world", world_argv)
+        self._spawn(self.world)
+        _wait_port(self.port, 30.0, self.world.proc)
+        self.server = Child("server", self.server_argv())
+        self._spawn(self.server)
+        for rid in range(self.scenario.robots):
+            child = Child(f"robot-{rid}", self.robot_argv(rid, 0))
+            self._spawn(child)
+            self.robots.append(child)
+
+    def children(self) -> list[Child]:
+        return [c for c in (self.world, self.server, *self.robots) if c is not None]
+
+    # -- supervision --------------------------------------------------------------
+    def poll(self) -> int | None:
+        """One supervision step; the world's exit code once it has finished."""
+        now = time.monotonic()
+        for rid, child in enumerate(self.robots):
+            if child.proc is None:
+                if child.restart_at is not None and now >= child.restart_at:
+                    child.restarts += 1
+                    child.argv = self.robot_argv(rid, child.restarts)
+                    child.restart_at = None
+                    self._spawn(child)
+                    self.events.append((now, f"restarted robot {rid}"))
+                continue
+            rc = child.proc.poll()
+            if rc is not None:
+                child.exits.append(rc)
+                child.proc = None
+                if rc == MEMORY_EXIT:
+                    self.memory_errors.append(rid)
+                    self.events.append((now, f"robot {rid} exceeded its memory cap"))
+                else:
+                    self.events.append((now, f"robot {rid} exited with code {rc}"))
+                if self.restart:
+                    child.restart_at = now + self.restart_delay_s
+        if self.server and self.server.proc is not None and self.server.proc.poll() is not None:
+            self.server.exits.append(self.server.proc.returncode)
+            self.server.proc = None
+            self.server.restart_at = now + self.restart_delay_s
+            self.events.append((now, "server exited"))
+        if self.server and self.server.proc is None and self.server.restart_at is not None \
+                and now >= self.server.restart_at and self.world.proc.poll() is None:
+            self.server.restarts += 1
+            self.server.restart_at = None
+            self._spawn(self.server)
+            self.events.append((now, "restarted server"))
+        if now - self.last_sample >= SAMPLE_PERIOD_S:
+            self.sample_memory()
+            self.last_sample = now
+        return self.world.proc.poll()
+
+    def sample_memory(self) -> dict[str, tuple[int, int]]:
+        out = {}
+        for child in self.children():
+            if child.proc is None:
+                continue
+            try:
+                info = psutil.Process(child.proc.pid).memory_full_info()
+            except (psutil.Error, OSError):
+                continue
+            child.peak_uss = max(child.peak_uss, info.uss)
+            child.peak_rss = max(child.peak_rss, info.rss)
+            out[child.name] = (info.rss, info.uss)
+        return out
+
+    def kill_robot(self, rid: int, sig: int = signal.SIGKILL) -> None:
+        proc = self.robots[rid].proc
+        if proc is not None:
+            os.killpg(proc.pid, sig)
+
+    def kill_server(self, sig: int = signal.SIGKILL) -> None:
+        if self.server and self.server.proc is not None:
+            os.killpg(self.server.proc.pid, sig)
+
+    # -- shutdown -------------------------------------------------------------------
+    def stop(self) -> None:
+        """Stop every child: SIGTERM (and SIGCONT, for a frozen one), then SIGKILL."""
+        live = [c.proc for c in self.children() if c.proc is not None and c.proc.poll() is None]
+        for proc in live:
+            for sig in (signal.SIGTERM, signal.SIGCONT):
+                try:
+                    os.killpg(proc.pid, sig)
+                except ProcessLookupError:
+                    pass
+        deadline = time.monotonic() + STOP_GRACE_S
+        for proc in live:
+            try:
+                proc.wait(timeout=max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                try:
+                    os.killpg(proc.pid, signal.SIGKILL)
+                except ProcessLookupError:
+                    pass
+                proc.wait()
+
+    def record(self) -> dict[str, Any]:
+        world = json.loads((self.dir / "world.json").read_text())
+        server_file = self.dir / "server.json"
+        server = json.loads(server_file.read_text()) if server_file.exists() else {}
+        mib = 1024 * 1024
+        world["processes"] = {
+            "robots": len(self.robots),
+            "robot_pids_seen": sorted({c.pid for c in self.robots if c.pid} |
+                                      set(getattr(self, "_pids", set()))),
+            "robot_restarts": sum(c.restarts for c in self.robots),
+            "server_restarts": self.server.restarts if self.server else 0,
+            "memory_errors": self.memory_errors,
+            "robot_peak_uss_mib": [round(c.peak_uss / mib, 2) for c in self.robots],
+            "robot_peak_rss_mib": [round(c.peak_rss / mib, 2) for c in self.robots],
+            "world_peak_rss_mib": round(self.world.peak_rss / mib, 2) if self.world else None,
+        }
+        world["server"] = server
+        world["run"] = self.run
+        robots = [json.loads(p.read_text()) for p in sorted(self.dir.glob("robot-*.json"))]
+        world["robot_counters"] = {k: sum(r.get(k, 0) for r in robots)
+                                   for k in ("wakes", "rejected", "requests", "server_lost",
+                                             "acked_batches", "acked_visits", "pending_visits")}
+        return world
+
+
+def run_deployment(launcher: Launcher, on_tick: Callable[[Launcher], None] | None = None,
+                   poll_s: float = 0.1) -> dict[str, Any]:
+    """Start, supervise until the world finishes, stop everything, return the record."""
+    def terminate(signum, frame):
+        raise KeyboardInterrupt
+
+    old = signal.signal(signal.SIGTERM, terminate)
+    pids: set[int] = set()
+    try:
+        launcher.start()
+        while True:
+            pids |= {c.pid for c in launcher.robots if c.pid}
+            rc = launcher.poll()
+            if on_tick is not None:
+                on_tick(launcher)
+            if rc is not None:
+                break
+            time.sleep(poll_s)
+        if rc != 0:
+            raise RuntimeError(f"the world exited with code {rc}; see {launcher.dir}/world.log")
+        time.sleep(0.2)  # let the server see the world go and write its counters
+    finally:
+        launcher._pids = pids
+        launcher.stop()
+        signal.signal(signal.SIGTERM, old)
+    return launcher.record()
+
+
+def demo(args) -> int:
+    """`make demo`: the default scenario as a local multi-process deployment."""
+    from deploy.cli import main_up
+
+    return main_up(["--clock", "lockstep"])

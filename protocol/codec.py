@@ -1,0 +1,202 @@
+"""The wire format: msgpack maps with a protocol version, validated field by field.
+
+``encode(kind, message)`` and ``decode(kind, payload)`` are the only way a node
+reads or writes a message. Anything malformed, truncated, oversized, of the
+wrong kind or version, or with a wrong-typed or out-of-range field raises
+``ProtocolError`` with a reason a person can act on; nothing half-decoded is
+ever returned. docs/protocol.md describes every field.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Callable
+
+import msgpack
+
+from protocol.messages import Command, Observation, ServerReply, ServerRequest
+
+PROTOCOL_VERSION = 1
+MAX_BYTES = {  # size caps per kind; larger payloads are rejected before decoding
+    "wake": 1024, "cmd": 1024, "request": 4096, "reply": 1024, "tick_end": 65536,
+    "tick_done": 1024, "truth_query": 256, "truth": 512, "telemetry": 1 << 20,
+    "grid": 1 << 20, "procs": 1 << 18,
+}
+MAX_ROBOTS = 4096
+MAX_COORD = 1e4
+MAX_BATCH = 256
+
+
+class ProtocolError(ValueError):
+    """A message that cannot be accepted; ``reason`` is a short machine-readable tag."""
+
+    def __init__(self, reason: str, detail: str):
+        super().__init__(f"{reason}: {detail}")
+        self.reason = reason
+
+
+Check = Callable[[str, Any], Any]
+
+
+def _int(lo: int, hi: int) -> Check:
+    def check(name, v):
+        if isinstance(v, bool) or not isinstance(v, int):
+            raise ProtocolError("wrong-type", f"{name} must be an integer, got {type(v).__name__}")
+        if not lo <= v <= hi:
+            raise ProtocolError("out-of-range", f"{name}={v} outside [{lo}, {hi}]")
+        return v
+    return check
+
+
+def _float(lim: float = MAX_COORD) -> Check:
+    def check(name, v):
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ProtocolError("wrong-type", f"{name} must be a number, got {type(v).__name__}")
+        v = float(v)
+        if not math.isfinite(v) or abs(v) > lim:
+            raise ProtocolError("out-of-range", f"{name}={v} is not a finite number within "
+                                                f"+-{lim:g}")
+        return v
+    return check
+
+
+def _bool(name, v):
+    if not isinstance(v, bool):
+        raise ProtocolError("wrong-type", f"{name} must be true or false, got {type(v).__name__}")
+    return v
+
+
+def _str(maxlen: int) -> Check:
+    def check(name, v):
+        if not isinstance(v, str) or len(v) > maxlen:
+            raise ProtocolError("wrong-type", f"{name} must be text of at most {maxlen} chars")
+        return v
+    return check
+
+
+def _optional(inner: Check) -> Check:
+    def check(name, v):
+        return None if v is None else inner(name, v)
+    return check
+
+
+def _pair(item: Check) -> Check:
+    def check(name, v):
+        if not isinstance(v, (list, tuple)) or len(v) != 2:
+            raise ProtocolError("wrong-type", f"{name} must be a pair")
+        return (item(f"{name}[0]", v[0]), item(f"{name}[1]", v[1]))
+    return check
+
+
+def _triple(a: Check, b: Check, c: Check) -> Check:
+    def check(name, v):
+        if not isinstance(v, (list, tuple)) or len(v) != 3:
+            raise ProtocolError("wrong-type", f"{name} must be a triple")
+        return (a(f"{name}[0]", v[0]), b(f"{name}[1]", v[1]), c(f"{name}[2]", v[2]))
+    return check
+
+
+def _list(item: Check, maxlen: int) -> Check:
+    def check(name, v):
+        if not isinstance(v, (list, tuple)) or len(v) > maxlen:
+            raise ProtocolError("wrong-type", f"{name} must be a list of at most {maxlen}")
+        return tuple(item(f"{name}[{i}]", x) for i, x in enumerate(v))
+    return check
+
+
+def _any(name, v):
+    return v
+
+
+ROBOT = _int(0, MAX_ROBOTS - 1)
+TICK = _int(0, 2**62)
+U32 = _int(0, 2**32 - 1)
+POINT = _pair(_float())
+COUNT = _int(0, 2**31)
+
+
+
+SCHEMAS: dict[str, tuple[tuple[str, Check], ...]] = {
+    "wake": (("robot_id", ROBOT), ("tick", TICK), ("x", _float()), ("y", _float()),
+             ("heading", _float(10.0)), ("in_nest", _bool), ("carrying", _bool),
+             ("arrived", _bool), ("picked_up", _bool), ("density", _int(0, 100_000)),
+             ("delivered", _bool)),
+    "cmd": (("robot_id", ROBOT), ("boot_id", U32), ("tick", TICK),
+            ("target", _optional(POINT)), ("wake_tick", TICK), ("tolerance_m", _float(100.0)),
+            ("sense", _bool), ("state", _str(32)), ("requested", _bool)),
+    "request": (("robot_id", ROBOT), ("boot_id", U32), ("trip", U32), ("tick", TICK),
+                ("batch", _list(POINT, MAX_BATCH)), ("lay_at", _optional(POINT)),
+                ("want_waypoint", _bool), ("want_block", _bool)),
+    "reply": (("robot_id", ROBOT), ("trip", U32), ("acked", _bool),
+              ("waypoint", _optional(POINT)), ("block", _optional(_pair(_int(0, 100_000)))),
+              ("error", _optional(_str(200)))),
+    "tick_end": (("tick", TICK), ("time_s", _float(1e9)),
+                 ("requests", _list(_triple(ROBOT, _bool, _int(-1, 2**32 - 1)), MAX_ROBOTS))),
+    "tick_done": (("tick", TICK), ("handled", COUNT)),
+    "truth_query": (("robot_id", ROBOT),),
+    "truth": (("robot_id", ROBOT), ("tick", TICK), ("x", _float()), ("y", _float()),
+              ("in_nest", _bool), ("alive", _bool)),
+    "telemetry": (("tick", TICK), ("time_s", _float(1e9)), ("delivered", COUNT),
+                  ("total", COUNT), ("robots", _any), ("resources", _any), ("events", _any),
+                  ("counters", _any), ("done", _bool), ("wall_s", _float(1e9))),
+    "grid": (("n", _int(1, 10_000)), ("cell_m", _float()), ("visits", _any),
+             ("reservations", _any), ("waypoints", _any), ("counters", _any)),
+    "procs": (("procs", _any),),
+}
+
+MESSAGE_TYPES = {"wake": Observation, "request": ServerRequest, "reply": ServerReply}
+
+
+def encode(kind: str, message: Any, **extra: Any) -> bytes:
+    """Encode a message (a named tuple, or a mapping) of ``kind`` with the version."""
+    fields = message._asdict() if hasattr(message, "_asdict") else dict(message)
+    fields.update(extra)
+    body = {"v": PROTOCOL_VERSION, "k": kind}
+    for name, _ in SCHEMAS[kind]:
+        body[name] = fields[name]
+    data = msgpack.packb(body, use_bin_type=True)
+    if len(data) > MAX_BYTES[kind]:
+        raise ProtocolError("oversized", f"{kind} message of {len(data)} bytes exceeds "
+                                         f"{MAX_BYTES[kind]}")
+    return data
+
+
+def decode(kind: str, payload: bytes | bytearray | memoryview) -> dict[str, Any]:
+    """Decode and validate a ``kind`` message into a dict of checked fields."""
+    data = bytes(payload)
+    limit = MAX_BYTES[kind]
+    if len(data) > limit:
+        raise ProtocolError("oversized", f"{kind} message of {len(data)} bytes exceeds {limit}")
+    try:
+        body = msgpack.unpackb(data, raw=False, strict_map_key=True, max_str_len=limit,
+                               max_bin_len=limit, max_ext_len=0,
+                               max_array_len=MAX_ROBOTS * 4, max_map_len=64)
+    except Exception as exc:  # msgpack raises many types on garbage and truncation
+        raise ProtocolError("malformed", f"{kind} payload is not valid msgpack "
+                                         f"({type(exc).__name__})") from None
+    if not isinstance(body, dict):
+        raise ProtocolError("malformed", f"{kind} payload must be a map")
+    if body.get("v") != PROTOCOL_VERSION:
+        raise ProtocolError("version", f"protocol version {body.get('v')!r}, this node speaks "
+                                       f"{PROTOCOL_VERSION}")
+    if body.get("k") != kind:
+        raise ProtocolError("wrong-kind", f"expected a {kind} message, got {body.get('k')!r}")
+    out = {}
+    for name, check in SCHEMAS[kind]:
+        if name not in body:
+            raise ProtocolError("missing-field", f"{kind} message lacks {name}")
+        out[name] = check(name, body[name])
+    return out
+
+
+def decode_message(kind: str, payload) -> Any:
+    """Decode straight into the shared named tuple (wake, request, reply)."""
+    fields = decode(kind, payload)
+    cls = MESSAGE_TYPES[kind]
+    return cls(**{k: v for k, v in fields.items() if k in cls._fields})
+
+
+def command_from(fields: dict[str, Any]) -> Command:
+    return Command(target=fields["target"], wake_tick=fields["wake_tick"],
+                   tolerance_m=fields["tolerance_m"], sense=fields["sense"],
+                   state=fields["state"])

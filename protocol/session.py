@@ -1,0 +1,79 @@
+"""The one builder of Zenoh configurations (the only protocol module importing zenoh).
+
+Defaults for one machine: the world is the router, listening on a loopback port
+chosen per run; every other node is a client connecting to it; multicast
+scouting is off and the liveliness lease is short, so a frozen process is seen
+dead within about a second. Across machines the same nodes take the endpoints
+of a deployment file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import socket
+import time
+
+import zenoh
+
+LEASE_MS = 1000  # ZENOH_NOTES.md: with a 1 s lease a frozen peer is seen dead in ~0.75 s
+
+
+def free_port() -> int:
+    """A loopback TCP port that is free now (one per run, so parallel runs never collide)."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def config(mode: str, listen: list[str] | None = None, connect: list[str] | None = None,
+           lease_ms: int = LEASE_MS) -> zenoh.Config:
+    c = zenoh.Config()
+    c.insert_json5("mode", json.dumps(mode))
+    if listen:
+        c.insert_json5("listen/endpoints", json.dumps(listen))
+    if connect:
+        c.insert_json5("connect/endpoints", json.dumps(connect))
+    c.insert_json5("scouting/multicast/enabled", "false")
+    c.insert_json5("transport/link/tx/lease", json.dumps(lease_ms))
+    return c
+
+
+def add_session_options(parser: argparse.ArgumentParser) -> None:
+    g = parser.add_argument_group("zenoh")
+    g.add_argument("--mode", choices=("client", "peer", "router"), default="client")
+    g.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
+                   help="e.g. tcp/127.0.0.1:7447 (repeatable)")
+    g.add_argument("--listen", action="append", default=[], metavar="ENDPOINT")
+    g.add_argument("--lease-ms", type=int, default=LEASE_MS)
+
+
+def open_session(args: argparse.Namespace, retry_s: float = 10.0) -> zenoh.Session:
+    """Open a session; a client retries while its router is not up yet."""
+    zenoh.init_log_from_env_or("error")
+    deadline = time.monotonic() + retry_s
+    while True:
+        try:
+            return zenoh.open(config(args.mode, args.listen, args.connect, args.lease_ms))
+        except zenoh.ZError:
+            if time.monotonic() > deadline:
+                raise
+            time.sleep(0.1)
+
+
+def watch_parent() -> None:
+    """Exit (SIGTERM to ourselves) when the launcher that started us is gone."""
+    import os
+    import signal
+    import threading
+
+    parent = os.environ.get("FORAGE_PARENT_PID")
+    if not parent:
+        return
+
+    def watch() -> None:
+        while os.getppid() == int(parent):
+            time.sleep(0.5)
+        os.kill(os.getpid(), signal.SIGTERM)
+
+    threading.Thread(target=watch, name="parent-watch", daemon=True).start()

@@ -1,0 +1,79 @@
+"""python -m robot_agent --id K: one robot brain in its own process.
+
+The memory cap (RLIMIT_DATA) is set first thing, before numpy or Zenoh are
+imported, so everything the process ever allocates counts against it. A robot
+that exceeds it exits with code 86 and says so on stderr.
+"""
+
+import argparse
+import resource
+import signal
+import sys
+
+MEMORY_EXIT = 86
+# RLIMIT_DATA counts reserved private address space, thread stacks included: a robot
+# reserves ~130 MiB (11 threads) of which ~20 MiB is really used (docs/robot_memory.md)
+DEFAULT_CAP_MIB = 192
+
+
+def _cap(mib: int) -> None:
+    limit = mib * 1024 * 1024
+    resource.setrlimit(resource.RLIMIT_DATA, (limit, limit))
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m robot_agent", description=__doc__)
+    ap.add_argument("--id", type=int, required=True, dest="robot_id")
+    ap.add_argument("--run", required=True)
+    ap.add_argument("--scenario-json", required=True, metavar="FILE")
+    ap.add_argument("--restarts", type=int, default=0, help="how often this body was rebooted")
+    ap.add_argument("--server-timeout", type=float, default=2.0)
+    ap.add_argument("--mem-mib", type=int, default=DEFAULT_CAP_MIB,
+                    help="RLIMIT_DATA cap in MiB (0: none)")
+    ap.add_argument("--fault-alloc-mib", type=int, default=0,
+                    help="fault injection: try to allocate this much after start-up")
+    ap.add_argument("--result", metavar="FILE", help="write the robot's counters here at exit")
+    ap.add_argument("--mode", default="client")
+    ap.add_argument("--connect", action="append", default=[])
+    ap.add_argument("--listen", action="append", default=[])
+    ap.add_argument("--lease-ms", type=int, default=1000)
+    args = ap.parse_args(argv)
+    if args.mem_mib:
+        _cap(args.mem_mib)
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
+    session = node = None
+    try:
+        import json
+
+        from protocol.keys import Keys
+        from protocol.scenario import scenario_from_mapping
+        from protocol.session import open_session, watch_parent
+        from robot_agent.node import RobotNode
+
+        with open(args.scenario_json) as f:
+            scenario = scenario_from_mapping(json.load(f))
+        watch_parent()
+        session = open_session(args)
+        node = RobotNode(session, Keys(args.run), scenario, args.robot_id, args.restarts,
+                         args.server_timeout)
+        if args.fault_alloc_mib:
+            hog = bytearray(args.fault_alloc_mib * 1024 * 1024)  # noqa: F841
+        node.run()
+        return 0
+    except MemoryError:
+        print(f"robot {args.robot_id}: memory cap of {args.mem_mib} MiB (RLIMIT_DATA) exceeded",
+              file=sys.stderr, flush=True)
+        return MEMORY_EXIT
+    finally:
+        if node is not None:
+            node.close()
+            if args.result:
+                from experiments.record import write_json
+
+                write_json(args.result, node.report())
+        if session is not None:
+            session.close()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,128 @@
+"""The robot node: one brain in its own OS process, carried over Zenoh.
+
+It hears only its own wake key from the world, answers on its cmd key, and
+talks to the server only for a request the brain made in the nest. A request
+is sent when the brain makes it; its reply is attached to the brain's next
+wake (in lockstep that is the next tick, as in the in-process engine). No
+reply within the timeout means ``server_lost``: the brain falls back to the
+uninformed search and keeps its frozen batch.
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import secrets
+
+import zenoh
+
+from experiments.seeds import robot_rng
+from protocol import codec
+from protocol.keys import Keys
+from protocol.messages import Observation, ServerReply
+from protocol.scenario import Scenario
+from robot_agent.registry import make_brain
+
+log = logging.getLogger("robot")
+WORLD_GONE = object()
+
+
+class RobotNode:
+    def __init__(self, session: zenoh.Session, keys: Keys, scenario: Scenario, robot_id: int,
+                 restarts: int = 0, server_timeout_s: float = 2.0):
+        self.session = session
+        self.keys = keys
+        self.robot_id = robot_id
+        self.boot_id = secrets.randbits(31)  # new at every process start
+        self.brain = make_brain(scenario, robot_id,
+                                robot_rng(scenario.seed, scenario.robots, robot_id, restarts),
+                                self.boot_id)
+        self.server_timeout_s = server_timeout_s
+        self.inbox: queue.Queue = queue.Queue()
+        self.pending = None  # the reply handler of an outstanding server request
+        self.pending_trip = 0
+        self.counters = {"wakes": 0, "dropped_wakes": 0, "rejected": 0, "requests": 0,
+                         "server_lost": 0, "acked_batches": 0, "acked_visits": 0}
+        s = session
+        self.pub = s.declare_publisher(keys.cmd(robot_id))
+        self.sub = s.declare_subscriber(keys.wake(robot_id),
+                                        lambda sm: self.inbox.put(sm.payload.to_bytes()))
+        self.world_sub = s.liveliness().declare_subscriber(
+            keys.alive_world, self._world_liveliness, history=True)
+        self.token = s.liveliness().declare_token(keys.alive_robot(robot_id, self.boot_id))
+
+    def _world_liveliness(self, sample) -> None:
+        if sample.kind == zenoh.SampleKind.DELETE:
+            self.inbox.put(WORLD_GONE)
+
+    def close(self) -> None:
+        for ent in (self.token, self.sub, self.world_sub, self.pub):
+            try:
+                ent.undeclare()
+            except Exception:
+                pass
+
+    def _next_wake(self) -> bytes | object:
+        item = self.inbox.get()
+        while True:  # only the newest wake matters; older ones are stale
+            try:
+                newer = self.inbox.get_nowait()
+            except queue.Empty:
+                return item
+            if item is WORLD_GONE or newer is WORLD_GONE:
+                return WORLD_GONE
+            self.counters["dropped_wakes"] += 1
+            item = newer
+
+    def _server_answer(self, obs: Observation) -> Observation:
+        if self.pending is None:
+            return obs
+        handler, self.pending = self.pending, None
+        for reply in handler:  # ends at the first reply or when the query times out
+            if reply.ok is not None:
+                try:
+                    return obs._replace(reply=codec.decode_message("reply",
+                                                                   reply.ok.payload.to_bytes()))
+                except codec.ProtocolError as exc:
+                    self.counters["rejected"] += 1
+                    log.warning("robot %d: bad reply: %s", self.robot_id, exc)
+            else:
+                text = reply.err.payload.to_bytes().decode(errors="replace")
+                return obs._replace(reply=ServerReply(self.robot_id, self.pending_trip, False,
+                                                      error=text[:200]))
+        self.counters["server_lost"] += 1
+        return obs._replace(server_lost=True)
+
+    def report(self) -> dict:
+        pending = getattr(self.brain, "pending", None)
+        return {"robot_id": self.robot_id, "boot_id": self.boot_id, **self.counters,
+                "pending_visits": len(pending[1]) if pending else 0}
+
+    def run(self) -> None:
+        while True:
+            item = self._next_wake()
+            if item is WORLD_GONE:
+                return
+            try:
+                obs = codec.decode_message("wake", item)
+                if obs.robot_id != self.robot_id:
+                    raise codec.ProtocolError("impostor", f"wake for robot {obs.robot_id}")
+            except codec.ProtocolError as exc:
+                self.counters["rejected"] += 1
+                log.warning("robot %d: rejected wake: %s", self.robot_id, exc)
+                continue
+            self.counters["wakes"] += 1
+            obs = self._server_answer(obs)
+            batch = getattr(self.brain, "pending", None)
+            cmd = self.brain.step(obs)
+            if batch is not None and getattr(self.brain, "pending", None) is None:
+                self.counters["acked_batches"] += 1  # the server stored it: counted here once
+                self.counters["acked_visits"] += len(batch[1])
+            if cmd.request is not None:
+                self.counters["requests"] += 1
+                self.pending_trip = cmd.request.trip
+                self.pending = self.session.get(
+                    self.keys.upload, payload=codec.encode("request", cmd.request, tick=obs.tick),
+                    timeout=self.server_timeout_s)
+            self.pub.put(codec.encode("cmd", cmd, robot_id=self.robot_id, boot_id=self.boot_id,
+                                      tick=obs.tick, requested=cmd.request is not None))

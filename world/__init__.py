@@ -1,0 +1,1 @@
+"""The world: arena, resource placements, pymunk physics, sensing (core) and its node."""

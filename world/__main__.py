@@ -1,0 +1,54 @@
+"""python -m world: the world node (by default the run's Zenoh router)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import signal
+import sys
+
+from protocol.keys import Keys
+from protocol.scenario import scenario_from_mapping
+from protocol.session import add_session_options, open_session, watch_parent
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m world", description=__doc__)
+    ap.add_argument("--run", required=True)
+    ap.add_argument("--scenario-json", required=True, metavar="FILE")
+    ap.add_argument("--clock", choices=("lockstep", "paced"), default="lockstep")
+    ap.add_argument("--speed", type=float, default=1.0, help="paced: K x real time")
+    ap.add_argument("--deadline", type=float, default=2.0,
+                    help="lockstep: wall seconds to wait for a woken brain")
+    ap.add_argument("--startup", type=float, default=60.0)
+    ap.add_argument("--result", metavar="FILE", help="write the run record here")
+    add_session_options(ap)
+    args = ap.parse_args(argv)
+    logging.basicConfig(level=logging.WARNING, format="world: %(message)s")
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
+    watch_parent()
+    with open(args.scenario_json) as f:
+        scenario = scenario_from_mapping(json.load(f))
+    from experiments.record import write_json
+    from world.node import WorldNode
+
+    session = open_session(args)
+    node = None
+    try:
+        node = WorldNode(session, Keys(args.run), scenario, args.clock, args.speed,
+                         args.deadline, args.startup)
+        record = node.run()
+        write_json(args.result, record)
+        return 0
+    except TimeoutError as exc:
+        print(f"world: {exc}", file=sys.stderr)
+        return 3
+    finally:
+        if node is not None:
+            node.close()
+        session.close()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

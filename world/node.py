@@ -1,0 +1,314 @@
+"""The world node: the world core carried over Zenoh.
+
+It owns the clock, ground truth and the bodies; wakes each brain with an
+observation (``robot/<id>/wake``) and applies the set-points it answers with
+(``robot/<id>/cmd``). In ``lockstep`` each tick waits for every brain it woke
+(a silent one is stalled and its body coasts to a stop) and, when requests
+were made, for the server's end of tick; in ``paced`` the clock runs at K x
+real time and late answers apply on the next tick. Zenoh callbacks only queue
+what they receive: the world is touched by the main thread alone, except for
+the read-only ground-truth queryable.
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import time
+from collections import Counter, deque
+from typing import Any
+
+import numpy as np
+import zenoh
+
+from experiments.record import build_record
+from experiments.seeds import LAYOUT, WORLD, streams
+from protocol import codec
+from protocol.keys import Keys
+from protocol.messages import Command
+from protocol.scenario import Scenario
+from world.core import NEVER, World
+
+log = logging.getLogger("world")
+TELEMETRY_PERIOD_S = 0.25
+LATENCY_SAMPLES = 100_000  # a bounded reservoir of wake-to-answer latencies
+
+
+class WorldNode:
+    def __init__(self, session: zenoh.Session, keys: Keys, scenario: Scenario, clock: str,
+                 speed: float = 1.0, deadline_s: float = 2.0, startup_s: float = 60.0,
+                 server_wait_s: float = 10.0):
+        self.session = session
+        self.keys = keys
+        self.scenario = scenario
+        self.clock = clock
+        self.speed = speed
+        self.deadline_s = deadline_s
+        self.startup_s = startup_s
+        self.server_wait_s = server_wait_s
+        rngs = streams(scenario.seed, scenario.robots)
+        self.world = World(scenario, rngs[LAYOUT], rngs[WORLD])
+        self.dt = scenario.params.world.tick_s
+        self.max_ticks = round(scenario.time_limit_s / self.dt)
+        self.inbox: queue.Queue = queue.Queue()
+        self.counters: Counter[str] = Counter()
+        self.boots: dict[int, int] = {}  # robot -> boot id of its live process
+        self.server_up = False
+        self.woken_at: dict[int, float] = {}
+        self.latencies: deque[float] = deque(maxlen=LATENCY_SAMPLES)
+        self.events: list[list[Any]] = []
+        self.requested: set[int] = set()  # robots that asked the server at this tick
+        self.last_telemetry = 0.0
+        self.t0 = time.perf_counter()
+        self._declare()
+
+    # -- zenoh ----------------------------------------------------------------
+    def _declare(self) -> None:
+        s, k = self.session, self.keys
+        self.token = s.liveliness().declare_token(k.alive_world)
+        self.wake_pubs = {i: s.declare_publisher(k.wake(i)) for i in range(self.scenario.robots)}
+        self.telemetry_pub = s.declare_publisher(k.telemetry)
+        self.cmd_sub = s.declare_subscriber(
+            k.cmd_all, lambda sample: self.inbox.put(("cmd", str(sample.key_expr),
+                                                      sample.payload.to_bytes())))
+        self.alive_sub = s.liveliness().declare_subscriber(
+            k.alive_robots, lambda sample: self.inbox.put(("robot-alive", str(sample.key_expr),
+                                                           sample.kind)), history=True)
+        self.server_sub = s.liveliness().declare_subscriber(
+            k.alive_server, lambda sample: self.inbox.put(("server-alive", "", sample.kind)),
+            history=True)
+        self.truth_q = s.declare_queryable(k.truth, self._answer_truth)
+
+    def _answer_truth(self, query: zenoh.Query) -> None:
+        """Ground truth for the server, at any time (also while the main loop waits)."""
+        try:
+            rid = codec.decode("truth_query", query.payload.to_bytes() if query.payload
+                               else b"")["robot_id"]
+            w = self.world
+            if rid >= w.n:
+                raise codec.ProtocolError("unknown-robot", f"no robot {rid} in this run")
+            z = complex(w.z[rid])
+            query.reply(query.key_expr, codec.encode("truth", {
+                "robot_id": rid, "tick": w.tick, "x": z.real, "y": z.imag,
+                "in_nest": w.tick == 0 or bool(w.in_nest[rid]), "alive": bool(w.alive[rid])}))
+        except codec.ProtocolError as exc:
+            self.counters["rejected.truth"] += 1
+            query.reply_err(str(exc).encode())
+
+    def close(self) -> None:
+        for ent in (self.cmd_sub, self.alive_sub, self.server_sub, self.truth_q, self.token,
+                    self.telemetry_pub, *self.wake_pubs.values()):
+            try:
+                ent.undeclare()
+            except Exception:  # already gone with the session
+                pass
+
+    # -- inbox ------------------------------------------------------------------
+    def _handle(self, item, answers: dict[int, Command] | None, tick: int) -> None:
+        kind, key, payload = item
+        if kind == "cmd":
+            try:
+                rid = self.keys.robot_of(key)
+                fields = codec.decode("cmd", payload)
+                if fields["robot_id"] != rid or self.boots.get(rid) != fields["boot_id"]:
+                    raise codec.ProtocolError("impostor", f"cmd on {key} from robot "
+                                              f"{fields['robot_id']} boot {fields['boot_id']}")
+            except (codec.ProtocolError, ValueError) as exc:
+                self.counters["rejected.cmd"] += 1
+                self.counters[f"rejected.cmd.{getattr(exc, 'reason', 'key')}"] += 1
+                log.warning("rejected cmd on %s: %s", key, exc)
+                return
+            self.counters["cmds"] += 1
+            sent = self.woken_at.pop(rid, None)
+            if sent is not None:
+                self.latencies.append(time.perf_counter() - sent)
+            cmd = codec.command_from(fields)
+            if answers is not None and fields["tick"] == tick:
+                answers[rid] = cmd
+                if fields["requested"]:
+                    self.requested.add(rid)
+            else:  # a late answer (paced, or after a stall): it applies now
+                self.counters["late"] += answers is not None
+                self.world.command(rid, cmd)
+        elif kind == "robot-alive":
+            try:
+                parts = key.split("/")
+                rid, boot = int(parts[-2]), int(parts[-1])
+            except ValueError:
+                return
+            if not 0 <= rid < self.world.n:
+                self.counters["rejected.alive"] += 1
+                return
+            if payload == zenoh.SampleKind.PUT:
+                if self.boots.get(rid) not in (None, boot):
+                    self._kill(rid, "replaced")
+                if self.boots.get(rid) is None and tick > 0:
+                    self.world.revive(rid)
+                    self.counters["revives"] += 1
+                    self.events.append([tick, "revive", rid])
+                self.boots[rid] = boot
+            elif self.boots.get(rid) == boot:
+                self._kill(rid, "died")
+        elif kind == "server-alive":
+            self.server_up = payload == zenoh.SampleKind.PUT
+            self.events.append([tick, "server-up" if self.server_up else "server-down", -1])
+
+    def _kill(self, rid: int, why: str) -> None:
+        self.boots.pop(rid, None)
+        self.world.kill(rid)
+        self.woken_at.pop(rid, None)
+        self.counters["deaths"] += 1
+        self.events.append([self.world.tick, why, rid])
+
+    def _drain(self, answers=None, tick=-1) -> None:
+        while True:
+            try:
+                item = self.inbox.get_nowait()
+            except queue.Empty:
+                return
+            self._handle(item, answers, tick)
+
+    # -- waking brains ------------------------------------------------------------
+    def _wake(self, observations) -> list[int]:
+        woken = []
+        now = time.perf_counter()
+        for rid in sorted(observations):
+            if rid not in self.boots:
+                continue
+            self.wake_pubs[rid].put(codec.encode("wake", observations[rid]))
+            self.world.wake_tick[rid] = NEVER  # until it answers
+            self.woken_at[rid] = now
+            woken.append(rid)
+        self.counters["wakes"] += len(woken)
+        return woken
+
+    def _collect(self, woken: list[int], tick: int) -> dict[int, Command]:
+        answers: dict[int, Command] = {}
+        deadline = time.perf_counter() + self.deadline_s
+        pending = set(woken)
+        while pending:
+            left = deadline - time.perf_counter()
+            if left <= 0:
+                break
+            try:
+                item = self.inbox.get(timeout=left)
+            except queue.Empty:
+                break
+            self._handle(item, answers, tick)
+            pending = {r for r in pending if r not in answers and r in self.boots}
+        for rid in sorted(pending):
+            self.world.stall(rid)
+            self.world.sense[rid] = False
+            self.world.wake_tick[rid] = NEVER  # not woken again until it answers
+            self.counters["stalls"] += 1
+            self.events.append([tick, "stall", rid])
+        return answers
+
+    # -- the server's end of tick ---------------------------------------------------
+    def _end_of_tick(self, tick: int, requesters: list[int]) -> None:
+        w = self.world
+        payload = codec.encode("tick_end", {
+            "tick": tick, "time_s": tick * self.dt,
+            "requests": [[rid, tick == 0 or bool(w.in_nest[rid]), self.boots.get(rid, -1)]
+                         for rid in requesters]})
+        give_up = time.perf_counter() + self.server_wait_s
+        while True:
+            for reply in self.session.get(self.keys.tick, payload=payload,
+                                          timeout=self.deadline_s):
+                if reply.ok is not None:
+                    try:
+                        if codec.decode("tick_done", reply.ok.payload.to_bytes())["tick"] == tick:
+                            return
+                    except codec.ProtocolError:
+                        self.counters["rejected.tick_done"] += 1
+            if time.perf_counter() > give_up:
+                self.counters["server_misses"] += 1
+                return
+            time.sleep(0.05)  # the server is down or restarting: wait for it
+            self._drain(None, tick)
+
+    # -- telemetry ------------------------------------------------------------------
+    def _telemetry(self, force: bool = False, done: bool = False) -> None:
+        now = time.perf_counter()
+        if not force and now - self.last_telemetry < TELEMETRY_PERIOD_S:
+            return
+        self.last_telemetry = now
+        w = self.world
+        robots = [[round(float(z.real), 3), round(float(z.imag), 3), round(float(h), 3), st,
+                   bool(c), bool(a)] for z, h, st, c, a in
+                  zip(w.z, w.heading, w.states, w.carried, w.alive)]
+        left = w.resources[w.in_arena]
+        lat = np.array(self.latencies) if self.latencies else np.zeros(1)
+        counters = {**self.counters, "latency_p50_ms": round(float(np.median(lat)) * 1e3, 3),
+                    "latency_p99_ms": round(float(np.quantile(lat, 0.99)) * 1e3, 3)}
+        msg = {"tick": w.tick, "time_s": w.tick * self.dt, "delivered": w.delivered,
+               "total": len(w.resources), "robots": robots,
+               "resources": [[round(float(z.real), 3), round(float(z.imag), 3)] for z in left],
+               "events": self.events[-50:], "counters": counters, "done": done,
+               "wall_s": now - self.t0}
+        self.events = []
+        self.telemetry_pub.put(codec.encode("telemetry", msg))
+
+    # -- the run ------------------------------------------------------------------------
+    def wait_for_swarm(self) -> None:
+        deadline = time.perf_counter() + self.startup_s
+        while len(self.boots) < self.scenario.robots or not self.server_up:
+            left = deadline - time.perf_counter()
+            if left <= 0:
+                raise TimeoutError(f"only {len(self.boots)} of {self.scenario.robots} robots "
+                                   f"and server={'up' if self.server_up else 'down'} after "
+                                   f"{self.startup_s:.0f} s")
+            try:
+                self._handle(self.inbox.get(timeout=left), None, 0)
+            except queue.Empty:
+                pass
+
+    def run(self) -> dict[str, Any]:
+        self.wait_for_swarm()
+        self.t0 = time.perf_counter()
+        w = self.world
+        observations = w.observe_all()
+        lockstep = self.clock == "lockstep"
+        while True:
+            tick = w.tick
+            if lockstep:
+                self._drain(None, tick)  # liveliness and late answers, at the tick boundary
+                woken = self._wake(observations)
+                self.requested.clear()
+                answers = self._collect(woken, tick)
+                for rid in sorted(answers):
+                    w.command(rid, answers[rid])
+                requesters = sorted(self.requested & set(answers))
+                if requesters:
+                    self._end_of_tick(tick, requesters)
+            else:
+                self._wake(observations)
+                target = self.t0 + (tick + 1) * self.dt / self.speed
+                while True:  # answers that arrive before the next tick apply at it
+                    left = target - time.perf_counter()
+                    if left <= 0:
+                        break
+                    try:
+                        self._handle(self.inbox.get(timeout=left), None, tick)
+                    except queue.Empty:
+                        break
+                self._drain(None, tick)
+            if not w.resources_conserved():
+                self.counters["conservation_violations"] += 1
+            self._telemetry()
+            if w.done or w.tick >= self.max_ticks:
+                break
+            observations = w.step()
+        wall = time.perf_counter() - self.t0
+        record = build_record(self.scenario, delivery_ticks=w.tally.delivery_ticks,
+                              pickup_ticks=w.tally.pickup_ticks,
+                              distance_m=float(w.distance.sum()), sim_steps=w.tick, wall_s=wall,
+                              counters=dict(self.counters), harness=f"distributed-{self.clock}")
+        lat = np.array(self.latencies) if self.latencies else np.zeros(1)
+        record["counters"].update({
+            "latency_p50_ms": round(float(np.median(lat)) * 1e3, 3),
+            "latency_p99_ms": round(float(np.quantile(lat, 0.99)) * 1e3, 3),
+            "conserved": bool(w.resources_conserved()), "drops": w.tally.drops})
+        self._telemetry(force=True, done=True)
+        return record
+
