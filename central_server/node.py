@@ -28,6 +28,7 @@ from protocol.scenario import Scenario
 
 log = logging.getLogger("server")
 GRID_PERIOD_S = 0.5
+REQUEST_WAIT_S = 1.0  # lockstep: how long announced requests may lag the world's end of tick
 
 
 class ServerNode:
@@ -46,7 +47,9 @@ class ServerNode:
             self.core.rng = np.random.default_rng([scenario.seed, int(time.time_ns() % 2**32)])
         self.inbox: queue.Queue = queue.Queue()
         # lockstep: requests waiting for the world's end of tick, by (robot, boot, tick)
-        self.pending: dict[tuple[int, int, int], tuple[zenoh.Query, ServerRequest]] = {}
+        self.pending: dict[tuple[int, int, int], tuple[zenoh.Query, ServerRequest, float]] = {}
+        self.max_pending = 4 * scenario.robots + 16  # bounded, whatever a hostile client sends
+        self.last_tick = -1
         self.world_gone = False
         self.last_grid = 0.0
         s = session
@@ -72,13 +75,14 @@ class ServerNode:
     def _reject(self, query: zenoh.Query, reason: str, text: str) -> None:
         self.core.counters["rejected"] += 1
         self.core.counters[f"rejected.{reason}"] += 1
+        if not text.startswith(reason):
+            text = f"{reason}: {text}"
         log.warning("rejected: %s", text)
         query.reply_err(text.encode())
 
     def _on_upload(self, query: zenoh.Query) -> None:
         try:
-            payload = query.payload.to_bytes() if query.payload is not None else b""
-            fields = codec.decode("request", payload)
+            fields = codec.decode("request", _payload(query))
         except codec.ProtocolError as exc:
             self._reject(query, exc.reason, str(exc))
             return
@@ -87,10 +91,17 @@ class ServerNode:
             self._answer(query, req, self._in_nest(req.robot_id), fields["tick"])
             return
         key = (req.robot_id, req.boot_id, fields["tick"])
+        if key[2] <= self.last_tick:
+            self._reject(query, "stale", f"request of robot {key[0]} stamped tick {key[2]}, "
+                                         f"but tick {self.last_tick} is already over")
+            return
+        if len(self.pending) >= self.max_pending:
+            self._reject(query, "overloaded", f"{len(self.pending)} requests already waiting")
+            return
         old = self.pending.pop(key, None)
         if old is not None:  # one request per robot, boot and tick: the newer replaces it
             self._reject(old[0], "superseded", f"request {key} superseded")
-        self.pending[key] = (query, req)
+        self.pending[key] = (query, req, time.perf_counter())
 
     def _in_nest(self, robot_id: int) -> bool:
         payload = codec.encode("truth_query", {"robot_id": robot_id})
@@ -110,13 +121,13 @@ class ServerNode:
 
     def _on_tick(self, query: zenoh.Query) -> None:
         try:
-            fields = codec.decode("tick_end", query.payload.to_bytes())
+            fields = codec.decode("tick_end", _payload(query))
         except codec.ProtocolError as exc:
             self._reject(query, exc.reason, f"tick_end: {exc}")
             return
         tick = fields["tick"]
         wanted = {(rid, boot, tick): in_nest for rid, in_nest, boot in fields["requests"]}
-        deadline = time.perf_counter() + 2.0
+        deadline = time.perf_counter() + REQUEST_WAIT_S
         while not wanted.keys() <= self.pending.keys() and time.perf_counter() < deadline:
             try:  # the robots' requests may still be on their way
                 self._dispatch(self.inbox.get(timeout=max(0.0, deadline - time.perf_counter())))
@@ -130,12 +141,17 @@ class ServerNode:
                 continue
             self._answer(item[0], item[1], wanted[key], tick)
             handled += 1
-        for key in [k for k in self.pending if k[2] <= tick]:  # never announced by the world
-            q, _ = self.pending.pop(key)
-            self._reject(q, "unannounced", f"robot {key[0]} boot {key[1]}: the world reported "
-                                           f"no such request at tick {key[2]}")
+        self.last_tick = tick
+        self._expire(lambda key, since: key[2] <= tick)
         query.reply(query.key_expr, codec.encode("tick_done", {"tick": tick, "handled": handled}))
         self._publish_grid()
+
+    def _expire(self, old) -> None:
+        """Refuse the waiting requests the world never announced."""
+        for key in [k for k, v in self.pending.items() if old(k, v[2])]:
+            q = self.pending.pop(key)[0]
+            self._reject(q, "unannounced", f"robot {key[0]} boot {key[1]}: the world reported "
+                                           f"no such request at tick {key[2]}")
 
     def _publish_grid(self, force: bool = False) -> None:
         now = time.perf_counter()
@@ -151,6 +167,13 @@ class ServerNode:
             "counters": self.counters}))
 
     def _dispatch(self, item: tuple[str, Any]) -> None:
+        try:
+            self._route(item)
+        except Exception:  # the contract: bad input never crashes the server; count it
+            self.core.counters["internal_errors"] += 1
+            log.exception("while handling %s", item[0])
+
+    def _route(self, item: tuple[str, Any]) -> None:
         kind, obj = item
         if kind == "upload":
             self._on_upload(obj)
@@ -166,6 +189,13 @@ class ServerNode:
                 self._dispatch(self.inbox.get(timeout=0.5))
             except queue.Empty:
                 pass
+            now = time.perf_counter()
+            self._expire(lambda key, since: now - since > 2 * REQUEST_WAIT_S)
             self._publish_grid()
         self._publish_grid(force=True)
 
+
+
+def _payload(query: zenoh.Query) -> bytes:
+    """A query's payload; a query without one reads as empty (and fails validation)."""
+    return query.payload.to_bytes() if query.payload is not None else b""

@@ -31,7 +31,7 @@ def main(argv=None) -> int:
     ap.add_argument("--mem-mib", type=int, default=DEFAULT_CAP_MIB,
                     help="RLIMIT_DATA cap in MiB (0: none)")
     ap.add_argument("--fault-alloc-mib", type=int, default=0,
-                    help="fault injection: try to allocate this much after start-up")
+                    help="fault injection: try to allocate this much at the first wake")
     ap.add_argument("--result", metavar="FILE", help="write the robot's counters here at exit")
     ap.add_argument("--mode", default="client")
     ap.add_argument("--connect", action="append", default=[])
@@ -56,9 +56,7 @@ def main(argv=None) -> int:
         session = open_session(args)
         node = RobotNode(session, Keys(args.run), scenario, args.robot_id, args.restarts,
                          args.server_timeout)
-        if args.fault_alloc_mib:
-            hog = bytearray(args.fault_alloc_mib * 1024 * 1024)  # noqa: F841
-        node.run()
+        node.run(fault_alloc_mib=args.fault_alloc_mib)
         return 0
     except MemoryError:
         print(f"robot {args.robot_id}: memory cap of {args.mem_mib} MiB (RLIMIT_DATA) exceeded",

@@ -13,6 +13,7 @@ from __future__ import annotations
 import logging
 import queue
 import secrets
+import time
 
 import zenoh
 
@@ -29,7 +30,7 @@ WORLD_GONE = object()
 
 class RobotNode:
     def __init__(self, session: zenoh.Session, keys: Keys, scenario: Scenario, robot_id: int,
-                 restarts: int = 0, server_timeout_s: float = 2.0):
+                 restarts: int = 0, server_timeout_s: float = 2.0, startup_s: float = 30.0):
         self.session = session
         self.keys = keys
         self.robot_id = robot_id
@@ -49,14 +50,24 @@ class RobotNode:
                                         lambda sm: self.inbox.put(sm.payload.to_bytes()))
         self.world_sub = s.liveliness().declare_subscriber(
             keys.alive_world, self._world_liveliness, history=True)
+        self.querier = s.declare_querier(keys.upload, timeout=server_timeout_s)
+        self._wait_for_server(startup_s)
+        # declared last: the world starts the run once every robot is alive, so by then
+        # every robot can reach the server's queryable
         self.token = s.liveliness().declare_token(keys.alive_robot(robot_id, self.boot_id))
+
+    def _wait_for_server(self, timeout_s: float) -> None:
+        """A get with no matching queryable returns at once, empty: wait until routes exist."""
+        deadline = time.monotonic() + timeout_s
+        while not self.querier.matching_status.matching and time.monotonic() < deadline:
+            time.sleep(0.02)
 
     def _world_liveliness(self, sample) -> None:
         if sample.kind == zenoh.SampleKind.DELETE:
             self.inbox.put(WORLD_GONE)
 
     def close(self) -> None:
-        for ent in (self.token, self.sub, self.world_sub, self.pub):
+        for ent in (self.token, self.sub, self.world_sub, self.querier, self.pub):
             try:
                 ent.undeclare()
             except Exception:
@@ -98,7 +109,8 @@ class RobotNode:
         return {"robot_id": self.robot_id, "boot_id": self.boot_id, **self.counters,
                 "pending_visits": len(pending[1]) if pending else 0}
 
-    def run(self) -> None:
+    def run(self, fault_alloc_mib: int = 0) -> None:
+        hog = None
         while True:
             item = self._next_wake()
             if item is WORLD_GONE:
@@ -112,6 +124,8 @@ class RobotNode:
                 log.warning("robot %d: rejected wake: %s", self.robot_id, exc)
                 continue
             self.counters["wakes"] += 1
+            if fault_alloc_mib and hog is None:  # fault injection: a brain that bloats
+                hog = bytearray(fault_alloc_mib * 1024 * 1024)
             obs = self._server_answer(obs)
             batch = getattr(self.brain, "pending", None)
             cmd = self.brain.step(obs)
@@ -121,8 +135,7 @@ class RobotNode:
             if cmd.request is not None:
                 self.counters["requests"] += 1
                 self.pending_trip = cmd.request.trip
-                self.pending = self.session.get(
-                    self.keys.upload, payload=codec.encode("request", cmd.request, tick=obs.tick),
-                    timeout=self.server_timeout_s)
+                self.pending = self.querier.get(
+                    payload=codec.encode("request", cmd.request, tick=obs.tick))
             self.pub.put(codec.encode("cmd", cmd, robot_id=self.robot_id, boot_id=self.boot_id,
                                       tick=obs.tick, requested=cmd.request is not None))

@@ -82,8 +82,8 @@ class WorldNode:
     def _answer_truth(self, query: zenoh.Query) -> None:
         """Ground truth for the server, at any time (also while the main loop waits)."""
         try:
-            rid = codec.decode("truth_query", query.payload.to_bytes() if query.payload
-                               else b"")["robot_id"]
+            payload = query.payload.to_bytes() if query.payload is not None else b""
+            rid = codec.decode("truth_query", payload)["robot_id"]
             w = self.world
             if rid >= w.n:
                 raise codec.ProtocolError("unknown-robot", f"no robot {rid} in this run")
@@ -213,8 +213,9 @@ class WorldNode:
                          for rid in requesters]})
         give_up = time.perf_counter() + self.server_wait_s
         while True:
+            # longer than the server may wait for late requests (central_server.node)
             for reply in self.session.get(self.keys.tick, payload=payload,
-                                          timeout=self.deadline_s):
+                                          timeout=self.deadline_s + 2.0):
                 if reply.ok is not None:
                     try:
                         if codec.decode("tick_done", reply.ok.payload.to_bytes())["tick"] == tick:

@@ -1,0 +1,192 @@
+"""The distributed emulation, with real processes and real Zenoh sessions on loopback."""
+
+import json
+import signal
+import subprocess
+import sys
+import time
+
+import msgpack
+import psutil
+import pytest
+import zenoh
+
+from deploy.launcher import Launcher, run_deployment
+from experiments.engine import run_trial
+from experiments.record import behaviour
+from protocol import codec
+from protocol.keys import Keys
+from protocol.messages import ServerRequest
+from protocol.scenario import Scenario
+from protocol.session import config
+
+SMALL = Scenario(robots=4, arena_m=6.0, resources=6)
+
+
+def leftovers(run: str) -> list[int]:
+    found = []
+    for p in psutil.process_iter(["cmdline"]):
+        if run in " ".join(p.info["cmdline"] or []):
+            found.append(p.pid)
+    return found
+
+
+def deploy(scenario, on_tick=None, **kw):
+    launcher = Launcher(scenario, **kw)
+    record = run_deployment(launcher, on_tick=on_tick)
+    assert leftovers(launcher.run) == []
+    return launcher, record
+
+
+def test_forage_up_runs_one_process_per_robot_and_leaves_nothing(root):
+    out = subprocess.run([sys.executable, "-m", "experiments.cli", "up", "--robots", "8",
+                          "--arena", "8", "--resources", "12", "--clock", "lockstep",
+                          "--no-dash", "--json"], cwd=root, capture_output=True, text=True,
+                         timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    record = json.loads(out.stdout)
+    assert record["collected"] == 12 and not record["censored"]
+    pids = record["processes"]["robot_pids_seen"]
+    assert len(set(pids)) == 8 and all(psutil.pid_exists(p) is False for p in pids)
+    assert leftovers(record["run"]) == []
+    assert record["counters"]["wakes"] == record["counters"]["cmds"] > 0
+
+
+CASES = [(a, d, 1) for a in ("cpfa", "gcfa") for d in ("random", "clustered", "powerlaw")]
+CASES += [("gcfa", "random", 2), ("cpfa", "random", 3)]
+
+
+@pytest.mark.parametrize("algorithm, distribution, seed", CASES)
+def test_lockstep_run_gives_the_inprocess_record(algorithm, distribution, seed):
+    sc = SMALL.replace(algorithm=algorithm, distribution=distribution, seed=seed)
+    _, record = deploy(sc)
+    expected = behaviour(run_trial(sc))
+    got = {k: record[k] for k in expected}
+    assert got == expected
+    assert record["counters"].get("stalls", 0) == 0
+
+
+def _later(seconds, action):
+    """An on_tick callback that runs ``action(launcher)`` once, ``seconds`` after start."""
+    state = {"t0": None, "done": False}
+
+    def on_tick(launcher):
+        if state["t0"] is None:
+            state["t0"] = time.monotonic()
+        if not state["done"] and time.monotonic() - state["t0"] >= seconds:
+            state["done"] = True
+            action(launcher)
+    return on_tick
+
+
+def _check_no_loss(record):
+    assert record["collected"] == record["resources"]
+    assert len(record["collection_times_s"]) == record["resources"]
+    assert record["counters"]["conserved"]
+    assert record["counters"].get("conservation_violations", 0) == 0
+    server, robots = record["server"], record["robot_counters"]
+    assert server["audit"] and "internal_errors" not in server["counters"]
+    stored_visits, _ = server["stored"]
+    # every acknowledged batch is stored exactly once; a stored batch whose ack was lost is
+    # still pending on its robot (or went with a killed robot's memory)
+    assert robots["acked_visits"] <= stored_visits
+    return stored_visits
+
+
+def test_killed_and_frozen_robots_do_not_stop_the_run():
+    sc = Scenario(robots=6, arena_m=6.0, resources=10, seed=4)
+
+    def strike(launcher):
+        launcher.kill_robot(1, signal.SIGKILL)
+        launcher.kill_robot(2, signal.SIGSTOP)
+
+    _, record = deploy(sc, on_tick=_later(3.0, strike))
+    _check_no_loss(record)
+    assert record["counters"]["deaths"] >= 2  # SIGSTOP: seen dead when its lease ran out
+    assert record["processes"]["robot_restarts"] == 0
+
+
+def test_a_killed_robot_is_restarted_in_place():
+    sc = Scenario(robots=4, arena_m=6.0, resources=8, seed=6)
+    _, record = deploy(sc, on_tick=_later(2.0, lambda l: l.kill_robot(0)), restart=True,
+                       restart_delay_s=0.5)
+    _check_no_loss(record)
+    assert record["processes"]["robot_restarts"] == 1
+    assert record["counters"]["revives"] == 1
+
+
+def test_server_killed_and_restarted_loses_nothing_acknowledged():
+    sc = Scenario(robots=6, arena_m=7.0, resources=12, seed=2)
+    launcher, record = deploy(sc, on_tick=_later(3.0, lambda l: l.kill_server()),
+                              restart_delay_s=1.0)
+    stored = _check_no_loss(record)
+    assert record["processes"]["server_restarts"] == 1
+    robots = record["robot_counters"]
+    assert stored <= robots["acked_visits"] + robots["pending_visits"]  # no robot was lost
+
+
+# -- hostile input ----------------------------------------------------------------------------
+
+GARBAGE = [b"", b"\xc1", b"\x93\x01\x02", msgpack.packb({"v": 1, "k": "cmd"}),
+           msgpack.packb({"v": 99, "k": "wake"}), b"\x00" * 70_000,
+           msgpack.packb({"v": 1, "k": "cmd", "robot_id": "zero", "boot_id": 1, "tick": 0,
+                          "target": [1, 2], "wake_tick": 1, "tolerance_m": 0.1, "sense": True,
+                          "state": "x", "requested": False})]
+
+
+def _attack(launcher, errors):
+    keys = Keys(launcher.run)
+    with zenoh.open(config("client", connect=[launcher.endpoint])) as s:
+        for payload in GARBAGE:
+            s.put(keys.cmd(0), payload)  # the world listens
+            s.put(keys.wake(1), payload)  # a robot listens
+            for key in (keys.upload, keys.tick, keys.truth):  # queryables
+                for r in s.get(key, payload=payload, timeout=2.0):
+                    errors.append(r.err.payload.to_bytes().decode() if r.err else "ok?")
+        # well-formed but hostile: an unknown robot, a robot outside the nest
+        for rid in (3, 40):
+            req = codec.encode("request", ServerRequest(rid, 1, 1, ((1.0, 1.0),)), tick=1)
+            for r in s.get(keys.upload, payload=req, timeout=3.0):
+                if r.ok is not None:
+                    errors.append(codec.decode("reply", r.ok.payload.to_bytes())["error"])
+                else:
+                    errors.append(r.err.payload.to_bytes().decode())
+
+
+@pytest.mark.parametrize("clock", ["paced", "lockstep"])
+def test_malformed_and_hostile_messages_are_rejected_and_the_run_carries_on(clock):
+    sc = Scenario(robots=4, arena_m=6.0, resources=6, seed=3)
+    errors: list[str] = []
+    _, record = deploy(sc, on_tick=_later(1.5, lambda l: _attack(l, errors)), clock=clock,
+                       speed=20.0)
+    assert record["collected"] == 6
+    assert record["counters"]["rejected.cmd"] >= len(GARBAGE)
+    assert record["robot_counters"]["rejected"] >= len(GARBAGE) - 1  # b"" may be dropped
+    server = record["server"]["counters"]
+    assert server["rejected"] >= 2 * len(GARBAGE)
+    assert any(e.startswith(("malformed", "oversized")) for e in errors)
+    if clock == "paced":
+        assert any("outside-nest" in e for e in errors)
+    else:
+        assert any(e.startswith(("stale", "unannounced")) for e in errors)
+    assert any(e.startswith(("unknown-robot", "stale", "unannounced")) for e in errors)
+    assert all(e != "ok?" for e in errors)
+    assert len(errors) == 3 * len(GARBAGE) + 2  # every query got its error reply
+    assert record["server"]["audit"] and "internal_errors" not in server
+
+
+def test_a_robot_over_its_memory_cap_fails_cleanly_and_is_reported(tmp_path):
+    sc = Scenario(robots=2, arena_m=6.0, resources=3, seed=1)
+    launcher = Launcher(sc, run_dir=str(tmp_path))
+    launcher.robot_argv_base = launcher.robot_argv
+
+    def greedy(rid, restarts):
+        argv = launcher.robot_argv_base(rid, restarts)
+        return argv + ["--mem-mib", "192", "--fault-alloc-mib", "400"] if rid == 1 else argv
+
+    launcher.robot_argv = greedy
+    record = run_deployment(launcher)
+    assert record["processes"]["memory_errors"] == [1]
+    assert "memory cap of 192 MiB" in (tmp_path / "robot-1.log").read_text()
+    assert record["collected"] == 3  # the other robot finishes the job
+    assert leftovers(launcher.run) == []
