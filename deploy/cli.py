@@ -18,6 +18,8 @@ def add_up_options(up: argparse.ArgumentParser) -> None:
     up.add_argument("--restart", action="store_true", help="restart crashed robots")
     up.add_argument("--mem-mib", type=int, default=None, help="each robot's RLIMIT_DATA cap")
     up.add_argument("--run-dir", help="where logs, the SQLite store and results go")
+    up.add_argument("--deploy", metavar="FILE",
+                    help="deployment file: hosts (or network namespaces) and endpoints")
     up.add_argument("--no-dash", action="store_true", help="print progress lines instead")
     up.add_argument("--json", action="store_true", help="print exactly one JSON run record")
 
@@ -78,10 +80,19 @@ class Progress:
 def cmd_up(args: argparse.Namespace) -> int:
     from experiments.cli import print_summary, scenario_from_args
 
+    from deploy.deployment import DeploymentError, load_deployment
+
     scenario = scenario_from_args(args)
+    try:
+        deployment = load_deployment(args.deploy) if args.deploy else None
+    except DeploymentError as exc:
+        print(f"forage up: {exc}", file=sys.stderr)
+        return 2
     launcher = Launcher(scenario, clock=args.clock, speed=args.speed, restart=args.restart,
-                        run_dir=args.run_dir, mem_mib=args.mem_mib, deadline_s=args.deadline)
-    progress = Progress(launcher, quiet=args.json)
+                        run_dir=args.run_dir, mem_mib=args.mem_mib, deadline_s=args.deadline,
+                        deployment=deployment)
+    # the progress subscriber runs here, outside any namespace of a deployment
+    progress = Progress(launcher, quiet=args.json or deployment is not None)
     try:
         record = run_deployment(launcher, on_tick=progress)
     except RuntimeError as exc:

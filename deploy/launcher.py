@@ -69,7 +69,7 @@ class Launcher:
     def __init__(self, scenario: Scenario, clock: str = "lockstep", speed: float = 1.0,
                  restart: bool = False, restart_delay_s: float = 1.0, run_dir: str | None = None,
                  mem_mib: int | None = None, deadline_s: float = 2.0,
-                 extra_world_args: list[str] | None = None):
+                 extra_world_args: list[str] | None = None, deployment=None):
         self.scenario = scenario
         self.clock = clock
         self.speed = speed
@@ -78,8 +78,14 @@ class Launcher:
         self.run = f"run-{os.getpid()}-{secrets.token_hex(3)}"
         self.dir = Path(run_dir or tempfile.mkdtemp(prefix="forage-"))
         self.dir.mkdir(parents=True, exist_ok=True)
+        self.deployment = deployment
         self.port = _free_port()
         self.endpoint = f"tcp/127.0.0.1:{self.port}"
+        if deployment is not None:
+            self.listen = deployment.endpoints("world")[0]
+            self.endpoint = self.listen[0]
+        else:
+            self.listen = [self.endpoint]
         self.mem_mib = mem_mib
         self.deadline_s = deadline_s
         self.extra_world_args = extra_world_args or []
@@ -95,34 +101,44 @@ class Launcher:
     def _common(self) -> list[str]:
         return ["--run", self.run, "--scenario-json", str(self.dir / "scenario.json")]
 
+    def _connect(self, role: str) -> list[str]:
+        if self.deployment is None:
+            return ["--connect", self.endpoint]
+        return [a for e in self.deployment.endpoints(role)[1] for a in ("--connect", e)]
+
     def _spawn(self, child: Child) -> None:
         env = dict(os.environ, FORAGE_PARENT_PID=str(os.getpid()))
+        argv = child.argv
+        if self.deployment is not None:  # e.g. `ip netns exec NS` for a namespace host
+            role = "robots" if child.name.startswith("robot") else child.name
+            argv = self.deployment.prefix(role) + argv
         log = open(self.dir / f"{child.name}.log", "ab")
-        child.proc = subprocess.Popen(child.argv, stdin=subprocess.DEVNULL, stdout=log,
+        child.proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=log,
                                       stderr=log, env=env, start_new_session=True)
         log.close()
 
     def robot_argv(self, rid: int, restarts: int) -> list[str]:
         argv = [sys.executable, "-m", "robot_agent", "--id", str(rid), *self._common(),
-                "--connect", self.endpoint, "--restarts", str(restarts),
+                *self._connect("robots"), "--restarts", str(restarts),
                 "--result", str(self.dir / f"robot-{rid}.json")]
         if self.mem_mib is not None:
             argv += ["--mem-mib", str(self.mem_mib)]
         return argv
 
     def server_argv(self) -> list[str]:
-        return [sys.executable, "-m", "central_server", *self._common(), "--connect",
-                self.endpoint, "--db", str(self.dir / "server.sqlite"), "--clock", self.clock,
+        return [sys.executable, "-m", "central_server", *self._common(),
+                *self._connect("server"), "--db", str(self.dir / "server.sqlite"), "--clock", self.clock,
                 "--result", str(self.dir / "server.json")]
 
     def start(self) -> None:
         world_argv = [sys.executable, "-m", "world", *self._common(), "--mode", "router",
-                      "--listen", self.endpoint, "--clock", self.clock, "--speed",
+                      *[a for e in self.listen for a in ("--listen", e)], "--clock", self.clock, "--speed",
                       str(self.speed), "--deadline", str(self.deadline_s), "--result",
                       str(self.dir / "world.json"), *self.extra_world_args]
         self.world = Child("world", world_argv)
         self._spawn(self.world)
-        _wait_port(self.port, 30.0, self.world.proc)
+        if self.deployment is None:  # in a namespace the clients' retries cover the wait
+            _wait_port(self.port, 30.0, self.world.proc)
         self.server = Child("server", self.server_argv())
         self._spawn(self.server)
         for rid in range(self.scenario.robots):

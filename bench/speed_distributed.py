@@ -1,0 +1,73 @@
+"""Distributed emulation benchmarks (figures, not tests).
+
+1. lockstep speed: 16 robots on the default scenario, simulated s per wall s
+   (target >= 50x on this 2-core machine), median of --runs runs;
+2. paced 1x scaling: for growing robot counts, the wake-to-answer latency p50/p99
+   and each robot's resident and private memory; the largest count whose p99 stays
+   under 50 ms (target >= 256).
+
+    python bench/speed_distributed.py [--runs 3] [--paced-counts 16,64,128,256] [--paced-s 30]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import sys
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+
+from deploy.launcher import Launcher, run_deployment  # noqa: E402
+from protocol.scenario import Scenario  # noqa: E402
+
+
+def lockstep(runs: int, time_limit: float) -> None:
+    speeds = []
+    for seed in range(runs):
+        sc = Scenario(seed=seed, time_limit_s=time_limit)
+        rec = run_deployment(Launcher(sc))
+        speeds.append(rec["sim_time_s"] / rec["wall_s"])
+        print(f"  lockstep seed {seed}: {rec['sim_time_s']:.0f} sim s in {rec['wall_s']:.1f} s "
+              f"= {speeds[-1]:.0f}x, wake->answer p50 {rec['counters']['latency_p50_ms']} ms "
+              f"p99 {rec['counters']['latency_p99_ms']} ms", flush=True)
+    med = statistics.median(speeds)
+    print(f"lockstep, 16 robots, default scenario: median {med:.0f}x real time over {runs} runs "
+          f"({med / 50:.2f} of the 50x target)")
+
+
+def paced(counts: list[int], seconds: float) -> None:
+    best = 0
+    for n in counts:
+        arena = max(14.0, 14.0 * (n / 16) ** 0.5)  # the same robot density as the paper
+        sc = Scenario(robots=n, arena_m=min(arena, 200.0), resources=3 * n,
+                      time_limit_s=seconds)
+        rec = run_deployment(Launcher(sc, clock="paced", speed=1.0))
+        c, p = rec["counters"], rec["processes"]
+        p99 = c["latency_p99_ms"]
+        ok = p99 < 50.0
+        best = n if ok else best
+        print(f"  paced 1x, {n:4d} robots ({sc.arena_m:.0f} m): wake->answer p50 "
+              f"{c['latency_p50_ms']} ms, p99 {p99} ms {'< 50 ms' if ok else '>= 50 ms'}; "
+              f"robot RSS median {statistics.median(p['robot_peak_rss_mib']):.1f} MiB, "
+              f"private (USS) median {statistics.median(p['robot_peak_uss_mib']):.1f} MiB; "
+              f"stalls {c.get('stalls', 0)}", flush=True)
+    print(f"paced 1x: largest robot count with p99 < 50 ms: {best} (target >= 256)")
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("--time-limit", type=float, default=20_000.0)
+    ap.add_argument("--paced-counts", default="16,64,128,256")
+    ap.add_argument("--paced-s", type=float, default=30.0, help="simulated (= wall) seconds")
+    ap.add_argument("--skip-lockstep", action="store_true")
+    args = ap.parse_args()
+    if not args.skip_lockstep:
+        lockstep(args.runs, args.time_limit)
+    paced([int(n) for n in args.paced_counts.split(",") if n], args.paced_s)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

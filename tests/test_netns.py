@@ -1,0 +1,84 @@
+"""Across "machines": robots in one network namespace, world and server in another,
+joined by a veth pair that the test creates and removes itself."""
+
+import os
+import subprocess
+
+import psutil
+import pytest
+
+from deploy.deployment import DeploymentError, load_deployment
+from deploy.launcher import Launcher, run_deployment
+from protocol.scenario import Scenario
+
+NS = ("forage-arena", "forage-swarm")
+
+
+def ip(*args, ns=None):
+    cmd = (["ip", "netns", "exec", ns] if ns else []) + ["ip", *args]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=10)
+
+
+@pytest.fixture
+def namespaces(root):
+    if os.geteuid() != 0:
+        pytest.skip("network namespaces need root")
+    for n in NS:
+        ip("netns", "del", n)
+    made = ip("netns", "add", NS[0])
+    if made.returncode != 0:
+        pytest.skip(f"this machine refuses network namespaces: {made.stderr.strip()}")
+    try:
+        ip("netns", "add", NS[1])
+        steps = [
+            ("link", "add", "fa0", "netns", NS[0], "type", "veth", "peer", "name", "fs0",
+             "netns", NS[1]),
+        ]
+        for step in steps:
+            r = ip(*step)
+            assert r.returncode == 0, r.stderr
+        for ns, dev, addr in ((NS[0], "fa0", "10.213.77.1/30"), (NS[1], "fs0", "10.213.77.2/30")):
+            for step in (("addr", "add", addr, "dev", dev), ("link", "set", dev, "up"),
+                         ("link", "set", "lo", "up")):
+                r = ip(*step, ns=ns)
+                assert r.returncode == 0, r.stderr
+        yield load_deployment(root / "deploy" / "netns_two_hosts.toml")
+    finally:
+        for n in NS:
+            ip("netns", "del", n)
+
+
+def netns_of(pid: int) -> str:
+    return os.readlink(f"/proc/{pid}/ns/net")
+
+
+def test_robots_and_world_in_separate_namespaces(namespaces):
+    seen = {}
+
+    def look(launcher):
+        for c in launcher.children():
+            if c.proc is not None and c.name not in seen:
+                try:
+                    seen[c.name] = netns_of(c.proc.pid)
+                except OSError:
+                    pass
+
+    sc = Scenario(robots=3, arena_m=6.0, resources=4, seed=2)
+    launcher = Launcher(sc, deployment=namespaces)
+    record = run_deployment(launcher, on_tick=look)
+    assert record["collected"] == 4
+    here = netns_of(os.getpid())
+    assert seen["world"] == seen["server"] != here
+    assert {seen[f"robot-{i}"] for i in range(3)} == {seen["robot-0"]} != {seen["world"]}
+    assert not [p for p in psutil.process_iter(["cmdline"])
+                if launcher.run in " ".join(p.info["cmdline"] or [])]
+
+
+def test_bad_deployment_files_are_clear_errors(tmp_path):
+    f = tmp_path / "d.toml"
+    f.write_text('[[hosts]]\nname = "a"\nruns = ["world", "robots"]\nlisten = ["tcp/x:1"]\n')
+    with pytest.raises(DeploymentError, match="server"):
+        load_deployment(f)
+    f.write_text('[[hosts]]\nname = "a"\nruns = ["world", "cooks"]\n')
+    with pytest.raises(DeploymentError, match="a.runs"):
+        load_deployment(f)
