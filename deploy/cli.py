@@ -5,8 +5,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
-
 from deploy.launcher import Launcher, run_deployment
 
 
@@ -22,6 +20,7 @@ def add_up_options(up: argparse.ArgumentParser) -> None:
                     help="deployment file: hosts (or network namespaces) and endpoints")
     up.add_argument("--no-dash", action="store_true", help="print progress lines instead")
     up.add_argument("--json", action="store_true", help="print exactly one JSON run record")
+    up.add_argument("--trace", metavar="FILE", help="record telemetry and grid for replay")
 
 
 def add_up_command(sub, add_scenario_options) -> None:
@@ -31,54 +30,8 @@ def add_up_command(sub, add_scenario_options) -> None:
     up.set_defaults(func=cmd_up)
 
 
-class Progress:
-    """Progress lines on stderr from the world's telemetry (until the dashboard lands)."""
-
-    def __init__(self, launcher: Launcher, quiet: bool):
-        self.launcher = launcher
-        self.quiet = quiet
-        self.session = None
-        self.latest = None
-        self.last_print = 0.0
-
-    def __call__(self, launcher: Launcher) -> None:
-        if self.quiet:
-            return
-        if self.session is None:
-            self._attach()
-        now = time.monotonic()
-        if self.latest is not None and now - self.last_print >= 2.0:
-            t = self.latest
-            alive = sum(1 for r in t["robots"] if r[5])
-            print(f"t = {t['time_s']:7.0f} s  delivered {t['delivered']:3d}/{t['total']}  "
-                  f"robots alive {alive}/{len(t['robots'])}  "
-                  f"{t['time_s'] / max(t['wall_s'], 1e-9):6.0f}x real time", file=sys.stderr)
-            self.last_print = now
-
-    def _attach(self) -> None:
-        import zenoh
-
-        from protocol import codec
-        from protocol.keys import Keys
-        from protocol.session import config
-
-        self.session = zenoh.open(config("client", connect=[self.launcher.endpoint]))
-
-        def on_sample(sample) -> None:
-            try:
-                self.latest = codec.decode("telemetry", sample.payload.to_bytes())
-            except codec.ProtocolError:
-                pass
-
-        self.sub = self.session.declare_subscriber(Keys(self.launcher.run).telemetry, on_sample)
-
-    def close(self) -> None:
-        if self.session is not None:
-            self.session.close()
-
-
 def cmd_up(args: argparse.Namespace) -> int:
-    from experiments.cli import print_summary, scenario_from_args
+    from experiments.cli import scenario_from_args
 
     from deploy.deployment import DeploymentError, load_deployment
 
@@ -91,19 +44,28 @@ def cmd_up(args: argparse.Namespace) -> int:
     launcher = Launcher(scenario, clock=args.clock, speed=args.speed, restart=args.restart,
                         run_dir=args.run_dir, mem_mib=args.mem_mib, deadline_s=args.deadline,
                         deployment=deployment)
-    # the progress subscriber runs here, outside any namespace of a deployment
-    progress = Progress(launcher, quiet=args.json or deployment is not None)
+    from deploy.monitor import Monitor
+
+    # the monitor is a client here, outside any namespace of a deployment
+    watch = deployment is None
+    dash = watch and not args.no_dash and not args.json and sys.stdout.isatty()
+    monitor = Monitor(launcher, dash=dash, trace=args.trace, quiet=args.json)
     try:
-        record = run_deployment(launcher, on_tick=progress)
+        with monitor.screen():
+            record = run_deployment(launcher, on_tick=monitor if watch else None)
     except RuntimeError as exc:
         print(f"forage up: {exc}", file=sys.stderr)
         return 1
     finally:
-        progress.close()
+        monitor.close()
     if args.json:
         print(json.dumps(record))
     else:
-        print_summary(record)
+        from rich.console import Console
+
+        from dashboard.render import render_summary
+
+        Console().print(render_summary(record))
         print(f"logs, store and record: {launcher.dir}", file=sys.stderr)
     return 0
 
@@ -113,3 +75,32 @@ def main_up(argv: list[str]) -> int:
 
     args = build_parser().parse_args(["up", *argv])
     return args.func(args)
+
+
+def add_dash_commands(sub) -> None:
+    dash = sub.add_parser("dash", help="attach the dashboard to a running deployment")
+    dash.add_argument("--run", required=True, help="the run name (forage up prints it)")
+    dash.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
+                      required=True, help="a router of the run, e.g. tcp/127.0.0.1:7447")
+    dash.set_defaults(func=cmd_dash)
+    replay = sub.add_parser("replay", help="play a trace recorded with forage up --trace")
+    replay.add_argument("trace")
+    replay.add_argument("--speed", type=float, default=1.0)
+    replay.set_defaults(func=cmd_replay)
+
+
+def cmd_dash(args: argparse.Namespace) -> int:
+    import zenoh
+
+    from dashboard.live import attach
+    from protocol.session import config
+
+    with zenoh.open(config("client", connect=args.connect)) as session:
+        return attach(session, args.run)
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    from dashboard.replay import replay
+
+    replay(args.trace, args.speed)
+    return 0

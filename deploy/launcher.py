@@ -284,10 +284,3 @@ def run_deployment(launcher: Launcher, on_tick: Callable[[Launcher], None] | Non
         launcher.stop()
         signal.signal(signal.SIGTERM, old)
     return launcher.record()
-
-
-def demo(args) -> int:
-    """`make demo`: the default scenario as a local multi-process deployment."""
-    from deploy.cli import main_up
-
-    return main_up(["--clock", "lockstep"])

@@ -117,11 +117,9 @@ def cmd_params(args: argparse.Namespace) -> int:
 
 def cmd_demo(args: argparse.Namespace) -> int:
     """The main job: a local multi-process deployment of the default scenario."""
-    try:
-        from deploy.launcher import demo
-    except ImportError:  # the distributed emulation is not installed: one in-process trial
-        return cmd_sim(build_parser().parse_args(["sim"]))
-    return demo(args)
+    from deploy.cli import main_up
+
+    return main_up([])
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -135,12 +133,10 @@ def build_parser() -> argparse.ArgumentParser:
     params.set_defaults(func=cmd_params)
     demo = sub.add_parser("demo", help="the main job on built-in defaults")
     demo.set_defaults(func=cmd_demo)
-    try:
-        from deploy.cli import add_up_command
-    except ImportError:
-        pass
-    else:
-        add_up_command(sub, add_scenario_options)
+    from deploy.cli import add_dash_commands, add_up_command
+
+    add_up_command(sub, add_scenario_options)
+    add_dash_commands(sub)
     return parser
 
 

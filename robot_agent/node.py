@@ -137,5 +137,8 @@ class RobotNode:
                 self.pending_trip = cmd.request.trip
                 self.pending = self.querier.get(
                     payload=codec.encode("request", cmd.request, tick=obs.tick))
+            queue_ = getattr(self.brain, "queue", ())
             self.pub.put(codec.encode("cmd", cmd, robot_id=self.robot_id, boot_id=self.boot_id,
-                                      tick=obs.tick, requested=cmd.request is not None))
+                                      tick=obs.tick, requested=cmd.request is not None,
+                                      trips=getattr(self.brain, "trip", 0),
+                                      queue_fill=len(queue_)))

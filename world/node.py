@@ -58,6 +58,7 @@ class WorldNode:
         self.latencies: deque[float] = deque(maxlen=LATENCY_SAMPLES)
         self.events: list[list[Any]] = []
         self.requested: set[int] = set()  # robots that asked the server at this tick
+        self.brain_info: dict[int, tuple[int, int, float]] = {}  # trips, queue fill, last heard
         self.last_telemetry = 0.0
         self.t0 = time.perf_counter()
         self._declare()
@@ -119,6 +120,7 @@ class WorldNode:
                 log.warning("rejected cmd on %s: %s", key, exc)
                 return
             self.counters["cmds"] += 1
+            self.brain_info[rid] = (fields["trips"], fields["queue_fill"], time.perf_counter())
             sent = self.woken_at.pop(rid, None)
             if sent is not None:
                 self.latencies.append(time.perf_counter() - sent)
@@ -235,9 +237,11 @@ class WorldNode:
             return
         self.last_telemetry = now
         w = self.world
-        robots = [[round(float(z.real), 3), round(float(z.imag), 3), round(float(h), 3), st,
-                   bool(c), bool(a)] for z, h, st, c, a in
-                  zip(w.z, w.heading, w.states, w.carried, w.alive)]
+        robots = []
+        for i, (z, h, st, c, a) in enumerate(zip(w.z, w.heading, w.states, w.carried, w.alive)):
+            trips, fill, heard = self.brain_info.get(i, (0, 0, now))
+            robots.append([round(float(z.real), 3), round(float(z.imag), 3), round(float(h), 3),
+                           st, bool(c), bool(a), trips, fill, round(now - heard, 2)])
         left = w.resources[w.in_arena]
         lat = np.array(self.latencies) if self.latencies else np.zeros(1)
         counters = {**self.counters, "latency_p50_ms": round(float(np.median(lat)) * 1e3, 3),

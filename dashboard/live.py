@@ -1,0 +1,168 @@
+"""The live dashboard: a read-only Zenoh subscriber pushed into ``rich.live.Live``.
+
+Callbacks only queue raw payloads; the drawing loop decodes what arrived,
+updates the state and redraws at most ``REFRESH_HZ`` times a second, always
+from the newest state (it never falls behind: it skips frames, not data).
+Keys: q quits the dashboard (not the run), g toggles the grid, p pauses.
+"""
+
+from __future__ import annotations
+
+import os
+import queue
+import select
+import sys
+import termios
+import threading
+import time
+import tty
+from contextlib import contextmanager
+
+import msgpack
+from rich.console import Console
+from rich.live import Live
+
+from dashboard.render import render_dashboard
+from dashboard.state import DashState
+from protocol import codec
+from protocol.keys import Keys
+
+REFRESH_HZ = 4
+
+
+class Feed:
+    """Subscriptions of one run (telemetry, grid, processes) into a queue; may record a trace."""
+
+    def __init__(self, session, keys: Keys, trace_path: str | None = None):
+        self.session = session
+        self.keys = keys
+        self.inbox: queue.Queue = queue.Queue(maxsize=10_000)
+        self.trace = open(trace_path, "wb") if trace_path else None
+        self.t0 = time.monotonic()
+        self.subs = [session.declare_subscriber(key, self._on(kind)) for kind, key in
+                     (("telemetry", keys.telemetry), ("grid", keys.grid), ("procs", keys.procs))]
+
+    def _on(self, kind: str):
+        def callback(sample) -> None:
+            payload = sample.payload.to_bytes()
+            try:
+                self.inbox.put_nowait((kind, payload))
+            except queue.Full:  # the drawing loop is far behind: drop, it shows the newest
+                pass
+        return callback
+
+    def apply(self, state: DashState) -> int:
+        """Decode what arrived into the state (and the trace); returns how many."""
+        n = 0
+        while True:
+            try:
+                kind, payload = self.inbox.get_nowait()
+            except queue.Empty:
+                return n
+            n += 1
+            if self.trace is not None:
+                self.trace.write(msgpack.packb([time.monotonic() - self.t0, kind, payload]))
+            apply_message(state, kind, payload)
+
+    def close(self) -> None:
+        for sub in self.subs:
+            try:
+                sub.undeclare()
+            except Exception:
+                pass
+        if self.trace is not None:
+            self.trace.close()
+
+
+def apply_message(state: DashState, kind: str, payload: bytes) -> None:
+    try:
+        msg = codec.decode(kind, payload)
+    except codec.ProtocolError:
+        return
+    {"telemetry": state.on_telemetry, "grid": state.on_grid, "procs": state.on_procs}[kind](msg)
+
+
+class Keyboard:
+    """Single key presses from a terminal, without echo; nothing when stdin is not a tty."""
+
+    def __init__(self):
+        self.keys: queue.Queue = queue.Queue()
+        self.tty = sys.stdin.isatty()
+
+    @contextmanager
+    def active(self):
+        if not self.tty:
+            yield self
+            return
+        fd = sys.stdin.fileno()
+        old = termios.tcgetattr(fd)
+        stop = threading.Event()
+
+        def read() -> None:
+            while not stop.is_set():
+                ready, _, _ = select.select([fd], [], [], 0.1)
+                if ready:
+                    ch = os.read(fd, 1).decode(errors="ignore")
+                    if ch:
+                        self.keys.put(ch)
+
+        tty.setcbreak(fd)
+        reader = threading.Thread(target=read, name="keys", daemon=True)
+        reader.start()
+        try:
+            yield self
+        finally:
+            stop.set()
+            reader.join(timeout=0.5)
+            termios.tcsetattr(fd, termios.TCSADRAIN, old)
+
+    def pressed(self) -> list[str]:
+        out = []
+        while not self.keys.empty():
+            out.append(self.keys.get_nowait())
+        return out
+
+
+class LiveView:
+    """Draw a state into the terminal; handle q / g / p."""
+
+    def __init__(self, state: DashState, console: Console | None = None):
+        self.state = state
+        self.console = console or Console()
+        self.quit = False
+        self.last_draw = 0.0
+
+    def handle_keys(self, keys: list[str]) -> None:
+        for k in keys:
+            if k in ("q", "Q"):
+                self.quit = True
+            elif k in ("g", "G"):
+                self.state.show_grid = not self.state.show_grid
+            elif k in ("p", "P", " "):
+                self.state.paused = not self.state.paused
+
+    def draw(self, live: Live, force: bool = False) -> None:
+        now = time.monotonic()
+        if not force and (self.state.paused or now - self.last_draw < 1 / REFRESH_HZ):
+            return
+        self.last_draw = now
+        w, h = self.console.size
+        live.update(render_dashboard(self.state, w, h), refresh=True)
+
+
+def attach(session, run: str) -> int:
+    """`forage dash`: watch a running deployment until q or the run's end."""
+    state = DashState(run=run)
+    feed = Feed(session, Keys(run))
+    view = LiveView(state)
+    keyboard = Keyboard()
+    try:
+        with keyboard.active(), Live(console=view.console, screen=True, auto_refresh=False) as live:
+            while not view.quit and not state.done:
+                feed.apply(state)
+                view.handle_keys(keyboard.pressed())
+                view.draw(live)
+                time.sleep(0.05)
+    finally:
+        feed.close()
+    return 0

@@ -1,0 +1,208 @@
+"""Pure renderers: DashState -> rich renderables. No I/O, no Zenoh, easy to test."""
+
+from __future__ import annotations
+
+from rich.console import Group
+from rich.layout import Layout
+from rich.panel import Panel
+from rich.progress_bar import ProgressBar
+from rich.table import Table
+from rich.text import Text
+
+from dashboard.state import DashState
+
+GLYPHS = {  # state -> (glyph, colour); upper case while carrying
+    "departing": ("d", "cyan"), "searching": ("s", "yellow"), "spiral": ("o", "magenta"),
+    "surveying": ("v", "green"), "returning": ("r", "blue"), "nest": ("n", "white"),
+    "rebooting": ("b", "white"), "dead": ("x", "red"), "": ("?", "white"),
+}
+HEAT = ["grey7", "grey15", "grey23", "grey30", "grey37", "grey46", "grey54", "grey62"]
+
+
+def render_map(state: DashState, width: int, height: int) -> Panel:
+    """The arena: walls (the frame), nest, robots by state, resources, grid heat map."""
+    t = state.telemetry
+    cols, rows = max(8, width - 2), max(4, height - 2)
+    if t is None:
+        return Panel(Text("waiting for the world ..."), title="arena", height=height)
+    half = _arena_half(state)
+    cells = [[(" ", "") for _ in range(cols)] for _ in range(rows)]
+
+    def at(x: float, y: float):
+        c = int((x + half) / (2 * half) * cols)
+        r = int((half - y) / (2 * half) * rows)
+        return min(max(r, 0), rows - 1), min(max(c, 0), cols - 1)
+
+    bg = [[None] * cols for _ in range(rows)]
+    g = state.grid
+    if state.show_grid and g is not None:
+        n = g["n"]
+        counts = [v + r for v, r in zip(g["visits"], g["reservations"])]
+        top = max(counts) or 1
+        for r in range(rows):
+            for c in range(cols):
+                x = -half + (c + 0.5) / cols * 2 * half
+                y = half - (r + 0.5) / rows * 2 * half
+                ix = min(int((x + half) / g["cell_m"]), n - 1)
+                iy = min(int((y + half) / g["cell_m"]), n - 1)
+                level = counts[ix * n + iy] * (len(HEAT) - 1) // top
+                bg[r][c] = HEAT[level]
+    nr, nc = at(0.0, 0.0)
+    cells[nr][nc] = ("N", "bold white")
+    for x, y in t.get("resources", []):
+        r, c = at(x, y)
+        cells[r][c] = ("·", "green")
+    for robot in state.robots():
+        glyph, colour = GLYPHS.get("dead" if not robot["alive"] else robot["state"],
+                                   GLYPHS[""])
+        if robot["carrying"]:
+            glyph = glyph.upper()
+        r, c = at(robot["x"], robot["y"])
+        cells[r][c] = (glyph, f"bold {colour}")
+    text = Text()
+    for r in range(rows):
+        for c in range(cols):
+            ch, style = cells[r][c]
+            if bg[r][c]:
+                style = f"{style} on {bg[r][c]}".strip()
+            text.append(ch, style=style or None)
+        if r < rows - 1:
+            text.append("\n")
+    legend = " ".join(f"{v[0]}={k}" for k, v in GLYPHS.items() if k and k != "rebooting")
+    title = f"arena {2 * half:.0f} m" + ("  [g] grid on" if state.show_grid else "  [g] grid off")
+    return Panel(text, title=title, subtitle=legend if width > 70 else None, height=height)
+
+
+def _arena_half(state: DashState) -> float:
+    g = state.grid
+    if g is not None:
+        return g["n"] * g["cell_m"] / 2
+    pts = [abs(v) for r in state.robots() for v in (r["x"], r["y"])]
+    return max([7.0] + pts)
+
+
+def render_progress(state: DashState) -> Panel:
+    t = state.telemetry or {"delivered": 0, "total": 1, "time_s": 0.0, "wall_s": 0.0}
+    done, total = t["delivered"], max(1, t["total"])
+    factor = t["time_s"] / t["wall_s"] if t.get("wall_s") else 0.0
+    eta = ""
+    if 0 < done < total and factor > 0:
+        remaining = t["time_s"] / done * (total - done)  # a naive, linear estimate
+        eta = f"  ~{remaining:,.0f} sim s to go (linear)"
+    tenths = "  ".join(f"{k * 10}%:{state.tenths[k]:.0f}" for k in sorted(state.tenths))
+    body = Group(
+        Text(f"delivered {done}/{total} ({done / total:.0%})   t = {t['time_s']:,.0f} s   "
+             f"{factor:,.0f}x real time{eta}" + ("   DONE" if state.done else "")),
+        Text(tenths or "no tenth reached yet", style="dim"),
+        ProgressBar(total=total, completed=done, width=None),
+    )
+    return Panel(body, title="collection")
+
+
+def render_robots(state: DashState, max_rows: int, width: int = 80) -> Panel:
+    """The robot table; with many robots, the dead and the silent come first."""
+    robots = state.robots()
+    pids = {int(k): v for k, v in state.procs.get("robots", {}).items()}
+    robots.sort(key=lambda r: (r["alive"], -r["heard"], r["id"]))
+    table = Table(expand=True, box=None, pad_edge=False, padding=(0, 1, 0, 0))
+    wide = width >= 60
+    cols = ("id", "pid", "state", "load", "trips", "queue", "MiB", "heard", "up") if wide \
+        else ("id", "state", "load", "trips", "q", "up")
+    for col in cols:
+        table.add_column(col, justify="left" if col in ("state", "up") else "right",
+                         no_wrap=True)
+    shown = robots[:max(1, max_rows)]
+    for r in sorted(shown, key=lambda r: r["id"]) if len(robots) <= max_rows else shown:
+        pid, rss = pids.get(r["id"], (None, None))
+        up = "[green]yes" if r["alive"] else "[red]dead"
+        load = "1" if r["carrying"] else ""
+        if wide:
+            table.add_row(str(r["id"]), str(pid or "-"), r["state"] or "-", load,
+                          str(r["trips"]), str(r["queue"]), f"{rss:.0f}" if rss else "-",
+                          f"{r['heard']:.1f}s", up)
+        else:
+            table.add_row(str(r["id"]), (r["state"] or "-")[:9], load, str(r["trips"]),
+                          str(r["queue"]), up)
+    more = len(robots) - len(shown)
+    title = f"robots ({len(robots)})" + (f", {more} more not shown" if more > 0 else "")
+    return Panel(table, title=title)
+
+
+def render_server(state: DashState) -> Panel:
+    g = state.grid
+    if g is None:
+        return Panel(Text("no grid snapshot yet"), title="server")
+    c = g["counters"]
+    counts = [v + r for v, r in zip(g["visits"], g["reservations"])]
+    covered = sum(1 for v in g["visits"] if v) / max(1, len(g["visits"]))
+    rejected = {k.split(".", 1)[1]: v for k, v in c.items() if k.startswith("rejected.")}
+    lines = [
+        f"uploads accepted {c.get('uploads.accepted', 0)}  duplicates "
+        f"{c.get('uploads.duplicate', 0)}  rejected {c.get('rejected', 0)}",
+        "  ".join(f"{k} {v}" for k, v in sorted(rejected.items())) or "no rejections",
+        f"grid {g['n']}x{g['n']}: min {min(counts)} max {max(counts)} coverage {covered:.0%}",
+        f"blocks {c.get('blocks', 0)}  pheromone waypoints {len(g['waypoints'])}",
+    ]
+    return Panel(Text("\n".join(lines)), title="server")
+
+
+def render_network(state: DashState) -> Panel:
+    t = state.telemetry or {}
+    c = t.get("counters", {})
+    r = state.rates
+    lines = [
+        f"wake {r.get('wakes', 0):6.0f}/s   cmd {r.get('cmds', 0):6.0f}/s",
+        f"wake->answer p50 {c.get('latency_p50_ms', 0):.1f} ms  p99 "
+        f"{c.get('latency_p99_ms', 0):.1f} ms",
+        f"stalls {c.get('stalls', 0)}  late {c.get('late', 0)}  deaths {c.get('deaths', 0)}  "
+        f"rejected {c.get('rejected.cmd', 0)}",
+    ]
+    return Panel(Text("\n".join(lines)), title="network")
+
+
+def render_events(state: DashState, max_rows: int) -> Panel:
+    rows = list(state.events)[-max(1, max_rows):]
+    text = Text("\n".join(f"{t:7.0f}s  {what}" for t, what in rows) or "no events yet")
+    return Panel(text, title="events")
+
+
+def render_dashboard(state: DashState, width: int, height: int) -> Layout:
+    """The whole screen, laid out for the terminal's size (80 x 24 and up)."""
+    layout = Layout()
+    top = 5
+    body = max(12, height - top)
+    layout.split_column(Layout(render_progress(state), name="progress", size=top),
+                        Layout(name="body", size=body))
+    map_w = max(30, min(width * 9 // 20, body * 2 + 2))
+    side_w = max(30, width - map_w)
+    layout["body"].split_row(Layout(render_map(state, map_w, body), name="map", size=map_w),
+                             Layout(name="side", size=side_w))
+    server_h, network_h = 6, 5
+    events_h = max(0, min(10, body - server_h - network_h - 8))
+    robots_h = body - server_h - network_h - events_h
+    parts = [Layout(render_robots(state, robots_h - 3, side_w), name="robots", size=robots_h),
+             Layout(render_server(state), name="server", size=server_h),
+             Layout(render_network(state), name="network", size=network_h)]
+    if events_h >= 3:
+        parts.append(Layout(render_events(state, events_h - 2), name="events", size=events_h))
+    layout["side"].split_column(*parts)
+    return layout
+
+
+def render_summary(record: dict) -> Table:
+    """The run record in human form, for the end of a run."""
+    from experiments.cli import summary_lines
+
+    table = Table(title="run summary", show_header=False)
+    table.add_column(style="bold")
+    table.add_column()
+    for k, v in summary_lines(record):
+        table.add_row(k, v)
+    c = record.get("counters", {})
+    p = record.get("processes", {})
+    table.add_row("processes", f"{p.get('robots', '-')} robots, restarts "
+                               f"{p.get('robot_restarts', 0)}, server restarts "
+                               f"{p.get('server_restarts', 0)}")
+    table.add_row("messages", f"{c.get('wakes', 0):,} wakes, {c.get('stalls', 0)} stalls, "
+                              f"p99 {c.get('latency_p99_ms', '-')} ms")
+    return table

@@ -1,0 +1,75 @@
+"""What the dashboard knows: the latest telemetry, grid snapshot and process table.
+
+Fed by decoded messages (live subscriptions or a replayed trace); it keeps only
+the newest of each plus short bounded histories, so drawing never falls behind.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Any
+
+ROBOT_FIELDS = ("x", "y", "heading", "state", "carrying", "alive", "trips", "queue", "heard")
+EVENT_LOG = 200
+
+
+@dataclass
+class DashState:
+    run: str = ""
+    telemetry: dict[str, Any] | None = None
+    grid: dict[str, Any] | None = None
+    procs: dict[str, Any] = field(default_factory=dict)
+    events: deque = field(default_factory=lambda: deque(maxlen=EVENT_LOG))
+    tenths: dict[int, float] = field(default_factory=dict)  # k -> sim time k*10 % was reached
+    rates: dict[str, float] = field(default_factory=dict)
+    show_grid: bool = True
+    paused: bool = False
+    _last: tuple[float, dict[str, int]] | None = None
+    _delivered: int = 0
+
+    def on_telemetry(self, msg: dict[str, Any]) -> None:
+        now = msg["wall_s"]  # the run's own clock: rates are right in a replay too
+        total = max(1, msg["total"])
+        for k in range(1, 11):
+            if k not in self.tenths and msg["delivered"] >= -(-k * total // 10):
+                self.tenths[k] = msg["time_s"]
+        if msg["delivered"] > self._delivered:
+            self.events.append((msg["time_s"], f"delivered {msg['delivered']}/{total}"))
+            self._delivered = msg["delivered"]
+        for tick, what, rid in msg.get("events", []):
+            who = f"robot {rid}" if rid >= 0 else "server"
+            self.events.append((tick / 16, f"{who}: {what}"))
+        counters = {k: v for k, v in msg.get("counters", {}).items() if isinstance(v, int)}
+        if self._last is not None and now > self._last[0]:
+            dt = now - self._last[0]
+            for name in ("wakes", "cmds", "stalls", "late", "rejected.cmd"):
+                self.rates[name] = (counters.get(name, 0) - self._last[1].get(name, 0)) / dt
+        self._last = (now, counters)
+        self.telemetry = msg
+
+    def on_grid(self, msg: dict[str, Any]) -> None:
+        old = (self.grid or {}).get("counters", {})
+        for name in ("rejected",):
+            if msg["counters"].get(name, 0) > old.get(name, 0):
+                self.events.append((self.sim_time, f"server rejected {msg['counters'][name]} "
+                                                    f"request(s) so far"))
+        self.grid = msg
+
+    def on_procs(self, msg: dict[str, Any]) -> None:
+        msg = msg.get("procs", msg)
+        for note in msg.get("events", []):
+            self.events.append((self.sim_time, note))
+        self.procs = msg
+
+    @property
+    def sim_time(self) -> float:
+        return self.telemetry["time_s"] if self.telemetry else 0.0
+
+    @property
+    def done(self) -> bool:
+        return bool(self.telemetry and self.telemetry.get("done"))
+
+    def robots(self) -> list[dict[str, Any]]:
+        rows = (self.telemetry or {}).get("robots", [])
+        return [dict(zip(ROBOT_FIELDS, r), id=i) for i, r in enumerate(rows)]

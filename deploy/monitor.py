@@ -1,0 +1,101 @@
+"""What `forage up` shows while it runs: the dashboard, or progress lines.
+
+The monitor is one more Zenoh client of the run: it reads the world's
+telemetry and the server's grid, publishes the launcher's process table
+(PIDs, memory) for any dashboard, and can record a trace for replay.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from contextlib import contextmanager
+
+from rich.live import Live
+
+from dashboard.live import Feed, Keyboard, LiveView
+from dashboard.state import DashState
+from deploy.launcher import Launcher
+from protocol import codec
+from protocol.keys import Keys
+
+PROCS_PERIOD_S = 1.0
+
+
+class Monitor:
+    def __init__(self, launcher: Launcher, dash: bool, trace: str | None, quiet: bool):
+        self.launcher = launcher
+        self.dash = dash
+        self.trace = trace
+        self.quiet = quiet
+        self.state = DashState(run=launcher.run)
+        self.view = LiveView(self.state) if dash else None
+        self.keyboard = Keyboard()
+        self.session = self.feed = self.procs_pub = self.live = None
+        self.last_procs = self.last_line = 0.0
+        self.events_seen = 0
+
+    @contextmanager
+    def screen(self):
+        if not self.dash:
+            yield self
+            return
+        with self.keyboard.active(), Live(console=self.view.console, screen=True,
+                                          auto_refresh=False) as live:
+            self.live = live
+            try:
+                yield self
+            finally:
+                self.live = None
+
+    def __call__(self, launcher: Launcher) -> None:
+        if self.session is None:
+            self._attach()
+        self.feed.apply(self.state)
+        now = time.monotonic()
+        if now - self.last_procs >= PROCS_PERIOD_S:
+            self._publish_procs()
+            self.last_procs = now
+        if self.live is not None:
+            self.view.handle_keys(self.keyboard.pressed())
+            if self.view.quit:  # q: the dashboard closes, the run goes on
+                self.live.stop()
+                self.live = None
+            else:
+                self.view.draw(self.live)
+        elif not self.quiet and now - self.last_line >= 2.0 and self.state.telemetry:
+            self.last_line = now
+            t = self.state.telemetry
+            alive = sum(1 for r in self.state.robots() if r["alive"])
+            print(f"t = {t['time_s']:7.0f} s  delivered {t['delivered']:3d}/{t['total']}  "
+                  f"robots alive {alive}/{len(t['robots'])}  "
+                  f"{t['time_s'] / max(t['wall_s'], 1e-9):6.0f}x real time", file=sys.stderr)
+
+    def _attach(self) -> None:
+        import zenoh
+
+        from protocol.session import config
+
+        self.session = zenoh.open(config("client", connect=[self.launcher.endpoint]))
+        keys = Keys(self.launcher.run)
+        self.feed = Feed(self.session, keys, self.trace)
+        self.procs_pub = self.session.declare_publisher(keys.procs)
+
+    def _publish_procs(self) -> None:
+        mib = 1024 * 1024
+        mem = self.launcher.sample_memory()
+        robots = {}
+        for rid, child in enumerate(self.launcher.robots):
+            rss = mem.get(child.name, (0, 0))[0] / mib
+            robots[str(rid)] = [child.pid, round(rss, 1)]
+        events = [what for _, what in self.launcher.events[self.events_seen:]]
+        self.events_seen = len(self.launcher.events)
+        self.procs_pub.put(codec.encode("procs", {"procs": {"robots": robots,
+                                                            "events": events}}))
+
+    def close(self) -> None:
+        if self.feed is not None:
+            self.feed.close()
+        if self.session is not None:
+            self.session.close()
+
