@@ -1,0 +1,162 @@
+"""The dashboard, rendered for real from a recorded run, and end to end in tmux."""
+
+import shutil
+import subprocess
+import time
+
+import pytest
+from rich.console import Console
+
+from dashboard.live import apply_message
+from dashboard.render import (
+    render_dashboard,
+    render_events,
+    render_map,
+    render_network,
+    render_progress,
+    render_robots,
+    render_server,
+    render_summary,
+)
+from dashboard.replay import frames
+from dashboard.state import DashState
+from deploy.launcher import Launcher, run_deployment
+from deploy.monitor import Monitor
+from protocol.scenario import Scenario
+
+SIZES = [(80, 24), (160, 50)]
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    """A real run's telemetry, grid and process table, recorded by forage up's monitor."""
+    trace = tmp_path_factory.mktemp("trace") / "run.trace"
+    launcher = Launcher(Scenario(robots=6, arena_m=7.0, resources=10, seed=5))
+    monitor = Monitor(launcher, dash=False, trace=str(trace), quiet=True)
+    try:
+        record = run_deployment(launcher, on_tick=monitor)
+    finally:
+        monitor.close()
+    return trace, record
+
+
+def replayed(trace, fraction=1.0):
+    state = DashState()
+    items = list(frames(trace))
+    for _, kind, payload in items[:max(1, int(len(items) * fraction))]:
+        apply_message(state, kind, payload)
+    return state
+
+
+def text_of(renderable, width, height=None) -> str:
+    console = Console(record=True, width=width, height=height, color_system=None)
+    console.print(renderable)
+    return console.export_text()
+
+
+def test_the_trace_holds_telemetry_grid_and_processes(recorded):
+    trace, record = recorded
+    kinds = {kind for _, kind, _ in frames(trace)}
+    assert kinds == {"telemetry", "grid", "procs"}
+    state = replayed(trace)
+    assert state.done and state.telemetry["delivered"] == record["collected"] == 10
+
+
+@pytest.mark.parametrize("width, height", SIZES)
+def test_progress_panel_shows_the_collection(recorded, width, height):
+    state = replayed(recorded[0])
+    text = text_of(render_progress(state), width)
+    assert "delivered 10/10 (100%)" in text and "DONE" in text
+    assert "100%:" in text  # the time each tenth was reached
+
+
+@pytest.mark.parametrize("width, height", SIZES)
+def test_robot_table_lists_every_robot_with_state(recorded, width, height):
+    state = replayed(recorded[0], 0.5)
+    text = text_of(render_robots(state, 10, width // 2), width // 2)
+    for rid in range(6):
+        assert f"\n│ {rid:>3} " in text or f"  {rid} " in text
+    states = {r["state"] for r in state.robots()}
+    assert any(s[:9] in text for s in states if s)
+    assert "robots (6)" in text
+
+
+def test_robot_table_truncates_sensibly_for_many_robots():
+    state = DashState()
+    state.telemetry = {"robots": [[0, 0, 0, "searching", False, i != 40, 1, 3, 0.1 * i]
+                                  for i in range(64)], "time_s": 1.0, "wall_s": 1.0,
+                       "delivered": 0, "total": 48}
+    text = text_of(render_robots(state, 8, 60), 60)
+    assert "robots (64), 56 more not shown" in text
+    assert "dead" in text  # the dead one comes first
+
+
+@pytest.mark.parametrize("width, height", SIZES)
+def test_map_draws_nest_robots_and_resources(recorded, width, height):
+    state = replayed(recorded[0], 0.3)
+    text = text_of(render_map(state, width // 2, height - 5), width // 2)
+    assert "arena 7 m" in text and "N" in text
+    assert "·" in text  # resources still out there
+    state.show_grid = False
+    assert "grid off" in text_of(render_map(state, width // 2, height - 5), width // 2)
+
+
+def test_server_network_and_events_panels(recorded):
+    state = replayed(recorded[0])
+    server = text_of(render_server(state), 60)
+    assert "uploads accepted" in server and "grid 7x7" in server
+    network = text_of(render_network(state), 60)
+    assert "p99" in network and "stalls 0" in network
+    events = text_of(render_events(state, 20), 60)
+    assert "delivered 10/10" in events
+
+
+@pytest.mark.parametrize("width, height", SIZES)
+def test_whole_screen_fits_the_terminal(recorded, width, height):
+    state = replayed(recorded[0], 0.6)
+    text = text_of(render_dashboard(state, width, height), width, height)
+    lines = text.rstrip("\n").split("\n")
+    assert len(lines) <= height and max(len(line) for line in lines) <= width
+    assert "collection" in text and "robots" in text and "arena" in text
+
+
+def test_summary_is_the_record_in_human_form(recorded):
+    text = text_of(render_summary(recorded[1]), 100)
+    assert "collected" in text and "10 / 10" in text and "run summary" in text
+
+
+@pytest.mark.skipif(shutil.which("tmux") is None, reason="tmux is not installed")
+def test_forage_up_in_tmux_shows_map_progress_and_robots_and_ends_clean(root):
+    session = f"forage-test-{time.monotonic_ns()}"
+    cmd = (f"cd {root} && {root}/.venv/bin/python -m experiments.cli up --robots 6 --arena 8 "
+           f"--resources 14 --seed 2; sleep 30")
+    subprocess.run(["tmux", "new-session", "-d", "-s", session, "-x", "100", "-y", "30", cmd],
+                   check=True)
+
+    def pane() -> str:
+        return subprocess.run(["tmux", "capture-pane", "-p", "-t", session],
+                              capture_output=True, text=True).stdout
+
+    try:
+        shots = []
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:
+            shot = pane()
+            if "collection" in shot and "robots (6)" in shot:
+                shots.append(shot)
+                if len(shots) >= 2 and shots[-1] != shots[0]:
+                    break
+            if "run summary" in shot:
+                break
+            time.sleep(0.7)
+        assert shots, pane()
+        first = shots[0]
+        assert "arena 8 m" in first and "delivered" in first and "robots (6)" in first
+        assert len(shots) >= 2 and shots[-1] != shots[0]  # it updates
+        while time.monotonic() < deadline and "run summary" not in pane():
+            time.sleep(0.5)
+        end = pane()
+        assert "run summary" in end and "14 / 14" in end
+        assert "╭" not in end  # the live screen is gone: the terminal is clean
+    finally:
+        subprocess.run(["tmux", "kill-session", "-t", session], capture_output=True)
