@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
+from pathlib import Path
 from typing import Any
 
 from protocol.scenario import (
@@ -122,6 +124,38 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return main_up([])
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn,
+                               TimeRemainingColumn)
+
+    from experiments.sweep import load_sweep, run_sweep
+
+    sweep = load_sweep(args.file)
+    out = args.out or str(Path(args.file).with_suffix(".parquet"))
+    with Progress("[bold]{task.description}", BarColumn(), MofNCompleteColumn(),
+                  TimeElapsedColumn(), "ETA", TimeRemainingColumn()) as bar:
+        task = bar.add_task(sweep.name, total=None)
+
+        def progress(done: int, total: int) -> None:
+            bar.update(task, completed=done, total=total)
+
+        frame = run_sweep(sweep, out, workers=args.workers, harness=args.harness,
+                          dask=args.dask, progress=progress)
+    print(f"{len(frame)} rows in {out}")
+    return 0
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from rich.console import Console
+
+    from experiments.report import report, rich_table
+
+    table, out, made = report(args.results, args.out_dir, make_plots=not args.no_plots)
+    Console().print(rich_table(table, str(args.results)))
+    print(f"Markdown: {out / 'report.md'}; {len(made)} plots in {out}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="forage", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -131,6 +165,18 @@ def build_parser() -> argparse.ArgumentParser:
     sim.set_defaults(func=cmd_sim)
     params = sub.add_parser("params", help="list every parameter with its default")
     params.set_defaults(func=cmd_params)
+    sweep = sub.add_parser("sweep", help="run a sweep file's trials (resumable)")
+    sweep.add_argument("file")
+    sweep.add_argument("--out", help="Parquet file (default: FILE with .parquet)")
+    sweep.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    sweep.add_argument("--harness", choices=("inprocess", "distributed"), default="inprocess")
+    sweep.add_argument("--dask", metavar="tcp://HOST:PORT", help="run on a Dask cluster")
+    sweep.set_defaults(func=cmd_sweep)
+    rep = sub.add_parser("report", help="statistics, tables and plots of a results file")
+    rep.add_argument("results")
+    rep.add_argument("--out-dir")
+    rep.add_argument("--no-plots", action="store_true")
+    rep.set_defaults(func=cmd_report)
     demo = sub.add_parser("demo", help="the main job on built-in defaults")
     demo.set_defaults(func=cmd_demo)
     from deploy.cli import add_dash_commands, add_up_command

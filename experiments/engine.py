@@ -67,7 +67,7 @@ class Trial:
         return build_record(self.scenario, delivery_ticks=w.tally.delivery_ticks,
                             pickup_ticks=w.tally.pickup_ticks, distance_m=float(w.distance.sum()),
                             sim_steps=w.tick, wall_s=wall_s, counters=counters,
-                            harness="inprocess")
+                            harness="inprocess", oracle_s=w.oracle_s())
 
 
 def run_trial(scenario: Scenario, progress: Progress | None = None,

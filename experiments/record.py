@@ -23,7 +23,7 @@ def fraction_times(delivery_times: list[float], total: int) -> list[float | None
 
 def build_record(scenario: Scenario, *, delivery_ticks: list[int], pickup_ticks: list[int],
                  distance_m: float, sim_steps: int, wall_s: float,
-                 counters: dict[str, int], harness: str) -> dict[str, Any]:
+                 counters: dict[str, int], harness: str, oracle_s: float) -> dict[str, Any]:
     dt = scenario.params.world.tick_s
     times = [t * dt for t in delivery_ticks]
     total = scenario.resources
@@ -48,6 +48,7 @@ def build_record(scenario: Scenario, *, delivery_ticks: list[int], pickup_ticks:
         "fraction_times_s": fraction_times(times, total),
         "collection_times_s": times,
         "distance_m": round(distance_m, 6),
+        "oracle_s": round(oracle_s, 6),
         "sim_steps": sim_steps,
         "sim_time_s": sim_steps * dt,
         "wall_s": wall_s,

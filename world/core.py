@@ -55,6 +55,7 @@ class World:
         placed = distributions.place(scenario.distribution, scenario.resources,
                                      self.forage_half, layout_rng)
         self.resources = placed[:, 0] + 1j * placed[:, 1]  # complex positions
+        self._layout = self.resources.copy()  # as placed (a dead body's drop moves one)
         self.in_arena = np.ones(len(self.resources), dtype=bool)
         # where the gripper looks: a resource out of the arena moves far away, so the
         # nearest-resource search needs no mask
@@ -87,6 +88,14 @@ class World:
     @property
     def done(self) -> bool:
         return self.delivered == len(self.resources)
+
+    def oracle_s(self) -> float:
+        """The oracle lower bound for this layout (experiments.oracle)."""
+        from experiments.oracle import oracle_lower_bound
+
+        p = self.p
+        return oracle_lower_bound(self._layout, self.n, p.robot.speed_mps,
+                                  p.world.nest_radius_m, p.sensing.reach_m)
 
     def resources_conserved(self) -> bool:
         """delivered + in the arena + carried == total, at this tick."""

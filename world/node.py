@@ -308,7 +308,8 @@ class WorldNode:
         record = build_record(self.scenario, delivery_ticks=w.tally.delivery_ticks,
                               pickup_ticks=w.tally.pickup_ticks,
                               distance_m=float(w.distance.sum()), sim_steps=w.tick, wall_s=wall,
-                              counters=dict(self.counters), harness=f"distributed-{self.clock}")
+                              counters=dict(self.counters), harness=f"distributed-{self.clock}",
+                              oracle_s=w.oracle_s())
         lat = np.array(self.latencies) if self.latencies else np.zeros(1)
         record["counters"].update({
             "latency_p50_ms": round(float(np.median(lat)) * 1e3, 3),

@@ -1,0 +1,240 @@
+"""`forage report RESULTS.parquet`: statistics, Markdown tables and plots of a sweep.
+
+Per configuration (the sweep's axes but the algorithm) and algorithm: median,
+IQR and mean completion time, censored trials (counted at the time limit and
+shown, never dropped), and the time as a multiple of the oracle lower bound.
+Against the baseline (CPFA): time saved, the ratio of medians with a paired
+bootstrap CI, Mann-Whitney U p (Holm-corrected across configurations) and
+Vargha-Delaney A12; and the time of each 10 % interval (the paper's Table III).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from experiments import stats
+
+BASELINE = "cpfa"
+BOOT_SEED = 20260101  # the bootstrap's own generator, fixed so a report is reproducible
+
+
+def load(path: str | Path) -> pd.DataFrame:
+    frame = pd.read_parquet(path)
+    if frame.empty:
+        raise ValueError(f"{path}: no rows")
+    frame["completion"] = frame["completion_time_s"].fillna(frame["time_limit_s"])
+    return frame
+
+
+def config_columns(frame: pd.DataFrame) -> list[str]:
+    return [c for c in frame.columns if c.startswith("axis.") and c != "axis.algorithm"]
+
+
+def algorithms(frame: pd.DataFrame) -> list[str]:
+    algs = sorted(frame["algorithm"].unique())
+    return sorted(algs, key=lambda a: (a != BASELINE, a))
+
+
+def intervals(frame: pd.DataFrame) -> np.ndarray:
+    """Per row, the ten 10 % interval durations (NaN where not reached)."""
+    times = np.array([[np.nan if t is None else t for t in row]
+                      for row in frame["fraction_times_s"]], dtype=float)
+    return np.diff(np.hstack([np.zeros((len(times), 1)), times]), axis=1)
+
+
+def summarise(frame: pd.DataFrame) -> pd.DataFrame:
+    rng = np.random.default_rng(BOOT_SEED)
+    cols = config_columns(frame)
+    groups = frame.groupby(cols, dropna=False, sort=True) if cols else [((), frame)]
+    out = []
+    for key, g in groups:
+        key = key if isinstance(key, tuple) else (key,)
+        conf = dict(zip(cols, key))
+        base = g[g["algorithm"] == BASELINE].set_index("seed")
+        for alg in algorithms(g):
+            a = g[g["algorithm"] == alg].set_index("seed")
+            t = a["completion"].to_numpy()
+            iv = intervals(a)
+            row = {**{c.removeprefix("axis."): v for c, v in conf.items()}, "algorithm": alg,
+                   "n": len(a), "censored": int(a["censored"].sum()),
+                   "median_s": float(np.median(t)), "q1_s": float(np.quantile(t, 0.25)),
+                   "q3_s": float(np.quantile(t, 0.75)), "mean_s": float(np.mean(t)),
+                   "oracle_x": float(np.median(a["completion"] / a["oracle_s"])),
+                   "i80_90_s": float(np.nanmedian(iv[:, 8])) if len(iv) else math.nan,
+                   "i90_100_s": float(np.nanmedian(iv[:, 9])) if len(iv) else math.nan,
+                   "intervals_s": [float(np.nanmedian(iv[:, k])) for k in range(10)]}
+            if alg != BASELINE and len(base):
+                common = a.index.intersection(base.index)
+                x = a.loc[common, "completion"].to_numpy()
+                y = base.loc[common, "completion"].to_numpy()
+                ratio, lo, hi = stats.paired_ratio_ci(x, y, rng)
+                row.update(saved_s=float(np.median(y) - np.median(x)), ratio=ratio,
+                           ratio_lo=lo, ratio_hi=hi, p=stats.mann_whitney_p(x, y),
+                           a12=stats.vargha_delaney_a12(x, y), pairs=len(common))
+            out.append(row)
+    table = pd.DataFrame(out)
+    if "p" in table:
+        mask = table["p"].notna()
+        table.loc[mask, "p_holm"] = stats.holm(table.loc[mask, "p"].tolist())
+    return table
+
+
+def markdown(table: pd.DataFrame, title: str) -> str:
+    conf = [c for c in table.columns if c not in SUMMARY_COLUMNS]
+    lines = [f"# {title}", "",
+             "Completion time in simulated seconds; censored trials count at the time limit. "
+             "Ratio = median(algorithm) / median(CPFA) with a paired bootstrap 95 % CI; "
+             "p = Mann-Whitney U, Holm-corrected across configurations; A12 < 0.5 means "
+             "faster than CPFA; oracle x = completion / oracle lower bound (median).", ""]
+    head = conf + ["algorithm", "n", "cens", "median", "IQR", "mean", "oracle x", "saved",
+                   "ratio [95% CI]", "p (Holm)", "A12", "80-90%", "90-100%"]
+    lines.append("| " + " | ".join(head) + " |")
+    lines.append("|" + "---|" * len(head))
+    for _, r in table.iterrows():
+        cells = [str(r[c]) for c in conf] + [
+            r["algorithm"], str(r["n"]), str(r["censored"]), f"{r['median_s']:.0f}",
+            f"{r['q1_s']:.0f}-{r['q3_s']:.0f}", f"{r['mean_s']:.0f}", f"{r['oracle_x']:.1f}"]
+        if isinstance(r.get("ratio"), float) and not math.isnan(r.get("ratio")):
+            cells += [f"{r['saved_s']:.0f}", f"{r['ratio']:.2f} [{r['ratio_lo']:.2f}-"
+                      f"{r['ratio_hi']:.2f}]", f"{r['p_holm']:.2g}", f"{r['a12']:.2f}"]
+        else:
+            cells += ["", "", "", ""]
+        cells += [f"{r['i80_90_s']:.0f}", f"{r['i90_100_s']:.0f}"]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+SUMMARY_COLUMNS = {"algorithm", "n", "censored", "median_s", "q1_s", "q3_s", "mean_s",
+                   "oracle_x", "i80_90_s", "i90_100_s", "intervals_s", "saved_s", "ratio",
+                   "ratio_lo", "ratio_hi", "p", "a12", "pairs", "p_holm"}
+
+
+def rich_table(table: pd.DataFrame, title: str):
+    from rich.table import Table
+
+    conf = [c for c in table.columns if c not in SUMMARY_COLUMNS]
+    t = Table(title=title)
+    for c in conf + ["alg", "n", "cens", "median", "IQR", "oracle x", "ratio [CI]", "p Holm",
+                     "A12", "90-100%"]:
+        t.add_column(c, justify="right")
+    for _, r in table.iterrows():
+        has = isinstance(r.get("ratio"), float) and not math.isnan(r.get("ratio"))
+        t.add_row(*[str(r[c]) for c in conf], r["algorithm"], str(r["n"]), str(r["censored"]),
+                  f"{r['median_s']:.0f}", f"{r['q1_s']:.0f}-{r['q3_s']:.0f}",
+                  f"{r['oracle_x']:.1f}",
+                  f"{r['ratio']:.2f} [{r['ratio_lo']:.2f}-{r['ratio_hi']:.2f}]" if has else "",
+                  f"{r['p_holm']:.2g}" if has else "", f"{r['a12']:.2f}" if has else "",
+                  f"{r['i90_100_s']:.0f}")
+    return t
+
+
+def plots(frame: pd.DataFrame, out_dir: Path) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    made = []
+    algs = algorithms(frame)
+    colours = {"cpfa": "#d62728", "gcfa": "#1f77b4"}
+
+    def boxes(ax, groups, labels):
+        width = 0.8 / len(algs)
+        for j, alg in enumerate(algs):
+            data = [g[g["algorithm"] == alg]["completion"].to_numpy() for g in groups]
+            pos = np.arange(len(groups)) + (j - (len(algs) - 1) / 2) * width
+            bp = ax.boxplot(data, positions=pos, widths=width * 0.9, patch_artist=True,
+                            showfliers=True)
+            for patch in bp["boxes"]:
+                patch.set_facecolor(colours.get(alg, "#7f7f7f"))
+                patch.set_alpha(0.6)
+            ax.plot([], [], color=colours.get(alg, "#7f7f7f"), lw=6, alpha=0.6,
+                    label=alg.upper())
+        ax.set_xticks(np.arange(len(groups)), labels)
+        ax.set_ylabel("time to collect all resources (s)")
+        ax.legend()
+
+    for axis, label in (("axis.resources", "number of resources"),
+                        ("axis.arena_m", "arena side (m)")):
+        if axis not in frame:
+            continue
+        splits = frame.groupby("axis.distribution") if "axis.distribution" in frame \
+            else [(frame["distribution"].iloc[0], frame)]
+        for dist, sub in splits:
+            values = sorted(sub[axis].unique())
+            fig, ax = plt.subplots(figsize=(7, 4))
+            boxes(ax, [sub[sub[axis] == v] for v in values], [f"{v:g}" for v in values])
+            ax.set_xlabel(label)
+            ax.set_title(f"completion time vs {label} ({dist})")
+            path = out_dir / f"completion_vs_{axis.split('.')[1]}_{dist}.png"
+            fig.tight_layout()
+            fig.savefig(path, dpi=110)
+            plt.close(fig)
+            made.append(path)
+    keys = ["distribution", "resources", "arena_m"]
+    for conf, sub in frame.groupby(keys):
+        fig, ax = plt.subplots(figsize=(8, 4))
+        width = 0.8 / len(algs)
+        for j, alg in enumerate(algs):
+            iv = intervals(sub[sub["algorithm"] == alg])
+            data = [col[~np.isnan(col)] for col in iv.T]
+            pos = np.arange(10) + (j - (len(algs) - 1) / 2) * width
+            bp = ax.boxplot(data, positions=pos, widths=width * 0.9, patch_artist=True)
+            for patch in bp["boxes"]:
+                patch.set_facecolor(colours.get(alg, "#7f7f7f"))
+                patch.set_alpha(0.6)
+            ax.plot([], [], color=colours.get(alg, "#7f7f7f"), lw=6, alpha=0.6,
+                    label=alg.upper())
+        ax.set_xticks(range(10), [f"{10 * k}-{10 * k + 10}%" for k in range(10)], fontsize=7)
+        ax.set_ylabel("time for the interval (s)")
+        ax.set_title(f"time per 10 % interval: {conf[0]}, N={conf[1]}, {conf[2]:g} m")
+        ax.legend()
+        path = out_dir / f"intervals_{conf[0]}_{conf[1]}_{conf[2]:g}m.png"
+        fig.tight_layout()
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        made.append(path)
+        grids = {alg: sub[(sub["algorithm"] == alg)]["final_visits"].dropna() for alg in algs}
+        if all(len(g) for g in grids.values()):
+            fig, axes = plt.subplots(1, len(algs), figsize=(4 * len(algs), 3.6))
+            for ax, alg in zip(np.atleast_1d(axes), algs):
+                stack = np.array([np.asarray(v, float) for v in grids[alg]])
+                n = int(round(math.sqrt(stack.shape[1])))
+                mean = stack.mean(axis=0).reshape(n, n).T  # [iy, ix]: north up
+                if not mean.any():  # CPFA uploads no visits: there is no grid to show
+                    ax.text(0.5, 0.5, f"{alg.upper()} keeps no\nvisitation grid",
+                            ha="center", va="center", transform=ax.transAxes)
+                    ax.set_axis_off()
+                    continue
+                im = ax.imshow(mean, origin="lower", cmap="Reds")
+                ax.set_title(f"{alg.upper()}: mean final visits")
+                fig.colorbar(im, ax=ax, shrink=0.8)
+            path = out_dir / f"grid_{conf[0]}_{conf[1]}_{conf[2]:g}m.png"
+            fig.tight_layout()
+            fig.savefig(path, dpi=110)
+            plt.close(fig)
+            made.append(path)
+    return made
+
+
+def report(path: str | Path, out_dir: str | Path | None = None, make_plots: bool = True):
+    frame = load(path)
+    out = Path(out_dir) if out_dir else Path(path).with_suffix("")
+    out.mkdir(parents=True, exist_ok=True)
+    table = summarise(frame)
+    title = f"{frame['sweep'].iloc[0] if 'sweep' in frame else Path(path).stem}"
+    (out / "report.md").write_text(markdown(table, title))
+    table.to_json(out / "summary.json", orient="records", indent=1)
+    made = plots(frame, out) if make_plots else []
+    return table, out, made
+
+
+def provenance_note(frame: pd.DataFrame) -> str:
+    cols = ["version", "git_commit", "zenoh_version", "pymunk_version", "numpy_version"]
+    return json.dumps({c: sorted(frame[c].dropna().unique().tolist()) for c in cols
+                       if c in frame})

@@ -1,0 +1,207 @@
+"""Sweeps: a base scenario, axes to vary and a number of seeds, run as independent trials.
+
+Seeds derive from the sweep's base seed and a trial's coordinates *other than
+the algorithm*, so every algorithm faces the same layouts (paired
+comparisons) and a trial gives the same row wherever it runs. Rows go to one
+Parquet file, rewritten atomically as results come in; a rerun skips every
+trial whose key (scenario hash + seed) is already there.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import os
+import time
+import tomllib
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any, Callable
+
+import pandas as pd
+
+from protocol.scenario import SCENARIO_FIELDS, Scenario, ScenarioError, scenario_from_mapping
+
+FLUSH_S = 5.0
+
+
+@dataclass(frozen=True)
+class Trial:
+    coords: tuple[tuple[str, Any], ...]  # axis name -> value, in axis order
+    index: int  # seed index 0 .. seeds-1
+    scenario: Scenario
+
+    @property
+    def key(self) -> str:
+        return f"{self.scenario.hash()}:{self.scenario.seed}"
+
+
+@dataclass(frozen=True)
+class Sweep:
+    name: str
+    base: Scenario
+    axes: tuple[tuple[str, tuple[Any, ...]], ...]
+    seeds: int
+    base_seed: int
+
+    def trials(self) -> list[Trial]:
+        names = [a for a, _ in self.axes]
+        out = []
+        for values in itertools.product(*(v for _, v in self.axes)):
+            coords = tuple(zip(names, values))
+            for index in range(self.seeds):
+                seed = derive_seed(self.base_seed, coords, index)
+                out.append(Trial(coords, index, apply_coords(self.base, coords, seed)))
+        return out
+
+
+def derive_seed(base_seed: int, coords, index: int) -> int:
+    """A 63-bit seed from the base seed, the non-algorithm coordinates and the seed index."""
+    paired = sorted((k, v) for k, v in coords if k != "algorithm")
+    blob = json.dumps([base_seed, paired, index], sort_keys=True, default=str).encode()
+    return int.from_bytes(hashlib.sha256(blob).digest()[:8], "big") >> 1
+
+
+def apply_coords(base: Scenario, coords, seed: int) -> Scenario:
+    fields = {k: v for k, v in coords if k in SCENARIO_FIELDS}
+    params = {k: v for k, v in coords if k not in SCENARIO_FIELDS}
+    if "arena_m" in fields:
+        fields["arena_m"] = float(fields["arena_m"])
+    return base.replace(**fields, seed=seed,
+                        overrides=tuple({**dict(base.overrides), **params}.items()))
+
+
+def load_sweep(path: str | Path) -> Sweep:
+    try:
+        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ScenarioError(f"sweep file {path}: not found") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"sweep file {path}: not valid TOML ({exc})") from None
+    base = scenario_from_mapping(data.get("base", {}))
+    axes = []
+    for name, values in data.get("axes", {}).items():
+        if not isinstance(values, list) or not values:
+            raise ScenarioError(f"axes.{name}: expected a non-empty list of values")
+        axes.append((name, tuple(values)))
+    seeds = data.get("seeds", 30)
+    if not isinstance(seeds, int) or seeds < 1:
+        raise ScenarioError(f"seeds: expected a positive whole number, got {seeds!r}")
+    sweep = Sweep(name=str(data.get("name", Path(path).stem)), base=base, axes=tuple(axes),
+                  seeds=seeds, base_seed=int(data.get("base_seed", 0)))
+    for values in itertools.product(*(v for _, v in sweep.axes)):
+        apply_coords(base, tuple(zip([a for a, _ in sweep.axes], values)), 0)  # checks values
+    return sweep
+
+
+def run_one(scenario: Scenario, harness: str = "inprocess") -> dict[str, Any]:
+    """One trial's row (runs in a worker process)."""
+    if harness == "distributed":
+        from deploy.launcher import Launcher, run_deployment
+
+        record = run_deployment(Launcher(scenario))
+        grid = None
+    else:
+        from experiments.engine import Trial as EngineTrial
+
+        t0 = time.perf_counter()
+        trial = EngineTrial(scenario)
+        while not trial.finished:
+            trial.tick()
+        trial.tick()
+        record = trial.record(time.perf_counter() - t0)
+        grid = trial.server.grid.visits.ravel().tolist()
+    record["final_visits"] = grid
+    return record
+
+
+def flat_row(trial: Trial, record: dict[str, Any], sweep: str) -> dict[str, Any]:
+    row = {k: v for k, v in record.items() if k not in ("overrides", "counters", "server",
+                                                          "processes", "robot_counters")}
+    row["overrides"] = json.dumps(record.get("overrides", {}), sort_keys=True)
+    row["counters"] = json.dumps(record.get("counters", {}), sort_keys=True)
+    row["sweep"] = sweep
+    row["seed_index"] = trial.index
+    row["trial_key"] = trial.key
+    for name, value in trial.coords:
+        row[f"axis.{name}"] = value
+    return row
+
+
+def read_rows(path: Path) -> pd.DataFrame:
+    if path.exists():
+        return pd.read_parquet(path)
+    return pd.DataFrame()
+
+
+def write_rows(path: Path, frame: pd.DataFrame) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    frame.to_parquet(tmp, index=False)
+    os.replace(tmp, path)  # atomic: a killed sweep never leaves half a file
+
+
+def run_sweep(sweep: Sweep, out: str | Path, workers: int = 2, harness: str = "inprocess",
+              dask: str | None = None,
+              progress: Callable[[int, int], None] | None = None) -> pd.DataFrame:
+    """Run the trials not yet in ``out``; return all rows."""
+    out = Path(out)
+    done = read_rows(out)
+    have = set(done["trial_key"]) if len(done) else set()
+    todo = [t for t in sweep.trials() if t.key not in have]
+    rows: list[dict[str, Any]] = []
+    last_flush = time.monotonic()
+    total = len(todo)
+
+    def flush(frame: pd.DataFrame) -> pd.DataFrame:
+        if rows:
+            frame = pd.concat([frame, pd.DataFrame(rows)], ignore_index=True)
+            rows.clear()
+            write_rows(out, frame)
+        return frame
+
+    if progress:
+        progress(0, total)
+    for k, (trial, record) in enumerate(_execute(todo, workers, harness, dask), 1):
+        rows.append(flat_row(trial, record, sweep.name))
+        if time.monotonic() - last_flush >= FLUSH_S:
+            done = flush(done)
+            last_flush = time.monotonic()
+        if progress:
+            progress(k, total)
+    return flush(done)
+
+
+def _execute(todo: list[Trial], workers: int, harness: str, dask: str | None):
+    if not todo:
+        return
+    if dask:
+        try:
+            from dask.distributed import Client, as_completed
+        except ImportError:
+            raise ScenarioError("--dask: install the extra first: pip install 'swarm-forage[dask]'"
+                                ) from None
+        with Client(dask) as client:
+            futures = {client.submit(run_one, t.scenario, harness, pure=False): t for t in todo}
+            for fut in as_completed(futures):
+                yield futures[fut], fut.result()
+        return
+    if workers <= 1:
+        for t in todo:
+            yield t, run_one(t.scenario, harness)
+        return
+    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+        pending = {}
+        it = iter(todo)
+        for t in itertools.islice(it, workers * 2):
+            pending[pool.submit(run_one, t.scenario, harness)] = t
+        while pending:
+            finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in finished:
+                t = pending.pop(fut)
+                yield t, fut.result()
+                nxt = next(it, None)
+                if nxt is not None:
+                    pending[pool.submit(run_one, nxt.scenario, harness)] = nxt
