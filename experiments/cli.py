@@ -140,7 +140,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             bar.update(task, completed=done, total=total)
 
         frame = run_sweep(sweep, out, workers=args.workers, harness=args.harness,
-                          dask=args.dask, progress=progress)
+                          dask=args.dask, progress=progress, flush_s=args.flush_s)
     print(f"{len(frame)} rows in {out}")
     return 0
 
@@ -171,6 +171,8 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     sweep.add_argument("--harness", choices=("inprocess", "distributed"), default="inprocess")
     sweep.add_argument("--dask", metavar="tcp://HOST:PORT", help="run on a Dask cluster")
+    sweep.add_argument("--flush-s", type=float, default=5.0,
+                       help="write finished rows at least this often")
     sweep.set_defaults(func=cmd_sweep)
     rep = sub.add_parser("report", help="statistics, tables and plots of a results file")
     rep.add_argument("results")

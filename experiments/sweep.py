@@ -144,8 +144,8 @@ def write_rows(path: Path, frame: pd.DataFrame) -> None:
 
 
 def run_sweep(sweep: Sweep, out: str | Path, workers: int = 2, harness: str = "inprocess",
-              dask: str | None = None,
-              progress: Callable[[int, int], None] | None = None) -> pd.DataFrame:
+              dask: str | None = None, progress: Callable[[int, int], None] | None = None,
+              flush_s: float = FLUSH_S) -> pd.DataFrame:
     """Run the trials not yet in ``out``; return all rows."""
     out = Path(out)
     done = read_rows(out)
@@ -166,7 +166,7 @@ def run_sweep(sweep: Sweep, out: str | Path, workers: int = 2, harness: str = "i
         progress(0, total)
     for k, (trial, record) in enumerate(_execute(todo, workers, harness, dask), 1):
         rows.append(flat_row(trial, record, sweep.name))
-        if time.monotonic() - last_flush >= FLUSH_S:
+        if time.monotonic() - last_flush >= flush_s:
             done = flush(done)
             last_flush = time.monotonic()
         if progress:

@@ -1,0 +1,144 @@
+import json
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from experiments.report import report, summarise
+from experiments.sweep import derive_seed, load_sweep, run_sweep
+
+TINY = """
+name = "tiny"
+seeds = 3
+base_seed = 5
+[base]
+robots = 4
+arena_m = 6.0
+resources = 4
+[axes]
+algorithm = ["cpfa", "gcfa"]
+distribution = ["random", "powerlaw"]
+"""
+
+
+@pytest.fixture
+def tiny(tmp_path):
+    f = tmp_path / "tiny.toml"
+    f.write_text(TINY)
+    return f
+
+
+def test_seeds_pair_algorithms_and_depend_on_the_other_coordinates():
+    a = derive_seed(1, (("algorithm", "cpfa"), ("resources", 16)), 0)
+    b = derive_seed(1, (("algorithm", "gcfa"), ("resources", 16)), 0)
+    assert a == b
+    assert a != derive_seed(1, (("algorithm", "cpfa"), ("resources", 32)), 0)
+    assert a != derive_seed(1, (("algorithm", "cpfa"), ("resources", 16)), 1)
+    assert a != derive_seed(2, (("algorithm", "cpfa"), ("resources", 16)), 0)
+    assert 0 <= a < 2**63
+
+
+def test_sweep_trials_cover_the_product_with_paired_layouts(tiny):
+    sweep = load_sweep(tiny)
+    trials = sweep.trials()
+    assert len(trials) == 2 * 2 * 3
+    by = {}
+    for t in trials:
+        coords = dict(t.coords)
+        by.setdefault((coords["distribution"], t.index), set()).add(t.scenario.seed)
+    assert all(len(seeds) == 1 for seeds in by.values())  # same seed for both algorithms
+    assert len({t.key for t in trials}) == len(trials)
+
+
+def test_bad_sweep_values_are_refused(tmp_path):
+    f = tmp_path / "bad.toml"
+    f.write_text('[axes]\nresources = [16, "lots"]\n')
+    with pytest.raises(ValueError, match="resources"):
+        load_sweep(f)
+
+
+def test_a_finished_sweep_does_no_work_on_rerun(tiny, tmp_path):
+    out = tmp_path / "r.parquet"
+    first = run_sweep(load_sweep(tiny), out, workers=1)
+    assert len(first) == 12 and first["trial_key"].is_unique
+    seen = []
+    again = run_sweep(load_sweep(tiny), out, workers=1, progress=lambda d, t: seen.append(t))
+    assert seen == [0] and len(again) == 12
+    # a changed parameter is a different trial: nothing stale is reused
+    f2 = tmp_path / "tiny2.toml"
+    f2.write_text(TINY.replace("resources = 4", 'resources = 4\n[base.params]\n'
+                                                '"search.arrival_m" = 0.1'))
+    seen.clear()
+    run_sweep(load_sweep(f2), out, workers=1, progress=lambda d, t: seen.append(t))
+    assert seen[0] == 12
+
+
+def test_killed_half_way_and_rerun_gives_every_row_once(tiny, tmp_path, root):
+    out = tmp_path / "k.parquet"
+    cmd = [sys.executable, "-m", "experiments.cli", "sweep", str(tiny), "--out", str(out),
+           "--workers", "1", "--flush-s", "0"]
+    proc = subprocess.Popen(cmd, cwd=root, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        if out.exists() and len(pd.read_parquet(out)) >= 3:
+            break
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    partial = len(pd.read_parquet(out))
+    assert 3 <= partial < 12
+    subprocess.run(cmd, cwd=root, check=True, capture_output=True, timeout=300)
+    rows = pd.read_parquet(out)
+    expected = {t.key for t in load_sweep(tiny).trials()}
+    assert len(rows) == 12 and set(rows["trial_key"]) == expected
+
+
+def synthetic(tmp_path):
+    rows = []
+    rng = np.random.default_rng(0)
+    for seed in range(20):
+        for alg, scale in (("cpfa", 1000.0), ("gcfa", 700.0)):
+            total = scale + rng.normal(0, 20)
+            censored = alg == "cpfa" and seed == 0
+            times = list(np.linspace(total / 10, total, 10))
+            rows.append({"algorithm": alg, "seed": seed, "sweep": "synthetic",
+                         "axis.algorithm": alg, "axis.distribution": "random",
+                         "distribution": "random", "resources": 48, "arena_m": 14.0,
+                         "completion_time_s": None if censored else total,
+                         "time_limit_s": 20000.0, "censored": censored,
+                         "fraction_times_s": times[:9] + [None] if censored else times,
+                         "oracle_s": 100.0, "final_visits": [1] * 196})
+    path = tmp_path / "synthetic.parquet"
+    pd.DataFrame(rows).to_parquet(path)
+    return path
+
+
+def test_report_on_a_synthetic_results_file(tmp_path):
+    path = synthetic(tmp_path)
+    table, out, made = report(path, tmp_path / "rep")
+    cpfa = table[table["algorithm"] == "cpfa"].iloc[0]
+    gcfa = table[table["algorithm"] == "gcfa"].iloc[0]
+    assert cpfa["censored"] == 1 and cpfa["n"] == 20  # counted, never dropped
+    assert cpfa["median_s"] == pytest.approx(1000, abs=30)
+    assert gcfa["ratio"] == pytest.approx(0.7, abs=0.03)
+    assert gcfa["ratio_lo"] <= gcfa["ratio"] <= gcfa["ratio_hi"]
+    assert gcfa["p_holm"] < 1e-5 and gcfa["a12"] < 0.05
+    assert gcfa["oracle_x"] == pytest.approx(7.0, abs=0.3)
+    assert gcfa["i90_100_s"] == pytest.approx(70, abs=5)
+    md = (out / "report.md").read_text()
+    assert "| random | gcfa | 20 | 0 |" in md
+    assert any(p.name.startswith("intervals_") for p in made)
+    assert json.loads((out / "summary.json").read_text())
+
+
+def test_ci_smoke_sweep_runs_end_to_end(root, tmp_path):
+    out = tmp_path / "smoke.parquet"
+    frame = run_sweep(load_sweep(root / "experiments" / "paper" / "smoke.toml"), out, workers=2)
+    assert len(frame) == 24 and frame["trial_key"].is_unique
+    assert frame["collected"].eq(frame["resources"]).all()
+    table = summarise(frame.assign(completion=frame["completion_time_s"]))
+    assert set(table["algorithm"]) == {"cpfa", "gcfa"}
