@@ -1,1 +1,1 @@
-"""The central server: visitation grid, block selection, pheromone waypoints, store (core) and node."""
+"""The central server: visitation grid, block choice, pheromones, store (core) and node."""

@@ -190,7 +190,7 @@ class ServerNode:
             except queue.Empty:
                 pass
             now = time.perf_counter()
-            self._expire(lambda key, since: now - since > 2 * REQUEST_WAIT_S)
+            self._expire(lambda key, since, now=now: now - since > 2 * REQUEST_WAIT_S)
             self._publish_grid()
         self._publish_grid(force=True)
 

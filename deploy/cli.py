@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+
 from deploy.launcher import Launcher, run_deployment
 
 
@@ -31,9 +32,8 @@ def add_up_command(sub, add_scenario_options) -> None:
 
 
 def cmd_up(args: argparse.Namespace) -> int:
-    from experiments.cli import scenario_from_args
-
     from deploy.deployment import DeploymentError, load_deployment
+    from experiments.cli import scenario_from_args
 
     scenario = scenario_from_args(args)
     try:

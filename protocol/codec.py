@@ -10,7 +10,8 @@ ever returned. docs/protocol.md describes every field.
 from __future__ import annotations
 
 import math
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import msgpack
 

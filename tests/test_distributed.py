@@ -108,7 +108,7 @@ def test_killed_and_frozen_robots_do_not_stop_the_run():
 
 def test_a_killed_robot_is_restarted_in_place():
     sc = Scenario(robots=4, arena_m=6.0, resources=8, seed=6)
-    _, record = deploy(sc, on_tick=_later(2.0, lambda l: l.kill_robot(0)), restart=True,
+    _, record = deploy(sc, on_tick=_later(2.0, lambda launcher: launcher.kill_robot(0)), restart=True,
                        restart_delay_s=0.5)
     _check_no_loss(record)
     assert record["processes"]["robot_restarts"] == 1
@@ -117,7 +117,7 @@ def test_a_killed_robot_is_restarted_in_place():
 
 def test_server_killed_and_restarted_loses_nothing_acknowledged():
     sc = Scenario(robots=6, arena_m=7.0, resources=12, seed=2)
-    launcher, record = deploy(sc, on_tick=_later(3.0, lambda l: l.kill_server()),
+    launcher, record = deploy(sc, on_tick=_later(3.0, lambda launcher: launcher.kill_server()),
                               restart_delay_s=1.0)
     stored = _check_no_loss(record)
     assert record["processes"]["server_restarts"] == 1
@@ -157,7 +157,7 @@ def _attack(launcher, errors):
 def test_malformed_and_hostile_messages_are_rejected_and_the_run_carries_on(clock):
     sc = Scenario(robots=4, arena_m=6.0, resources=6, seed=3)
     errors: list[str] = []
-    _, record = deploy(sc, on_tick=_later(1.5, lambda l: _attack(l, errors)), clock=clock,
+    _, record = deploy(sc, on_tick=_later(1.5, lambda launcher: _attack(launcher, errors)), clock=clock,
                        speed=20.0)
     assert record["collected"] == 6
     assert record["counters"]["rejected.cmd"] >= len(GARBAGE)

@@ -20,7 +20,6 @@ from robot_agent.firmware import Firmware
 from world import distributions, sensing
 from world.physics import Physics
 
-
 NEVER = 2**62
 FAR = complex(1e9, 1e9)
 
