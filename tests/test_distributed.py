@@ -190,3 +190,24 @@ def test_a_robot_over_its_memory_cap_fails_cleanly_and_is_reported(tmp_path):
     assert "memory cap of 192 MiB" in (tmp_path / "robot-1.log").read_text()
     assert record["collected"] == 3  # the other robot finishes the job
     assert leftovers(launcher.run) == []
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_forage_up_stopped_by_a_signal_leaves_no_process(root, sig):
+    proc = subprocess.Popen([sys.executable, "-m", "experiments.cli", "up", "--robots", "6",
+                             "--no-dash", "--json"], cwd=root, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    me = psutil.Process(proc.pid)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:  # wait until the swarm is up
+        kids = me.children(recursive=True)
+        if sum("robot_agent" in " ".join(k.cmdline()) for k in kids) == 6:
+            break
+        time.sleep(0.2)
+    kids = me.children(recursive=True)
+    assert len(kids) >= 8  # world, server, 6 robots
+    time.sleep(1.0)
+    proc.send_signal(sig)
+    proc.wait(timeout=30)
+    gone, alive = psutil.wait_procs(kids, timeout=10)
+    assert alive == []

@@ -142,3 +142,25 @@ def test_ci_smoke_sweep_runs_end_to_end(root, tmp_path):
     assert frame["collected"].eq(frame["resources"]).all()
     table = summarise(frame.assign(completion=frame["completion_time_s"]))
     assert set(table["algorithm"]) == {"cpfa", "gcfa"}
+
+
+def test_a_sweep_runs_on_a_dask_cluster_with_the_same_rows(tiny, tmp_path):
+    distributed = pytest.importorskip("dask.distributed")
+    local = run_sweep(load_sweep(tiny), tmp_path / "local.parquet", workers=1)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        remote = run_sweep(load_sweep(tiny), tmp_path / "dask.parquet", dask=cluster.scheduler_address)
+    cols = ["trial_key", "completion_time_s", "distance_m", "collected"]
+    a = local[cols].sort_values("trial_key").reset_index(drop=True)
+    b = remote[cols].sort_values("trial_key").reset_index(drop=True)
+    pd.testing.assert_frame_equal(a, b)  # a trial gives the same row wherever it runs
+
+
+def test_a_sweep_with_the_distributed_harness(tmp_path):
+    f = tmp_path / "dist.toml"
+    f.write_text('name = "dist"\nseeds = 1\nbase_seed = 4\n[base]\nrobots = 3\narena_m = 6.0\n'
+                 'resources = 3\n[axes]\nalgorithm = ["cpfa", "gcfa"]\n')
+    rows = run_sweep(load_sweep(f), tmp_path / "d.parquet", workers=1, harness="distributed")
+    assert len(rows) == 2 and set(rows["harness"]) == {"distributed-lockstep"}
+    inproc = run_sweep(load_sweep(f), tmp_path / "i.parquet", workers=1)
+    assert sorted(rows["completion_time_s"]) == sorted(inproc["completion_time_s"])
