@@ -23,12 +23,14 @@ from central_server.sqlite_store import SqliteStore
 from experiments.seeds import SERVER, streams
 from protocol import codec
 from protocol.keys import Keys
+from protocol.links import LOST, LinkLayer
 from protocol.messages import ServerRequest
 from protocol.scenario import Scenario
 
 log = logging.getLogger("server")
 GRID_PERIOD_S = 0.5
 REQUEST_WAIT_S = 1.0  # lockstep: how long announced requests may lag the world's end of tick
+PENDING_MAX_AGE_S = 30.0  # a request the world never announces is refused after this
 
 
 class ServerNode:
@@ -42,6 +44,8 @@ class ServerNode:
         # a restarted server cannot know how far its stream had got: it takes a fresh one
         rng = streams(scenario.seed, scenario.robots)[SERVER]
         self.core = CentralServer(scenario, rng, self.store)
+        self.links = LinkLayer(scenario.params.faults, scenario.seed, scenario.robots,
+                               scenario.params.world.tick_s, ("assignments",))
         restarted = self.core.last_upload or self.core.grid.counts.any()
         if restarted:
             self.core.rng = np.random.default_rng([scenario.seed, int(time.time_ns() % 2**32)])
@@ -70,7 +74,7 @@ class ServerNode:
 
     @property
     def counters(self) -> dict[str, int]:
-        return dict(self.core.counters)
+        return {**self.core.counters, **self.links.counters}
 
     def _reject(self, query: zenoh.Query, reason: str, text: str) -> None:
         self.core.counters["rejected"] += 1
@@ -117,7 +121,11 @@ class ServerNode:
     def _answer(self, query: zenoh.Query, req: ServerRequest, in_nest: bool, tick: int) -> None:
         dt = self.core.scenario.params.world.tick_s
         reply = self.core.handle(req, in_nest, tick * dt)
-        query.reply(query.key_expr, codec.encode("reply", reply))
+        delay = self.links.decide("assignments", req.robot_id)
+        if delay is LOST:  # emulated loss: the robot treats this as no answer at all
+            query.reply_err(b"link-loss: the reply was lost on the way (fault injection)")
+            return
+        query.reply(query.key_expr, codec.encode("reply", reply, deliver_tick=tick + 1 + delay))
 
     def _on_tick(self, query: zenoh.Query) -> None:
         try:
@@ -190,7 +198,7 @@ class ServerNode:
             except queue.Empty:
                 pass
             now = time.perf_counter()
-            self._expire(lambda key, since, now=now: now - since > 2 * REQUEST_WAIT_S)
+            self._expire(lambda key, since, now=now: now - since > PENDING_MAX_AGE_S)
             self._publish_grid()
         self._publish_grid(force=True)
 

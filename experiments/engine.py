@@ -12,9 +12,13 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+import numpy as np
+
 from central_server.server import CentralServer
 from experiments.record import build_record
-from experiments.seeds import FIRST_ROBOT, LAYOUT, SERVER, WORLD, streams
+from experiments.seeds import FIRST_ROBOT, LAYOUT, SERVER, WORLD, robot_rng, streams
+from protocol.links import LOST, LinkLayer
+from protocol.messages import ServerRequest
 from protocol.scenario import Scenario
 from robot_agent.registry import controller, make_brain
 from world.core import World
@@ -29,13 +33,17 @@ class Trial:
         controller(scenario.algorithm)  # a clear error before any work
         rngs = streams(scenario.seed, scenario.robots)
         self.scenario = scenario
-        self.world = World(scenario, rngs[LAYOUT], rngs[WORLD])
+        faults = scenario.params.faults
+        self.dt = scenario.params.world.tick_s
+        self.links = LinkLayer(faults, scenario.seed, scenario.robots, self.dt)
+        self.world = World(scenario, rngs[LAYOUT], rngs[WORLD], self.links)
         self.server = CentralServer(scenario, rngs[SERVER])
         self.brains = [make_brain(scenario, i, rngs[FIRST_ROBOT + i])
                        for i in range(scenario.robots)]
-        self.dt = scenario.params.world.tick_s
         self.max_ticks = round(scenario.time_limit_s / self.dt)
-        self.replies: dict[int, Any] = {}
+        self.schedule = FaultSchedule(scenario)
+        self.replies: dict[int, tuple[int, Any]] = {}  # robot -> (deliver tick, reply | LOST)
+        self.requests: list[tuple[int, ServerRequest]] = []  # (tick it reaches the server, ..)
         self.observations = self.world.observe_all()
 
     @property
@@ -44,30 +52,96 @@ class Trial:
 
     def tick(self) -> None:
         """Answer this tick's wakes, serve its requests, then advance the world."""
-        world, replies = self.world, self.replies
-        requests = []
+        world, replies, links = self.world, self.replies, self.links
+        tick = world.tick
         for rid in sorted(self.observations):
             obs = self.observations[rid]
-            if rid in replies:
-                obs = obs._replace(reply=replies.pop(rid))
+            if rid in replies and replies[rid][0] <= obs.tick:
+                reply = replies.pop(rid)[1]
+                obs = obs._replace(server_lost=True) if reply is LOST else obs._replace(reply=reply)
             cmd = self.brains[rid].step(obs)
             world.command(rid, cmd)
             if cmd.request is not None:
-                requests.append(cmd.request)
-        now = world.tick * self.dt
-        for req in requests:  # already in robot-id order
-            # at time 0 the start lattice counts as the nest (every robot decides there)
-            in_nest = world.tick == 0 or world.robot_in_nest(req.robot_id)
-            replies[req.robot_id] = self.server.handle(req, in_nest, now)
+                delay = links.decide("uploads", rid)
+                if delay is LOST or self.schedule.server_down(tick + (delay or 0)):
+                    replies[rid] = (tick + 1, LOST)
+                else:
+                    self.requests.append((tick + delay, cmd.request))
+        if self.requests:
+            self._serve(tick)
+        self.schedule.apply(self)
         self.observations = {} if self.finished else world.step()
+
+    def _serve(self, tick: int) -> None:
+        """The requests reaching the server this tick, in robot-id order, at the tick's end."""
+        now = tick * self.dt
+        ready = sorted((r for r in self.requests if r[0] <= tick), key=lambda r: r[1].robot_id)
+        self.requests = [r for r in self.requests if r[0] > tick]
+        for _, req in ready:
+            # at time 0 the start lattice counts as the nest (every robot decides there)
+            in_nest = tick == 0 or self.world.robot_in_nest(req.robot_id)
+            reply = self.server.handle(req, in_nest and self.world.alive[req.robot_id], now)
+            delay = self.links.decide("assignments", req.robot_id)
+            self.replies[req.robot_id] = (tick + 1 + (delay or 0),
+                                          LOST if delay is LOST else reply)
+
+    def crash(self, rid: int) -> None:
+        self.world.kill(rid)
+        self.replies.pop(rid, None)
+        self.requests = [r for r in self.requests if r[1].robot_id != rid]
+
+    def restart(self, rid: int) -> None:
+        """A new brain process takes the body over: empty memory, a new boot id."""
+        sc = self.scenario
+        self.brains[rid] = make_brain(sc, rid, robot_rng(sc.seed, sc.robots, rid, 1), boot_id=1)
+        self.world.revive(rid)
 
     def record(self, wall_s: float) -> dict[str, Any]:
         w = self.world
-        counters = {"wakes": w.tally.wakes, **self.server.counters}
+        counters = {"wakes": w.tally.wakes, **self.server.counters, **self.links.counters,
+                    **self.schedule.counters}
         return build_record(self.scenario, delivery_ticks=w.tally.delivery_ticks,
                             pickup_ticks=w.tally.pickup_ticks, distance_m=float(w.distance.sum()),
                             sim_steps=w.tick, wall_s=wall_s, counters=counters,
                             harness="inprocess", oracle_s=w.oracle_s())
+
+
+class FaultSchedule:
+    """Robot crashes (with or without restart) and a server outage, in simulated time."""
+
+    def __init__(self, scenario: Scenario):
+        f = scenario.params.faults
+        dt = scenario.params.world.tick_s
+        self.crashed = crash_set(scenario)
+        self.crash_tick = round(f.crash_at_s / dt) if self.crashed else None
+        self.restart_tick = (self.crash_tick + round(f.crash_restart_s / dt)
+                             if self.crashed and f.crash_restart_s >= 0 else None)
+        self.down = ((round(f.server_down_at_s / dt), round((f.server_down_at_s + f.server_down_s)
+                                                            / dt)) if f.server_down_s > 0 else None)
+        self.counters: dict[str, int] = {}
+
+    def server_down(self, tick: int) -> bool:
+        return self.down is not None and self.down[0] <= tick < self.down[1]
+
+    def apply(self, trial: Trial) -> None:
+        tick = trial.world.tick
+        if tick == self.crash_tick:
+            for rid in self.crashed:
+                trial.crash(rid)
+            self.counters["crashes"] = len(self.crashed)
+        if tick == self.restart_tick:
+            for rid in self.crashed:
+                trial.restart(rid)
+            self.counters["restarts"] = len(self.crashed)
+
+
+def crash_set(scenario: Scenario) -> list[int]:
+    """Which robots crash: drawn from the seed alone, the same in both harnesses."""
+    k = min(scenario.params.faults.crash_robots, scenario.robots)
+    if k == 0:
+        return []
+    rng = np.random.default_rng([scenario.seed, 0xC4A5])
+    return sorted(int(i) for i in rng.choice(scenario.robots, size=k, replace=False))
 
 
 def run_trial(scenario: Scenario, progress: Progress | None = None,

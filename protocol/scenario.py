@@ -108,6 +108,39 @@ class GcfaParams:
     reserve_block: bool = _p(True, "the chosen block's centre cell gets +1 at once (reference)")
 
 
+@dataclass(frozen=True)
+class FaultParams:
+    """Faults injected by the seeded link layer (protocol.links) and the fault schedule.
+
+    Link families: observations (world -> brain wakes), commands (brain -> world),
+    uploads (brain -> server requests), assignments (server -> brain replies).
+    Latencies are simulated seconds, rounded to whole ticks.
+    """
+
+    observations_loss: float = _p(0.0, "probability a wake is lost", 0, 1)
+    observations_latency_s: float = _p(0.0, "added latency of a wake", 0, 600)
+    observations_jitter_s: float = _p(0.0, "uniform extra latency 0..this", 0, 600)
+    commands_loss: float = _p(0.0, "probability a brain's answer is lost", 0, 1)
+    commands_latency_s: float = _p(0.0, "added latency of an answer", 0, 600)
+    commands_jitter_s: float = _p(0.0, "uniform extra latency 0..this", 0, 600)
+    uploads_loss: float = _p(0.0, "probability a server request is lost", 0, 1)
+    uploads_latency_s: float = _p(0.0, "added latency of a request", 0, 600)
+    uploads_jitter_s: float = _p(0.0, "uniform extra latency 0..this", 0, 600)
+    assignments_loss: float = _p(0.0, "probability a server reply is lost", 0, 1)
+    assignments_latency_s: float = _p(0.0, "added latency of a reply", 0, 600)
+    assignments_jitter_s: float = _p(0.0, "uniform extra latency 0..this", 0, 600)
+    crash_robots: int = _p(0, "this many robots (drawn by seed) crash at crash_at_s", 0, 1024)
+    crash_at_s: float = _p(0.0, "simulated time of the robot crashes", 0, 1e7)
+    crash_restart_s: float = _p(-1.0, "a crashed robot restarts this long after (-1: never)",
+                                -1, 1e7)
+    server_down_at_s: float = _p(0.0, "simulated time the server goes down", 0, 1e7)
+    server_down_s: float = _p(0.0, "how long the server stays down (0: never down)", 0, 1e7)
+
+    @property
+    def any(self) -> bool:
+        return self != FaultParams()
+
+
 PARAM_GROUPS: dict[str, type] = {
     "world": WorldParams,
     "robot": RobotParams,
@@ -117,6 +150,7 @@ PARAM_GROUPS: dict[str, type] = {
     "avoid": AvoidParams,
     "pheromone": PheromoneParams,
     "gcfa": GcfaParams,
+    "faults": FaultParams,
 }
 
 # The canonical CPFA-ARGoS set (ALGORITHMS.md): Ps and Pr drawn every 0.5 s.
@@ -147,6 +181,7 @@ class Params:
     avoid: AvoidParams = AvoidParams()
     pheromone: PheromoneParams = PheromoneParams()
     gcfa: GcfaParams = GcfaParams()
+    faults: FaultParams = FaultParams()
 
     def get(self, name: str) -> Any:
         group, key = _split(name)
@@ -341,6 +376,20 @@ def _flatten(table: dict[str, Any], prefix: str = "") -> dict[str, Any]:
         else:
             out[name] = value
     return out
+
+
+def load_fault_plan(path: str | Path, scenario: Scenario) -> Scenario:
+    """Apply a fault-plan file (a ``[faults]`` table of faults.* values) to a scenario."""
+    try:
+        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ScenarioError(f"fault plan {path}: not found") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"fault plan {path}: not valid TOML ({exc})") from None
+    table = data.get("faults")
+    if not isinstance(table, dict):
+        raise ScenarioError(f"fault plan {path}: expected a [faults] table")
+    return scenario.with_overrides(**{f"faults.{k}": v for k, v in _flatten(table).items()})
 
 
 def load_scenario(path: str | Path, base: Scenario | None = None) -> Scenario:

@@ -20,12 +20,14 @@ import zenoh
 from experiments.seeds import robot_rng
 from protocol import codec
 from protocol.keys import Keys
+from protocol.links import LOST, LinkLayer
 from protocol.messages import Observation, ServerReply
 from protocol.scenario import Scenario
 from robot_agent.registry import make_brain
 
 log = logging.getLogger("robot")
 WORLD_GONE = object()
+NOTHING_SENT = object()  # the link layer lost the request: no answer will come
 
 
 class RobotNode:
@@ -39,9 +41,13 @@ class RobotNode:
                                 robot_rng(scenario.seed, scenario.robots, robot_id, restarts),
                                 self.boot_id)
         self.server_timeout_s = server_timeout_s
+        self.links = LinkLayer(scenario.params.faults, scenario.seed, scenario.robots,
+                               scenario.params.world.tick_s, ("uploads",))
+        self.stash: tuple[int, ServerReply | None] | None = None  # a reply not due yet
         self.inbox: queue.Queue = queue.Queue()
         self.pending = None  # the reply handler of an outstanding server request
         self.pending_trip = 0
+        self.request_tick = 0  # the tick the outstanding request reaches the server
         self.counters = {"wakes": 0, "dropped_wakes": 0, "rejected": 0, "requests": 0,
                          "server_lost": 0, "acked_batches": 0, "acked_visits": 0}
         s = session
@@ -85,28 +91,43 @@ class RobotNode:
             self.counters["dropped_wakes"] += 1
             item = newer
 
-    def _server_answer(self, obs: Observation) -> Observation:
-        if self.pending is None:
+    def _server_answer(self, obs: Observation, now_tick: int) -> Observation:
+        """Attach the server's reply (or its absence) once it is due at this wake."""
+        sent = self.pending is not None and self.pending is not NOTHING_SENT
+        if self.pending is NOTHING_SENT or (sent and now_tick > self.request_tick):
+            handler, self.pending = self.pending, None
+            # a lost message's absence is noticed when its reply would have been due
+            self.stash = self._receive(handler) if sent else (self.request_tick + 1, None)
+        if self.stash is None or self.stash[0] > obs.tick:
             return obs
-        handler, self.pending = self.pending, None
+        reply, self.stash = self.stash[1], None
+        if reply is None:
+            self.counters["server_lost"] += 1
+            return obs._replace(server_lost=True)
+        return obs._replace(reply=reply)
+
+    def _receive(self, handler) -> tuple[int, ServerReply | None]:
+        """(the tick the reply is due, the reply); None for no reply or an emulated loss."""
         for reply in handler:  # ends at the first reply or when the query times out
             if reply.ok is not None:
                 try:
-                    return obs._replace(reply=codec.decode_message("reply",
-                                                                   reply.ok.payload.to_bytes()))
+                    fields = codec.decode("reply", reply.ok.payload.to_bytes())
                 except codec.ProtocolError as exc:
                     self.counters["rejected"] += 1
                     log.warning("robot %d: bad reply: %s", self.robot_id, exc)
-            else:
-                text = reply.err.payload.to_bytes().decode(errors="replace")
-                return obs._replace(reply=ServerReply(self.robot_id, self.pending_trip, False,
-                                                      error=text[:200]))
-        self.counters["server_lost"] += 1
-        return obs._replace(server_lost=True)
+                    continue
+                msg = ServerReply(**{k: v for k, v in fields.items() if k in ServerReply._fields})
+                return fields["deliver_tick"], msg
+            text = reply.err.payload.to_bytes().decode(errors="replace")
+            if text.startswith("link-loss"):
+                return self.request_tick + 1, None
+            return 0, ServerReply(self.robot_id, self.pending_trip, False, error=text[:200])
+        return 0, None
 
     def report(self) -> dict:
         pending = getattr(self.brain, "pending", None)
         return {"robot_id": self.robot_id, "boot_id": self.boot_id, **self.counters,
+                **self.links.counters,
                 "pending_visits": len(pending[1]) if pending else 0}
 
     def run(self, fault_alloc_mib: int = 0) -> None:
@@ -116,7 +137,8 @@ class RobotNode:
             if item is WORLD_GONE:
                 return
             try:
-                obs = codec.decode_message("wake", item)
+                fields = codec.decode("wake", item)
+                obs = Observation(**{k: v for k, v in fields.items() if k in Observation._fields})
                 if obs.robot_id != self.robot_id:
                     raise codec.ProtocolError("impostor", f"wake for robot {obs.robot_id}")
             except codec.ProtocolError as exc:
@@ -126,19 +148,29 @@ class RobotNode:
             self.counters["wakes"] += 1
             if fault_alloc_mib and hog is None:  # fault injection: a brain that bloats
                 hog = bytearray(fault_alloc_mib * 1024 * 1024)
-            obs = self._server_answer(obs)
+            obs = self._server_answer(obs, fields["sent_tick"])
             batch = getattr(self.brain, "pending", None)
             cmd = self.brain.step(obs)
             if batch is not None and getattr(self.brain, "pending", None) is None:
                 self.counters["acked_batches"] += 1  # the server stored it: counted here once
                 self.counters["acked_visits"] += len(batch[1])
+            request_tick = -1
             if cmd.request is not None:
                 self.counters["requests"] += 1
                 self.pending_trip = cmd.request.trip
-                self.pending = self.querier.get(
-                    payload=codec.encode("request", cmd.request, tick=obs.tick))
+                delay = self.links.decide("uploads", self.robot_id)
+                if delay is LOST:  # emulated loss: nothing is sent, no answer will come
+                    self.pending = NOTHING_SENT
+                    self.request_tick = fields["sent_tick"]
+                else:
+                    # when it reaches the server: the world's tick now (a late wake's own tick
+                    # is older), plus the link's delay; the in-process engine does the same
+                    request_tick = fields["sent_tick"] + delay
+                    self.request_tick = request_tick
+                    self.pending = self.querier.get(
+                        payload=codec.encode("request", cmd.request, tick=request_tick))
             queue_ = getattr(self.brain, "queue", ())
             self.pub.put(codec.encode("cmd", cmd, robot_id=self.robot_id, boot_id=self.boot_id,
-                                      tick=obs.tick, requested=cmd.request is not None,
+                                      tick=obs.tick, request_tick=request_tick,
                                       trips=getattr(self.brain, "trip", 0),
                                       queue_fill=len(queue_)))

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from protocol.links import LinkLayer
 from protocol.messages import Command, Observation
 from protocol.scenario import Scenario
 from robot_agent.firmware import Firmware
@@ -45,7 +46,7 @@ def start_lattice(n: int, spacing: float) -> np.ndarray:
 
 class World:
     def __init__(self, scenario: Scenario, layout_rng: np.random.Generator,
-                 world_rng: np.random.Generator):
+                 world_rng: np.random.Generator, links: LinkLayer | None = None):
         self.scenario = scenario
         p = self.p = scenario.params
         self.n = scenario.robots
@@ -78,6 +79,11 @@ class World:
         self._arrived = np.zeros(self.n, dtype=bool)
         self._delivered = np.zeros(self.n, dtype=bool)
         self.tally = Tally()
+        # the link layer's observations and commands in flight: (due tick, robot, message)
+        self.links = links if links is not None and (
+            links.active("observations") or links.active("commands")) else None
+        self.late_wakes: list[tuple[int, int, Observation]] = []
+        self.late_cmds: list[tuple[int, int, Command]] = []
 
     # -- ground truth -------------------------------------------------------
     @property
@@ -116,6 +122,8 @@ class World:
         p = self.p
         dt = p.world.tick_s
         self.tick += 1
+        if self.late_cmds:
+            self._apply_late_cmds()
         near = self.proximity.sense(self.tick, self.z, self.heading)
         speed, turn, arrived = self.firmware.step(self.tick, self.z, self.heading, near)
         z0 = self.z
@@ -140,7 +148,35 @@ class World:
                 self._delivered[i] = True
             events |= dropping
         due = ((self.wake_tick <= self.tick) | events & self.alive).nonzero()[0]
-        return {int(i): self._observe(int(i)) for i in due}
+        if self.links is None:
+            return {int(i): self._observe(int(i)) for i in due}
+        return self._through_links(due)
+
+    def _through_links(self, due) -> dict[int, Observation]:
+        """Wakes through the link layer: a lost one is retried next tick (the body keeps its
+        set-point and events), a late one is observed now and delivered later."""
+        out = {}
+        for i in map(int, due):
+            delay = self.links.decide("observations", i)
+            if delay is None:
+                self.wake_tick[i] = self.tick + 1
+            elif delay == 0:
+                out[i] = self._observe(i)
+            else:
+                self.late_wakes.append((self.tick + delay, i, self._observe(i)))
+                self.wake_tick[i] = NEVER  # it answers when the wake has reached it
+        if self.late_wakes:
+            for item in [w for w in self.late_wakes if w[0] <= self.tick]:
+                self.late_wakes.remove(item)
+                if self.alive[item[1]]:
+                    out[item[1]] = item[2]
+        return dict(sorted(out.items()))
+
+    def _apply_late_cmds(self) -> None:
+        ready = sorted((w for w in self.late_cmds if w[0] <= self.tick), key=lambda w: w[1])
+        for item in ready:
+            self.late_cmds.remove(item)
+            self._apply(item[1], item[2])
 
     def _observe(self, i: int) -> Observation:
         picked, density = False, 0
@@ -175,6 +211,20 @@ class World:
         """Apply a brain's answer to its body (call in robot-id order)."""
         if not self.alive[rid]:
             return
+        if self.links is not None and self.links.active("commands"):
+            delay = self.links.decide("commands", rid)
+            if delay is None:  # lost: the body keeps its set-point; the brain is woken again
+                self.wake_tick[rid] = self.tick + 1
+                return
+            if delay:
+                self.late_cmds.append((self.tick + delay, rid, cmd))
+                self.wake_tick[rid] = NEVER
+                return
+        self._apply(rid, cmd)
+
+    def _apply(self, rid: int, cmd: Command) -> None:
+        if not self.alive[rid]:
+            return
         self.firmware.set_point(rid, cmd.target, cmd.tolerance_m)
         self.wake_tick[rid] = max(cmd.wake_tick, self.tick + 1)
         self.sense[rid] = cmd.sense
@@ -187,6 +237,8 @@ class World:
             return
         self.alive[rid] = False
         self.wake_tick[rid] = NEVER
+        self.late_wakes = [w for w in self.late_wakes if w[1] != rid]
+        self.late_cmds = [w for w in self.late_cmds if w[1] != rid]
         self.firmware.halt(rid)
         k = self.carrying[rid]
         if k >= 0:

@@ -25,6 +25,7 @@ from experiments.record import build_record
 from experiments.seeds import LAYOUT, WORLD, streams
 from protocol import codec
 from protocol.keys import Keys
+from protocol.links import LinkLayer
 from protocol.messages import Command
 from protocol.scenario import Scenario
 from world.core import NEVER, World
@@ -47,7 +48,9 @@ class WorldNode:
         self.startup_s = startup_s
         self.server_wait_s = server_wait_s
         rngs = streams(scenario.seed, scenario.robots)
-        self.world = World(scenario, rngs[LAYOUT], rngs[WORLD])
+        self.links = LinkLayer(scenario.params.faults, scenario.seed, scenario.robots,
+                               scenario.params.world.tick_s, ("observations", "commands"))
+        self.world = World(scenario, rngs[LAYOUT], rngs[WORLD], self.links)
         self.dt = scenario.params.world.tick_s
         self.max_ticks = round(scenario.time_limit_s / self.dt)
         self.inbox: queue.Queue = queue.Queue()
@@ -57,7 +60,8 @@ class WorldNode:
         self.woken_at: dict[int, float] = {}
         self.latencies: deque[float] = deque(maxlen=LATENCY_SAMPLES)
         self.events: list[list[Any]] = []
-        self.requested: set[int] = set()  # robots that asked the server at this tick
+        self.expect: dict[int, int] = {}  # robot -> tick of the wake it must answer
+        self.announced: dict[int, set[int]] = {}  # tick -> robots whose request reaches then
         self.brain_info: dict[int, tuple[int, int, float]] = {}  # trips, queue fill, last heard
         self.last_telemetry = 0.0
         self.t0 = time.perf_counter()
@@ -125,10 +129,11 @@ class WorldNode:
             if sent is not None:
                 self.latencies.append(time.perf_counter() - sent)
             cmd = codec.command_from(fields)
-            if answers is not None and fields["tick"] == tick:
+            if fields["request_tick"] >= 0:
+                self.announced.setdefault(fields["request_tick"], set()).add(rid)
+            if answers is not None and self.expect.get(rid) == fields["tick"]:
                 answers[rid] = cmd
-                if fields["requested"]:
-                    self.requested.add(rid)
+                del self.expect[rid]
             else:  # a late answer (paced, or after a stall): it applies now
                 self.counters["late"] += answers is not None
                 self.world.command(rid, cmd)
@@ -177,8 +182,10 @@ class WorldNode:
         for rid in sorted(observations):
             if rid not in self.boots:
                 continue
-            self.wake_pubs[rid].put(codec.encode("wake", observations[rid]))
+            self.wake_pubs[rid].put(codec.encode("wake", observations[rid],
+                                                 sent_tick=self.world.tick))
             self.world.wake_tick[rid] = NEVER  # until it answers
+            self.expect[rid] = observations[rid].tick
             self.woken_at[rid] = now
             woken.append(rid)
         self.counters["wakes"] += len(woken)
@@ -199,6 +206,7 @@ class WorldNode:
             self._handle(item, answers, tick)
             pending = {r for r in pending if r not in answers and r in self.boots}
         for rid in sorted(pending):
+            self.expect.pop(rid, None)
             self.world.stall(rid)
             self.world.sense[rid] = False
             self.world.wake_tick[rid] = NEVER  # not woken again until it answers
@@ -211,8 +219,8 @@ class WorldNode:
         w = self.world
         payload = codec.encode("tick_end", {
             "tick": tick, "time_s": tick * self.dt,
-            "requests": [[rid, tick == 0 or bool(w.in_nest[rid]), self.boots.get(rid, -1)]
-                         for rid in requesters]})
+            "requests": [[rid, tick == 0 or bool(w.in_nest[rid] and w.alive[rid]),
+                          self.boots.get(rid, -1)] for rid in requesters]})
         give_up = time.perf_counter() + self.server_wait_s
         while True:
             # longer than the server may wait for late requests (central_server.node)
@@ -279,12 +287,11 @@ class WorldNode:
             if lockstep:
                 self._drain(None, tick)  # liveliness and late answers, at the tick boundary
                 woken = self._wake(observations)
-                self.requested.clear()
                 answers = self._collect(woken, tick)
                 for rid in sorted(answers):
                     w.command(rid, answers[rid])
-                requesters = sorted(self.requested & set(answers))
-                if requesters:
+                requesters = sorted(self.announced.pop(tick, ()))
+                if requesters and self.server_up:  # a down server: the requests are lost
                     self._end_of_tick(tick, requesters)
             else:
                 self._wake(observations)
@@ -311,6 +318,7 @@ class WorldNode:
                               counters=dict(self.counters), harness=f"distributed-{self.clock}",
                               oracle_s=w.oracle_s())
         lat = np.array(self.latencies) if self.latencies else np.zeros(1)
+        record["counters"].update(self.links.counters)
         record["counters"].update({
             "latency_p50_ms": round(float(np.median(lat)) * 1e3, 3),
             "latency_p99_ms": round(float(np.quantile(lat, 0.99)) * 1e3, 3),
