@@ -22,6 +22,7 @@ def add_up_options(up: argparse.ArgumentParser) -> None:
     up.add_argument("--no-dash", action="store_true", help="print progress lines instead")
     up.add_argument("--json", action="store_true", help="print exactly one JSON run record")
     up.add_argument("--trace", metavar="FILE", help="record telemetry and grid for replay")
+    up.add_argument("--faults", metavar="FILE", help="fault plan: a [faults] table of faults.*")
 
 
 def add_up_command(sub, add_scenario_options) -> None:
@@ -34,8 +35,11 @@ def add_up_command(sub, add_scenario_options) -> None:
 def cmd_up(args: argparse.Namespace) -> int:
     from deploy.deployment import DeploymentError, load_deployment
     from experiments.cli import scenario_from_args
+    from protocol.scenario import load_fault_plan
 
     scenario = scenario_from_args(args)
+    if args.faults:
+        scenario = load_fault_plan(args.faults, scenario)
     try:
         deployment = load_deployment(args.deploy) if args.deploy else None
     except DeploymentError as exc:

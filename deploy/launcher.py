@@ -96,6 +96,8 @@ class Launcher:
         self.robots: list[Child] = []
         self.last_sample = 0.0
         self.memory_errors: list[int] = []
+        self.supervise_server = True  # restart a crashed server (off under a fault schedule)
+        self.robots_injected: set[int] = set()  # killed by the fault schedule: not restarted here
         self.events: list[tuple[float, str]] = []
 
     # -- processes --------------------------------------------------------------
@@ -172,12 +174,13 @@ class Launcher:
                     self.events.append((now, f"robot {rid} exceeded its memory cap"))
                 else:
                     self.events.append((now, f"robot {rid} exited with code {rc}"))
-                if self.restart:
+                if self.restart and rid not in self.robots_injected:
                     child.restart_at = now + self.restart_delay_s
         if self.server and self.server.proc is not None and self.server.proc.poll() is not None:
             self.server.exits.append(self.server.proc.returncode)
             self.server.proc = None
-            self.server.restart_at = now + self.restart_delay_s
+            if self.supervise_server:
+                self.server.restart_at = now + self.restart_delay_s
             self.events.append((now, "server exited"))
         if self.server and self.server.proc is None and self.server.restart_at is not None \
                 and now >= self.server.restart_at and self.world.proc.poll() is None:
@@ -208,6 +211,22 @@ class Launcher:
         proc = self.robots[rid].proc
         if proc is not None:
             os.killpg(proc.pid, sig)
+
+    def respawn_robot(self, rid: int) -> None:
+        """A new process for robot ``rid`` (its body is taken over, with a new boot id)."""
+        child = self.robots[rid]
+        if child.proc is not None:
+            return
+        child.restarts += 1
+        child.argv = self.robot_argv(rid, child.restarts)
+        self._spawn(child)
+        self.events.append((time.monotonic(), f"restarted robot {rid}"))
+
+    def respawn_server(self) -> None:
+        if self.server.proc is None:
+            self.server.restarts += 1
+            self._spawn(self.server)
+            self.events.append((time.monotonic(), "restarted server"))
 
     def kill_server(self, sig: int = signal.SIGKILL) -> None:
         if self.server and self.server.proc is not None:
@@ -255,7 +274,8 @@ class Launcher:
         robots = [json.loads(p.read_text()) for p in sorted(self.dir.glob("robot-*.json"))]
         world["robot_counters"] = {k: sum(r.get(k, 0) for r in robots)
                                    for k in ("wakes", "rejected", "requests", "server_lost",
-                                             "acked_batches", "acked_visits", "pending_visits")}
+                                             "acked_batches", "acked_visits", "pending_visits",
+                                             "uploads.lost", "uploads.late")}
         return world
 
 
@@ -284,4 +304,18 @@ def run_deployment(launcher: Launcher, on_tick: Callable[[Launcher], None] | Non
         launcher._pids = pids
         launcher.stop()
         signal.signal(signal.SIGTERM, old)
-    return launcher.record()
+    record = launcher.record()
+    record["processes"]["orphans"] = len(orphans(launcher.run))
+    return record
+
+
+def orphans(run: str) -> list[int]:
+    """Processes of this run still alive (there should never be any after stop())."""
+    found = []
+    for p in psutil.process_iter(["cmdline"]):
+        try:
+            if run in " ".join(p.info["cmdline"] or []):
+                found.append(p.pid)
+        except psutil.Error:
+            pass
+    return found

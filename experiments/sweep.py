@@ -102,8 +102,14 @@ def run_one(scenario: Scenario, harness: str = "inprocess") -> dict[str, Any]:
     """One trial's row (runs in a worker process)."""
     if harness == "distributed":
         from deploy.launcher import Launcher, run_deployment
+        from deploy.monitor import Monitor
 
-        record = run_deployment(Launcher(scenario))
+        launcher = Launcher(scenario)
+        monitor = Monitor(launcher, dash=False, trace=None, quiet=True)  # runs the fault schedule
+        try:
+            record = run_deployment(launcher, on_tick=monitor)
+        finally:
+            monitor.close()
         grid = None
     else:
         from experiments.engine import Trial as EngineTrial

@@ -31,7 +31,7 @@ from protocol.scenario import Scenario
 from world.core import NEVER, World
 
 log = logging.getLogger("world")
-TELEMETRY_PERIOD_S = 0.25
+TELEMETRY_PERIOD_S = 0.1
 LATENCY_SAMPLES = 100_000  # a bounded reservoir of wake-to-answer latencies
 
 

@@ -1,0 +1,92 @@
+"""Faults: the seeded link layer in both harnesses, crashes, outages, and the invariants."""
+
+import pytest
+
+from deploy.launcher import Launcher, run_deployment
+from deploy.monitor import Monitor
+from experiments.engine import Trial, crash_set, run_trial
+from experiments.record import behaviour
+from protocol.links import LinkLayer
+from protocol.scenario import FaultParams, Scenario, ScenarioError, load_fault_plan
+
+LINKS = {"faults.uploads_loss": 0.2, "faults.uploads_latency_s": 0.5,
+         "faults.assignments_loss": 0.2, "faults.assignments_jitter_s": 1.0,
+         "faults.observations_loss": 0.1, "faults.observations_latency_s": 0.25,
+         "faults.commands_loss": 0.05, "faults.commands_jitter_s": 0.5}
+
+
+def test_link_layer_is_seeded_and_per_robot():
+    f = FaultParams(uploads_loss=0.5, uploads_jitter_s=1.0)
+    a = LinkLayer(f, 7, 4, 1 / 16)
+    b = LinkLayer(f, 7, 4, 1 / 16)
+    seq_a = [a.decide("uploads", i % 4) for i in range(400)]
+    assert seq_a == [b.decide("uploads", i % 4) for i in range(400)]
+    lost = sum(d is None for d in seq_a)
+    assert 150 < lost < 250
+    assert all(d is None or 0 <= d <= 16 for d in seq_a)
+    assert not LinkLayer(FaultParams(), 7, 4, 1 / 16).active("uploads")
+
+
+def test_no_faults_is_the_fault_free_record():
+    sc = Scenario(robots=6, arena_m=7.0, resources=8, seed=3)
+    zero = sc.with_overrides(**{"faults.uploads_loss": 0.0})
+    assert behaviour(run_trial(sc)) | {"overrides": {}, "scenario_hash": ""} == \
+        behaviour(run_trial(zero)) | {"overrides": {}, "scenario_hash": ""}
+
+
+def test_inprocess_faults_keep_every_invariant():
+    sc = Scenario(robots=8, arena_m=8.0, resources=12, seed=2).with_overrides(
+        **LINKS, **{"faults.crash_robots": 2, "faults.crash_at_s": 150.0,
+                    "faults.crash_restart_s": 60.0, "faults.server_down_at_s": 300.0,
+                    "faults.server_down_s": 200.0})
+    t = Trial(sc)
+    while not t.finished:
+        t.tick()
+        assert t.world.resources_conserved()
+    record = t.record(0.0)
+    assert record["collected"] == 12
+    assert t.server.audit()
+    c = record["counters"]
+    assert c["crashes"] == 2 and c["restarts"] == 2 and c["uploads.lost"] > 0
+    assert crash_set(sc) == crash_set(sc) and len(crash_set(sc)) == 2
+
+
+def test_lockstep_with_link_faults_matches_the_engine_bit_for_bit():
+    sc = Scenario(robots=4, arena_m=6.0, resources=6, seed=1).with_overrides(**LINKS)
+    record = run_deployment(Launcher(sc))
+    expected = behaviour(run_trial(sc))
+    assert {k: record[k] for k in expected} == expected
+    assert record["counters"]["observations.lost"] > 0
+
+
+def test_fault_plan_files(tmp_path, root):
+    sc = load_fault_plan(root / "deploy" / "faults" / "chaos.toml", Scenario())
+    assert sc.params.faults.uploads_loss == 0.2 and sc.params.faults.crash_robots == 1
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[faults]\nuploads_loss = 2.0\n")
+    with pytest.raises(ScenarioError, match="faults.uploads_loss"):
+        load_fault_plan(bad, Scenario())
+
+
+def test_chaos_upload_loss_a_crash_and_a_server_restart_keep_every_invariant(root):
+    """The CI chaos test: a small distributed run through the chaos plan."""
+    sc = load_fault_plan(root / "deploy" / "faults" / "chaos.toml",
+                         Scenario(robots=6, arena_m=7.0, resources=12, seed=4))
+    launcher = Launcher(sc)
+    monitor = Monitor(launcher, dash=False, trace=None, quiet=True)
+    try:
+        record = run_deployment(launcher, on_tick=monitor)
+    finally:
+        monitor.close()
+    assert record["collected"] == 12
+    c, p, server = record["counters"], record["processes"], record["server"]
+    assert c["conserved"] and c.get("conservation_violations", 0) == 0
+    assert c["deaths"] >= 1 and c["revives"] >= 1
+    assert p["robot_restarts"] == 1 and p["server_restarts"] == 1
+    assert p["orphans"] == 0 and p["memory_errors"] == []
+    assert server["audit"] and "internal_errors" not in server["counters"]
+    assert record["robot_counters"]["acked_visits"] <= server["stored"][0]
+    assert record["robot_counters"]["uploads.lost"] > 0
+    assert [what for _, what in monitor.faults.log] == [
+        f"killed robots {monitor.faults.crashed}", f"restarted robots {monitor.faults.crashed}",
+        "killed the server", "restarted the server"]
