@@ -26,6 +26,7 @@ class Host:
     netns: str | None = None
     listen: tuple[str, ...] = ()
     connect: tuple[str, ...] = ()
+    link: str | None = None  # the host's network device (partitions and packet loss act on it)
 
 
 @dataclass(frozen=True)
@@ -62,7 +63,7 @@ def load_deployment(path: str | Path) -> Deployment:
         for key in ("listen", "connect"):
             if not all(isinstance(e, str) and "/" in e for e in h.get(key, ())):
                 raise DeploymentError(f"{name}.{key}: endpoints look like tcp/10.0.0.1:7447")
-        hosts.append(Host(name=name, runs=runs, netns=h.get("netns"),
+        hosts.append(Host(name=name, runs=runs, netns=h.get("netns"), link=h.get("link"),
                           listen=tuple(h.get("listen", ())), connect=tuple(h.get("connect", ()))))
     for role in ROLES:
         owners = [h.name for h in hosts if role in h.runs]

@@ -6,7 +6,9 @@ are not here: the seeded link layer in every node does those (protocol/links.py)
 
 from __future__ import annotations
 
+import shutil
 import signal
+import subprocess
 
 from deploy.launcher import Launcher
 from experiments.engine import crash_set
@@ -51,3 +53,94 @@ class FaultInjector:
                 la.respawn_server()
                 self.log.append((sim_time, "restarted the server"))
                 self.down = None
+
+
+class NetworkFaults:
+    """Partitions (the robots' link down, then up) and real packet loss (nftables' random
+    drop) on a network-namespace deployment. Where they cannot act they say why, once."""
+
+    TABLE = "forage"
+
+    def __init__(self, launcher: Launcher, scenario: Scenario):
+        f = scenario.params.faults
+        self.launcher = launcher
+        self.skipped: list[str] = []
+        self.partition = (f.partition_at_s, f.partition_at_s + f.partition_s) \
+            if f.partition_s > 0 else None
+        self.loss = f.nft_loss
+        dep = launcher.deployment
+        host = dep.host_of("robots") if dep is not None else None
+        self.ns = host.netns if host is not None else None
+        self.dev = host.link if host is not None else None
+        wanted = self.partition is not None or self.loss > 0
+        if wanted and (self.ns is None or self.dev is None):
+            self.skipped.append("partitions and nft loss need a network-namespace deployment "
+                                "whose robots' host names its link (forage up --deploy)")
+            self.partition, self.loss = None, 0.0
+        elif self.loss > 0 and shutil.which("nft") is None:
+            self.skipped.append("nft loss needs nftables (apt-get install nftables)")
+            self.loss = 0.0
+        self.installed = False
+
+    def _run(self, *cmd: str) -> bool:
+        done = subprocess.run(["ip", "netns", "exec", self.ns, *cmd], capture_output=True,
+                              text=True, timeout=10)
+        if done.returncode != 0:
+            self.skipped.append(f"{' '.join(cmd)}: {done.stderr.strip()}")
+        return done.returncode == 0
+
+    def start(self) -> None:
+        if self.loss > 0 and not self.installed:
+            per_mille = round(self.loss * 1000)
+            self.installed = (
+                self._run("nft", "add", "table", "inet", self.TABLE)
+                and self._run("nft", "add", "chain", "inet", self.TABLE, "in",
+                              "{ type filter hook input priority 0; policy accept; }")
+                and self._run("nft", "add", "rule", "inet", self.TABLE, "in", "numgen", "random",
+                              "mod", "1000", "<", str(per_mille), "drop"))
+
+    def step(self, sim_time: float) -> None:
+        if self.partition is None:
+            return
+        start, end = self.partition
+        if start is not None and sim_time >= start:
+            self._run("ip", "link", "set", self.dev, "down")
+            self.partition = (None, end)
+        elif start is None and sim_time >= end:
+            self._run("ip", "link", "set", self.dev, "up")
+            self.partition = None
+
+    def stop(self) -> None:
+        if self.partition is not None and self.partition[0] is None:
+            self._run("ip", "link", "set", self.dev, "up")
+        if self.installed:
+            self._run("nft", "delete", "table", "inet", self.TABLE)
+            self.installed = False
+
+
+class Faults:
+    """Every scheduled fault of a distributed run, on the world's simulated clock (read from
+    the progress file the world keeps in the run directory)."""
+
+    def __init__(self, launcher: Launcher):
+        self.launcher = launcher
+        self.processes = FaultInjector(launcher, launcher.scenario)
+        self.network = NetworkFaults(launcher, launcher.scenario)
+        self.started = False
+
+    @property
+    def log(self):
+        return self.processes.log
+
+    def step(self) -> None:
+        t = self.launcher.sim_time()
+        if t is None:
+            return
+        if not self.started:
+            self.network.start()
+            self.started = True
+        self.processes.step(t)
+        self.network.step(t)
+
+    def stop(self) -> None:
+        self.network.stop()

@@ -137,7 +137,8 @@ class Launcher:
         world_argv = [sys.executable, "-m", "world", *self._common(), "--mode", "router",
                       *[a for e in self.listen for a in ("--listen", e)], "--clock", self.clock, "--speed",
                       str(self.speed), "--deadline", str(self.deadline_s), "--result",
-                      str(self.dir / "world.json"), *self.extra_world_args]
+                      str(self.dir / "world.json"), "--progress", str(self.dir / "progress.json"),
+                      *self.extra_world_args]
         self.world = Child("world", world_argv)
         self._spawn(self.world)
         if self.deployment is None:  # in a namespace the clients' retries cover the wait
@@ -148,6 +149,17 @@ class Launcher:
             child = Child(f"robot-{rid}", self.robot_argv(rid, 0))
             self._spawn(child)
             self.robots.append(child)
+
+    def sim_time(self) -> float | None:
+        """The world's simulated time, from its progress file (None before the run starts)."""
+        try:
+            return float(json.loads((self.dir / "progress.json").read_text())["time_s"])
+        except (OSError, ValueError, KeyError):
+            return None
+
+    def stored(self) -> dict[str, int] | None:
+        """What the server's SQLite file holds, read here after the run (the source of truth)."""
+        return _stored_totals(self.dir / "server.sqlite")
 
     def children(self) -> list[Child]:
         return [c for c in (self.world, self.server, *self.robots) if c is not None]
@@ -211,26 +223,45 @@ class Launcher:
         proc = self.robots[rid].proc
         if proc is not None:
             os.killpg(proc.pid, sig)
+            if sig == signal.SIGKILL:
+                proc.wait()  # reaped now, so a restart right after finds it gone
 
     def respawn_robot(self, rid: int) -> None:
         """A new process for robot ``rid`` (its body is taken over, with a new boot id)."""
         child = self.robots[rid]
-        if child.proc is not None:
-            return
+        if child.proc is not None:  # killed, but perhaps not reaped by poll() yet
+            if child.proc.poll() is None:
+                return  # still alive: nothing to restart
+            child.exits.append(child.proc.returncode)
+            child.proc = None
         child.restarts += 1
         child.argv = self.robot_argv(rid, child.restarts)
         self._spawn(child)
         self.events.append((time.monotonic(), f"restarted robot {rid}"))
 
     def respawn_server(self) -> None:
+        proc = self.server.proc
+        if proc is not None and proc.poll() is not None:  # killed, not reaped by poll() yet
+            self.server.exits.append(proc.returncode)
+            self.server.proc = None
         if self.server.proc is None:
             self.server.restarts += 1
             self._spawn(self.server)
             self.events.append((time.monotonic(), "restarted server"))
 
+    def wait_server(self, timeout: float) -> None:
+        proc = self.server.proc if self.server else None
+        if proc is not None:
+            try:
+                proc.wait(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                pass
+
     def kill_server(self, sig: int = signal.SIGKILL) -> None:
         if self.server and self.server.proc is not None:
             os.killpg(self.server.proc.pid, sig)
+            if sig == signal.SIGKILL:
+                self.server.proc.wait()
 
     # -- shutdown -------------------------------------------------------------------
     def stop(self) -> None:
@@ -270,6 +301,7 @@ class Launcher:
             "world_peak_rss_mib": round(self.world.peak_rss / mib, 2) if self.world else None,
         }
         world["server"] = server
+        world["store"] = self.stored()
         world["run"] = self.run
         robots = [json.loads(p.read_text()) for p in sorted(self.dir.glob("robot-*.json"))]
         world["robot_counters"] = {k: sum(r.get(k, 0) for r in robots)
@@ -279,18 +311,38 @@ class Launcher:
         return world
 
 
+def _stored_totals(path: Path) -> dict[str, int] | None:
+    import sqlite3
+
+    if not path.exists():
+        return None
+    db = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
+    try:
+        visits = db.execute("SELECT COALESCE(SUM(count), 0) FROM visits").fetchone()[0]
+        reservations = db.execute("SELECT COALESCE(SUM(count), 0) FROM reservations").fetchone()[0]
+        return {"visits": int(visits), "reservations": int(reservations)}
+    except sqlite3.Error:
+        return None
+    finally:
+        db.close()
+
+
 def run_deployment(launcher: Launcher, on_tick: Callable[[Launcher], None] | None = None,
                    poll_s: float = 0.1) -> dict[str, Any]:
     """Start, supervise until the world finishes, stop everything, return the record."""
     def terminate(signum, frame):
         raise KeyboardInterrupt
 
+    from deploy.faults import Faults
+
     old = signal.signal(signal.SIGTERM, terminate)
     pids: set[int] = set()
+    faults = Faults(launcher)
     try:
         launcher.start()
         while True:
             pids |= {c.pid for c in launcher.robots if c.pid}
+            faults.step()
             rc = launcher.poll()
             if on_tick is not None:
                 on_tick(launcher)
@@ -299,13 +351,17 @@ def run_deployment(launcher: Launcher, on_tick: Callable[[Launcher], None] | Non
             time.sleep(poll_s)
         if rc != 0:
             raise RuntimeError(f"the world exited with code {rc}; see {launcher.dir}/world.log")
-        time.sleep(0.2)  # let the server see the world go and write its counters
+        launcher.wait_server(5.0)  # it sees the world go and writes its counters
     finally:
         launcher._pids = pids
+        faults.stop()
+        launcher.faults = faults
         launcher.stop()
         signal.signal(signal.SIGTERM, old)
     record = launcher.record()
     record["processes"]["orphans"] = len(orphans(launcher.run))
+    record["faults"] = {"log": [what for _, what in faults.log],
+                        "skipped": faults.network.skipped}
     return record
 
 

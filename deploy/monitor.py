@@ -24,10 +24,7 @@ PROCS_PERIOD_S = 1.0
 
 class Monitor:
     def __init__(self, launcher: Launcher, dash: bool, trace: str | None, quiet: bool):
-        from deploy.faults import FaultInjector
-
         self.launcher = launcher
-        self.faults = FaultInjector(launcher, launcher.scenario)
         self.dash = dash
         self.trace = trace
         self.quiet = quiet
@@ -55,8 +52,6 @@ class Monitor:
         if self.session is None:
             self._attach()
         self.feed.apply(self.state)
-        if self.state.telemetry is not None:
-            self.faults.step(self.state.sim_time)
         now = time.monotonic()
         if now - self.last_procs >= PROCS_PERIOD_S:
             self._publish_procs()

@@ -102,14 +102,8 @@ def run_one(scenario: Scenario, harness: str = "inprocess") -> dict[str, Any]:
     """One trial's row (runs in a worker process)."""
     if harness == "distributed":
         from deploy.launcher import Launcher, run_deployment
-        from deploy.monitor import Monitor
 
-        launcher = Launcher(scenario)
-        monitor = Monitor(launcher, dash=False, trace=None, quiet=True)  # runs the fault schedule
-        try:
-            record = run_deployment(launcher, on_tick=monitor)
-        finally:
-            monitor.close()
+        record = run_deployment(Launcher(scenario))  # it runs the scenario's fault schedule
         grid = None
     else:
         from experiments.engine import Trial as EngineTrial

@@ -135,6 +135,10 @@ class FaultParams:
                                 -1, 1e7)
     server_down_at_s: float = _p(0.0, "simulated time the server goes down", 0, 1e7)
     server_down_s: float = _p(0.0, "how long the server stays down (0: never down)", 0, 1e7)
+    partition_at_s: float = _p(0.0, "netns deployments: the robots' link goes down then", 0, 1e7)
+    partition_s: float = _p(0.0, "... for this long (0: no partition)", 0, 1e7)
+    nft_loss: float = _p(0.0, "netns deployments: real packet loss on the robots' link (nft)",
+                         0, 1)
 
     @property
     def any(self) -> bool:

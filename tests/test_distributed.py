@@ -86,7 +86,8 @@ def _check_no_loss(record):
     assert record["counters"].get("conservation_violations", 0) == 0
     server, robots = record["server"], record["robot_counters"]
     assert server["audit"] and "internal_errors" not in server["counters"]
-    stored_visits, _ = server["stored"]
+    stored_visits = record["store"]["visits"]
+    assert server["stored"] == [stored_visits, record["store"]["reservations"]]
     # every acknowledged batch is stored exactly once; a stored batch whose ack was lost is
     # still pending on its robot (or went with a killed robot's memory)
     assert robots["acked_visits"] <= stored_visits

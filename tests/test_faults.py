@@ -3,7 +3,6 @@
 import pytest
 
 from deploy.launcher import Launcher, run_deployment
-from deploy.monitor import Monitor
 from experiments.engine import Trial, crash_set, run_trial
 from experiments.record import behaviour
 from protocol.links import LinkLayer
@@ -73,20 +72,17 @@ def test_chaos_upload_loss_a_crash_and_a_server_restart_keep_every_invariant(roo
     sc = load_fault_plan(root / "deploy" / "faults" / "chaos.toml",
                          Scenario(robots=6, arena_m=7.0, resources=12, seed=4))
     launcher = Launcher(sc)
-    monitor = Monitor(launcher, dash=False, trace=None, quiet=True)
-    try:
-        record = run_deployment(launcher, on_tick=monitor)
-    finally:
-        monitor.close()
-    assert record["collected"] == 12
+    record = run_deployment(launcher)
+    assert record["collected"] == 12, {k: record[k] for k in (
+        "censored", "sim_time_s", "counters", "faults", "processes", "collection_times_s")}
     c, p, server = record["counters"], record["processes"], record["server"]
     assert c["conserved"] and c.get("conservation_violations", 0) == 0
-    assert c["deaths"] >= 1 and c["revives"] >= 1
+    assert c["deaths"] >= 1 and c.get("revives", 0) >= 1, (c, record["faults"])
     assert p["robot_restarts"] == 1 and p["server_restarts"] == 1
     assert p["orphans"] == 0 and p["memory_errors"] == []
     assert server["audit"] and "internal_errors" not in server["counters"]
     assert record["robot_counters"]["acked_visits"] <= server["stored"][0]
     assert record["robot_counters"]["uploads.lost"] > 0
-    assert [what for _, what in monitor.faults.log] == [
-        f"killed robots {monitor.faults.crashed}", f"restarted robots {monitor.faults.crashed}",
-        "killed the server", "restarted the server"]
+    crashed = crash_set(sc)
+    assert record["faults"]["log"] == [f"killed robots {crashed}", f"restarted robots {crashed}",
+                                       "killed the server", "restarted the server"]

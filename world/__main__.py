@@ -23,6 +23,7 @@ def main(argv: list[str] | None = None) -> int:
                     help="lockstep: wall seconds to wait for a woken brain")
     ap.add_argument("--startup", type=float, default=60.0)
     ap.add_argument("--result", metavar="FILE", help="write the run record here")
+    ap.add_argument("--progress", metavar="FILE", help="keep tick and simulated time here")
     add_session_options(ap)
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="world: %(message)s")
@@ -37,7 +38,7 @@ def main(argv: list[str] | None = None) -> int:
     node = None
     try:
         node = WorldNode(session, Keys(args.run), scenario, args.clock, args.speed,
-                         args.deadline, args.startup)
+                         args.deadline, args.startup, progress_path=args.progress)
         record = node.run()
         write_json(args.result, record)
         return 0

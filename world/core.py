@@ -23,6 +23,7 @@ from world.physics import Physics
 
 NEVER = 2**62
 FAR = complex(1e9, 1e9)
+DROP_AHEAD_M = 0.15  # a dead body's load lands this far ahead of its centre (decided)
 
 
 @dataclass
@@ -242,7 +243,12 @@ class World:
         self.firmware.halt(rid)
         k = self.carrying[rid]
         if k >= 0:
-            self.resources[k] = self._sensed[k] = self.z[rid]
+            # dropped just in front of the body, not under it: a dead body is an obstacle,
+            # and a resource beneath it could never be reached again
+            z = self.z[rid] + DROP_AHEAD_M * np.exp(1j * self.heading[rid])
+            h = self.forage_half
+            z = complex(min(max(z.real, -h), h), min(max(z.imag, -h), h))
+            self.resources[k] = self._sensed[k] = z
             self.in_arena[k] = True
             self.carrying[rid] = -1
             self.carried[rid] = False

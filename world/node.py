@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 import zenoh
 
-from experiments.record import build_record
+from experiments.record import build_record, write_json
 from experiments.seeds import LAYOUT, WORLD, streams
 from protocol import codec
 from protocol.keys import Keys
@@ -38,7 +38,7 @@ LATENCY_SAMPLES = 100_000  # a bounded reservoir of wake-to-answer latencies
 class WorldNode:
     def __init__(self, session: zenoh.Session, keys: Keys, scenario: Scenario, clock: str,
                  speed: float = 1.0, deadline_s: float = 2.0, startup_s: float = 60.0,
-                 server_wait_s: float = 10.0):
+                 server_wait_s: float = 10.0, progress_path: str | None = None):
         self.session = session
         self.keys = keys
         self.scenario = scenario
@@ -47,6 +47,7 @@ class WorldNode:
         self.deadline_s = deadline_s
         self.startup_s = startup_s
         self.server_wait_s = server_wait_s
+        self.progress_path = progress_path
         rngs = streams(scenario.seed, scenario.robots)
         self.links = LinkLayer(scenario.params.faults, scenario.seed, scenario.robots,
                                scenario.params.world.tick_s, ("observations", "commands"))
@@ -261,6 +262,8 @@ class WorldNode:
                "wall_s": now - self.t0}
         self.events = []
         self.telemetry_pub.put(codec.encode("telemetry", msg))
+        write_json(self.progress_path, {"tick": w.tick, "time_s": w.tick * self.dt,
+                                        "delivered": w.delivered, "done": done})
 
     # -- the run ------------------------------------------------------------------------
     def wait_for_swarm(self) -> None:
