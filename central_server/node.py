@@ -31,6 +31,7 @@ log = logging.getLogger("server")
 GRID_PERIOD_S = 0.5
 REQUEST_WAIT_S = 1.0  # lockstep: how long announced requests may lag the world's end of tick
 PENDING_MAX_AGE_S = 30.0  # a request the world never announces is refused after this
+WORLD_GRACE_S = 15.0  # as the robots: a partition or a missed lease is not the end of the run
 
 
 class ServerNode:
@@ -54,7 +55,7 @@ class ServerNode:
         self.pending: dict[tuple[int, int, int], tuple[zenoh.Query, ServerRequest, float]] = {}
         self.max_pending = 4 * scenario.robots + 16  # bounded, whatever a hostile client sends
         self.last_tick = -1
-        self.world_gone = False
+        self.world_gone_since: float | None = None
         self.last_grid = 0.0
         s = session
         self.token = s.liveliness().declare_token(keys.alive_server)
@@ -187,12 +188,14 @@ class ServerNode:
             self._on_upload(obj)
         elif kind == "tick":
             self._on_tick(obj)
-        elif kind == "world":
-            self.world_gone = obj == zenoh.SampleKind.DELETE
+        elif kind == "world":  # the world may vanish briefly: give it a grace period
+            self.world_gone_since = (self.world_gone_since or time.monotonic()) \
+                if obj == zenoh.SampleKind.DELETE else None
 
     def serve(self) -> None:
-        """Serve until the world goes away."""
-        while not self.world_gone:
+        """Serve until the world has gone away for good."""
+        while self.world_gone_since is None or \
+                time.monotonic() - self.world_gone_since < WORLD_GRACE_S:
             try:
                 self._dispatch(self.inbox.get(timeout=0.5))
             except queue.Empty:

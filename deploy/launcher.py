@@ -249,14 +249,6 @@ class Launcher:
             self._spawn(self.server)
             self.events.append((time.monotonic(), "restarted server"))
 
-    def wait_server(self, timeout: float) -> None:
-        proc = self.server.proc if self.server else None
-        if proc is not None:
-            try:
-                proc.wait(timeout=timeout)
-            except subprocess.TimeoutExpired:
-                pass
-
     def kill_server(self, sig: int = signal.SIGKILL) -> None:
         if self.server and self.server.proc is not None:
             os.killpg(self.server.proc.pid, sig)
@@ -351,7 +343,6 @@ def run_deployment(launcher: Launcher, on_tick: Callable[[Launcher], None] | Non
             time.sleep(poll_s)
         if rc != 0:
             raise RuntimeError(f"the world exited with code {rc}; see {launcher.dir}/world.log")
-        launcher.wait_server(5.0)  # it sees the world go and writes its counters
     finally:
         launcher._pids = pids
         faults.stop()

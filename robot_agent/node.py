@@ -27,6 +27,8 @@ from robot_agent.registry import make_brain
 
 log = logging.getLogger("robot")
 WORLD_GONE = object()
+WORLD_BACK = object()
+WORLD_GRACE_S = 15.0  # the world may vanish briefly (a partition, a lease missed under load)
 NOTHING_SENT = object()  # the link layer lost the request: no answer will come
 
 
@@ -69,8 +71,7 @@ class RobotNode:
             time.sleep(0.02)
 
     def _world_liveliness(self, sample) -> None:
-        if sample.kind == zenoh.SampleKind.DELETE:
-            self.inbox.put(WORLD_GONE)
+        self.inbox.put(WORLD_GONE if sample.kind == zenoh.SampleKind.DELETE else WORLD_BACK)
 
     def close(self) -> None:
         for ent in (self.token, self.sub, self.world_sub, self.querier, self.pub):
@@ -80,16 +81,26 @@ class RobotNode:
                 pass
 
     def _next_wake(self) -> bytes | object:
-        item = self.inbox.get()
-        while True:  # only the newest wake matters; older ones are stale
+        """The newest wake (older ones are stale), or WORLD_GONE once the world has been
+        away for longer than the grace period."""
+        item, gone_since = None, None
+        while True:
+            timeout = None if gone_since is None else \
+                max(0.0, gone_since + WORLD_GRACE_S - time.monotonic())
             try:
-                newer = self.inbox.get_nowait()
+                got = self.inbox.get(timeout=timeout) if item is None else self.inbox.get_nowait()
             except queue.Empty:
-                return item
-            if item is WORLD_GONE or newer is WORLD_GONE:
-                return WORLD_GONE
-            self.counters["dropped_wakes"] += 1
-            item = newer
+                if item is not None:
+                    return item
+                return WORLD_GONE  # the grace period ran out
+            if got is WORLD_GONE:
+                gone_since = gone_since or time.monotonic()
+            elif got is WORLD_BACK:
+                gone_since = None
+            else:
+                if item is not None:
+                    self.counters["dropped_wakes"] += 1
+                item = got
 
     def _server_answer(self, obs: Observation, now_tick: int) -> Observation:
         """Attach the server's reply (or its absence) once it is due at this wake."""

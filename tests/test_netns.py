@@ -2,6 +2,7 @@
 joined by a veth pair that the test creates and removes itself."""
 
 import os
+import shutil
 import subprocess
 
 import psutil
@@ -82,3 +83,23 @@ def test_bad_deployment_files_are_clear_errors(tmp_path):
     f.write_text('[[hosts]]\nname = "a"\nruns = ["world", "cooks"]\n')
     with pytest.raises(DeploymentError, match="a.runs"):
         load_deployment(f)
+
+
+def test_partition_and_real_packet_loss_between_namespaces(namespaces):
+    if shutil.which("nft") is None:
+        pytest.skip("nftables is not installed (apt-get install nftables): no real packet loss")
+    sc = Scenario(robots=3, arena_m=6.0, resources=4, seed=3).with_overrides(**{
+        "faults.nft_loss": 0.02, "faults.partition_at_s": 100.0, "faults.partition_s": 30.0})
+    launcher = Launcher(sc, deployment=namespaces)
+    record = run_deployment(launcher)
+    assert record["collected"] == 4
+    assert record["faults"]["skipped"] == []
+    assert record["counters"]["conserved"] and record["processes"]["orphans"] == 0
+
+
+def test_network_faults_without_namespaces_say_why_they_are_skipped():
+    sc = Scenario(robots=2, arena_m=6.0, resources=2, seed=1).with_overrides(
+        **{"faults.partition_s": 10.0})
+    record = run_deployment(Launcher(sc))
+    assert record["collected"] == 2
+    assert "network-namespace deployment" in record["faults"]["skipped"][0]
