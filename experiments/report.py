@@ -159,9 +159,13 @@ def plots(frame: pd.DataFrame, out_dir: Path) -> list[Path]:
         ax.set_ylabel("time to collect all resources (s)")
         ax.legend()
 
-    for axis, label in (("axis.resources", "number of resources"),
-                        ("axis.arena_m", "arena side (m)")):
-        if axis not in frame:
+    labels = {"axis.resources": "number of resources", "axis.arena_m": "arena side (m)"}
+    numeric = [c for c in config_columns(frame) if c != "axis.distribution"
+               and pd.api.types.is_numeric_dtype(frame[c]) and frame[c].nunique() > 1]
+    for axis in numeric:
+        label = labels.get(axis, axis.removeprefix("axis."))
+        others = [c for c in numeric if c != axis]
+        if others:  # several numeric axes: one figure per value of the others is too many
             continue
         splits = frame.groupby("axis.distribution") if "axis.distribution" in frame \
             else [(frame["distribution"].iloc[0], frame)]
@@ -171,13 +175,17 @@ def plots(frame: pd.DataFrame, out_dir: Path) -> list[Path]:
             boxes(ax, [sub[sub[axis] == v] for v in values], [f"{v:g}" for v in values])
             ax.set_xlabel(label)
             ax.set_title(f"completion time vs {label} ({dist})")
-            path = out_dir / f"completion_vs_{axis.split('.')[1]}_{dist}.png"
+            path = out_dir / f"completion_vs_{axis.removeprefix('axis.')}_{dist}.png"
             fig.tight_layout()
             fig.savefig(path, dpi=110)
             plt.close(fig)
             made.append(path)
-    keys = ["distribution", "resources", "arena_m"]
+    keys = config_columns(frame) or ["distribution"]
     for conf, sub in frame.groupby(keys):
+        conf = conf if isinstance(conf, tuple) else (conf,)
+        tag = "_".join(f"{v:g}" if isinstance(v, float) else str(v) for v in conf)
+        first = sub.iloc[0]
+        what = ", ".join(f"{k.removeprefix('axis.')}={v}" for k, v in zip(keys, conf))
         fig, ax = plt.subplots(figsize=(8, 4))
         width = 0.8 / len(algs)
         for j, alg in enumerate(algs):
@@ -192,9 +200,10 @@ def plots(frame: pd.DataFrame, out_dir: Path) -> list[Path]:
                     label=alg.upper())
         ax.set_xticks(range(10), [f"{10 * k}-{10 * k + 10}%" for k in range(10)], fontsize=7)
         ax.set_ylabel("time for the interval (s)")
-        ax.set_title(f"time per 10 % interval: {conf[0]}, N={conf[1]}, {conf[2]:g} m")
+        ax.set_title(f"time per 10 % interval: {what} ({first['distribution']}, "
+                     f"N={first['resources']}, {first['arena_m']:g} m)", fontsize=9)
         ax.legend()
-        path = out_dir / f"intervals_{conf[0]}_{conf[1]}_{conf[2]:g}m.png"
+        path = out_dir / f"intervals_{tag}.png"
         fig.tight_layout()
         fig.savefig(path, dpi=110)
         plt.close(fig)
@@ -214,7 +223,7 @@ def plots(frame: pd.DataFrame, out_dir: Path) -> list[Path]:
                 im = ax.imshow(mean, origin="lower", cmap="Reds")
                 ax.set_title(f"{alg.upper()}: mean final visits")
                 fig.colorbar(im, ax=ax, shrink=0.8)
-            path = out_dir / f"grid_{conf[0]}_{conf[1]}_{conf[2]:g}m.png"
+            path = out_dir / f"grid_{tag}.png"
             fig.tight_layout()
             fig.savefig(path, dpi=110)
             plt.close(fig)
