@@ -20,6 +20,7 @@ import time
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 from deploy.launcher import Launcher, run_deployment  # noqa: E402
+from experiments.engine import run_trial  # noqa: E402
 from experiments.record import behaviour  # noqa: E402
 from protocol.scenario import Scenario  # noqa: E402
 
@@ -53,18 +54,19 @@ def main() -> int:
     ap.add_argument("--time-limit", type=float, default=1500.0)
     args = ap.parse_args()
     sc = Scenario(robots=args.robots, time_limit_s=args.time_limit, seed=1)
+    fields = list(behaviour(run_trial(sc)))  # the record's behaviour: what must not change
     plain, watched, records = [], [], []
     for _ in range(args.runs):
         rec = run_deployment(Launcher(sc))
         plain.append(rec["wall_s"])
-        records.append(behaviour(rec))
+        records.append({k: rec[k] for k in fields})
         box = {}
         rec = run_deployment(Launcher(sc), on_tick=with_dash(box))
         if box.get("proc") is not None:
             box["proc"].terminate()
             box["proc"].wait()
         watched.append(rec["wall_s"])
-        records.append(behaviour(rec))
+        records.append({k: rec[k] for k in fields})
     same = all(r == records[0] for r in records)
     a, b = statistics.median(plain), statistics.median(watched)
     print(f"{args.robots} robots, {args.time_limit:.0f} simulated s, lockstep, {args.runs} runs "

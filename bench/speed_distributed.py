@@ -42,7 +42,9 @@ def paced(counts: list[int], seconds: float) -> None:
         arena = max(14.0, 14.0 * (n / 16) ** 0.5)  # the same robot density as the paper
         sc = Scenario(robots=n, arena_m=min(arena, 200.0), resources=3 * n,
                       time_limit_s=seconds)
-        rec = run_deployment(Launcher(sc, clock="paced", speed=1.0))
+        # a 2 s lease (the top of DESIGN.md's 1-2 s): 258 processes starting on 2 cores
+        # starve each other's keep-alives for seconds
+        rec = run_deployment(Launcher(sc, clock="paced", speed=1.0, lease_ms=2000))
         c, p = rec["counters"], rec["processes"]
         p99 = c["latency_p99_ms"]
         ok = p99 < 50.0

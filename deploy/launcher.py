@@ -70,7 +70,8 @@ class Launcher:
     def __init__(self, scenario: Scenario, clock: str = "lockstep", speed: float = 1.0,
                  restart: bool = False, restart_delay_s: float = 1.0, run_dir: str | None = None,
                  mem_mib: int | None = None, deadline_s: float = 2.0,
-                 extra_world_args: list[str] | None = None, deployment=None):
+                 extra_world_args: list[str] | None = None, deployment=None,
+                 lease_ms: int | None = None):
         self.scenario = scenario
         self.clock = clock
         self.speed = speed
@@ -80,6 +81,7 @@ class Launcher:
         self.dir = Path(run_dir or tempfile.mkdtemp(prefix="forage-"))
         self.dir.mkdir(parents=True, exist_ok=True)
         self.deployment = deployment
+        self.lease_ms = lease_ms
         self.port = _free_port()
         self.endpoint = f"tcp/127.0.0.1:{self.port}"
         if deployment is not None:
@@ -102,7 +104,8 @@ class Launcher:
 
     # -- processes --------------------------------------------------------------
     def _common(self) -> list[str]:
-        return ["--run", self.run, "--scenario-json", str(self.dir / "scenario.json")]
+        lease = ["--lease-ms", str(self.lease_ms)] if self.lease_ms else []
+        return ["--run", self.run, "--scenario-json", str(self.dir / "scenario.json"), *lease]
 
     def _connect(self, role: str) -> list[str]:
         if self.deployment is None:
@@ -138,6 +141,7 @@ class Launcher:
                       *[a for e in self.listen for a in ("--listen", e)], "--clock", self.clock, "--speed",
                       str(self.speed), "--deadline", str(self.deadline_s), "--result",
                       str(self.dir / "world.json"), "--progress", str(self.dir / "progress.json"),
+                      "--startup", str(30 + self.scenario.robots),
                       *self.extra_world_args]
         self.world = Child("world", world_argv)
         self._spawn(self.world)
