@@ -47,6 +47,7 @@ class Sweep:
     axes: tuple[tuple[str, tuple[Any, ...]], ...]
     seeds: int
     base_seed: int
+    paired: tuple[str, ...] = ("algorithm",)  # axes left out of the seed: same layouts
 
     def trials(self) -> list[Trial]:
         names = [a for a, _ in self.axes]
@@ -54,15 +55,16 @@ class Sweep:
         for values in itertools.product(*(v for _, v in self.axes)):
             coords = tuple(zip(names, values))
             for index in range(self.seeds):
-                seed = derive_seed(self.base_seed, coords, index)
+                seed = derive_seed(self.base_seed, coords, index, self.paired)
                 out.append(Trial(coords, index, apply_coords(self.base, coords, seed)))
         return out
 
 
-def derive_seed(base_seed: int, coords, index: int) -> int:
-    """A 63-bit seed from the base seed, the non-algorithm coordinates and the seed index."""
-    paired = sorted((k, v) for k, v in coords if k != "algorithm")
-    blob = json.dumps([base_seed, paired, index], sort_keys=True, default=str).encode()
+def derive_seed(base_seed: int, coords, index: int, paired=("algorithm",)) -> int:
+    """A 63-bit seed from the base seed, the coordinates but the paired ones (by default the
+    algorithm) and the seed index."""
+    rest = sorted((k, v) for k, v in coords if k not in paired)
+    blob = json.dumps([base_seed, rest, index], sort_keys=True, default=str).encode()
     return int.from_bytes(hashlib.sha256(blob).digest()[:8], "big") >> 1
 
 
@@ -91,8 +93,12 @@ def load_sweep(path: str | Path) -> Sweep:
     seeds = data.get("seeds", 30)
     if not isinstance(seeds, int) or seeds < 1:
         raise ScenarioError(f"seeds: expected a positive whole number, got {seeds!r}")
+    paired = tuple(data.get("paired", ["algorithm"]))
+    unknown = [a for a in paired if a not in dict(axes) and a != "algorithm"]
+    if unknown:
+        raise ScenarioError(f"paired: {unknown[0]} is not an axis of this sweep")
     sweep = Sweep(name=str(data.get("name", Path(path).stem)), base=base, axes=tuple(axes),
-                  seeds=seeds, base_seed=int(data.get("base_seed", 0)))
+                  seeds=seeds, base_seed=int(data.get("base_seed", 0)), paired=paired)
     for values in itertools.product(*(v for _, v in sweep.axes)):
         apply_coords(base, tuple(zip([a for a, _ in sweep.axes], values)), 0)  # checks values
     return sweep

@@ -164,3 +164,14 @@ def test_a_sweep_with_the_distributed_harness(tmp_path):
     assert len(rows) == 2 and set(rows["harness"]) == {"distributed-lockstep"}
     inproc = run_sweep(load_sweep(f), tmp_path / "i.parquet", workers=1)
     assert sorted(rows["completion_time_s"]) == sorted(inproc["completion_time_s"])
+
+
+def test_paired_axes_share_layouts(tmp_path):
+    f = tmp_path / "p.toml"
+    f.write_text('seeds = 2\npaired = ["algorithm", "faults.uploads_loss"]\n[axes]\n'
+                 'algorithm = ["cpfa", "gcfa"]\n"faults.uploads_loss" = [0.0, 0.5]\n')
+    trials = load_sweep(f).trials()
+    assert len(trials) == 8 and len({t.scenario.seed for t in trials}) == 2
+    f.write_text('seeds = 2\npaired = ["nope"]\n[axes]\nalgorithm = ["cpfa"]\n')
+    with pytest.raises(ValueError, match="paired"):
+        load_sweep(f)
