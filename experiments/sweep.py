@@ -52,9 +52,10 @@ class Sweep:
     def trials(self) -> list[Trial]:
         names = [a for a, _ in self.axes]
         out = []
-        for values in itertools.product(*(v for _, v in self.axes)):
-            coords = tuple(zip(names, values))
-            for index in range(self.seeds):
+        # seed by seed: a sweep stopped half way holds complete, paired sets of seeds
+        for index in range(self.seeds):
+            for values in itertools.product(*(v for _, v in self.axes)):
+                coords = tuple(zip(names, values))
                 seed = derive_seed(self.base_seed, coords, index, self.paired)
                 out.append(Trial(coords, index, apply_coords(self.base, coords, seed)))
         return out

@@ -108,7 +108,8 @@ def test_killed_and_frozen_robots_do_not_stop_the_run():
 
 
 def test_a_killed_robot_is_restarted_in_place():
-    sc = Scenario(robots=4, arena_m=6.0, resources=8, seed=6)
+    # long enough (~2,000 simulated s) that a restarted process is up before the end
+    sc = Scenario(robots=4, arena_m=8.0, resources=16, seed=6)
     _, record = deploy(sc, on_tick=_later(2.0, lambda launcher: launcher.kill_robot(0)), restart=True,
                        restart_delay_s=0.5)
     _check_no_loss(record)
