@@ -8,9 +8,10 @@ See deploy/netns_two_hosts.toml.
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
+
+from protocol.scenario import read_toml
 
 ROLES = ("world", "server", "robots")
 
@@ -47,12 +48,7 @@ class Deployment:
 
 
 def load_deployment(path: str | Path) -> Deployment:
-    try:
-        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise DeploymentError(f"deployment file {path}: not found") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise DeploymentError(f"deployment file {path}: not valid TOML ({exc})") from None
+    data = read_toml(path, "deployment file", DeploymentError)
     hosts = []
     for i, h in enumerate(data.get("hosts", [])):
         name = h.get("name", f"hosts[{i}]")

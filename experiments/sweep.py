@@ -14,7 +14,6 @@ import itertools
 import json
 import os
 import time
-import tomllib
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
@@ -24,7 +23,13 @@ from typing import Any
 
 import pandas as pd
 
-from protocol.scenario import SCENARIO_FIELDS, Scenario, ScenarioError, scenario_from_mapping
+from protocol.scenario import (
+    SCENARIO_FIELDS,
+    Scenario,
+    ScenarioError,
+    read_toml,
+    scenario_from_mapping,
+)
 
 FLUSH_S = 5.0
 
@@ -79,12 +84,7 @@ def apply_coords(base: Scenario, coords, seed: int) -> Scenario:
 
 
 def load_sweep(path: str | Path) -> Sweep:
-    try:
-        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ScenarioError(f"sweep file {path}: not found") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"sweep file {path}: not valid TOML ({exc})") from None
+    data = read_toml(path, "sweep file")
     base = scenario_from_mapping(data.get("base", {}))
     axes = []
     for name, values in data.get("axes", {}).items():

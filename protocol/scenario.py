@@ -382,14 +382,19 @@ def _flatten(table: dict[str, Any], prefix: str = "") -> dict[str, Any]:
     return out
 
 
+def read_toml(path: str | Path, what: str, error: type[Exception] = ScenarioError) -> dict:
+    """A TOML file as a dict; a missing or invalid file is a clear ``error`` naming ``what``."""
+    try:
+        return tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise error(f"{what} {path}: not found") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise error(f"{what} {path}: not valid TOML ({exc})") from None
+
+
 def load_fault_plan(path: str | Path, scenario: Scenario) -> Scenario:
     """Apply a fault-plan file (a ``[faults]`` table of faults.* values) to a scenario."""
-    try:
-        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ScenarioError(f"fault plan {path}: not found") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"fault plan {path}: not valid TOML ({exc})") from None
+    data = read_toml(path, "fault plan")
     table = data.get("faults")
     if not isinstance(table, dict):
         raise ScenarioError(f"fault plan {path}: expected a [faults] table")
@@ -397,12 +402,7 @@ def load_fault_plan(path: str | Path, scenario: Scenario) -> Scenario:
 
 
 def load_scenario(path: str | Path, base: Scenario | None = None) -> Scenario:
-    try:
-        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ScenarioError(f"scenario file {path}: not found") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"scenario file {path}: not valid TOML ({exc})") from None
+    data = read_toml(path, "scenario file")
     return scenario_from_mapping(data, base)
 
 
