@@ -64,6 +64,8 @@ class SearchParams:
         0.224, "a step or spiral point counts as reached within this (reference: d^2 < 0.05)",
         1e-3, 1.0,
     )
+    gate_phase: str = _p("global", "global: every brain's gates on the same ticks (reference); "
+                         "spread: robot i's i ticks later", choices=("global", "spread"))
 
 
 @dataclass(frozen=True)

@@ -40,6 +40,9 @@ class CpfaBrain:
         self.switch_gate = max(1, round(p.cpfa.switch_gate_s / tick))
         self.survey_ticks = round(2 * math.pi / p.robot.turn_rate_rps / tick)
         self.sigma = math.radians(p.cpfa.uninformed_sigma_deg)
+        # global gates (the reference: SimulationTick() % period == 0) or, spread, robot i's
+        # gates i ticks later, so that a large swarm is not woken in one burst
+        self.phase = robot_id if p.search.gate_phase == "spread" else 0
         # the bounded state: O(1) fields
         self.state = NEST
         self.trip = 0
@@ -84,17 +87,17 @@ class CpfaBrain:
             if obs.arrived:
                 return self._start_search(obs, informed=True)
             return self._travel(obs)
-        if obs.tick % self.switch_gate == 0 and self.rng.random() < self.p.cpfa.p_switch_search:
+        if self.at_gate(obs.tick, self.switch_gate) and self.rng.random() < self.p.cpfa.p_switch_search:
             return self._start_search(obs, informed=False)
         if obs.arrived:
             self.target = motion.wall_point(self.half, self.rng)
         return self._travel(obs)
 
     def _travel(self, obs: Observation) -> Command:
-        wake = motion.next_multiple(obs.tick, self.switch_gate) if not self.informed else NEVER
+        wake = self.next_gate(obs.tick, self.switch_gate) if not self.informed else NEVER
         sense = self.p.sensing.detect_while_travelling
         if sense:
-            wake = min(wake, motion.next_multiple(obs.tick, self.search_gate))
+            wake = min(wake, self.next_gate(obs.tick, self.search_gate))
         return self._command(obs, DEPARTING, self.target, wake, self.p.robot.arrival_m, sense)
 
     def _start_search(self, obs: Observation, informed: bool) -> Command:
@@ -105,9 +108,9 @@ class CpfaBrain:
         return self._walk(obs)
 
     def _searching(self, obs: Observation) -> Command:
-        if obs.tick % self.search_gate != 0:  # reached the step early: wait for the gate
+        if not self.at_gate(obs.tick, self.search_gate):  # reached the step early: wait for the gate
             return self._command(obs, self.state_name(), None,
-                                 motion.next_multiple(obs.tick, self.search_gate), 0.0, True)
+                                 self.next_gate(obs.tick, self.search_gate), 0.0, True)
         self.on_search_gate(obs)
         if self._gives_up(obs):
             self.gave_up = True
@@ -115,7 +118,7 @@ class CpfaBrain:
         return self._walk(obs)
 
     def _gives_up(self, obs: Observation) -> bool:
-        return obs.tick % self.give_up_gate == 0 and self.rng.random() < self.p.cpfa.p_give_up
+        return self.at_gate(obs.tick, self.give_up_gate) and self.rng.random() < self.p.cpfa.p_give_up
 
     def _walk(self, obs: Observation) -> Command:
         """One step of the correlated random walk, from the walk's own heading."""
@@ -133,7 +136,7 @@ class CpfaBrain:
     def _search_command(self, obs: Observation, tolerance: float | None = None) -> Command:
         tol = self.p.search.arrival_m if tolerance is None else tolerance
         return self._command(obs, self.state_name(), self.target,
-                             motion.next_multiple(obs.tick, self.search_gate), tol, True)
+                             self.next_gate(obs.tick, self.search_gate), tol, True)
 
     def state_name(self) -> str:
         return SEARCHING
@@ -207,6 +210,12 @@ class CpfaBrain:
         raise NotImplementedError
 
     # -- helpers -------------------------------------------------------------
+    def at_gate(self, tick: int, period: int) -> bool:
+        return (tick - self.phase) % period == 0
+
+    def next_gate(self, tick: int, period: int) -> int:
+        return motion.next_multiple(tick - self.phase, period) + self.phase
+
     def _hold(self, obs: Observation, state: str, wake: int | None = None) -> Command:
         return Command(target=None, wake_tick=obs.tick + 1 if wake is None else wake,
                        state=state)

@@ -88,7 +88,7 @@ class GcfaBrain(CpfaBrain):
 
     def _block_travel(self, obs: Observation) -> Command:
         sense = self.p.sensing.detect_while_travelling
-        wake = motion.next_multiple(obs.tick, self.search_gate) if sense else NEVER
+        wake = self.next_gate(obs.tick, self.search_gate) if sense else NEVER
         return self._command(obs, DEPARTING, self.target, wake, self.p.search.arrival_m, sense)
 
     def _departing(self, obs: Observation) -> Command:
@@ -106,7 +106,7 @@ class GcfaBrain(CpfaBrain):
     def _searching(self, obs: Observation) -> Command:
         if not self.spiralling:
             return super()._searching(obs)
-        if obs.tick % self.search_gate == 0:
+        if self.at_gate(obs.tick, self.search_gate):
             self.on_search_gate(obs)
             if self.p.gcfa.spiral_give_up and self._gives_up(obs):
                 self.gave_up = True

@@ -179,3 +179,13 @@ def test_frozen_batch_is_resent_unchanged_until_acknowledged():
     assert (again.trip, again.batch) == (first.trip, first.batch)
     b.step(obs(5001, reply=reply(again.trip)))
     assert b.pending is None
+
+
+def test_spread_gate_phase_offsets_a_robots_gates_by_its_id():
+    sc = Scenario(algorithm="cpfa", robots=8, arena_m=8.0).with_overrides(
+        **{"search.gate_phase": "spread"})
+    b = make_brain(sc, 3, np.random.default_rng(0))
+    b.step(Observation(3, 0, 0.0, 0.0, 0.0, True, False))
+    c = b.step(Observation(3, 1, 0.0, 0.0, 0.0, True, False, reply=ServerReply(3, 1, True)))
+    assert c.wake_tick == 83  # the 5 s gate, 3 ticks after the global one
+    assert brain().step(obs(0)).wake_tick == 1 and leave_nest(brain())[1].wake_tick == 80
