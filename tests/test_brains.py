@@ -187,5 +187,5 @@ def test_spread_gate_phase_offsets_a_robots_gates_by_its_id():
     b = make_brain(sc, 3, np.random.default_rng(0))
     b.step(Observation(3, 0, 0.0, 0.0, 0.0, True, False))
     c = b.step(Observation(3, 1, 0.0, 0.0, 0.0, True, False, reply=ServerReply(3, 1, True)))
-    assert c.wake_tick == 83  # the 5 s gate, 3 ticks after the global one
+    assert c.wake_tick == 3  # its 5 s gate falls on ticks 3, 83, 163 ... (global: 0, 80 ...)
     assert brain().step(obs(0)).wake_tick == 1 and leave_nest(brain())[1].wake_tick == 80
