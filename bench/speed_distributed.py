@@ -36,12 +36,12 @@ def lockstep(runs: int, time_limit: float) -> None:
           f"({med / 50:.2f} of the 50x target)")
 
 
-def paced(counts: list[int], seconds: float) -> None:
+def paced(counts: list[int], seconds: float, gate_phase: str) -> None:
     best = 0
     for n in counts:
         arena = max(14.0, 14.0 * (n / 16) ** 0.5)  # the same robot density as the paper
         sc = Scenario(robots=n, arena_m=min(arena, 200.0), resources=3 * n,
-                      time_limit_s=seconds)
+                      time_limit_s=seconds).with_overrides(**{"search.gate_phase": gate_phase})
         # a 2 s lease (the top of DESIGN.md's 1-2 s): 258 processes starting on 2 cores
         # starve each other's keep-alives for seconds
         rec = run_deployment(Launcher(sc, clock="paced", speed=1.0, lease_ms=2000))
@@ -49,7 +49,7 @@ def paced(counts: list[int], seconds: float) -> None:
         p99 = c["latency_p99_ms"]
         ok = p99 < 50.0
         best = n if ok else best
-        print(f"  paced 1x, {n:4d} robots ({sc.arena_m:.0f} m): wake->answer p50 "
+        print(f"  paced 1x, {gate_phase} gates, {n:4d} robots ({sc.arena_m:.0f} m): wake->answer p50 "
               f"{c['latency_p50_ms']} ms, p99 {p99} ms {'< 50 ms' if ok else '>= 50 ms'}; "
               f"robot RSS median {statistics.median(p['robot_peak_rss_mib']):.1f} MiB, "
               f"private (USS) median {statistics.median(p['robot_peak_uss_mib']):.1f} MiB; "
@@ -64,10 +64,12 @@ def main() -> int:
     ap.add_argument("--paced-counts", default="16,64,128,256")
     ap.add_argument("--paced-s", type=float, default=30.0, help="simulated (= wall) seconds")
     ap.add_argument("--skip-lockstep", action="store_true")
+    ap.add_argument("--gate-phase", choices=("global", "spread"), default="global",
+                    help="search.gate_phase of the paced runs")
     args = ap.parse_args()
     if not args.skip_lockstep:
         lockstep(args.runs, args.time_limit)
-    paced([int(n) for n in args.paced_counts.split(",") if n], args.paced_s)
+    paced([int(n) for n in args.paced_counts.split(",") if n], args.paced_s, args.gate_phase)
     return 0
 
 
