@@ -3,30 +3,21 @@
 from __future__ import annotations
 
 import argparse
-import json
-import logging
-import signal
 import sys
 
 from protocol.keys import Keys
-from protocol.scenario import scenario_from_mapping
-from protocol.session import add_session_options, open_session, watch_parent
+from protocol.session import add_node_options, add_session_options, open_session, start_node
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m central_server", description=__doc__)
-    ap.add_argument("--run", required=True)
-    ap.add_argument("--scenario-json", required=True, metavar="FILE")
+    add_node_options(ap)
     ap.add_argument("--db", required=True, help="SQLite file (WAL); reused after a restart")
     ap.add_argument("--clock", choices=("lockstep", "paced"), default="lockstep")
     ap.add_argument("--result", metavar="FILE", help="write the server's counters here at exit")
     add_session_options(ap)
     args = ap.parse_args(argv)
-    logging.basicConfig(level=logging.WARNING, format="server: %(message)s")
-    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
-    watch_parent()
-    with open(args.scenario_json) as f:
-        scenario = scenario_from_mapping(json.load(f))
+    scenario = start_node(args, "server")
     from central_server.node import ServerNode
     from experiments.record import write_json
 

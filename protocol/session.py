@@ -77,3 +77,25 @@ def watch_parent() -> None:
         os.kill(os.getpid(), signal.SIGTERM)
 
     threading.Thread(target=watch, name="parent-watch", daemon=True).start()
+
+
+def add_node_options(parser: argparse.ArgumentParser) -> None:
+    """The options every node takes: its run and its scenario."""
+    parser.add_argument("--run", required=True)
+    parser.add_argument("--scenario-json", required=True, metavar="FILE")
+
+
+def start_node(args: argparse.Namespace, name: str):
+    """What every node does first: log format, a SIGTERM that unwinds (so sessions close),
+    exit with the launcher, and the scenario it runs."""
+    import logging
+    import signal
+    import sys
+
+    from protocol.scenario import scenario_from_mapping
+
+    logging.basicConfig(level=logging.WARNING, format=f"{name}: %(message)s")
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
+    watch_parent()
+    with open(args.scenario_json) as f:
+        return scenario_from_mapping(json.load(f))

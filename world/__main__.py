@@ -3,20 +3,15 @@
 from __future__ import annotations
 
 import argparse
-import json
-import logging
-import signal
 import sys
 
 from protocol.keys import Keys
-from protocol.scenario import scenario_from_mapping
-from protocol.session import add_session_options, open_session, watch_parent
+from protocol.session import add_node_options, add_session_options, open_session, start_node
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m world", description=__doc__)
-    ap.add_argument("--run", required=True)
-    ap.add_argument("--scenario-json", required=True, metavar="FILE")
+    add_node_options(ap)
     ap.add_argument("--clock", choices=("lockstep", "paced"), default="lockstep")
     ap.add_argument("--speed", type=float, default=1.0, help="paced: K x real time")
     ap.add_argument("--deadline", type=float, default=2.0,
@@ -26,11 +21,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--progress", metavar="FILE", help="keep tick and simulated time here")
     add_session_options(ap)
     args = ap.parse_args(argv)
-    logging.basicConfig(level=logging.WARNING, format="world: %(message)s")
-    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
-    watch_parent()
-    with open(args.scenario_json) as f:
-        scenario = scenario_from_mapping(json.load(f))
+    scenario = start_node(args, "world")
     from experiments.record import write_json
     from world.node import WorldNode
 
