@@ -24,8 +24,8 @@ from typing import Any
 
 import psutil
 
-from experiments.record import behaviour  # noqa: F401  (re-exported for tests)
 from protocol.scenario import Scenario
+from protocol.session import free_port
 from robot_agent.__main__ import MEMORY_EXIT
 
 STOP_GRACE_S = 3.0
@@ -46,12 +46,6 @@ class Child:
     @property
     def pid(self) -> int | None:
         return self.proc.pid if self.proc else None
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _wait_port(port: int, timeout: float, proc: subprocess.Popen) -> None:
@@ -82,7 +76,7 @@ class Launcher:
         self.dir.mkdir(parents=True, exist_ok=True)
         self.deployment = deployment
         self.lease_ms = lease_ms
-        self.port = _free_port()
+        self.port = free_port()
         self.endpoint = f"tcp/127.0.0.1:{self.port}"
         if deployment is not None:
             self.listen = deployment.endpoints("world")[0]
@@ -98,6 +92,7 @@ class Launcher:
         self.robots: list[Child] = []
         self.last_sample = 0.0
         self.memory_errors: list[int] = []
+        self.pids_seen: set[int] = set()  # every robot process this run has had
         self.supervise_server = True  # restart a crashed server (off under a fault schedule)
         self.robots_injected: set[int] = set()  # killed by the fault schedule: not restarted here
         self.events: list[tuple[float, str]] = []
@@ -287,8 +282,7 @@ class Launcher:
         mib = 1024 * 1024
         world["processes"] = {
             "robots": len(self.robots),
-            "robot_pids_seen": sorted({c.pid for c in self.robots if c.pid} |
-                                      set(getattr(self, "_pids", set()))),
+            "robot_pids_seen": sorted({c.pid for c in self.robots if c.pid} | self.pids_seen),
             "robot_restarts": sum(c.restarts for c in self.robots),
             "server_restarts": self.server.restarts if self.server else 0,
             "memory_errors": self.memory_errors,
@@ -332,12 +326,11 @@ def run_deployment(launcher: Launcher, on_tick: Callable[[Launcher], None] | Non
     from deploy.faults import Faults
 
     old = signal.signal(signal.SIGTERM, terminate)
-    pids: set[int] = set()
     faults = Faults(launcher)
     try:
         launcher.start()
         while True:
-            pids |= {c.pid for c in launcher.robots if c.pid}
+            launcher.pids_seen |= {c.pid for c in launcher.robots if c.pid}
             faults.step()
             rc = launcher.poll()
             if on_tick is not None:
@@ -348,9 +341,7 @@ def run_deployment(launcher: Launcher, on_tick: Callable[[Launcher], None] | Non
         if rc != 0:
             raise RuntimeError(f"the world exited with code {rc}; see {launcher.dir}/world.log")
     finally:
-        launcher._pids = pids
         faults.stop()
-        launcher.faults = faults
         launcher.stop()
         signal.signal(signal.SIGTERM, old)
     record = launcher.record()
