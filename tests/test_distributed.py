@@ -52,13 +52,15 @@ def test_forage_up_runs_one_process_per_robot_and_leaves_nothing(root):
     assert record["counters"]["wakes"] == record["counters"]["cmds"] > 0
 
 
-CASES = [(a, d, 1) for a in ("cpfa", "gcfa") for d in ("random", "clustered", "powerlaw")]
-CASES += [("gcfa", "random", 2), ("cpfa", "random", 3)]
+CASES = [(a, d, 1, "global") for a in ("cpfa", "gcfa") for d in ("random", "clustered", "powerlaw")]
+CASES += [("gcfa", "random", 2, "global"), ("cpfa", "random", 3, "global"),
+          ("gcfa", "random", 4, "spread")]
 
 
-@pytest.mark.parametrize("algorithm, distribution, seed", CASES)
-def test_lockstep_run_gives_the_inprocess_record(algorithm, distribution, seed):
+@pytest.mark.parametrize("algorithm, distribution, seed, phase", CASES)
+def test_lockstep_run_gives_the_inprocess_record(algorithm, distribution, seed, phase):
     sc = SMALL.replace(algorithm=algorithm, distribution=distribution, seed=seed)
+    sc = sc.with_overrides(**{"search.gate_phase": phase})
     _, record = deploy(sc)
     expected = behaviour(run_trial(sc))
     got = {k: record[k] for k in expected}
