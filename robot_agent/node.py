@@ -80,27 +80,34 @@ class RobotNode:
             except Exception:
                 pass
 
-    def _next_wake(self) -> bytes | object:
-        """The newest wake (older ones are stale), or WORLD_GONE once the world has been
-        away for longer than the grace period."""
-        item, gone_since = None, None
+    def _next_wake(self) -> dict | object:
+        """The newest valid wake's fields (older ones are stale; every malformed one is
+        counted), or WORLD_GONE once the world has been away longer than the grace period."""
+        newest, gone_since = None, None
         while True:
             timeout = None if gone_since is None else \
                 max(0.0, gone_since + WORLD_GRACE_S - time.monotonic())
             try:
-                got = self.inbox.get(timeout=timeout) if item is None else self.inbox.get_nowait()
+                got = self.inbox.get(timeout=timeout) if newest is None else self.inbox.get_nowait()
             except queue.Empty:
-                if item is not None:
-                    return item
-                return WORLD_GONE  # the grace period ran out
+                return newest if newest is not None else WORLD_GONE  # (the grace ran out)
             if got is WORLD_GONE:
                 gone_since = gone_since or time.monotonic()
-            elif got is WORLD_BACK:
+                continue
+            if got is WORLD_BACK:
                 gone_since = None
-            else:
-                if item is not None:
-                    self.counters["dropped_wakes"] += 1
-                item = got
+                continue
+            try:
+                fields = codec.decode("wake", got)
+                if fields["robot_id"] != self.robot_id:
+                    raise codec.ProtocolError("impostor", f"wake for robot {fields['robot_id']}")
+            except codec.ProtocolError as exc:
+                self.counters["rejected"] += 1
+                log.warning("robot %d: rejected wake: %s", self.robot_id, exc)
+                continue
+            if newest is not None:
+                self.counters["dropped_wakes"] += 1
+            newest = fields
 
     def _server_answer(self, obs: Observation, now_tick: int) -> Observation:
         """Attach the server's reply (or its absence) once it is due at this wake."""
@@ -144,18 +151,10 @@ class RobotNode:
     def run(self, fault_alloc_mib: int = 0) -> None:
         hog = None
         while True:
-            item = self._next_wake()
-            if item is WORLD_GONE:
+            fields = self._next_wake()
+            if fields is WORLD_GONE:
                 return
-            try:
-                fields = codec.decode("wake", item)
-                obs = Observation(**{k: v for k, v in fields.items() if k in Observation._fields})
-                if obs.robot_id != self.robot_id:
-                    raise codec.ProtocolError("impostor", f"wake for robot {obs.robot_id}")
-            except codec.ProtocolError as exc:
-                self.counters["rejected"] += 1
-                log.warning("robot %d: rejected wake: %s", self.robot_id, exc)
-                continue
+            obs = Observation(**{k: v for k, v in fields.items() if k in Observation._fields})
             self.counters["wakes"] += 1
             if fault_alloc_mib and hog is None:  # fault injection: a brain that bloats
                 hog = bytearray(fault_alloc_mib * 1024 * 1024)

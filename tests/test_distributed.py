@@ -68,14 +68,14 @@ def test_lockstep_run_gives_the_inprocess_record(algorithm, distribution, seed, 
     assert record["counters"].get("stalls", 0) == 0
 
 
-def _later(seconds, action):
-    """An on_tick callback that runs ``action(launcher)`` once, ``seconds`` after start."""
-    state = {"t0": None, "done": False}
+def _later(sim_s, action):
+    """An on_tick callback that runs ``action(launcher)`` once the run's simulated clock has
+    reached ``sim_s`` (not wall time: on a loaded machine start-up alone can take seconds)."""
+    state = {"done": False}
 
     def on_tick(launcher):
-        if state["t0"] is None:
-            state["t0"] = time.monotonic()
-        if not state["done"] and time.monotonic() - state["t0"] >= seconds:
+        t = launcher.sim_time()
+        if not state["done"] and t is not None and t >= sim_s:
             state["done"] = True
             action(launcher)
     return on_tick
@@ -103,7 +103,7 @@ def test_killed_and_frozen_robots_do_not_stop_the_run():
         launcher.kill_robot(1, signal.SIGKILL)
         launcher.kill_robot(2, signal.SIGSTOP)
 
-    _, record = deploy(sc, on_tick=_later(3.0, strike))
+    _, record = deploy(sc, on_tick=_later(200.0, strike))
     _check_no_loss(record)
     assert record["counters"]["deaths"] >= 2  # SIGSTOP: seen dead when its lease ran out
     assert record["processes"]["robot_restarts"] == 0
@@ -112,7 +112,8 @@ def test_killed_and_frozen_robots_do_not_stop_the_run():
 def test_a_killed_robot_is_restarted_in_place():
     # long enough (~2,000 simulated s) that a restarted process is up before the end
     sc = Scenario(robots=4, arena_m=8.0, resources=16, seed=6)
-    _, record = deploy(sc, on_tick=_later(2.0, lambda launcher: launcher.kill_robot(0)), restart=True,
+    _, record = deploy(sc, on_tick=_later(150.0, lambda launcher: launcher.kill_robot(0)),
+                       restart=True,
                        restart_delay_s=0.5)
     _check_no_loss(record)
     assert record["processes"]["robot_restarts"] == 1
@@ -121,7 +122,7 @@ def test_a_killed_robot_is_restarted_in_place():
 
 def test_server_killed_and_restarted_loses_nothing_acknowledged():
     sc = Scenario(robots=6, arena_m=7.0, resources=12, seed=2)
-    launcher, record = deploy(sc, on_tick=_later(3.0, lambda launcher: launcher.kill_server()),
+    launcher, record = deploy(sc, on_tick=_later(100.0, lambda launcher: launcher.kill_server()),
                               restart_delay_s=1.0)
     stored = _check_no_loss(record)
     assert record["processes"]["server_restarts"] == 1
@@ -161,7 +162,8 @@ def _attack(launcher, errors):
 def test_malformed_and_hostile_messages_are_rejected_and_the_run_carries_on(clock):
     sc = Scenario(robots=4, arena_m=6.0, resources=6, seed=3)
     errors: list[str] = []
-    _, record = deploy(sc, on_tick=_later(1.5, lambda launcher: _attack(launcher, errors)), clock=clock,
+    _, record = deploy(sc, on_tick=_later(20.0, lambda launcher: _attack(launcher, errors)),
+                       clock=clock,
                        speed=20.0)
     assert record["collected"] == 6
     assert record["counters"]["rejected.cmd"] >= len(GARBAGE)
