@@ -91,7 +91,7 @@ class ServerNode:
         except codec.ProtocolError as exc:
             self._reject(query, exc.reason, str(exc))
             return
-        req = ServerRequest(**{k: v for k, v in fields.items() if k in ServerRequest._fields})
+        req = codec.as_message(ServerRequest, fields)
         if self.clock == "paced":
             self._answer(query, req, self._in_nest(req.robot_id), fields["tick"])
             return

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 from typing import Any
 
@@ -63,10 +62,6 @@ NON_BEHAVIOURAL = ("wall_s", "harness", "counters")
 
 def behaviour(record: dict[str, Any]) -> dict[str, Any]:
     return {k: v for k, v in record.items() if k not in NON_BEHAVIOURAL}
-
-
-def speed(record: dict[str, Any]) -> float:
-    return record["sim_time_s"] / record["wall_s"] if record["wall_s"] else math.inf
 
 
 def write_json(path: str | None, data: dict[str, Any]) -> None:

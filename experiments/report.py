@@ -10,7 +10,6 @@ Vargha-Delaney A12; and the time of each 10 % interval (the paper's Table III).
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
@@ -242,8 +241,3 @@ def report(path: str | Path, out_dir: str | Path | None = None, make_plots: bool
     made = plots(frame, out) if make_plots else []
     return table, out, made
 
-
-def provenance_note(frame: pd.DataFrame) -> str:
-    cols = ["version", "git_commit", "zenoh_version", "pymunk_version", "numpy_version"]
-    return json.dumps({c: sorted(frame[c].dropna().unique().tolist()) for c in cols
-                       if c in frame})

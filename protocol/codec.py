@@ -15,7 +15,7 @@ from typing import Any
 
 import msgpack
 
-from protocol.messages import Command, Observation, ServerReply, ServerRequest
+from protocol.messages import Command
 
 PROTOCOL_VERSION = 1
 MAX_BYTES = {  # size caps per kind; larger payloads are rejected before decoding
@@ -146,8 +146,6 @@ SCHEMAS: dict[str, tuple[tuple[str, Check], ...]] = {
     "procs": (("procs", _any),),
 }
 
-MESSAGE_TYPES = {"wake": Observation, "request": ServerRequest, "reply": ServerReply}
-
 
 def encode(kind: str, message: Any, **extra: Any) -> bytes:
     """Encode a message (a named tuple, or a mapping) of ``kind`` with the version."""
@@ -191,10 +189,9 @@ def decode(kind: str, payload: bytes | bytearray | memoryview) -> dict[str, Any]
     return out
 
 
-def decode_message(kind: str, payload) -> Any:
-    """Decode straight into the shared named tuple (wake, request, reply)."""
-    fields = decode(kind, payload)
-    cls = MESSAGE_TYPES[kind]
+def as_message(cls, fields: dict[str, Any]):
+    """The shared named tuple (Observation, ServerRequest, ServerReply) from decoded fields;
+    wire-only fields (ticks stamped by the transport) are left out."""
     return cls(**{k: v for k, v in fields.items() if k in cls._fields})
 
 

@@ -134,7 +134,7 @@ class RobotNode:
                     self.counters["rejected"] += 1
                     log.warning("robot %d: bad reply: %s", self.robot_id, exc)
                     continue
-                msg = ServerReply(**{k: v for k, v in fields.items() if k in ServerReply._fields})
+                msg = codec.as_message(ServerReply, fields)
                 return fields["deliver_tick"], msg
             text = reply.err.payload.to_bytes().decode(errors="replace")
             if text.startswith("link-loss"):
@@ -154,7 +154,7 @@ class RobotNode:
             fields = self._next_wake()
             if fields is WORLD_GONE:
                 return
-            obs = Observation(**{k: v for k, v in fields.items() if k in Observation._fields})
+            obs = codec.as_message(Observation, fields)
             self.counters["wakes"] += 1
             if fault_alloc_mib and hog is None:  # fault injection: a brain that bloats
                 hog = bytearray(fault_alloc_mib * 1024 * 1024)
