@@ -57,12 +57,16 @@ def test_robots_and_world_in_separate_namespaces(namespaces):
     seen = {}
 
     def look(launcher):
+        # `ip netns exec` runs in the host namespace until it has entered the target and
+        # exec'd the node, so only a pid that no longer runs `ip` says where the node lives.
         for c in launcher.children():
-            if c.proc is not None and c.name not in seen:
-                try:
+            if c.proc is None or c.name in seen:
+                continue
+            try:
+                if psutil.Process(c.proc.pid).name() != "ip":
                     seen[c.name] = netns_of(c.proc.pid)
-                except OSError:
-                    pass
+            except (OSError, psutil.Error):
+                pass
 
     sc = Scenario(robots=3, arena_m=6.0, resources=4, seed=2)
     launcher = Launcher(sc, deployment=namespaces)
