@@ -22,11 +22,16 @@ def provenance() -> dict[str, str | None]:
     try:
         commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True,
                                 text=True, timeout=5).stdout.strip() or None
+        # uncommitted changes to tracked files: the commit alone does not say what ran
+        dirty = bool(subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
+                                    cwd=ROOT, capture_output=True, text=True,
+                                    timeout=5).stdout.strip()) if commit else None
     except (OSError, subprocess.SubprocessError):
-        commit = None
+        commit = dirty = None
     return {
         "version": _version("swarm-forage"),
         "git_commit": commit,
+        "git_dirty": dirty,
         "zenoh_version": _version("eclipse-zenoh"),
         "pymunk_version": _version("pymunk"),
         "numpy_version": _version("numpy"),

@@ -11,7 +11,7 @@ from protocol.scenario import Scenario
 
 RECORD_FIELDS = {"algorithm", "preset", "seed", "robots", "arena_m", "resources", "distribution",
                  "collected", "completion_time_s", "fraction_times_s", "distance_m", "sim_steps",
-                 "wall_s", "version", "git_commit", "zenoh_version", "pymunk_version",
+                 "wall_s", "version", "git_commit", "git_dirty", "zenoh_version", "pymunk_version",
                  "numpy_version"}
 
 
