@@ -47,10 +47,24 @@ class VisitationGrid:
         return sat[side:, side:] - sat[:-side, side:] - sat[side:, :-side] + sat[:-side, :-side]
 
 
-def select_block(grid: VisitationGrid, side: int, rng: np.random.Generator) -> tuple[int, int]:
-    """The centre cell of a block with the least visits, uniformly among ties."""
+def select_block(grid: VisitationGrid, side: int, rng: np.random.Generator,
+                 near_first: bool = False) -> tuple[int, int]:
+    """The centre cell of a block with the least visits, uniformly among ties (near_first:
+    among the ties nearest the nest, then uniformly)."""
     sums = grid.block_sums(side)
     ties = np.argwhere(sums == sums.min())  # row-major order: deterministic before the draw
-    lx, ly = ties[int(rng.integers(len(ties)))]
     half = min(side, grid.n) // 2
+    if near_first and len(ties) > 1:
+        # squared distance of the centre cell's middle to the nest, in half-cells: exact integers
+        d2 = ((2 * (ties + half) + 1 - grid.n) ** 2).sum(axis=1)
+        ties = ties[d2 == d2.min()]
+    lx, ly = ties[int(rng.integers(len(ties)))]
     return int(lx) + half, int(ly) + half
+
+
+def block_of(centre: tuple[int, int], side: int, n: int) -> tuple[tuple[int, int], ...]:
+    """The cells of the side x side block around ``centre`` that lie inside the grid."""
+    r = min(side, n) // 2
+    cx, cy = centre
+    return tuple((ix, iy) for ix in range(cx - r, cx + r + 1) for iy in range(cy - r, cy + r + 1)
+                 if 0 <= ix < n and 0 <= iy < n)

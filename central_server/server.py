@@ -12,7 +12,7 @@ from collections import Counter
 
 import numpy as np
 
-from central_server.grid import VisitationGrid, select_block
+from central_server.grid import VisitationGrid, block_of, select_block
 from central_server.pheromones import Pheromones
 from central_server.store import Change, MemoryStore, Store
 from protocol.messages import ServerReply, ServerRequest
@@ -30,6 +30,9 @@ class CentralServer:
                                      p.pheromone.max_waypoints)
         self.block_side = p.gcfa.block_cells
         self.reserve = p.gcfa.reserve_block
+        plus = scenario.plus
+        self.reserve_all = plus is not None and plus.reserve_all
+        self.near_first = plus is not None and plus.near_first
         self.queue_max = p.gcfa.queue_max
         self.last_upload: dict[int, tuple[int, int]] = {}  # robot -> (boot, trip): O(robots)
         self.counters: Counter[str] = Counter()
@@ -70,20 +73,23 @@ class CentralServer:
             self.pheromones.lay(req.lay_at[0], req.lay_at[1], now_s)
             laid = self.pheromones.waypoints[-1]
         waypoint = self.pheromones.choose(now_s, self.rng) if req.want_waypoint else None
-        block = reservation = None
+        block, reserved = None, ()
         if req.want_block and waypoint is None:
-            block = select_block(self.grid, self.block_side, self.rng)
-            if self.reserve:
-                reservation = block
-                self.grid.reservations[reservation] += 1
+            block = select_block(self.grid, self.block_side, self.rng, self.near_first)
+            if self.reserve_all:
+                reserved = block_of(block, self.block_side, self.grid.n)
+            elif self.reserve:
+                reserved = (block,)
+            for cell in reserved:
+                self.grid.reservations[cell] += 1
         try:
-            self.store.commit(Change(upload=upload, visits=visits, reservation=reservation,
+            self.store.commit(Change(upload=upload, visits=visits, reservations=reserved,
                                      laid=laid))
         except Exception as exc:
             for cell in visits:
                 self.grid.visits[cell] -= 1
-            if reservation is not None:
-                self.grid.reservations[reservation] -= 1
+            for cell in reserved:
+                self.grid.reservations[cell] -= 1
             self.pheromones.waypoints = saved_waypoints
             self.counters["rejected.store-failed"] += 1
             return ServerReply(robot_id=req.robot_id, trip=req.trip, acked=False,
@@ -92,8 +98,9 @@ class CentralServer:
             self.last_upload[req.robot_id] = (req.boot_id, req.trip)
             self.counters["uploads.accepted"] += 1
             self.counters["visits"] += len(visits)
-        for name, happened in (("blocks", block), ("reservations", reservation),
-                               ("waypoints", waypoint), ("laid", laid)):
+        if reserved:
+            self.counters["reservations"] += len(reserved)  # cells: what the audit adds up
+        for name, happened in (("blocks", block), ("waypoints", waypoint), ("laid", laid)):
             if happened is not None:
                 self.counters[name] += 1
         self.counters["requests"] += 1

@@ -66,9 +66,9 @@ class SqliteStore:
             for ix, iy in change.visits:
                 db.execute("INSERT INTO visits VALUES (?, ?, 1) ON CONFLICT(ix, iy) "
                            "DO UPDATE SET count = count + 1", (ix, iy))
-            if change.reservation is not None:
+            for ix, iy in change.reservations:
                 db.execute("INSERT INTO reservations VALUES (?, ?, 1) ON CONFLICT(ix, iy) "
-                           "DO UPDATE SET count = count + 1", change.reservation)
+                           "DO UPDATE SET count = count + 1", (ix, iy))
             if change.upload is not None:
                 robot, boot, trip = change.upload
                 db.execute("INSERT INTO uploads VALUES (?, ?, ?) ON CONFLICT(robot_id) "

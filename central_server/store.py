@@ -20,7 +20,7 @@ class Change:
 
     upload: tuple[int, int, int] | None = None  # (robot_id, boot_id, trip) acknowledged
     visits: tuple[tuple[int, int], ...] = ()
-    reservation: tuple[int, int] | None = None
+    reservations: tuple[tuple[int, int], ...] = ()  # cells reserved, each +1
     laid: Waypoint | None = None
 
 

@@ -12,7 +12,7 @@ from rich.text import Text
 from dashboard.state import DashState
 
 GLYPHS = {  # state -> (glyph, colour); upper case while carrying
-    "departing": ("d", "cyan"), "searching": ("s", "yellow"), "spiral": ("o", "magenta"),
+    "departing": ("d", "cyan"), "searching": ("s", "yellow"), "spiral": ("o", "magenta"), "sweep": ("w", "magenta"),
     "surveying": ("v", "green"), "returning": ("r", "blue"), "nest": ("n", "white"),
     "rebooting": ("b", "white"), "dead": ("x", "red"), "": ("?", "white"),
 }

@@ -19,6 +19,7 @@ import pandas as pd
 from experiments import stats
 
 BASELINE = "cpfa"
+REFERENCE = "gcfa"  # the faithful GCFA: a second yardstick for strategies built on it
 BOOT_SEED = 20260101  # the bootstrap's own generator, fixed so a report is reproducible
 
 
@@ -27,14 +28,21 @@ def load(path: str | Path) -> pd.DataFrame:
     if frame.empty:
         raise ValueError(f"{path}: no rows")
     frame["completion"] = frame["completion_time_s"].fillna(frame["time_limit_s"])
+    if "axis.variant" in frame:  # variants are what is compared: they take the algorithm's place
+        frame["controller"] = frame["algorithm"]
+        frame["algorithm"] = frame["axis.variant"]
     return frame
 
 
 def config_columns(frame: pd.DataFrame) -> list[str]:
-    return [c for c in frame.columns if c.startswith("axis.") and c != "axis.algorithm"]
+    return [c for c in frame.columns if c.startswith("axis.")
+            and c not in ("axis.algorithm", "axis.variant")]
 
 
 def algorithms(frame: pd.DataFrame) -> list[str]:
+    if "variant_rank" in frame:  # the sweep file's order
+        ranks = frame.groupby("algorithm")["variant_rank"].min()
+        return sorted(ranks.index, key=lambda a: (a != BASELINE, ranks[a]))
     algs = sorted(frame["algorithm"].unique())
     return sorted(algs, key=lambda a: (a != BASELINE, a))
 
@@ -55,6 +63,7 @@ def summarise(frame: pd.DataFrame) -> pd.DataFrame:
         key = key if isinstance(key, tuple) else (key,)
         conf = dict(zip(cols, key))
         base = g[g["algorithm"] == BASELINE].set_index("seed")
+        ref = g[g["algorithm"] == REFERENCE].set_index("seed")
         for alg in algorithms(g):
             a = g[g["algorithm"] == alg].set_index("seed")
             t = a["completion"].to_numpy()
@@ -75,11 +84,19 @@ def summarise(frame: pd.DataFrame) -> pd.DataFrame:
                 row.update(saved_s=float(np.median(y) - np.median(x)), ratio=ratio,
                            ratio_lo=lo, ratio_hi=hi, p=stats.mann_whitney_p(x, y),
                            a12=stats.vargha_delaney_a12(x, y), pairs=len(common))
+            if alg not in (BASELINE, REFERENCE) and len(ref):
+                common = a.index.intersection(ref.index)
+                x = a.loc[common, "completion"].to_numpy()
+                y = ref.loc[common, "completion"].to_numpy()
+                ratio, lo, hi = stats.paired_ratio_ci(x, y, rng)
+                row.update(ratio_ref=ratio, ratio_ref_lo=lo, ratio_ref_hi=hi,
+                           p_ref=stats.mann_whitney_p(x, y), a12_ref=stats.vargha_delaney_a12(x, y))
             out.append(row)
     table = pd.DataFrame(out)
-    if "p" in table:
-        mask = table["p"].notna()
-        table.loc[mask, "p_holm"] = stats.holm(table.loc[mask, "p"].tolist())
+    for p, holm in (("p", "p_holm"), ("p_ref", "p_ref_holm")):
+        if p in table:
+            mask = table[p].notna()
+            table.loc[mask, holm] = stats.holm(table.loc[mask, p].tolist())
     return table
 
 
@@ -90,8 +107,13 @@ def markdown(table: pd.DataFrame, title: str) -> str:
              "Ratio = median(algorithm) / median(CPFA) with a paired bootstrap 95 % CI; "
              "p = Mann-Whitney U, Holm-corrected across configurations; A12 < 0.5 means "
              "faster than CPFA; oracle x = completion / oracle lower bound (median).", ""]
+    with_ref = "ratio_ref" in table
+    if with_ref:
+        lines[-2] += (" vs GCFA: the same against the faithful GCFA (its own Holm correction).")
     head = conf + ["algorithm", "n", "cens", "median", "IQR", "mean", "oracle x", "saved",
-                   "ratio [95% CI]", "p (Holm)", "A12", "80-90%", "90-100%"]
+                   "ratio [95% CI]", "p (Holm)", "A12"]
+    head += ["vs GCFA [95% CI]", "p (Holm)", "A12"] if with_ref else []
+    head += ["80-90%", "90-100%"]
     lines.append("| " + " | ".join(head) + " |")
     lines.append("|" + "---|" * len(head))
     for _, r in table.iterrows():
@@ -103,6 +125,11 @@ def markdown(table: pd.DataFrame, title: str) -> str:
                       f"{r['ratio_hi']:.2f}]", f"{r['p_holm']:.2g}", f"{r['a12']:.2f}"]
         else:
             cells += ["", "", "", ""]
+        if with_ref and isinstance(r.get("ratio_ref"), float) and not math.isnan(r["ratio_ref"]):
+            cells += [f"{r['ratio_ref']:.2f} [{r['ratio_ref_lo']:.2f}-{r['ratio_ref_hi']:.2f}]",
+                      f"{r['p_ref_holm']:.2g}", f"{r['a12_ref']:.2f}"]
+        elif with_ref:
+            cells += ["", "", ""]
         cells += [f"{r['i80_90_s']:.0f}", f"{r['i90_100_s']:.0f}"]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
@@ -110,7 +137,8 @@ def markdown(table: pd.DataFrame, title: str) -> str:
 
 SUMMARY_COLUMNS = {"algorithm", "n", "censored", "median_s", "q1_s", "q3_s", "mean_s",
                    "oracle_x", "i80_90_s", "i90_100_s", "intervals_s", "saved_s", "ratio",
-                   "ratio_lo", "ratio_hi", "p", "a12", "pairs", "p_holm"}
+                   "ratio_lo", "ratio_hi", "p", "a12", "pairs", "p_holm", "ratio_ref",
+                   "ratio_ref_lo", "ratio_ref_hi", "p_ref", "a12_ref", "p_ref_holm"}
 
 
 def rich_table(table: pd.DataFrame, title: str):
@@ -140,7 +168,7 @@ def plots(frame: pd.DataFrame, out_dir: Path) -> list[Path]:
 
     made = []
     algs = algorithms(frame)
-    colours = {"cpfa": "#d62728", "gcfa": "#1f77b4"}
+    colours = {"cpfa": "#d62728", "gcfa": "#1f77b4", "gcfa_plus": "#2ca02c", "plus": "#2ca02c"}
 
     def boxes(ax, groups, labels):
         width = 0.8 / len(algs)

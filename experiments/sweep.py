@@ -5,6 +5,10 @@ the algorithm*, so every algorithm faces the same layouts (paired
 comparisons) and a trial gives the same row wherever it runs. Rows go to one
 Parquet file, rewritten atomically as results come in; a rerun skips every
 trial whose key (scenario hash + seed) is already there.
+
+A ``variant`` axis names sets of coordinates from the file's ``[variants]``
+table (e.g. an algorithm with some of its parameters), for comparisons that are
+not a grid, such as ablations; variants are always paired.
 """
 
 from __future__ import annotations
@@ -39,6 +43,7 @@ class Trial:
     coords: tuple[tuple[str, Any], ...]  # axis name -> value, in axis order
     index: int  # seed index 0 .. seeds-1
     scenario: Scenario
+    rank: int = 0  # the variant's place on its axis (reports keep the file's order)
 
     @property
     def key(self) -> str:
@@ -53,6 +58,7 @@ class Sweep:
     seeds: int
     base_seed: int
     paired: tuple[str, ...] = ("algorithm",)  # axes left out of the seed: same layouts
+    variants: tuple[tuple[str, tuple[tuple[str, Any], ...]], ...] = ()  # name -> coordinates
 
     def trials(self) -> list[Trial]:
         names = [a for a, _ in self.axes]
@@ -61,9 +67,21 @@ class Sweep:
         for index in range(self.seeds):
             for values in itertools.product(*(v for _, v in self.axes)):
                 coords = tuple(zip(names, values))
-                seed = derive_seed(self.base_seed, coords, index, self.paired)
-                out.append(Trial(coords, index, apply_coords(self.base, coords, seed)))
+                seed = derive_seed(self.base_seed, coords, index, self.paired + ("variant",))
+                scenario = apply_coords(self.base, self.expand(coords), seed)
+                rank = dict(self.axes)["variant"].index(dict(coords)["variant"]) \
+                    if "variant" in names else 0
+                out.append(Trial(coords, index, scenario, rank))
         return out
+
+
+    def expand(self, coords):
+        """The coordinates with a variant replaced by what it names."""
+        named = dict(self.variants)
+        out = []
+        for k, v in coords:
+            out += list(named[v]) if k == "variant" else [(k, v)]
+        return tuple(out)
 
 
 def derive_seed(base_seed: int, coords, index: int, paired=("algorithm",)) -> int:
@@ -98,10 +116,19 @@ def load_sweep(path: str | Path) -> Sweep:
     unknown = [a for a in paired if a not in dict(axes) and a != "algorithm"]
     if unknown:
         raise ScenarioError(f"paired: {unknown[0]} is not an axis of this sweep")
+    variants = []
+    for name, coords in data.get("variants", {}).items():
+        if not isinstance(coords, dict):
+            raise ScenarioError(f"variants.{name}: expected a table of coordinates")
+        variants.append((name, tuple(coords.items())))
+    for v in dict(axes).get("variant", ()):
+        if v not in dict(variants):
+            raise ScenarioError(f"axes.variant: {v!r} is not defined under [variants]")
     sweep = Sweep(name=str(data.get("name", Path(path).stem)), base=base, axes=tuple(axes),
-                  seeds=seeds, base_seed=int(data.get("base_seed", 0)), paired=paired)
+                  seeds=seeds, base_seed=int(data.get("base_seed", 0)), paired=paired,
+                  variants=tuple(variants))
     for values in itertools.product(*(v for _, v in sweep.axes)):
-        apply_coords(base, tuple(zip([a for a, _ in sweep.axes], values)), 0)  # checks values
+        apply_coords(base, sweep.expand(tuple(zip([a for a, _ in sweep.axes], values))), 0)
     return sweep
 
 
@@ -136,6 +163,8 @@ def flat_row(trial: Trial, record: dict[str, Any], sweep: str) -> dict[str, Any]
     row["trial_key"] = trial.key
     for name, value in trial.coords:
         row[f"axis.{name}"] = value
+    if "variant" in dict(trial.coords):
+        row["variant_rank"] = trial.rank
     return row
 
 

@@ -111,6 +111,30 @@ class GcfaParams:
 
 
 @dataclass(frozen=True)
+class PlusParams:
+    """GCFA+ (docs/gcfa_plus.md): GCFA's mechanisms one switch each, read only when the
+    algorithm is ``gcfa_plus``; the defaults are the measured best combination."""
+
+    sweep: bool = _p(True, "sweep each cell in lanes at most 2 x reach apart (the 0.5 m spiral "
+                           "leaves most of a 1 m cell unseen)")
+    lane_fraction: float = _p(0.9, "lane spacing as a fraction of 2 x reach (< 1: lanes overlap)",
+                              0.1, 1.0)
+    no_give_up: bool = _p(True, "Pr does not apply inside the block (a cut sweep wastes the trip)")
+    sense_travel: bool = _p(True, "sense while travelling to and between cells (it is search too)")
+    log_cells: bool = _p(True, "log each swept cell, not a position every 25 s (the server learns "
+                               "what was covered)")
+    resume: bool = _p(True, "after a delivery, finish the unfinished block before a new one")
+    sweep_over_fidelity: bool = _p(True, "a find in the block is followed up by the resumed sweep, "
+                                         "not CPFA's site fidelity (with resume)")
+    return_when_done: bool = _p(True, "a finished block sends the robot home for a new one, not "
+                                      "into the random walk")
+    reserve_all: bool = _p(True, "reserve all the block's cells, not only its centre (blocks "
+                                 "handed out together do not overlap)")
+    near_first: bool = _p(True, "among the least-visited blocks, the nearest to the nest (less "
+                                "blind travel)")
+
+
+@dataclass(frozen=True)
 class FaultParams:
     """Faults injected by the seeded link layer (protocol.links) and the fault schedule.
 
@@ -156,6 +180,7 @@ PARAM_GROUPS: dict[str, type] = {
     "avoid": AvoidParams,
     "pheromone": PheromoneParams,
     "gcfa": GcfaParams,
+    "plus": PlusParams,
     "faults": FaultParams,
 }
 
@@ -187,6 +212,7 @@ class Params:
     avoid: AvoidParams = AvoidParams()
     pheromone: PheromoneParams = PheromoneParams()
     gcfa: GcfaParams = GcfaParams()
+    plus: PlusParams = PlusParams()
     faults: FaultParams = FaultParams()
 
     def get(self, name: str) -> Any:
@@ -311,6 +337,11 @@ class Scenario:
     @property
     def params(self) -> Params:
         return self._params  # type: ignore[attr-defined]
+
+    @property
+    def plus(self) -> PlusParams | None:
+        """GCFA+'s mechanisms when they apply (algorithm gcfa_plus), else None."""
+        return self.params.plus if self.algorithm == "gcfa_plus" else None
 
     @property
     def grid_n(self) -> int:

@@ -171,12 +171,16 @@ class CpfaBrain:
         if self.found and not self.gave_up:
             if self.rng.random() < motion.poisson_cdf(self.site_density, c.lay_pheromone_rate):
                 lay_at = self.site
-            self.follow_site = (self.rng.random()
-                                < motion.poisson_cdf(self.site_density, c.site_fidelity_rate))
+            self.follow_site = self.keeps_site(
+                self.rng.random() < motion.poisson_cdf(self.site_density, c.site_fidelity_rate))
         want_waypoint = not self.follow_site and not self.gave_up
         request = self.make_request(lay_at, want_waypoint)
         return Command(target=None, wake_tick=obs.tick + 1, tolerance_m=self.p.robot.arrival_m,
                        state=NEST, request=request)
+
+    def keeps_site(self, drawn: bool) -> bool:
+        """Hook: whether the site fidelity the draw chose is followed."""
+        return drawn
 
     def make_request(self, lay_at, want_waypoint: bool) -> ServerRequest:
         return ServerRequest(robot_id=self.robot_id, boot_id=self.boot_id, trip=self.trip,

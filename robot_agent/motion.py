@@ -105,3 +105,21 @@ def poisson_cdf(k: int, lam: float) -> float:
 def next_multiple(tick: int, period: int) -> int:
     """The first tick after ``tick`` that is a multiple of ``period`` (a global gate)."""
     return (tick // period + 1) * period
+
+
+def lane_count(y0: float, y1: float, spacing: float) -> int:
+    """Lanes across [y0, y1] at most ``spacing`` apart, each covering spacing / 2 either side."""
+    return max(1, math.ceil((y1 - y0) / spacing - 1e-9))
+
+
+def sweep_point(bounds, lanes: int, flip_x: bool, flip_y: bool, w: int, inset: float):
+    """Waypoint ``w`` (0 .. 2 * lanes - 1) of a boustrophedon over the rectangle ``bounds``:
+    lanes along x, entered from the corner given by the flips, each lane end ``inset``
+    inside the rectangle's x range."""
+    x0, y0, x1, y1 = bounds
+    lane, end = divmod(w, 2)
+    k = lanes - 1 - lane if flip_y else lane
+    y = y0 + (k + 0.5) * (y1 - y0) / lanes
+    inset = min(inset, (x1 - x0) / 2)
+    east = bool(end) ^ bool(lane % 2) ^ flip_x
+    return (x1 - inset if east else x0 + inset), y

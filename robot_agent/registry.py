@@ -14,6 +14,7 @@ from protocol.messages import Command, Observation
 from protocol.scenario import Scenario, ScenarioError
 from robot_agent.cpfa import CpfaBrain
 from robot_agent.gcfa import GcfaBrain
+from robot_agent.gcfa_plus import GcfaPlusBrain
 
 
 class Brain(Protocol):
@@ -22,7 +23,7 @@ class Brain(Protocol):
     def step(self, obs: Observation) -> Command: ...
 
 
-_CONTROLLERS: dict[str, type] = {"cpfa": CpfaBrain, "gcfa": GcfaBrain}
+_CONTROLLERS: dict[str, type] = {"cpfa": CpfaBrain, "gcfa": GcfaBrain, "gcfa_plus": GcfaPlusBrain}
 
 
 def register(name: str, cls: type) -> None:
