@@ -34,7 +34,9 @@ class GcfaPlusBrain(GcfaBrain):
         self.m = scenario.params.plus
         reach = self.p.sensing.reach_m
         self.spacing = self.m.lane_fraction * 2 * reach
-        self.inset = reach / 2
+        # lane ends this far inside the cell still reach its corners: lanes are at most
+        # spacing / 2 from an edge, so the corner is sqrt(inset^2 + (spacing / 2)^2) away
+        self.inset = 0.95 * math.sqrt(reach ** 2 - (self.spacing / 2) ** 2)
         # the block in hand, O(1): the cells still to visit are self.cells (<= 9); the cell
         # being swept, its lane count, entry corner and next waypoint; where a find cut it
         self.cell: tuple[int, int] | None = None
