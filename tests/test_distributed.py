@@ -54,7 +54,8 @@ def test_forage_up_runs_one_process_per_robot_and_leaves_nothing(root):
 
 CASES = [(a, d, 1, "global") for a in ("cpfa", "gcfa") for d in ("random", "clustered", "powerlaw")]
 CASES += [("gcfa", "random", 2, "global"), ("cpfa", "random", 3, "global"),
-          ("gcfa", "random", 4, "spread")]
+          ("gcfa", "random", 4, "spread"), ("gcfa_plus", "random", 1, "global"),
+          ("gcfa_plus", "clustered", 2, "spread")]
 
 
 @pytest.mark.parametrize("algorithm, distribution, seed, phase", CASES)

@@ -37,7 +37,7 @@ SERVER_BOUND = 32_000  # bytes, 8 m arena: two 8 x 8 grids, 16 robots' keys, <= 
 
 def test_brain_and_server_state_stay_bounded_in_long_trials():
     # many resources keep the swarm foraging for the whole 4,000 s: hundreds of trips
-    for alg in ("gcfa", "cpfa"):
+    for alg in ("gcfa", "cpfa", "gcfa_plus"):
         t = Trial(Scenario(algorithm=alg, arena_m=8.0, resources=400, seed=1,
                            time_limit_s=4000.0, overrides=(("cpfa.lay_pheromone_rate", 1.0),)))
         sizes, server = [], []
@@ -51,7 +51,7 @@ def test_brain_and_server_state_stay_bounded_in_long_trials():
         assert max(sizes) < BRAIN_BOUND, sizes
         assert max(server) < SERVER_BOUND, server
         assert max(server) < 1.5 * server[0] + 4000  # no growth with time beyond fill-up
-        if alg == "gcfa":
+        if alg != "cpfa":
             assert all(len(b.queue) <= 20 for b in t.brains)
             assert all(b.pending is None or len(b.pending[1]) <= 20 for b in t.brains)
             assert t.server.counters["uploads.accepted"] > 100

@@ -77,3 +77,22 @@ def test_pheromones_decay_and_are_chosen_by_weight():
     for k in range(5):
         ph.lay(k, k, 200.0)
     assert len(ph.waypoints) == 3  # bounded
+
+
+def test_a_restarted_server_rebuilds_whole_block_reservations_from_its_sqlite_file(tmp_path):
+    from central_server.sqlite_store import SqliteStore
+
+    sc = Scenario(algorithm="gcfa_plus", arena_m=8.0)
+    path = tmp_path / "server.sqlite"
+    first = CentralServer(sc, np.random.default_rng(0), SqliteStore(path, sc.hash()))
+    for rid in range(3):
+        assert first.handle(upload(robot=rid, boot=0, trip=1, want_block=True), True, 1.0).acked
+    assert first.grid.reservations.sum() == 27 and first.audit()
+    again = CentralServer(sc, np.random.default_rng(0), SqliteStore(path, sc.hash()))
+    assert np.array_equal(again.grid.counts, first.grid.counts) and again.audit()
+    # a store that refuses the commit: nothing of the request stays in memory either
+    again.store.close()
+    before = again.grid.counts.copy()
+    reply = again.handle(upload(robot=3, boot=0, trip=1, want_block=True), True, 2.0)
+    assert not reply.acked and reply.error.startswith("store-failed")
+    assert np.array_equal(again.grid.counts, before) and again.audit()

@@ -175,3 +175,45 @@ def test_paired_axes_share_layouts(tmp_path):
     f.write_text('seeds = 2\npaired = ["nope"]\n[axes]\nalgorithm = ["cpfa"]\n')
     with pytest.raises(ValueError, match="paired"):
         load_sweep(f)
+
+
+VARIANTS = """
+name = "v"
+seeds = 2
+[base]
+robots = 4
+arena_m = 6.0
+resources = 4
+[axes]
+distribution = ["random", "clustered"]
+variant = ["cpfa", "gcfa", "plus", "plus-sweep"]
+[variants]
+cpfa = {algorithm = "cpfa"}
+gcfa = {algorithm = "gcfa"}
+plus = {algorithm = "gcfa_plus"}
+plus-sweep = {algorithm = "gcfa_plus", "plus.sweep" = false}
+"""
+
+
+def test_variants_are_paired_named_coordinate_sets_and_reports_compare_them(tmp_path):
+    f = tmp_path / "v.toml"
+    f.write_text(VARIANTS)
+    sweep = load_sweep(f)
+    trials = sweep.trials()
+    assert len(trials) == 2 * 2 * 4
+    by = {(dict(t.coords)["variant"], dict(t.coords)["distribution"], t.index): t.scenario
+          for t in trials}
+    assert by[("plus-sweep", "random", 0)].algorithm == "gcfa_plus"
+    assert dict(by[("plus-sweep", "random", 0)].overrides) == {"plus.sweep": False}
+    assert len({by[(v, "random", 0)].seed for v in ("cpfa", "gcfa", "plus", "plus-sweep")}) == 1
+    assert by[("cpfa", "random", 0)].seed != by[("cpfa", "clustered", 0)].seed
+    frame = run_sweep(sweep, tmp_path / "v.parquet", workers=1)
+    table, out, _ = report(tmp_path / "v.parquet", tmp_path / "rep", make_plots=False)
+    assert list(table["algorithm"][:4]) == ["cpfa", "gcfa", "plus", "plus-sweep"]  # file order
+    plus = table[table["algorithm"] == "plus"].iloc[0]
+    assert plus["pairs"] == 2 and not np.isnan(plus["ratio"]) and not np.isnan(plus["ratio_ref"])
+    assert "vs GCFA" in (out / "report.md").read_text()
+    assert set(frame["algorithm"]) == {"cpfa", "gcfa", "gcfa_plus"}
+    f.write_text(VARIANTS.replace('"plus-sweep"]', '"nope"]'))
+    with pytest.raises(ValueError, match="nope"):
+        load_sweep(f)
