@@ -137,7 +137,7 @@ class World:
         self.distance += np.abs(self.z - z0)
         was_in = self.in_nest
         self.in_nest = self._in_nest()
-        events = arrived | (self.in_nest & ~was_in)
+        events = arrived | np.greater(self.in_nest, was_in)  # entered the nest now
         if np.count_nonzero(arrived):
             self._arrived |= arrived
         dropping = self.in_nest & self.carried

@@ -15,6 +15,7 @@ import math
 import numpy as np
 import pymunk
 import pymunk.batch as batch
+from pymunk._chipmunk import ffi, lib
 
 WALL_RADIUS_M = 0.01  # thin wall segments
 COLLISION_SLOP_M = 0.0005  # pymunk's default (0.1) assumes pixels; we work in metres
@@ -51,6 +52,15 @@ class Physics:
         self._set_buf = batch.Buffer()
         self._set_buf.set_float_buf(self._vel.view(np.float64))
         self._get_buf = batch.Buffer()
+        # The very C calls Space.step and batch.{set,get}_space_bodies make, set up once:
+        # their per-call Python set-up was a sixth of a tick. Valid while no body or shape
+        # is added or removed after construction and no post-step callback is used (none is).
+        self._cp = self.space._space
+        self._set = self._batched(batch.BodyFields.VELOCITY, self._set_buf)
+        self._get = self._batched(FIELDS, self._get_buf)
+        self._set_fn = ffi.addressof(lib, "pmSpaceBodySetIteratorFuncBatched")
+        self._get_fn = ffi.addressof(lib, "pmSpaceBodyGetIteratorFuncBatched")
+        self._view: tuple[object, np.ndarray] | None = None  # (C array, its numpy view)
 
     def _native_order(self) -> np.ndarray:
         """pymunk's batch records as indices into self.bodies; -1 marks the static body
@@ -61,19 +71,34 @@ class Physics:
         by_id = {b.id: i for i, b in enumerate(self.bodies)}
         return np.array([by_id.get(int(k), -1) for k in ids])
 
+    @staticmethod
+    def _batched(fields, buf):
+        data = ffi.new("pmBatchedData *")
+        data.fields = fields.value
+        data.floatArray = buf._float_arr
+        data.intArray = buf._int_arr
+        return data
+
     def step(self, velocity: np.ndarray, dt: float) -> np.ndarray:
         """Drive every body at the complex ``velocity`` (m/s) for dt; return positions."""
         self._vel[self._mine] = velocity if self._identity else velocity[self._idx]
-        batch.set_space_bodies(self.space, batch.BodyFields.VELOCITY, self._set_buf)
-        self.space.step(dt)
+        arr = self._set_buf._float_arr
+        arr.num = 0  # records are applied from the start of the buffer
+        lib.cpSpaceEachBody(self._cp, self._set_fn, self._set)
+        arr.num = arr.max
+        lib.cpSpaceStep(self._cp, dt)
         return self.read()
 
     def read(self) -> np.ndarray:
         """Positions as complex numbers, in body order."""
-        self._get_buf.clear()
-        batch.get_space_bodies(self.space, FIELDS, self._get_buf)
-        raw = np.frombuffer(self._get_buf.float_buf(), dtype=np.float64).view(np.complex128)
-        z = raw[self._mine]  # fancy indexing copies: the batch buffer is reused
+        arr = self._get_buf._float_arr
+        arr.num = 0
+        lib.cpSpaceEachBody(self._cp, self._get_fn, self._get)
+        if self._view is None or self._view[0] != arr.arr:  # (re)allocated: a new view
+            size = ffi.sizeof("cpFloat") * arr.num
+            self._view = (arr.arr, np.frombuffer(ffi.buffer(arr.arr, size), dtype=np.float64)
+                          .view(np.complex128))
+        z = self._view[1][self._mine]  # fancy indexing copies: the batch buffer is reused
         if not self._identity:
             z[self._idx] = z.copy()
         return z

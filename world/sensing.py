@@ -13,7 +13,8 @@ class ProximitySensor:
     Body pairs are screened with a full distance matrix only when two bodies could
     have come that close: after a screen whose closest pair had a surface gap g, no
     pair can close in on ``proximity`` for (g - proximity) / (2 * max_closing) ticks.
-    The answer is the same as screening every tick, at a fraction of the cost.
+    The walls likewise, with (g - proximity) / max_closing. The answer is the same as
+    screening every tick, at a fraction of the cost.
     """
 
     def __init__(self, radius: float, proximity: float, half: float, max_step: float):
@@ -22,16 +23,23 @@ class ProximitySensor:
         self.half = half
         self.max_closing = 2.0 * max_step  # bodies can be pushed: a margin of 2 on their speed
         self.next_screen = 0
+        self.next_walls = 0
 
     def sense(self, tick: int, z, heading) -> dict[int, float]:
         """{body index: bearing of its nearest obstacle relative to its heading}."""
+        if tick < self.next_walls and tick < self.next_screen:
+            return {}
         r, prox = self.radius, self.proximity
         x, y = z.real, z.imag
-        near = (self.half - np.maximum(np.abs(x), np.abs(y))) <= r + prox
+        wall_gap = self.half - np.maximum(np.abs(x), np.abs(y))
+        near = wall_gap <= r + prox
+        if not np.count_nonzero(near):
+            gap = float(wall_gap.min()) - r
+            self.next_walls = tick + max(1, int((gap - prox) / self.max_closing))
         d = None
         if len(z) > 1 and tick >= self.next_screen:
             d = np.abs(z[None, :] - z[:, None])
-            np.fill_diagonal(d, np.inf)
+            d.flat[::len(z) + 1] = np.inf  # the diagonal: np.fill_diagonal, without its checks
             nearest = d.min(axis=1)
             pair_near = nearest <= 2 * r + prox
             near |= pair_near
