@@ -24,7 +24,7 @@ from protocol.scenario import (
 def add_scenario_options(parser: argparse.ArgumentParser) -> None:
     g = parser.add_argument_group("scenario (default: the paper's Experiment II)")
     g.add_argument("--scenario", metavar="FILE", help="TOML scenario file (options override it)")
-    g.add_argument("--algorithm", help="cpfa | gcfa | any registered controller")
+    g.add_argument("--algorithm", help="cpfa | gcfa | gcfa_plus | any registered controller")
     g.add_argument("--preset", choices=PRESETS, help="parameter preset")
     g.add_argument("--robots", type=int)
     g.add_argument("--arena", type=float, metavar="M", help="arena side in metres")

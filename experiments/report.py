@@ -207,6 +207,17 @@ def plots(frame: pd.DataFrame, out_dir: Path) -> list[Path]:
             fig.savefig(path, dpi=110)
             plt.close(fig)
             made.append(path)
+    if not numeric and "axis.distribution" in frame:  # no numeric axis: one box plot
+        dists = sorted(frame["axis.distribution"].unique())
+        fig, ax = plt.subplots(figsize=(max(7, 1.2 * len(algs) * len(dists)), 4))
+        boxes(ax, [frame[frame["axis.distribution"] == d] for d in dists], dists)
+        ax.set_title(f"completion time by distribution ({frame['arena_m'].iloc[0]:g} m, "
+                     f"N={frame['resources'].iloc[0]}, {frame['robots'].iloc[0]} robots)")
+        path = out_dir / "completion_by_distribution.png"
+        fig.tight_layout()
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        made.append(path)
     keys = config_columns(frame) or ["distribution"]
     for conf, sub in frame.groupby(keys):
         conf = conf if isinstance(conf, tuple) else (conf,)

@@ -25,6 +25,7 @@ from robot_agent.gcfa import GcfaBrain
 
 SWEEP = "sweep"
 SLACK_S = 10.0  # a leg not done in 3 x its travel time + this is blocked: go on to the next
+WALL_CLEARANCE_M = 0.01  # beyond the proximity range: a lane end never faces a wall in range
 
 
 class GcfaPlusBrain(GcfaBrain):
@@ -37,12 +38,22 @@ class GcfaPlusBrain(GcfaBrain):
         # lane ends this far inside the cell still reach its corners: lanes are at most
         # spacing / 2 from an edge, so the corner is sqrt(inset^2 + (spacing / 2)^2) away
         self.inset = 0.95 * math.sqrt(reach ** 2 - (self.spacing / 2) ** 2)
+        # Waypoints stay where the wall ahead is out of the proximity range: a lane end
+        # closer to a wall sets off the avoidance reflex again and again (the body is
+        # turned away, drives, turns back) and drags the robot along the wall. Lanes and the
+        # legs between them still reach the forage edge; only the forage corners are out of
+        # reach, so a corner cell ends with a probe towards its corner (there the reflex
+        # itself, as in CPFA, brings the body within reach).
+        r = self.p.robot.radius_m + self.p.sensing.proximity_m + WALL_CLEARANCE_M
+        self.limit = scenario.arena_m / 2 - r
         # the block in hand, O(1): the cells still to visit are self.cells (<= 9); the cell
         # being swept, its lane count, entry corner and next waypoint; where a find cut it
         self.cell: tuple[int, int] | None = None
         self.bounds: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
         self.lanes = 0
         self.flip = (False, False)
+        self.along_y = False  # lanes run along y (the cell's one wall is east or west)
+        self.corner = False  # a corner cell: a leg along the wall and a probe finish it
         self.w = 0
         self.resume_at: tuple[float, float] | None = None
         self.pos = (0.0, 0.0)
@@ -135,18 +146,51 @@ class GcfaPlusBrain(GcfaBrain):
             b = motion.cell_bounds(ix, iy, self.scenario.arena_m, self.scenario.cell_m, self.half)
             if b[2] <= b[0] or b[3] <= b[1]:
                 continue
-            self.cell, self.bounds = (ix, iy), b
-            self.lanes = motion.lane_count(b[1], b[3], self.spacing)
-            # enter from the corner nearest the robot
-            self.flip = (self.pos[0] > (b[0] + b[2]) / 2, self.pos[1] > (b[1] + b[3]) / 2)
-            self.w = 0
+            self.cell, self.w = (ix, iy), 0
+            self._plan(b)
             self.target = self._waypoint()
             return True
         self.cell = None
         return False
 
+    def _plan(self, b) -> None:
+        """Lane direction and entry corner for the cell ``b``. Lanes run parallel to a
+        cell's one wall, so their ends face open ground; a corner cell's lanes end on one
+        wall's side, where a last leg along that wall and the probe finish it."""
+        h = self.half
+        east, west, north, south = b[2] >= h, b[0] <= -h, b[3] >= h, b[1] <= -h
+        self.along_y = (east or west) and not (north or south)
+        self.bounds = (b[1], b[0], b[3], b[2]) if self.along_y else b  # (u0, v0, u1, v1)
+        u0, v0, u1, v1 = self.bounds
+        self.lanes = motion.lane_count(v0, v1, self.spacing)
+        self.corner = (east or west) and (north or south)
+        if self.corner:  # first lane on the corner's wall, the last lane's end on the other
+            flip_v = north
+            flip_u = east ^ 1 ^ ((self.lanes - 1) % 2)
+            self.flip = (bool(flip_u), bool(flip_v))
+            return
+        pu, pv = (self.pos[1], self.pos[0]) if self.along_y else self.pos
+        self.flip = (pu > (u0 + u1) / 2, pv > (v0 + v1) / 2)  # enter at the nearest corner
+
+    def _legs(self) -> int:
+        return 2 * self.lanes + (2 if self.corner else 0)
+
     def _waypoint(self) -> tuple[float, float]:
-        return motion.sweep_point(self.bounds, self.lanes, *self.flip, self.w, self.inset)
+        w = self.w
+        if self.corner and w == 2 * self.lanes + 1:  # the probe: the forage corner itself
+            u0, v0, u1, v1 = self.bounds
+            return (u1 if self._wall_high() else u0), (v1 if self.flip[1] else v0)
+        if self.corner and w == 2 * self.lanes:  # along the wall back to the first lane's end
+            w = 0 if bool(self.flip[0]) == self._wall_high() else 1
+        u, v = motion.sweep_point(self.bounds, self.lanes, *self.flip, w, self.inset)
+        x, y = (v, u) if self.along_y else (u, v)
+        lim = self.limit
+        return min(max(x, -lim), lim), min(max(y, -lim), lim)
+
+    def _wall_high(self) -> bool:
+        """A corner cell's wall side across its lanes: the side where the last lane ends
+        (the first lane starts on the high side when flip[0])."""
+        return bool(1 ^ ((self.lanes - 1) % 2) ^ self.flip[0])
 
     def _searching(self, obs: Observation) -> Command:
         if not self.spiralling:
@@ -176,7 +220,7 @@ class GcfaPlusBrain(GcfaBrain):
                 return super()._advance_spiral(obs)
             return self._block_done(obs)
         self.w += 1
-        if self.w < 2 * self.lanes:
+        if self.w < self._legs():
             self.target = self._waypoint()
             return self._search_command(obs)
         if self.m.log_cells:  # the cell is swept: its centre tells the server so

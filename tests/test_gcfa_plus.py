@@ -13,7 +13,6 @@ from experiments.engine import run_trial
 from experiments.record import behaviour
 from protocol.messages import Observation, ServerReply, ServerRequest
 from protocol.scenario import PlusParams, Scenario
-from robot_agent import motion
 from robot_agent.registry import make_brain
 
 SWITCHES = [f.name for f in dataclasses.fields(PlusParams) if isinstance(f.default, bool)]
@@ -46,29 +45,48 @@ def test_it_collects_everything_and_is_deterministic(distribution):
     assert behaviour(a) == behaviour(run_trial(sc))
 
 
-@pytest.mark.parametrize("bounds", [(0.0, 0.0, 1.0, 1.0), (-6.915, -7.0 + 0.085, -6.0, -6.0),
-                                    (2.0, 3.0, 2.6, 3.35)])
+@pytest.mark.parametrize("bounds", [(0.0, 0.0, 1.0, 1.0), (-6.915, -6.915, -6.0, -6.0),
+                                    (2.0, 3.0, 2.6, 3.35), (6.0, 1.0, 6.915, 2.0)])
 @pytest.mark.parametrize("flip", [(False, False), (True, False), (False, True), (True, True)])
-def test_the_lanes_leave_no_point_of_the_cell_out_of_reach(bounds, flip):
+def test_the_lanes_leave_no_point_of_the_cell_out_of_reach_nor_face_a_wall(bounds, flip):
     sc = Scenario(algorithm="gcfa_plus")
-    reach = sc.params.sensing.reach_m
+    reach, half = sc.params.sensing.reach_m, sc.arena_m / 2
+    wall_range = sc.params.robot.radius_m + sc.params.sensing.proximity_m
     b = make_brain(sc, 0, np.random.default_rng(0))
-    lanes = motion.lane_count(bounds[1], bounds[3], b.spacing)
-    pts = [motion.sweep_point(bounds, lanes, *flip, w, b.inset) for w in range(2 * lanes)]
+    b.pos = (bounds[2], bounds[3]) if flip[0] else (bounds[0], bounds[1])  # where it comes from
+    b._plan(bounds)
+    pts = []
+    for w in range(b._legs()):
+        b.w = w
+        pts.append(b._waypoint())
+    corner = None
+    if b.corner:  # the last leg probes the forage corner; the lanes stay clear of the walls
+        corner = pts.pop()
+        assert corner == (-sc.arena_m / 2 + 0.085,) * 2 and bounds[0] == -6.915
     for p in pts:
         assert bounds[0] <= p[0] <= bounds[2] and bounds[1] <= p[1] <= bounds[3]
+        assert half - max(abs(p[0]), abs(p[1])) > wall_range  # never a wall in range ahead
     path = [np.array(p) for p in pts]
 
     def gap(q):  # distance from q to the polyline the robot drives
         best = math.inf
-        for a, b in zip(path, path[1:]):
-            ab, aq = b - a, q - a
-            t = 0.0 if not ab.any() else min(max(aq @ ab / (ab @ ab), 0.0), 1.0)
-            best = min(best, float(np.linalg.norm(aq - t * ab)))
+        for a, c in zip(path, path[1:]):
+            ac, aq = c - a, q - a
+            t = 0.0 if not ac.any() else min(max(aq @ ac / (ac @ ac), 0.0), 1.0)
+            best = min(best, float(np.linalg.norm(aq - t * ac)))
         return best
     xs = np.linspace(bounds[0], bounds[2], 21)
     ys = np.linspace(bounds[1], bounds[3], 21)
-    assert max(gap(np.array((x, y))) for x in xs for y in ys) <= reach
+    forage = half - sc.params.world.forage_margin_m
+
+    def shared(q):  # within 6 cm of an edge between cells: the neighbour's lanes reach it too
+        return any(abs(c - e) < 0.06 and abs(e) < forage for c, e in
+                   ((q[0], bounds[0]), (q[0], bounds[2]), (q[1], bounds[1]), (q[1], bounds[3])))
+    out = [(x, y) for x in xs for y in ys if gap(np.array((x, y))) > reach and not shared((x, y))]
+    if corner is None:
+        assert out == []
+    else:  # only the forage corner itself is left to the probe
+        assert all(math.dist(q, corner) < 0.06 for q in out), out
 
 
 def obs(tick, x=0.0, y=0.0, **kw):
