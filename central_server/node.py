@@ -26,6 +26,7 @@ from protocol.keys import Keys
 from protocol.links import LOST, LinkLayer
 from protocol.messages import ServerRequest
 from protocol.scenario import Scenario
+from protocol.session import direct
 
 log = logging.getLogger("server")
 GRID_PERIOD_S = 0.5
@@ -60,8 +61,9 @@ class ServerNode:
         s = session
         self.token = s.liveliness().declare_token(keys.alive_server)
         self.grid_pub = s.declare_publisher(keys.grid)
-        self.upload_q = s.declare_queryable(keys.upload, lambda q: self.inbox.put(("upload", q)))
-        self.tick_q = s.declare_queryable(keys.tick, lambda q: self.inbox.put(("tick", q)))
+        self.upload_q = s.declare_queryable(keys.upload,
+                                            direct(lambda q: self.inbox.put(("upload", q))))
+        self.tick_q = s.declare_queryable(keys.tick, direct(lambda q: self.inbox.put(("tick", q))))
         self.world_sub = s.liveliness().declare_subscriber(
             keys.alive_world, lambda sm: self.inbox.put(("world", sm.kind)), history=True)
 

@@ -79,6 +79,13 @@ def watch_parent() -> None:
     threading.Thread(target=watch, name="parent-watch", daemon=True).start()
 
 
+def direct(fn):
+    """A handler that runs ``fn`` on the zenoh thread that received the message, not on an
+    extra Python thread (zenoh-python's default): one thread hand-over less per message.
+    ``fn`` must be short; ours only put the message into a queue."""
+    return zenoh.handlers.Callback(fn, indirect=False)
+
+
 def add_node_options(parser: argparse.ArgumentParser) -> None:
     """The options every node takes: its run and its scenario."""
     parser.add_argument("--run", required=True)

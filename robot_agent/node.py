@@ -23,6 +23,7 @@ from protocol.keys import Keys
 from protocol.links import LOST, LinkLayer
 from protocol.messages import Observation, ServerReply
 from protocol.scenario import Scenario
+from protocol.session import direct
 from robot_agent.registry import make_brain
 
 log = logging.getLogger("robot")
@@ -55,7 +56,7 @@ class RobotNode:
         s = session
         self.pub = s.declare_publisher(keys.cmd(robot_id))
         self.sub = s.declare_subscriber(keys.wake(robot_id),
-                                        lambda sm: self.inbox.put(sm.payload.to_bytes()))
+                                        direct(lambda sm: self.inbox.put(sm.payload.to_bytes())))
         self.world_sub = s.liveliness().declare_subscriber(
             keys.alive_world, self._world_liveliness, history=True)
         self.querier = s.declare_querier(keys.upload, timeout=server_timeout_s)

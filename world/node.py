@@ -28,6 +28,7 @@ from protocol.keys import Keys
 from protocol.links import LinkLayer
 from protocol.messages import Command
 from protocol.scenario import Scenario
+from protocol.session import direct
 from world.core import NEVER, World
 
 log = logging.getLogger("world")
@@ -75,8 +76,8 @@ class WorldNode:
         self.wake_pubs = {i: s.declare_publisher(k.wake(i)) for i in range(self.scenario.robots)}
         self.telemetry_pub = s.declare_publisher(k.telemetry)
         self.cmd_sub = s.declare_subscriber(
-            k.cmd_all, lambda sample: self.inbox.put(("cmd", str(sample.key_expr),
-                                                      sample.payload.to_bytes())))
+            k.cmd_all, direct(lambda sample: self.inbox.put(("cmd", str(sample.key_expr),
+                                                             sample.payload.to_bytes()))))
         self.alive_sub = s.liveliness().declare_subscriber(
             k.alive_robots, lambda sample: self.inbox.put(("robot-alive", str(sample.key_expr),
                                                            sample.kind)), history=True)
