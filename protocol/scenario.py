@@ -117,8 +117,8 @@ class PlusParams:
 
     sweep: bool = _p(True, "sweep each cell in lanes at most 2 x reach apart (the 0.5 m spiral "
                            "leaves most of a 1 m cell unseen)")
-    lane_fraction: float = _p(0.9, "lane spacing as a fraction of 2 x reach (< 1: lanes overlap)",
-                              0.1, 1.0)
+    lane_fraction: float = _p(0.8, "lane spacing as a fraction of 2 x reach (< 1: lanes overlap, "
+                                   "for sensing every 0.5 s and bodies off the line)", 0.1, 1.0)
     no_give_up: bool = _p(True, "Pr does not apply inside the block (a cut sweep wastes the trip)")
     sense_travel: bool = _p(True, "sense while travelling to and between cells (it is search too)")
     log_cells: bool = _p(True, "log each swept cell, not a position every 25 s (the server learns "

@@ -25,7 +25,10 @@ from robot_agent.gcfa import GcfaBrain
 
 SWEEP = "sweep"
 SLACK_S = 10.0  # a leg not done in 3 x its travel time + this is blocked: go on to the next
-WALL_CLEARANCE_M = 0.01  # beyond the proximity range: a lane end never faces a wall in range
+WALL_CLEARANCE_M = 0.005  # beyond the proximity range: a lane end never faces a wall in range
+ARRIVAL_M = 0.01  # sweep legs end this close to their waypoint (lanes really reach their ends)
+OVERSHOOT_M = 0.01  # lanes end this far beyond the cell's edge
+PHASE = 0.15  # each sweep shifts its lanes by up to this many spacings, drawn afresh
 
 
 class GcfaPlusBrain(GcfaBrain):
@@ -35,9 +38,12 @@ class GcfaPlusBrain(GcfaBrain):
         self.m = scenario.params.plus
         reach = self.p.sensing.reach_m
         self.spacing = self.m.lane_fraction * 2 * reach
-        # lane ends this far inside the cell still reach its corners: lanes are at most
-        # spacing / 2 from an edge, so the corner is sqrt(inset^2 + (spacing / 2)^2) away
-        self.inset = 0.95 * math.sqrt(reach ** 2 - (self.spacing / 2) ** 2)
+        # Lanes run past the cell's edge (the arrival tolerance stops a body short of its
+        # target), and every sweep shifts them by a fresh random fraction of a spacing: a
+        # point that one sweep passed just out of reach (sensing happens every 0.5 s, bodies
+        # drift off the line) is not missed again by the next sweep of that cell.
+        self.inset = -(ARRIVAL_M + OVERSHOOT_M)
+        self.phase = 0.0
         # Waypoints stay where the wall ahead is out of the proximity range: a lane end
         # closer to a wall sets off the avoidance reflex again and again (the body is
         # turned away, drives, turns back) and drags the robot along the wall. Lanes and the
@@ -118,7 +124,7 @@ class GcfaPlusBrain(GcfaBrain):
         if not (self.m.sense_travel or self.m.sweep):
             return super()._block_travel(obs)
         sense = self.m.sense_travel or self.p.sensing.detect_while_travelling
-        tol = self.p.robot.arrival_m if self.m.sweep else self.p.search.arrival_m
+        tol = ARRIVAL_M if self.m.sweep else self.p.search.arrival_m
         return self._aim(obs, DEPARTING, tol, sense)
 
     def _departing(self, obs: Observation) -> Command:
@@ -163,6 +169,7 @@ class GcfaPlusBrain(GcfaBrain):
         self.bounds = (b[1], b[0], b[3], b[2]) if self.along_y else b  # (u0, v0, u1, v1)
         u0, v0, u1, v1 = self.bounds
         self.lanes = motion.lane_count(v0, v1, self.spacing)
+        self.phase = float(self.rng.uniform(-PHASE, PHASE))
         self.corner = (east or west) and (north or south)
         if self.corner:  # first lane on the corner's wall, the last lane's end on the other
             flip_v = north
@@ -182,7 +189,8 @@ class GcfaPlusBrain(GcfaBrain):
             return (u1 if self._wall_high() else u0), (v1 if self.flip[1] else v0)
         if self.corner and w == 2 * self.lanes:  # along the wall back to the first lane's end
             w = 0 if bool(self.flip[0]) == self._wall_high() else 1
-        u, v = motion.sweep_point(self.bounds, self.lanes, *self.flip, w, self.inset)
+        u, v = motion.sweep_point(self.bounds, self.lanes, *self.flip, w, self.inset,
+                                  self.phase)
         x, y = (v, u) if self.along_y else (u, v)
         lim = self.limit
         return min(max(x, -lim), lim), min(max(y, -lim), lim)
@@ -241,7 +249,7 @@ class GcfaPlusBrain(GcfaBrain):
 
     def _search_command(self, obs: Observation, tolerance: float | None = None) -> Command:
         if self.spiralling and self.m.sweep:  # lanes end where they should: no cut corners
-            return self._aim(obs, self.state_name(), self.p.robot.arrival_m, True)
+            return self._aim(obs, self.state_name(), ARRIVAL_M, True)
         return super()._search_command(obs, tolerance)
 
     # -- legs with a deadline --------------------------------------------------------

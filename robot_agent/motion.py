@@ -112,14 +112,15 @@ def lane_count(y0: float, y1: float, spacing: float) -> int:
     return max(1, math.ceil((y1 - y0) / spacing - 1e-9))
 
 
-def sweep_point(bounds, lanes: int, flip_x: bool, flip_y: bool, w: int, inset: float):
+def sweep_point(bounds, lanes: int, flip_x: bool, flip_y: bool, w: int, inset: float,
+                phase: float = 0.0):
     """Waypoint ``w`` (0 .. 2 * lanes - 1) of a boustrophedon over the rectangle ``bounds``:
-    lanes along x, entered from the corner given by the flips, each lane end ``inset``
-    inside the rectangle's x range."""
+    lanes along x, entered from the corner given by the flips, shifted across by ``phase``
+    lane spacings, each lane end ``inset`` inside the rectangle's x range (< 0: beyond)."""
     x0, y0, x1, y1 = bounds
     lane, end = divmod(w, 2)
     k = lanes - 1 - lane if flip_y else lane
-    y = y0 + (k + 0.5) * (y1 - y0) / lanes
+    y = y0 + (k + 0.5 + phase) * (y1 - y0) / lanes
     inset = min(inset, (x1 - x0) / 2)
     east = bool(end) ^ bool(lane % 2) ^ flip_x
     return (x1 - inset if east else x0 + inset), y

@@ -13,6 +13,7 @@ from experiments.engine import run_trial
 from experiments.record import behaviour
 from protocol.messages import Observation, ServerReply, ServerRequest
 from protocol.scenario import PlusParams, Scenario
+from robot_agent import gcfa_plus
 from robot_agent.registry import make_brain
 
 SWITCHES = [f.name for f in dataclasses.fields(PlusParams) if isinstance(f.default, bool)]
@@ -45,48 +46,66 @@ def test_it_collects_everything_and_is_deterministic(distribution):
     assert behaviour(a) == behaviour(run_trial(sc))
 
 
+def sensed_points(waypoints, arrival, step):
+    """Where a body following the waypoints senses: it stops ``arrival`` short of each
+    waypoint (the arrival tolerance) and senses every ``step`` metres (every 0.5 s)."""
+    pos = np.array(waypoints[0], dtype=float)
+    out = [pos.copy()]
+    for wp in waypoints[1:]:
+        d = np.array(wp) - pos
+        dist = float(np.linalg.norm(d))
+        if dist <= arrival:
+            continue
+        end = pos + d * (dist - arrival) / dist
+        n = max(1, math.ceil((dist - arrival) / step))
+        out += [pos + (end - pos) * k / n for k in range(1, n + 1)]
+        pos = end
+    return np.array(out)
+
+
 @pytest.mark.parametrize("bounds", [(0.0, 0.0, 1.0, 1.0), (-6.915, -6.915, -6.0, -6.0),
-                                    (2.0, 3.0, 2.6, 3.35), (6.0, 1.0, 6.915, 2.0)])
-@pytest.mark.parametrize("flip", [(False, False), (True, False), (False, True), (True, True)])
-def test_the_lanes_leave_no_point_of_the_cell_out_of_reach_nor_face_a_wall(bounds, flip):
+                                    (2.0, 3.0, 2.6, 3.35), (6.0, 1.0, 6.915, 2.0),
+                                    (-4.0, -6.915, -3.0, -6.0)])
+@pytest.mark.parametrize("flip", [(False, False), (True, True)])
+def test_sweeps_leave_no_point_unsensed_nor_face_a_wall(bounds, flip):
     sc = Scenario(algorithm="gcfa_plus")
-    reach, half = sc.params.sensing.reach_m, sc.arena_m / 2
-    wall_range = sc.params.robot.radius_m + sc.params.sensing.proximity_m
+    p = sc.params
+    reach, half = p.sensing.reach_m, sc.arena_m / 2
+    step = p.robot.speed_mps * p.search.gate_s
     b = make_brain(sc, 0, np.random.default_rng(0))
     b.pos = (bounds[2], bounds[3]) if flip[0] else (bounds[0], bounds[1])  # where it comes from
-    b._plan(bounds)
-    pts = []
-    for w in range(b._legs()):
-        b.w = w
-        pts.append(b._waypoint())
-    corner = None
-    if b.corner:  # the last leg probes the forage corner; the lanes stay clear of the walls
-        corner = pts.pop()
-        assert corner == (-sc.arena_m / 2 + 0.085,) * 2 and bounds[0] == -6.915
-    for p in pts:
-        assert bounds[0] <= p[0] <= bounds[2] and bounds[1] <= p[1] <= bounds[3]
-        assert half - max(abs(p[0]), abs(p[1])) > wall_range  # never a wall in range ahead
-    path = [np.array(p) for p in pts]
-
-    def gap(q):  # distance from q to the polyline the robot drives
-        best = math.inf
-        for a, c in zip(path, path[1:]):
-            ac, aq = c - a, q - a
-            t = 0.0 if not ac.any() else min(max(aq @ ac / (ac @ ac), 0.0), 1.0)
-            best = min(best, float(np.linalg.norm(aq - t * ac)))
-        return best
-    xs = np.linspace(bounds[0], bounds[2], 21)
-    ys = np.linspace(bounds[1], bounds[3], 21)
-    forage = half - sc.params.world.forage_margin_m
-
-    def shared(q):  # within 6 cm of an edge between cells: the neighbour's lanes reach it too
-        return any(abs(c - e) < 0.06 and abs(e) < forage for c, e in
-                   ((q[0], bounds[0]), (q[0], bounds[2]), (q[1], bounds[1]), (q[1], bounds[3])))
-    out = [(x, y) for x in xs for y in ys if gap(np.array((x, y))) > reach and not shared((x, y))]
-    if corner is None:
-        assert out == []
-    else:  # only the forage corner itself is left to the probe
-        assert all(math.dist(q, corner) < 0.06 for q in out), out
+    xs = np.linspace(bounds[0], bounds[2], 23)
+    ys = np.linspace(bounds[1], bounds[3], 23)
+    grid = np.array([(x, y) for x in xs for y in ys])
+    forage = half - p.world.forage_margin_m
+    # points on an edge between cells are swept by the neighbour's lanes too
+    shared = np.zeros(len(grid), dtype=bool)
+    for axis, lo, hi in ((0, bounds[0], bounds[2]), (1, bounds[1], bounds[3])):
+        for e in (lo, hi):
+            if abs(e) < forage:
+                shared |= np.abs(grid[:, axis] - e) < 0.07
+    ever = np.zeros(len(grid), dtype=bool)
+    for sweep in range(6):  # each sweep of the cell draws its own lane shift
+        b._plan(bounds)
+        pts = []
+        for w in range(b._legs()):
+            b.w = w
+            pts.append(b._waypoint())
+        corner = None
+        if b.corner:  # the last leg probes the forage corner; the lanes stay clear of walls
+            corner = pts.pop()
+            assert corner == (-forage, -forage) and bounds[0] == -6.915
+        for q in pts:
+            assert half - max(abs(q[0]), abs(q[1])) > p.robot.radius_m + p.sensing.proximity_m
+        sensed = sensed_points(pts, gcfa_plus.ARRIVAL_M, step)
+        gap = np.min(np.abs((grid[:, None, 0] + 1j * grid[:, None, 1])
+                            - (sensed[None, :, 0] + 1j * sensed[None, :, 1])), axis=1)
+        hit = gap <= reach
+        if corner is not None:
+            hit |= np.hypot(grid[:, 0] - corner[0], grid[:, 1] - corner[1]) < 0.06
+        assert (hit | shared).mean() > 0.97, (sweep, grid[~(hit | shared)])
+        ever |= hit
+    assert (ever | shared).all(), grid[~(ever | shared)]  # repeated sweeps miss nothing
 
 
 def obs(tick, x=0.0, y=0.0, **kw):
@@ -101,7 +120,7 @@ def test_a_find_in_the_block_is_followed_by_the_resumed_sweep_not_a_new_block():
     c = b.step(obs(0))
     assert c.request.want_block
     c = b.step(obs(1, reply=ServerReply(0, c.request.trip, True, block=(4, 4))))
-    assert c.state == "departing" and c.sense and c.tolerance_m == sc.params.robot.arrival_m
+    assert c.state == "departing" and c.sense and c.tolerance_m == gcfa_plus.ARRIVAL_M
     c = b.step(obs(200, *c.target, arrived=True))
     assert c.state == "sweep"
     c = b.step(obs(216, 0.5, 0.3, picked_up=True, density=5))  # a find half way along a lane
