@@ -28,7 +28,7 @@ SLACK_S = 10.0  # a leg not done in 3 x its travel time + this is blocked: go on
 WALL_CLEARANCE_M = 0.005  # beyond the proximity range: a lane end never faces a wall in range
 ARRIVAL_M = 0.01  # sweep legs end this close to their waypoint (lanes really reach their ends)
 OVERSHOOT_M = 0.01  # lanes end this far beyond the cell's edge
-PHASE = 0.15  # each sweep shifts its lanes by up to this many spacings, drawn afresh
+SHIFT = 0.15  # each sweep shifts its lanes by up to this many spacings, drawn afresh
 
 
 class GcfaPlusBrain(GcfaBrain):
@@ -43,7 +43,7 @@ class GcfaPlusBrain(GcfaBrain):
         # point that one sweep passed just out of reach (sensing happens every 0.5 s, bodies
         # drift off the line) is not missed again by the next sweep of that cell.
         self.inset = -(ARRIVAL_M + OVERSHOOT_M)
-        self.phase = 0.0
+        self.shift = 0.0
         # Waypoints stay where the wall ahead is out of the proximity range: a lane end
         # closer to a wall sets off the avoidance reflex again and again (the body is
         # turned away, drives, turns back) and drags the robot along the wall. Lanes and the
@@ -169,7 +169,7 @@ class GcfaPlusBrain(GcfaBrain):
         self.bounds = (b[1], b[0], b[3], b[2]) if self.along_y else b  # (u0, v0, u1, v1)
         u0, v0, u1, v1 = self.bounds
         self.lanes = motion.lane_count(v0, v1, self.spacing)
-        self.phase = float(self.rng.uniform(-PHASE, PHASE))
+        self.shift = float(self.rng.uniform(-SHIFT, SHIFT))
         self.corner = (east or west) and (north or south)
         if self.corner:  # first lane on the corner's wall, the last lane's end on the other
             flip_v = north
@@ -190,7 +190,7 @@ class GcfaPlusBrain(GcfaBrain):
         if self.corner and w == 2 * self.lanes:  # along the wall back to the first lane's end
             w = 0 if bool(self.flip[0]) == self._wall_high() else 1
         u, v = motion.sweep_point(self.bounds, self.lanes, *self.flip, w, self.inset,
-                                  self.phase)
+                                  self.shift)
         x, y = (v, u) if self.along_y else (u, v)
         lim = self.limit
         return min(max(x, -lim), lim), min(max(y, -lim), lim)
