@@ -52,20 +52,23 @@ class ProximitySensor:
             return {}
         found = {}
         h = self.half
-        for i in near.nonzero()[0]:
-            zi = complex(z[i])
-            xi, yi = zi.real, zi.imag
+        # plain floats from here on: the same values, without a numpy scalar per access
+        xs, ys, hs = x.tolist(), y.tolist(), heading.tolist()
+        if d is not None:
+            js, dmin = d.argmin(axis=1).tolist(), nearest.tolist()
+        for i in near.nonzero()[0].tolist():
+            xi, yi = xs[i], ys[i]
             gap, ox, oy = min(((h - xi, h, yi), (xi + h, -h, yi),
                                (h - yi, xi, h), (yi + h, xi, -h)))
             gap -= r
             if d is not None:
-                j = int(d[i].argmin())
-                dj = float(d[i, j]) - 2 * r
+                dj = dmin[i] - 2 * r
                 if dj < gap:
-                    gap, ox, oy = dj, float(z[j].real), float(z[j].imag)
+                    j = js[i]
+                    gap, ox, oy = dj, xs[j], ys[j]
             if gap <= prox + 1e-12:
-                b = math.atan2(oy - yi, ox - xi) - float(heading[i])
-                found[int(i)] = (b + math.pi) % (2 * math.pi) - math.pi
+                b = math.atan2(oy - yi, ox - xi) - hs[i]
+                found[i] = (b + math.pi) % (2 * math.pi) - math.pi
         return found
 
 
