@@ -50,7 +50,8 @@ def paced(counts: list[int], seconds: float, gate_phase: str) -> None:
         ok = p99 < 50.0
         best = n if ok else best
         print(f"  paced 1x, {gate_phase} gates, {n:4d} robots ({sc.arena_m:.0f} m): wake->answer p50 "
-              f"{c['latency_p50_ms']} ms, p99 {p99} ms {'< 50 ms' if ok else '>= 50 ms'}; "
+              f"{c['latency_p50_ms']} ms, p99 {p99} ms {'< 50 ms' if ok else '>= 50 ms'} "
+              f"(after the first 5 s: {c.get('latency_p99_after_5s_ms')} ms); "
               f"robot RSS median {statistics.median(p['robot_peak_rss_mib']):.1f} MiB, "
               f"private (USS) median {statistics.median(p['robot_peak_uss_mib']):.1f} MiB; "
               f"stalls {c.get('stalls', 0)}", flush=True)

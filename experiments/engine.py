@@ -78,8 +78,7 @@ class Trial:
         ready = sorted((r for r in self.requests if r[0] <= tick), key=lambda r: r[1].robot_id)
         self.requests = [r for r in self.requests if r[0] > tick]
         for _, req in ready:
-            # at time 0 the start lattice counts as the nest (every robot decides there)
-            in_nest = tick == 0 or self.world.robot_in_nest(req.robot_id)
+            in_nest = self.world.counts_as_nest(req.robot_id)
             reply = self.server.handle(req, in_nest and self.world.alive[req.robot_id], now)
             delay = self.links.decide("assignments", req.robot_id)
             self.replies[req.robot_id] = (tick + 1 + (delay or 0),

@@ -344,6 +344,15 @@ class Scenario:
         return self.params.plus if self.algorithm == "gcfa_plus" else None
 
     @property
+    def start_ticks(self) -> int:
+        """The time-0 nest decisions are spread over this many ticks (robot i's at tick
+        i mod start_ticks): 1 with global gates, one search gate with spread gates. Within
+        them the robots wait on the start lattice, which counts as the nest."""
+        p = self.params
+        return max(1, round(p.search.gate_s / p.world.tick_s)) \
+            if p.search.gate_phase == "spread" else 1
+
+    @property
     def grid_n(self) -> int:
         return math.ceil(self.arena_m / self.cell_m - 1e-9)
 

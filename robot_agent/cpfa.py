@@ -43,6 +43,7 @@ class CpfaBrain:
         # global gates (the reference: SimulationTick() % period == 0) or, spread, robot i's
         # gates i ticks later, so that a large swarm is not woken in one burst
         self.phase = robot_id if p.search.gate_phase == "spread" else 0
+        self.start_tick = robot_id % scenario.start_ticks  # its time-0 decision
         # the bounded state: O(1) fields
         self.state = NEST
         self.trip = 0
@@ -63,7 +64,9 @@ class CpfaBrain:
             if obs.reply is not None or obs.server_lost:
                 return self._leave_nest(obs, obs.reply)
             if self.trip == 0:  # a fresh brain: at time 0, or rebooted in place
-                if obs.tick == 0 or obs.in_nest:
+                if obs.tick < self.start_tick:
+                    return self._hold(obs, NEST, self.start_tick)
+                if obs.tick == self.start_tick or obs.in_nest:
                     return self._nest_decision(obs)
                 return self._start_search(obs, informed=False)
             return self._hold(obs, NEST)

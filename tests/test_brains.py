@@ -189,3 +189,18 @@ def test_spread_gate_phase_offsets_a_robots_gates_by_its_id():
     c = b.step(Observation(3, 1, 0.0, 0.0, 0.0, True, False, reply=ServerReply(3, 1, True)))
     assert c.wake_tick == 3  # its 5 s gate falls on ticks 3, 83, 163 ... (global: 0, 80 ...)
     assert brain().step(obs(0)).wake_tick == 1 and leave_nest(brain())[1].wake_tick == 80
+
+
+def test_spread_gates_spread_the_time_zero_decisions_over_one_search_gate():
+    sc = Scenario(algorithm="gcfa", robots=12, arena_m=8.0).with_overrides(
+        **{"search.gate_phase": "spread"})
+    assert sc.start_ticks == 8 and Scenario().start_ticks == 1
+    for rid in (0, 5, 11):
+        b = make_brain(sc, rid, np.random.default_rng(0))
+        c = b.step(obs(0, 1.0, 1.0))  # on the start lattice, outside the nest disc
+        if rid % 8 == 0:
+            assert c.request is not None
+            continue
+        assert c.request is None and c.state == "nest" and c.wake_tick == rid % 8
+        c = b.step(obs(rid % 8, 1.0, 1.0))
+        assert c.request is not None and c.request.want_block

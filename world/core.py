@@ -79,6 +79,7 @@ class World:
         self.distance = np.zeros(self.n)
         self._arrived = np.zeros(self.n, dtype=bool)
         self._delivered = np.zeros(self.n, dtype=bool)
+        self.left_start = np.zeros(self.n, dtype=bool)  # has had a set-point since time 0
         self.tally = Tally()
         # the link layer's observations and commands in flight: (due tick, robot, message)
         self.links = links if links is not None and (
@@ -113,6 +114,11 @@ class World:
 
     def robot_in_nest(self, rid: int) -> bool:
         return bool(self.in_nest[rid])
+
+    def counts_as_nest(self, rid: int) -> bool:
+        """For the server: in the nest, or still on its start lattice point (every robot
+        makes its first nest decision where it starts, ALGORITHMS.md)."""
+        return bool(self.in_nest[rid]) or not self.left_start[rid]
 
     # -- the tick -----------------------------------------------------------
     def observe_all(self) -> dict[int, Observation]:
@@ -227,6 +233,8 @@ class World:
         if not self.alive[rid]:
             return
         self.firmware.set_point(rid, cmd.target, cmd.tolerance_m)
+        if cmd.target is not None:
+            self.left_start[rid] = True
         self.wake_tick[rid] = max(cmd.wake_tick, self.tick + 1)
         self.sense[rid] = cmd.sense
         self.states[rid] = cmd.state

@@ -61,6 +61,7 @@ class WorldNode:
         self.server_up = False
         self.woken_at: dict[int, float] = {}
         self.latencies: deque[float] = deque(maxlen=LATENCY_SAMPLES)
+        self.latency_ticks: deque[int] = deque(maxlen=LATENCY_SAMPLES)  # the tick of each
         self.events: list[list[Any]] = []
         self.expect: dict[int, int] = {}  # robot -> tick of the wake it must answer
         self.announced: dict[int, set[int]] = {}  # tick -> robots whose request reaches then
@@ -97,7 +98,7 @@ class WorldNode:
             z = complex(w.z[rid])
             query.reply(query.key_expr, codec.encode("truth", {
                 "robot_id": rid, "tick": w.tick, "x": z.real, "y": z.imag,
-                "in_nest": w.tick == 0 or bool(w.in_nest[rid]), "alive": bool(w.alive[rid])}))
+                "in_nest": w.counts_as_nest(rid), "alive": bool(w.alive[rid])}))
         except codec.ProtocolError as exc:
             self.counters["rejected.truth"] += 1
             query.reply_err(str(exc).encode())
@@ -130,6 +131,7 @@ class WorldNode:
             sent = self.woken_at.pop(rid, None)
             if sent is not None:
                 self.latencies.append(time.perf_counter() - sent)
+                self.latency_ticks.append(self.world.tick)
             cmd = codec.command_from(fields)
             if fields["request_tick"] >= 0:
                 self.announced.setdefault(fields["request_tick"], set()).add(rid)
@@ -221,7 +223,7 @@ class WorldNode:
         w = self.world
         payload = codec.encode("tick_end", {
             "tick": tick, "time_s": tick * self.dt,
-            "requests": [[rid, tick == 0 or bool(w.in_nest[rid] and w.alive[rid]),
+            "requests": [[rid, w.counts_as_nest(rid) and bool(w.alive[rid]),
                           self.boots.get(rid, -1)] for rid in requesters]})
         give_up = time.perf_counter() + self.server_wait_s
         while True:
@@ -267,6 +269,11 @@ class WorldNode:
                                         "delivered": w.delivered, "done": done})
 
     # -- the run ------------------------------------------------------------------------
+    def _p99_after(self, sim_s: float) -> float | None:
+        first = round(sim_s / self.dt)
+        lat = [v for v, t in zip(self.latencies, self.latency_ticks) if t >= first]
+        return round(float(np.quantile(lat, 0.99)) * 1e3, 3) if lat else None
+
     def wait_for_swarm(self) -> None:
         deadline = time.perf_counter() + self.startup_s
         while len(self.boots) < self.scenario.robots or not self.server_up:
@@ -326,6 +333,8 @@ class WorldNode:
         record["counters"].update({
             "latency_p50_ms": round(float(np.median(lat)) * 1e3, 3),
             "latency_p99_ms": round(float(np.quantile(lat, 0.99)) * 1e3, 3),
+            # without the first 5 simulated seconds: the time-0 decisions are one burst
+            "latency_p99_after_5s_ms": self._p99_after(5.0),
             "conserved": bool(w.resources_conserved()), "drops": w.tally.drops})
         self._telemetry(force=True, done=True)
         return record
