@@ -211,8 +211,11 @@ def plots(frame: pd.DataFrame, out_dir: Path) -> list[Path]:
         dists = sorted(frame["axis.distribution"].unique())
         fig, ax = plt.subplots(figsize=(max(7, 1.2 * len(algs) * len(dists)), 4))
         boxes(ax, [frame[frame["axis.distribution"] == d] for d in dists], dists)
-        ax.set_title(f"completion time by distribution ({frame['arena_m'].iloc[0]:g} m, "
-                     f"N={frame['resources'].iloc[0]}, {frame['robots'].iloc[0]} robots)")
+        first = frame.iloc[0]
+        what = ", ".join(f"{label}{first[c]:g}{unit}" for c, label, unit in
+                         (("arena_m", "", " m"), ("resources", "N=", ""), ("robots", "", " robots"))
+                         if c in frame)
+        ax.set_title(f"completion time by distribution ({what})")
         path = out_dir / "completion_by_distribution.png"
         fig.tight_layout()
         fig.savefig(path, dpi=110)
