@@ -232,8 +232,8 @@ class GcfaPlusBrain(GcfaBrain):
             self.target = self._waypoint()
             return self._search_command(obs)
         if self.m.log_cells:  # the cell is swept: its centre tells the server so
-            b = self.bounds
-            self.queue.append((b[0] + b[2]) / 2, (b[1] + b[3]) / 2)
+            u, v = (self.bounds[0] + self.bounds[2]) / 2, (self.bounds[1] + self.bounds[3]) / 2
+            self.queue.append(*((v, u) if self.along_y else (u, v)))  # bounds are (u, v)
         if self._next_cell():
             return self._search_command(obs)
         return self._block_done(obs)

@@ -149,3 +149,17 @@ def test_server_reserves_the_whole_block_and_hands_out_disjoint_blocks_near_the_
     for rid in range(16):
         faithful.handle(ServerRequest(rid, 0, 1, want_block=True), True, 0.0)
     assert faithful.grid.reservations.sum() == 16
+
+
+def test_each_swept_cell_is_logged_in_its_own_cell():
+    sc = Scenario(algorithm="gcfa_plus")
+    grid = CentralServer(sc, np.random.default_rng(0)).grid
+    b = make_brain(sc, 0, np.random.default_rng(0))
+    for cell in ((0, 5), (13, 7), (6, 0), (4, 13), (0, 0), (13, 13), (4, 8)):
+        b.cells, b.pos = [cell], (0.0, 0.0)
+        assert b._next_cell()
+        b.w = b._legs() - 1
+        b.spiralling = True
+        b._advance_spiral(obs(100, *b.target, arrived=True))
+        (x, y), = b.queue.freeze()
+        assert grid.cell_of(x, y) == cell
