@@ -1,0 +1,76 @@
+"""The GCFA+ ablation as one table: each variant's median per distribution, its ratio to
+CPFA, and the step that matters for an ablation — "+m" against the variant before it,
+"-m" against "all" — as a paired ratio with a bootstrap 95 % CI, Wilcoxon signed-rank p
+(Holm-corrected over the table) and Â12.
+
+    python scripts/ablation_table.py results/gcfa_plus/ablation.parquet
+
+Only seeds run for every variant of a distribution are used (a sweep stopped part way
+holds complete paired sets, seed by seed).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+import numpy as np
+from scipy.stats import wilcoxon
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+
+from experiments import stats  # noqa: E402
+from experiments.report import BOOT_SEED, load  # noqa: E402
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("parquet")
+    args = ap.parse_args()
+    frame = load(args.parquet)
+    order = frame.groupby("algorithm")["variant_rank"].min().sort_values().index.tolist()
+    dists = sorted(frame["axis.distribution"].unique())
+    rng = np.random.default_rng(BOOT_SEED)
+    cells, tests = {}, []
+    for d in dists:
+        sub = frame[frame["axis.distribution"] == d]
+        complete = sub.groupby("seed")["algorithm"].nunique()
+        seeds = complete[complete == len(order)].index
+        t = {v: sub[sub["algorithm"] == v].set_index("seed").loc[seeds, "completion"]
+             for v in order}
+        for k, v in enumerate(order):
+            x = t[v].to_numpy()
+            ratio, lo, hi = stats.paired_ratio_ci(x, t["cpfa"].to_numpy(), rng)
+            ref = "all" if v.startswith("-") else order[k - 1] if v.startswith("+") or v == "all" \
+                else None
+            step = None
+            if ref is not None and ref in t and v not in ("cpfa", "gcfa"):
+                y = t[ref].to_numpy()
+                s, slo, shi = stats.paired_ratio_ci(x, y, rng)
+                p = float(wilcoxon(x, y).pvalue) if np.any(x != y) else 1.0
+                step = [ref, s, slo, shi, p, stats.vargha_delaney_a12(x, y)]
+                tests.append(step)
+            cells[(v, d)] = (float(np.median(x)), ratio, lo, hi, step, len(seeds))
+    holm = stats.holm([s[4] for s in tests])
+    for s, h in zip(tests, holm):
+        s.append(h)
+    n = {d: cells[("cpfa", d)][5] for d in dists}
+    print("| variant | " + " | ".join(f"{d} (n={n[d]}): median, / CPFA, step [95 % CI] p Â12"
+                                      for d in dists) + " |")
+    print("|---|" + "---|" * len(dists))
+    for v in order:
+        row = []
+        for d in dists:
+            med, ratio, lo, hi, step, _ = cells[(v, d)]
+            text = f"{med:.0f}, {ratio:.2f}"
+            if step is not None:
+                ref, s, slo, shi, _p, a12, ph = step
+                text += f", vs {ref}: {s:.2f} [{slo:.2f}–{shi:.2f}] p={ph:.2g} Â12={a12:.2f}"
+            row.append(text)
+        print(f"| {v} | " + " | ".join(row) + " |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
