@@ -3,7 +3,7 @@ CPFA, and the step that matters for an ablation — "+m" against the variant bef
 "-m" against "all" — as a paired ratio with a bootstrap 95 % CI, Wilcoxon signed-rank p
 (Holm-corrected over the table) and Â12.
 
-    python scripts/ablation_table.py results/gcfa_plus/ablation.parquet
+    python scripts/ablation_table.py results/gcfa_plus/ablation.parquet [--plot OUT.png]
 
 Only seeds run for every variant of a distribution are used (a sweep stopped part way
 holds complete paired sets, seed by seed).
@@ -27,6 +27,7 @@ from experiments.report import BOOT_SEED, load  # noqa: E402
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("parquet")
+    ap.add_argument("--plot", help="also draw one box plot per distribution into this PNG")
     args = ap.parse_args()
     frame = load(args.parquet)
     order = frame.groupby("algorithm")["variant_rank"].min().sort_values().index.tolist()
@@ -69,7 +70,30 @@ def main() -> int:
                 text += f", vs {ref}: {s:.2f} [{slo:.2f}–{shi:.2f}] p={ph:.2g} Â12={a12:.2f}"
             row.append(text)
         print(f"| {v} | " + " | ".join(row) + " |")
+    if args.plot:
+        plot(frame, order, dists, args.plot)
     return 0
+
+
+def plot(frame, order, dists, path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(len(dists), 1, figsize=(12, 3.2 * len(dists)), sharex=True)
+    for ax, d in zip(np.atleast_1d(axes), dists):
+        sub = frame[frame["axis.distribution"] == d]
+        data = [sub[sub["algorithm"] == v]["completion"].to_numpy() for v in order]
+        ax.boxplot(data, widths=0.6)
+        ax.axhline(np.median(data[0]), color="#d62728", ls="--", lw=1, label="CPFA median")
+        ax.set_ylabel("completion (s)")
+        ax.set_title(f"{d}: GCFA+ ablation (each variant on the same layouts)", fontsize=10)
+        ax.legend(loc="upper right", fontsize=8)
+    ax.set_xticks(range(1, len(order) + 1), order, rotation=60, ha="right", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
 
 
 if __name__ == "__main__":
