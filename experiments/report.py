@@ -77,20 +77,9 @@ def summarise(frame: pd.DataFrame) -> pd.DataFrame:
                    "i90_100_s": float(np.nanmedian(iv[:, 9])) if len(iv) else math.nan,
                    "intervals_s": [float(np.nanmedian(iv[:, k])) for k in range(10)]}
             if alg != BASELINE and len(base):
-                common = a.index.intersection(base.index)
-                x = a.loc[common, "completion"].to_numpy()
-                y = base.loc[common, "completion"].to_numpy()
-                ratio, lo, hi = stats.paired_ratio_ci(x, y, rng)
-                row.update(saved_s=float(np.median(y) - np.median(x)), ratio=ratio,
-                           ratio_lo=lo, ratio_hi=hi, p=stats.mann_whitney_p(x, y),
-                           a12=stats.vargha_delaney_a12(x, y), pairs=len(common))
+                row.update(_paired(a, base, rng, ""))
             if alg not in (BASELINE, REFERENCE) and len(ref):
-                common = a.index.intersection(ref.index)
-                x = a.loc[common, "completion"].to_numpy()
-                y = ref.loc[common, "completion"].to_numpy()
-                ratio, lo, hi = stats.paired_ratio_ci(x, y, rng)
-                row.update(ratio_ref=ratio, ratio_ref_lo=lo, ratio_ref_hi=hi,
-                           p_ref=stats.mann_whitney_p(x, y), a12_ref=stats.vargha_delaney_a12(x, y))
+                row.update(_paired(a, ref, rng, "_ref"))
             out.append(row)
     table = pd.DataFrame(out)
     for p, holm in (("p", "p_holm"), ("p_ref", "p_ref_holm")):
@@ -98,6 +87,18 @@ def summarise(frame: pd.DataFrame) -> pd.DataFrame:
             mask = table[p].notna()
             table.loc[mask, holm] = stats.holm(table.loc[mask, p].tolist())
     return table
+
+
+def _paired(a: pd.DataFrame, other: pd.DataFrame, rng, suffix: str) -> dict:
+    """``a`` against ``other`` on their common seeds: ratio of medians with a paired
+    bootstrap CI, Mann-Whitney p and A12, each key ending in ``suffix``."""
+    common = a.index.intersection(other.index)
+    x = a.loc[common, "completion"].to_numpy()
+    y = other.loc[common, "completion"].to_numpy()
+    ratio, lo, hi = stats.paired_ratio_ci(x, y, rng)
+    return {f"saved{suffix}_s": float(np.median(y) - np.median(x)), f"ratio{suffix}": ratio,
+            f"ratio{suffix}_lo": lo, f"ratio{suffix}_hi": hi, f"p{suffix}": stats.mann_whitney_p(x, y),
+            f"a12{suffix}": stats.vargha_delaney_a12(x, y), f"pairs{suffix}": len(common)}
 
 
 def markdown(table: pd.DataFrame, title: str) -> str:
@@ -138,7 +139,8 @@ def markdown(table: pd.DataFrame, title: str) -> str:
 SUMMARY_COLUMNS = {"algorithm", "n", "censored", "median_s", "q1_s", "q3_s", "mean_s",
                    "oracle_x", "i80_90_s", "i90_100_s", "intervals_s", "saved_s", "ratio",
                    "ratio_lo", "ratio_hi", "p", "a12", "pairs", "p_holm", "ratio_ref",
-                   "ratio_ref_lo", "ratio_ref_hi", "p_ref", "a12_ref", "p_ref_holm"}
+                   "ratio_ref_lo", "ratio_ref_hi", "p_ref", "a12_ref", "p_ref_holm",
+                   "saved_ref_s", "pairs_ref"}
 
 
 def rich_table(table: pd.DataFrame, title: str):

@@ -55,7 +55,7 @@ class GcfaPlusBrain(GcfaBrain):
         # the block in hand, O(1): the cells still to visit are self.cells (<= 9); the cell
         # being swept, its lane count, entry corner and next waypoint; where a find cut it
         self.cell: tuple[int, int] | None = None
-        self.bounds: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+        self.bounds: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)  # (u0, v0, u1, v1)
         self.lanes = 0
         self.flip = (False, False)
         self.along_y = False  # lanes run along y (the cell's one wall is east or west)

@@ -112,9 +112,6 @@ class World:
     def _in_nest(self) -> np.ndarray:
         return np.abs(self.z) <= self.p.world.nest_radius_m
 
-    def robot_in_nest(self, rid: int) -> bool:
-        return bool(self.in_nest[rid])
-
     def counts_as_nest(self, rid: int) -> bool:
         """For the server: in the nest, or still on its start lattice point (every robot
         makes its first nest decision where it starts, ALGORITHMS.md)."""
