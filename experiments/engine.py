@@ -54,8 +54,7 @@ class Trial:
         """Answer this tick's wakes, serve its requests, then advance the world."""
         world, replies, links = self.world, self.replies, self.links
         tick = world.tick
-        for rid in sorted(self.observations):
-            obs = self.observations[rid]
+        for rid, obs in self.observations.items():  # the world hands them over in id order
             if rid in replies and replies[rid][0] <= obs.tick:
                 reply = replies.pop(rid)[1]
                 obs = obs._replace(server_lost=True) if reply is LOST else obs._replace(reply=reply)

@@ -35,6 +35,7 @@ class Firmware:
         self._tol = np.full(n, params.robot.arrival_m)
         self.avoid_until = np.full(n, -1, dtype=np.int64)  # tick the manoeuvre ends
         self.avoid_heading = np.zeros(n)
+        self._avoid_last = -1  # the latest manoeuvre end ever set
         self._bearing_limit = math.radians(params.avoid.bearing_deg)
 
     def set_point(self, i: int, target, tolerance: float) -> None:
@@ -50,18 +51,31 @@ class Firmware:
         self.avoid_until[i] = -1
 
     def step(self, tick: int, z, heading, obstacles: dict[int, float]):
-        """Return (speed, turn, arrived) for this tick.
+        """Return (speed, turn, arrived) for this tick: ``arrive`` then ``steer``."""
+        arrived = self.arrive(z)
+        return (*self.steer(tick, heading, obstacles), arrived)
 
-        ``obstacles`` maps a body to the bearing (relative to its heading) of the
-        nearest obstacle in range. ``arrived`` marks bodies that reached their
-        set-point now; their set-point is cleared.
-        """
-        p = self.p.robot
-        dz = self.target - z
-        dist = np.abs(dz)
+    def arrive(self, z) -> np.ndarray:
+        """Mark the bodies that reached their set-point now, and clear it."""
+        self._dz = dz = self.target - z
+        self._dist = dist = np.abs(dz)
         arrived = self.has_target & (dist <= self._tol)
         if np.count_nonzero(arrived):
             self.has_target &= ~arrived
+        return arrived
+
+    def ready_to_avoid(self, tick: int) -> np.ndarray:
+        """The bodies a newly sensed obstacle can set off (moving, not already avoiding)."""
+        return self.has_target & (self.avoid_until < tick)
+
+    def steer(self, tick: int, heading, obstacles: dict[int, float]):
+        """(speed, turn) for this tick, after ``arrive``.
+
+        ``obstacles`` maps a body to the bearing (relative to its heading) of the
+        nearest obstacle in range.
+        """
+        p = self.p.robot
+        dz, dist = self._dz, self._dist
         moving = self.has_target
         for i, b in obstacles.items():  # in body order, for one deterministic rng stream
             if moving[i] and self.avoid_until[i] < tick and abs(b) <= self._bearing_limit:
@@ -69,13 +83,15 @@ class Firmware:
                 self.avoid_heading[i] = wrap(heading[i] + turn)
                 turn_ticks = math.ceil(abs(turn) / p.turn_rate_rps / self.dt)
                 drive_s = self.rng.uniform(self.p.avoid.drive_min_s, self.p.avoid.drive_max_s)
-                self.avoid_until[i] = tick + turn_ticks + round(drive_s / self.dt)
+                end = tick + turn_ticks + round(drive_s / self.dt)
+                self.avoid_until[i] = end
+                self._avoid_last = max(self._avoid_last, end)
         desired = np.arctan2(dz.imag, dz.real)
         speed = dist * (1 / self.dt)
-        if self.avoid_until.max() >= tick:
+        if self._avoid_last >= tick:  # (an upper bound of avoid_until: halt lowers it)
             avoiding = self.avoid_until >= tick
-            desired[avoiding] = self.avoid_heading[avoiding]
-            speed[avoiding] = p.speed_mps
+            np.copyto(desired, self.avoid_heading, where=avoiding)
+            np.copyto(speed, p.speed_mps, where=avoiding)
         err = desired - heading
         err += math.pi
         err %= TWO_PI
@@ -86,5 +102,6 @@ class Firmware:
         turn *= moving
         # drive when aligned, never overshooting the set-point within one tick
         np.minimum(speed, p.speed_mps, out=speed)
-        speed *= moving & (np.abs(err) <= p.turn_tolerance_rad)
-        return speed, turn, arrived
+        np.abs(err, out=err)
+        speed *= moving & (err <= p.turn_tolerance_rad)
+        return speed, turn

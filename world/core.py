@@ -128,8 +128,11 @@ class World:
         self.tick += 1
         if self.late_cmds:
             self._apply_late_cmds()
-        near = self.proximity.sense(self.tick, self.z, self.heading)
-        speed, turn, arrived = self.firmware.step(self.tick, self.z, self.heading, near)
+        fw = self.firmware
+        arrived = fw.arrive(self.z)
+        # only a body that can react to an obstacle asks about one: the same answer, cheaper
+        near = self.proximity.sense(self.tick, self.z, self.heading, fw.ready_to_avoid(self.tick))
+        speed, turn = fw.steer(self.tick, self.heading, near)
         z0 = self.z
         self.z = self.physics.step(speed * np.exp(1j * self.heading), dt)
         heading = self.heading + turn * dt  # a new array: observations hold no views
@@ -153,7 +156,7 @@ class World:
             events |= dropping
         due = ((self.wake_tick <= self.tick) | events & self.alive).nonzero()[0]
         if self.links is None:
-            return {int(i): self._observe(int(i)) for i in due}
+            return {i: self._observe(i) for i in due.tolist()}
         return self._through_links(due)
 
     def _through_links(self, due) -> dict[int, Observation]:
@@ -187,12 +190,11 @@ class World:
         if self.sense[i] and not self.carried[i]:
             picked, density = self._try_pickup(i)
         zi = complex(self.z[i])
-        obs = Observation(
-            robot_id=i, tick=self.tick, x=zi.real, y=zi.imag, heading=float(self.heading[i]),
-            in_nest=bool(self.in_nest[i]), carrying=bool(self.carried[i]),
-            arrived=bool(self._arrived[i]), picked_up=picked, density=density,
-            delivered=bool(self._delivered[i]),
-        )
+        # positional: twice as fast as keywords, and this runs at every wake
+        obs = Observation(i, self.tick, zi.real, zi.imag, float(self.heading[i]),  # robot_id,
+                          bool(self.in_nest[i]), bool(self.carried[i]),  # tick, x, y, heading,
+                          bool(self._arrived[i]), picked, density,  # in_nest, carrying, arrived,
+                          bool(self._delivered[i]))  # picked_up, density, delivered
         self._arrived[i] = False
         self._delivered[i] = False
         self.tally.wakes += 1

@@ -24,9 +24,16 @@ class ProximitySensor:
         self.max_closing = 2.0 * max_step  # bodies can be pushed: a margin of 2 on their speed
         self.next_screen = 0
         self.next_walls = 0
+        self._arange = np.arange(0)
 
-    def sense(self, tick: int, z, heading) -> dict[int, float]:
-        """{body index: bearing of its nearest obstacle relative to its heading}."""
+    def _rows(self, n: int) -> np.ndarray:
+        if len(self._arange) != n:
+            self._arange = np.arange(n)
+        return self._arange
+
+    def sense(self, tick: int, z, heading, asking=None) -> dict[int, float]:
+        """{body index: bearing of its nearest obstacle relative to its heading}, for the
+        bodies in the boolean mask ``asking`` (all when None)."""
         if tick < self.next_walls and tick < self.next_screen:
             return {}
         r, prox = self.radius, self.proximity
@@ -40,7 +47,8 @@ class ProximitySensor:
         if len(z) > 1 and tick >= self.next_screen:
             d = np.abs(z[None, :] - z[:, None])
             d.flat[::len(z) + 1] = np.inf  # the diagonal: np.fill_diagonal, without its checks
-            nearest = d.min(axis=1)
+            js = d.argmin(axis=1)
+            nearest = d[self._rows(len(z)), js]  # d.min(axis=1), at a third of its cost
             pair_near = nearest <= 2 * r + prox
             near |= pair_near
             if np.count_nonzero(pair_near):
@@ -48,6 +56,8 @@ class ProximitySensor:
             else:
                 gap = float(nearest.min()) - 2 * r
                 self.next_screen = tick + max(1, int((gap - prox) / (2 * self.max_closing)))
+        if asking is not None:
+            near &= asking  # after the schedule above, which must not depend on who asks
         if not np.count_nonzero(near):
             return {}
         found = {}
@@ -55,7 +65,7 @@ class ProximitySensor:
         # plain floats from here on: the same values, without a numpy scalar per access
         xs, ys, hs = x.tolist(), y.tolist(), heading.tolist()
         if d is not None:
-            js, dmin = d.argmin(axis=1).tolist(), nearest.tolist()
+            js, dmin = js.tolist(), nearest.tolist()
         for i in near.nonzero()[0].tolist():
             xi, yi = xs[i], ys[i]
             gap, ox, oy = min(((h - xi, h, yi), (xi + h, -h, yi),

@@ -1,0 +1,65 @@
+import math
+
+import numpy as np
+
+from world.sensing import ProximitySensor, count_within, nearest_within
+
+R, PROX, HALF = 0.08, 0.3, 3.0
+
+
+def naive(z, heading):
+    """Every body against every wall and body, every tick: what the sensor must equal."""
+    found = {}
+    for i, zi in enumerate(z):
+        walls = [(HALF - zi.real, HALF, zi.imag), (zi.real + HALF, -HALF, zi.imag),
+                 (HALF - zi.imag, zi.real, HALF), (zi.imag + HALF, zi.real, -HALF)]
+        gap, ox, oy = min(walls)
+        gap -= R
+        others = [(abs(zj - zi) - 2 * R, j) for j, zj in enumerate(z) if j != i]
+        dj, j = min(others)
+        if dj < gap:
+            gap, ox, oy = dj, z[j].real, z[j].imag
+        if gap <= PROX + 1e-12:
+            b = math.atan2(oy - zi.imag, ox - zi.real) - heading[i]
+            found[i] = (b + math.pi) % (2 * math.pi) - math.pi
+    return found
+
+
+def walk(seed, n=8, ticks=400, step=0.02):
+    """Bodies drifting at random in the arena, several of them crowded at the start."""
+    rng = np.random.default_rng(seed)
+    z = rng.uniform(-1, 1, n) + 1j * rng.uniform(-1, 1, n)
+    heading = rng.uniform(-math.pi, math.pi, n)
+    for _ in range(ticks):
+        z = z + step * np.exp(1j * heading)
+        z = np.clip(z.real, -HALF + R, HALF - R) + 1j * np.clip(z.imag, -HALF + R, HALF - R)
+        heading = heading + rng.normal(0, 0.2, n)
+        yield z, heading
+
+
+def test_scheduled_screens_find_what_screening_every_tick_finds():
+    hits = 0
+    for seed in range(3):
+        sensor = ProximitySensor(R, PROX, HALF, 0.02)
+        for tick, (z, heading) in enumerate(walk(seed), start=1):
+            want = naive(z, heading)
+            assert sensor.sense(tick, z, heading) == want
+            hits += bool(want)
+    assert 100 < hits < 3 * 400  # both crowded and clear ticks were tried
+
+
+def test_only_the_bodies_that_ask_are_answered_and_the_schedule_does_not_change():
+    asked = np.array([True, False] * 4)
+    full = ProximitySensor(R, PROX, HALF, 0.02)
+    some = ProximitySensor(R, PROX, HALF, 0.02)
+    for tick, (z, heading) in enumerate(walk(7), start=1):
+        want = {i: b for i, b in full.sense(tick, z, heading).items() if asked[i]}
+        assert some.sense(tick, z, heading, asked.copy()) == want
+        assert (some.next_screen, some.next_walls) == (full.next_screen, full.next_walls)
+
+
+def test_nearest_within_reach_and_counts():
+    pts = np.array([0.3 + 0j, 0.1 + 0.05j, -0.1 + 0j, 5 + 5j])
+    assert nearest_within(0j, pts, 0.12) == 2  # the nearest of the two within reach
+    assert nearest_within(0j, pts, 0.05) == -1
+    assert count_within(0j, pts, 0.35) == 3
