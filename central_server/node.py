@@ -4,8 +4,10 @@ Robots query ``server/upload``; a reply is sent only after the request was
 stored in SQLite. In ``lockstep`` requests wait for the world's end of tick
 (``server/tick``) and are handled in robot-id order with the world's in-nest
 truth it carries; in ``paced`` each request is handled as it comes, after
-asking the world (``world/truth``) whether the robot stands in the nest.
-Zenoh callbacks only queue; the core runs on the main thread.
+asking the world (``world/truth``) whether the robot stands in the nest. The
+requests at hand are handled together: one round trip to the world for all
+their truths, one SQLite commit (group commit) before any reply. Zenoh
+callbacks only queue; the core runs on the main thread.
 """
 
 from __future__ import annotations
@@ -87,17 +89,22 @@ class ServerNode:
         log.warning("rejected: %s", text)
         query.reply_err(text.encode())
 
-    def _on_upload(self, query: zenoh.Query) -> None:
+    def _request(self, query: zenoh.Query) -> tuple[ServerRequest, int] | None:
+        """The request a query carries and its tick; None after a clear error reply."""
         try:
             fields = codec.decode("request", _payload(query))
         except codec.ProtocolError as exc:
             self._reject(query, exc.reason, str(exc))
+            return None
+        return codec.as_message(ServerRequest, fields), fields["tick"]
+
+    def _on_upload(self, query: zenoh.Query) -> None:
+        """Lockstep: keep the request until the world's end of its tick."""
+        got = self._request(query)
+        if got is None:
             return
-        req = codec.as_message(ServerRequest, fields)
-        if self.clock == "paced":
-            self._answer(query, req, self._in_nest(req.robot_id), fields["tick"])
-            return
-        key = (req.robot_id, req.boot_id, fields["tick"])
+        req, tick = got
+        key = (req.robot_id, req.boot_id, tick)
         if key[2] <= self.last_tick:
             self._reject(query, "stale", f"request of robot {key[0]} stamped tick {key[2]}, "
                                          f"but tick {self.last_tick} is already over")
@@ -110,9 +117,25 @@ class ServerNode:
             self._reject(old[0], "superseded", f"request {key} superseded")
         self.pending[key] = (query, req, time.perf_counter())
 
-    def _in_nest(self, robot_id: int) -> bool:
+    def _on_uploads_paced(self, queries: list[zenoh.Query]) -> None:
+        """Paced: answer each request as it comes, with the world's truth of that moment.
+        The truth queries of all requests at hand go out together, so a burst (every robot
+        at time 0) waits for one round trip to the world, not one per request."""
+        asked = []
+        for query in queries:
+            got = self._request(query)
+            if got is not None:
+                asked.append((query, *got, self._ask_truth(got[0].robot_id)))
+        self._answer_all([(query, req, self._in_nest(truth), tick)
+                          for query, req, tick, truth in asked])
+
+    def _ask_truth(self, robot_id: int):
         payload = codec.encode("truth_query", {"robot_id": robot_id})
-        for reply in self.session.get(self.keys.truth, payload=payload, timeout=1.0):
+        return self.session.get(self.keys.truth, payload=payload, timeout=1.0)
+
+    @staticmethod
+    def _in_nest(handler) -> bool:
+        for reply in handler:
             if reply.ok is not None:
                 try:
                     truth = codec.decode("truth", reply.ok.payload.to_bytes())
@@ -121,14 +144,18 @@ class ServerNode:
                 return truth["in_nest"] and truth["alive"]
         return False  # no ground truth: refuse rather than trust the robot
 
-    def _answer(self, query: zenoh.Query, req: ServerRequest, in_nest: bool, tick: int) -> None:
+    def _answer_all(self, asked: list[tuple[zenoh.Query, ServerRequest, bool, int]]) -> None:
+        """Handle (query, request, in the nest, tick) in order, in one commit, then reply."""
         dt = self.core.scenario.params.world.tick_s
-        reply = self.core.handle(req, in_nest, tick * dt)
-        delay = self.links.decide("assignments", req.robot_id)
-        if delay is LOST:  # emulated loss: the robot treats this as no answer at all
-            query.reply_err(b"link-loss: the reply was lost on the way (fault injection)")
-            return
-        query.reply(query.key_expr, codec.encode("reply", reply, deliver_tick=tick + 1 + delay))
+        replies = self.core.handle_all([(req, in_nest, tick * dt)
+                                        for _, req, in_nest, tick in asked])
+        for (query, req, _, tick), reply in zip(asked, replies):
+            delay = self.links.decide("assignments", req.robot_id)
+            if delay is LOST:  # emulated loss: the robot treats this as no answer at all
+                query.reply_err(b"link-loss: the reply was lost on the way (fault injection)")
+                continue
+            query.reply(query.key_expr,
+                        codec.encode("reply", reply, deliver_tick=tick + 1 + delay))
 
     def _on_tick(self, query: zenoh.Query) -> None:
         try:
@@ -144,14 +171,15 @@ class ServerNode:
                 self._dispatch(self.inbox.get(timeout=max(0.0, deadline - time.perf_counter())))
             except queue.Empty:
                 break
-        handled = 0
+        asked = []
         for key in sorted(wanted):  # robot-id order
             item = self.pending.pop(key, None)
             if item is None:
                 self.core.counters["missing"] += 1
                 continue
-            self._answer(item[0], item[1], wanted[key], tick)
-            handled += 1
+            asked.append((item[0], item[1], wanted[key], tick))
+        self._answer_all(asked)
+        handled = len(asked)
         self.last_tick = tick
         self._expire(lambda key, since: key[2] <= tick)
         query.reply(query.key_expr, codec.encode("tick_done", {"tick": tick, "handled": handled}))
@@ -177,6 +205,20 @@ class ServerNode:
             "waypoints": [[w.x, w.y, w.laid_s] for w in ph.waypoints],
             "counters": self.counters}))
 
+    def _dispatch_all(self, first: tuple[str, Any]) -> None:
+        """``first`` and whatever else is queued now; paced, the uploads as one batch."""
+        items = [first]
+        while len(items) < self.max_pending:
+            try:
+                items.append(self.inbox.get_nowait())
+            except queue.Empty:
+                break
+        uploads = [obj for kind, obj in items if kind == "upload"]
+        if self.clock == "paced" and uploads:
+            items = [it for it in items if it[0] != "upload"] + [("uploads", uploads)]
+        for item in items:
+            self._dispatch(item)
+
     def _dispatch(self, item: tuple[str, Any]) -> None:
         try:
             self._route(item)
@@ -187,7 +229,10 @@ class ServerNode:
     def _route(self, item: tuple[str, Any]) -> None:
         kind, obj = item
         if kind == "upload":
-            self._on_upload(obj)
+            self._on_uploads_paced([obj]) if self.clock == "paced" else self._on_upload(obj)
+        elif kind == "uploads":
+            self._on_uploads_paced(obj)
+
         elif kind == "tick":
             self._on_tick(obj)
         elif kind == "world":  # the world may vanish briefly: give it a grace period
@@ -199,7 +244,7 @@ class ServerNode:
         while self.world_gone_since is None or \
                 time.monotonic() - self.world_gone_since < WORLD_GRACE_S:
             try:
-                self._dispatch(self.inbox.get(timeout=0.5))
+                self._dispatch_all(self.inbox.get(timeout=0.5))
             except queue.Empty:
                 pass
             now = time.perf_counter()

@@ -1,4 +1,5 @@
-"""The central server core: ``handle(request) -> reply`` over grid, pheromones and store.
+"""The central server core: ``handle(request) -> reply`` over grid, pheromones and store
+(``handle_all`` for several in one commit).
 
 Requests are checked first and a refused one changes nothing; an upload is
 acknowledged only after the store has committed it, and a repeated upload
@@ -52,11 +53,50 @@ class CentralServer:
         self._restored = (int(self.grid.visits.sum()), int(self.grid.reservations.sum()))
 
     def handle(self, req: ServerRequest, in_nest: bool, now_s: float) -> ServerReply:
-        error = self._check(req, in_nest)
-        if error:
-            self.counters["rejected"] += 1
-            self.counters[f"rejected.{error.split(':')[0]}"] += 1
-            return ServerReply(robot_id=req.robot_id, trip=req.trip, acked=False, error=error)
+        return self.handle_all([(req, in_nest, now_s)])[0]
+
+    def handle_all(self, requests: list[tuple[ServerRequest, bool, float]]) -> list[ServerReply]:
+        """(request, in the nest, now) in order -> their replies, stored in one commit.
+
+        Each request sees the effects of those before it, exactly as one ``handle`` call
+        after another would; the store commits them together (one fsync for a burst of
+        requests, not one each). If the commit fails, every change of the batch is undone
+        and each request gets a store-failed reply, so memory never runs ahead of disk.
+        """
+        saved_waypoints = list(self.pheromones.waypoints)
+        saved_uploads = dict(self.last_upload)
+        staged: list[tuple[ServerRequest, ServerReply | Change, tuple]] = []
+        for req, in_nest, now_s in requests:
+            error = self._check(req, in_nest)
+            if error:
+                self.counters["rejected"] += 1
+                self.counters[f"rejected.{error.split(':')[0]}"] += 1
+                staged.append((req, ServerReply(robot_id=req.robot_id, trip=req.trip,
+                                                acked=False, error=error), ()))
+            else:
+                staged.append((req, *self._apply(req, now_s)))
+        changes = [c for _, c, _ in staged if isinstance(c, Change)]
+        try:
+            if changes:
+                self.store.commit_all(changes)
+        except Exception as exc:
+            for change in changes:
+                for cell in change.visits:
+                    self.grid.visits[cell] -= 1
+                for cell in change.reservations:
+                    self.grid.reservations[cell] -= 1
+            self.pheromones.waypoints = saved_waypoints
+            self.last_upload = saved_uploads
+            failed = f"store-failed: {type(exc).__name__}: {exc}"[:200]
+            self.counters["rejected.store-failed"] += len(changes)
+            return [c if isinstance(c, ServerReply) else
+                    ServerReply(robot_id=r.robot_id, trip=r.trip, acked=False, error=failed)
+                    for r, c, _ in staged]
+        return [c if isinstance(c, ServerReply) else self._acknowledge(r, c, *found)
+                for r, c, found in staged]
+
+    def _apply(self, req: ServerRequest, now_s: float):
+        """Apply a valid request in memory: (its Change, (block, waypoint))."""
         upload, visits = None, ()
         if req.batch:
             seen = self.last_upload.get(req.robot_id)
@@ -65,9 +105,8 @@ class CentralServer:
             else:
                 upload = (req.robot_id, req.boot_id, req.trip)
                 visits = tuple(self.grid.cell_of(x, y) for x, y in req.batch)
-        # apply, then commit; undo if the store refuses, so memory never runs ahead of disk
+                self.last_upload[req.robot_id] = (req.boot_id, req.trip)
         self.grid.add_visits(visits)  # the robot's own visits count before it is assigned
-        saved_waypoints = list(self.pheromones.waypoints)
         laid = None
         if req.lay_at is not None:
             self.pheromones.lay(req.lay_at[0], req.lay_at[1], now_s)
@@ -82,25 +121,17 @@ class CentralServer:
                 reserved = (block,)
             for cell in reserved:
                 self.grid.reservations[cell] += 1
-        try:
-            self.store.commit(Change(upload=upload, visits=visits, reservations=reserved,
-                                     laid=laid))
-        except Exception as exc:
-            for cell in visits:
-                self.grid.visits[cell] -= 1
-            for cell in reserved:
-                self.grid.reservations[cell] -= 1
-            self.pheromones.waypoints = saved_waypoints
-            self.counters["rejected.store-failed"] += 1
-            return ServerReply(robot_id=req.robot_id, trip=req.trip, acked=False,
-                               error=f"store-failed: {type(exc).__name__}: {exc}"[:200])
-        if upload is not None:
-            self.last_upload[req.robot_id] = (req.boot_id, req.trip)
+        change = Change(upload=upload, visits=visits, reservations=reserved, laid=laid)
+        return change, (block, waypoint)
+
+    def _acknowledge(self, req: ServerRequest, change: Change, block, waypoint) -> ServerReply:
+        """The reply to a request whose change is stored; counted only now."""
+        if change.upload is not None:
             self.counters["uploads.accepted"] += 1
-            self.counters["visits"] += len(visits)
-        if reserved:
-            self.counters["reservations"] += len(reserved)  # cells: what the audit adds up
-        for name, happened in (("blocks", block), ("waypoints", waypoint), ("laid", laid)):
+            self.counters["visits"] += len(change.visits)
+        if change.reservations:
+            self.counters["reservations"] += len(change.reservations)  # cells: what the audit adds up
+        for name, happened in (("blocks", block), ("waypoints", waypoint), ("laid", change.laid)):
             if happened is not None:
                 self.counters[name] += 1
         self.counters["requests"] += 1

@@ -1,6 +1,6 @@
-"""The durable store: a SQLite file in WAL mode, one transaction per request.
+"""The durable store: a SQLite file in WAL mode, one transaction per batch of requests.
 
-The server acknowledges a request only after ``commit`` returned, so a crash
+The server acknowledges a request only after ``commit_all`` returned, so a crash
 loses nothing acknowledged; ``load`` rebuilds the grid, the reservations, the
 last upload key of each robot and the pheromone waypoints. Only counters,
 keys and waypoints are kept, never raw positions.
@@ -59,31 +59,37 @@ class SqliteStore:
         empty = not (snap.visits or snap.reservations or snap.last_upload or snap.waypoints)
         return None if empty else snap
 
-    def commit(self, change: Change) -> None:
+    def commit_all(self, changes: list[Change]) -> None:
+        """One transaction for all of them: one fsync for a burst of requests."""
         db = self.db
         db.execute("BEGIN IMMEDIATE")
         try:
-            for ix, iy in change.visits:
-                db.execute("INSERT INTO visits VALUES (?, ?, 1) ON CONFLICT(ix, iy) "
-                           "DO UPDATE SET count = count + 1", (ix, iy))
-            for ix, iy in change.reservations:
-                db.execute("INSERT INTO reservations VALUES (?, ?, 1) ON CONFLICT(ix, iy) "
-                           "DO UPDATE SET count = count + 1", (ix, iy))
-            if change.upload is not None:
-                robot, boot, trip = change.upload
-                db.execute("INSERT INTO uploads VALUES (?, ?, ?) ON CONFLICT(robot_id) "
-                           "DO UPDATE SET boot_id = excluded.boot_id, trip = excluded.trip",
-                           (robot, boot, trip))
-            if change.laid is not None:
-                w = change.laid
-                db.execute("INSERT INTO waypoints (x, y, laid_s) VALUES (?, ?, ?)",
-                           (w.x, w.y, w.laid_s))
-                db.execute("DELETE FROM waypoints WHERE id <= (SELECT MAX(id) FROM waypoints) - ?",
-                           (self.max_waypoints,))
+            for change in changes:
+                self._write(change)
             db.execute("COMMIT")
         except BaseException:
             db.execute("ROLLBACK")
             raise
+
+    def _write(self, change: Change) -> None:
+        db = self.db
+        for ix, iy in change.visits:
+            db.execute("INSERT INTO visits VALUES (?, ?, 1) ON CONFLICT(ix, iy) "
+                       "DO UPDATE SET count = count + 1", (ix, iy))
+        for ix, iy in change.reservations:
+            db.execute("INSERT INTO reservations VALUES (?, ?, 1) ON CONFLICT(ix, iy) "
+                       "DO UPDATE SET count = count + 1", (ix, iy))
+        if change.upload is not None:
+            robot, boot, trip = change.upload
+            db.execute("INSERT INTO uploads VALUES (?, ?, ?) ON CONFLICT(robot_id) "
+                       "DO UPDATE SET boot_id = excluded.boot_id, trip = excluded.trip",
+                       (robot, boot, trip))
+        if change.laid is not None:
+            w = change.laid
+            db.execute("INSERT INTO waypoints (x, y, laid_s) VALUES (?, ?, ?)",
+                       (w.x, w.y, w.laid_s))
+            db.execute("DELETE FROM waypoints WHERE id <= (SELECT MAX(id) FROM waypoints) - ?",
+                       (self.max_waypoints,))
 
     def totals(self) -> tuple[int, int]:
         """(visits, reservations) as stored, for audits."""

@@ -1,6 +1,6 @@
 """The server's durable store, as an adapter handed to the core.
 
-The core calls ``commit(change)`` before it acknowledges anything, and
+The core calls ``commit_all(changes)`` before it acknowledges anything, and
 ``load()`` once at start to rebuild its state. ``MemoryStore`` keeps nothing
 beyond the process (the in-process engine); ``central_server.sqlite_store``
 keeps it in a SQLite file (the distributed emulation).
@@ -35,7 +35,9 @@ class Snapshot:
 class Store(Protocol):
     def load(self) -> Snapshot | None: ...
 
-    def commit(self, change: Change) -> None: ...
+    def commit_all(self, changes: list[Change]) -> None:
+        """Store every change atomically, or raise and store none."""
+        ...
 
 
 class MemoryStore:
@@ -47,5 +49,5 @@ class MemoryStore:
     def load(self) -> Snapshot | None:
         return None
 
-    def commit(self, change: Change) -> None:
+    def commit_all(self, changes: list[Change]) -> None:
         self.commits += 1

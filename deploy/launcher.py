@@ -120,7 +120,7 @@ class Launcher:
 
     def robot_argv(self, rid: int, restarts: int) -> list[str]:
         argv = [sys.executable, "-m", "robot_agent", "--id", str(rid), *self._common(),
-                *self._connect("robots"), "--restarts", str(restarts),
+                *self._connect("robots"), "--restarts", str(restarts), "--clock", self.clock,
                 "--result", str(self.dir / f"robot-{rid}.json")]
         if self.mem_mib is not None:
             argv += ["--mem-mib", str(self.mem_mib)]

@@ -48,8 +48,9 @@ def add_session_options(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--lease-ms", type=int, default=LEASE_MS)
 
 
-def open_session(args: argparse.Namespace, retry_s: float = 10.0) -> zenoh.Session:
-    """Open a session; a client retries while its router is not up yet."""
+def open_session(args: argparse.Namespace, retry_s: float = 120.0) -> zenoh.Session:
+    """Open a session; a client retries while its router is not up yet, or too busy to
+    answer: 258 processes starting at once on two cores kept one out for over 10 s."""
     zenoh.init_log_from_env_or("error")
     deadline = time.monotonic() + retry_s
     while True:

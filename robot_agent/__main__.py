@@ -28,6 +28,8 @@ def main(argv=None) -> int:
     ap.add_argument("--scenario-json", required=True, metavar="FILE")
     ap.add_argument("--restarts", type=int, default=0, help="how often this body was rebooted")
     ap.add_argument("--server-timeout", type=float, default=2.0)
+    ap.add_argument("--clock", choices=("lockstep", "paced"), default="lockstep",
+                    help="the world's clock (paced: never wait on the server at a wake)")
     ap.add_argument("--mem-mib", type=int, default=DEFAULT_CAP_MIB,
                     help="RLIMIT_DATA cap in MiB (0: none)")
     ap.add_argument("--fault-alloc-mib", type=int, default=0,
@@ -55,7 +57,7 @@ def main(argv=None) -> int:
         watch_parent()
         session = open_session(args)
         node = RobotNode(session, Keys(args.run), scenario, args.robot_id, args.restarts,
-                         args.server_timeout)
+                         args.server_timeout, clock=args.clock)
         node.run(fault_alloc_mib=args.fault_alloc_mib)
         return 0
     except MemoryError:

@@ -35,8 +35,13 @@ NOTHING_SENT = object()  # the link layer lost the request: no answer will come
 
 class RobotNode:
     def __init__(self, session: zenoh.Session, keys: Keys, scenario: Scenario, robot_id: int,
-                 restarts: int = 0, server_timeout_s: float = 2.0, startup_s: float = 30.0):
+                 restarts: int = 0, server_timeout_s: float = 2.0, startup_s: float = 30.0,
+                 clock: str = "lockstep"):
         self.session = session
+        # lockstep: a due reply is waited for (the server answered at the tick's end, so it
+        # is on its way); paced: a robot never stalls its wake on the server, and a reply
+        # not in yet is attached to a later wake (the brain holds in the nest meanwhile)
+        self.wait_for_replies = clock == "lockstep"
         self.keys = keys
         self.robot_id = robot_id
         self.boot_id = secrets.randbits(31)  # new at every process start
@@ -114,9 +119,13 @@ class RobotNode:
         """Attach the server's reply (or its absence) once it is due at this wake."""
         sent = self.pending is not None and self.pending is not NOTHING_SENT
         if self.pending is NOTHING_SENT or (sent and now_tick > self.request_tick):
-            handler, self.pending = self.pending, None
-            # a lost message's absence is noticed when its reply would have been due
-            self.stash = self._receive(handler) if sent else (self.request_tick + 1, None)
+            if not sent:  # a lost message's absence is noticed when its reply would be due
+                got = (self.request_tick + 1, None)
+            else:
+                got = self._receive(self.pending) if self.wait_for_replies else \
+                    self._poll(self.pending)
+            if got is not None:
+                self.pending, self.stash = None, got
         if self.stash is None or self.stash[0] > obs.tick:
             return obs
         reply, self.stash = self.stash[1], None
@@ -126,22 +135,41 @@ class RobotNode:
         return obs._replace(reply=reply)
 
     def _receive(self, handler) -> tuple[int, ServerReply | None]:
-        """(the tick the reply is due, the reply); None for no reply or an emulated loss."""
-        for reply in handler:  # ends at the first reply or when the query times out
-            if reply.ok is not None:
-                try:
-                    fields = codec.decode("reply", reply.ok.payload.to_bytes())
-                except codec.ProtocolError as exc:
-                    self.counters["rejected"] += 1
-                    log.warning("robot %d: bad reply: %s", self.robot_id, exc)
-                    continue
-                msg = codec.as_message(ServerReply, fields)
-                return fields["deliver_tick"], msg
-            text = reply.err.payload.to_bytes().decode(errors="replace")
-            if text.startswith("link-loss"):
-                return self.request_tick + 1, None
-            return 0, ServerReply(self.robot_id, self.pending_trip, False, error=text[:200])
+        """(the tick the reply is due, the reply); None for no reply or an emulated loss.
+        Waits for the first valid reply or the query's timeout."""
+        for reply in handler:
+            got = self._interpret(reply)
+            if got is not None:
+                return got
         return 0, None
+
+    def _poll(self, handler) -> tuple[int, ServerReply | None] | None:
+        """As ``_receive``, without waiting: None while the answer is not in yet."""
+        while True:
+            try:
+                reply = handler.try_recv()
+            except zenoh.ZError:  # closed: the query ended without a valid reply
+                return 0, None
+            if reply is None:
+                return None
+            got = self._interpret(reply)
+            if got is not None:
+                return got
+
+    def _interpret(self, reply) -> tuple[int, ServerReply | None] | None:
+        """A reply as (due tick, reply or None); None for a malformed one (counted)."""
+        if reply.ok is not None:
+            try:
+                fields = codec.decode("reply", reply.ok.payload.to_bytes())
+            except codec.ProtocolError as exc:
+                self.counters["rejected"] += 1
+                log.warning("robot %d: bad reply: %s", self.robot_id, exc)
+                return None
+            return fields["deliver_tick"], codec.as_message(ServerReply, fields)
+        text = reply.err.payload.to_bytes().decode(errors="replace")
+        if text.startswith("link-loss"):
+            return self.request_tick + 1, None
+        return 0, ServerReply(self.robot_id, self.pending_trip, False, error=text[:200])
 
     def report(self) -> dict:
         pending = getattr(self.brain, "pending", None)

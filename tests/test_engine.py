@@ -92,3 +92,15 @@ def test_layering_rule_holds(root):
         pytest.skip(f"{check} is not beside this checkout")
     out = subprocess.run([sys.executable, str(check)], cwd=root, capture_output=True, text=True)
     assert out.returncode == 0, out.stdout
+
+
+def test_spread_gates_wake_each_robot_first_at_its_own_start_tick():
+    sc = Scenario(robots=12, arena_m=8.0, resources=6).with_overrides(
+        **{"search.gate_phase": "spread"})
+    trial = Trial(sc)
+    first: dict[int, int] = {}
+    for _ in range(12):
+        for rid, obs in trial.observations.items():
+            first.setdefault(rid, obs.tick)
+        trial.tick()
+    assert first == {i: i % sc.start_ticks for i in range(12)}  # not all at tick 0

@@ -96,3 +96,42 @@ def test_a_restarted_server_rebuilds_whole_block_reservations_from_its_sqlite_fi
     reply = again.handle(upload(robot=3, boot=0, trip=1, want_block=True), True, 2.0)
     assert not reply.acked and reply.error.startswith("store-failed")
     assert np.array_equal(again.grid.counts, before) and again.audit()
+
+
+def test_a_batch_gives_the_replies_of_one_request_after_another_in_one_commit(tmp_path):
+    from central_server.sqlite_store import SqliteStore
+
+    sc = Scenario(algorithm="gcfa", robots=6, arena_m=8.0)
+    reqs = [(upload(robot=r, boot=0, trip=1, want_block=True), True, 1.0) for r in range(5)]
+    reqs.insert(2, (upload(robot=1, boot=0, trip=1, want_block=True), True, 1.0))  # a repeat
+    reqs.append((upload(robot=5, boot=0, trip=1), False, 1.0))  # outside the nest
+    one_by_one = CentralServer(sc, np.random.default_rng(3))
+    want = [one_by_one.handle(*r) for r in reqs]
+    store = SqliteStore(tmp_path / "s.sqlite", sc.hash())
+    batched = CentralServer(sc, np.random.default_rng(3), store)
+    assert batched.handle_all(reqs) == want
+    assert want[2].acked and batched.counters["uploads.duplicate"] == 1
+    assert not want[-1].acked and want[-1].error.startswith("outside-nest")
+    assert np.array_equal(batched.grid.counts, one_by_one.grid.counts) and batched.audit()
+    assert store.totals() == (int(batched.grid.visits.sum()), int(batched.grid.reservations.sum()))
+
+
+def test_a_batch_the_store_refuses_leaves_nothing_behind(tmp_path):
+    from central_server.sqlite_store import SqliteStore
+
+    sc = Scenario(algorithm="gcfa", robots=4, arena_m=8.0)
+    store = SqliteStore(tmp_path / "s.sqlite", sc.hash())
+    server = CentralServer(sc, np.random.default_rng(0), store)
+    assert server.handle(upload(robot=0, boot=0, trip=1, want_block=True), True, 1.0).acked
+    before = (server.grid.counts.copy(), dict(server.last_upload), dict(server.counters))
+    store.close()
+    replies = server.handle_all([(upload(robot=r, boot=0, trip=2, want_block=True,
+                                         lay_at=(1.0, 1.0)), True, 2.0) for r in range(3)])
+    assert all(not r.acked and r.error.startswith("store-failed") for r in replies)
+    assert np.array_equal(server.grid.counts, before[0]) and server.last_upload == before[1]
+    assert not server.pheromones.waypoints and server.audit()
+    # nothing of the refused batch reached the file either
+    fresh = CentralServer(sc, np.random.default_rng(0), SqliteStore(tmp_path / "s.sqlite",
+                                                                     sc.hash()))
+    assert fresh.handle(upload(robot=1, boot=0, trip=2), True, 3.0).acked
+    assert fresh.counters["uploads.duplicate"] == 0

@@ -119,8 +119,12 @@ class World:
 
     # -- the tick -----------------------------------------------------------
     def observe_all(self) -> dict[int, Observation]:
-        """Wake every live brain (time 0: each makes the nest decision where it stands)."""
-        return {i: self._observe(i) for i in range(self.n) if self.alive[i]}
+        """Time 0: wake the live brains whose first nest decision is now; the others at
+        their own start tick (spread gates: robot i at tick i mod start_ticks), rather
+        than all at once only to be told to wait."""
+        first = np.arange(self.n) % self.scenario.start_ticks
+        self.wake_tick[:] = first
+        return {i: self._observe(i) for i in range(self.n) if self.alive[i] and first[i] == 0}
 
     def step(self) -> dict[int, Observation]:
         p = self.p

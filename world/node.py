@@ -85,7 +85,7 @@ class WorldNode:
         self.server_sub = s.liveliness().declare_subscriber(
             k.alive_server, lambda sample: self.inbox.put(("server-alive", "", sample.kind)),
             history=True)
-        self.truth_q = s.declare_queryable(k.truth, self._answer_truth)
+        self.truth_q = s.declare_queryable(k.truth, direct(self._answer_truth))
 
     def _answer_truth(self, query: zenoh.Query) -> None:
         """Ground truth for the server, at any time (also while the main loop waits)."""
@@ -279,9 +279,10 @@ class WorldNode:
         while len(self.boots) < self.scenario.robots or not self.server_up:
             left = deadline - time.perf_counter()
             if left <= 0:
+                missing = sorted(set(range(self.scenario.robots)) - set(self.boots))
                 raise TimeoutError(f"only {len(self.boots)} of {self.scenario.robots} robots "
                                    f"and server={'up' if self.server_up else 'down'} after "
-                                   f"{self.startup_s:.0f} s")
+                                   f"{self.startup_s:.0f} s; missing robots: {missing[:20]}")
             try:
                 self._handle(self.inbox.get(timeout=left), None, 0)
             except queue.Empty:
