@@ -206,9 +206,10 @@ class ServerNode:
             "counters": self.counters}))
 
     def _dispatch_all(self, first: tuple[str, Any]) -> None:
-        """``first`` and whatever else is queued now; paced, the uploads as one batch."""
+        """``first`` and, paced, whatever else is queued now, the uploads as one batch.
+        (Lockstep, one at a time: a tick's handling takes its requests from the inbox.)"""
         items = [first]
-        while len(items) < self.max_pending:
+        while self.clock == "paced" and len(items) < self.max_pending:
             try:
                 items.append(self.inbox.get_nowait())
             except queue.Empty:
