@@ -229,11 +229,12 @@ class ServerNode:
 
     def _route(self, item: tuple[str, Any]) -> None:
         kind, obj = item
-        if kind == "upload":
-            self._on_uploads_paced([obj]) if self.clock == "paced" else self._on_upload(obj)
+        if kind == "upload" and self.clock == "paced":
+            self._on_uploads_paced([obj])
+        elif kind == "upload":
+            self._on_upload(obj)
         elif kind == "uploads":
             self._on_uploads_paced(obj)
-
         elif kind == "tick":
             self._on_tick(obj)
         elif kind == "world":  # the world may vanish briefly: give it a grace period
