@@ -194,11 +194,10 @@ class World:
         if self.sense[i] and not self.carried[i]:
             picked, density = self._try_pickup(i)
         zi = complex(self.z[i])
-        # positional: twice as fast as keywords, and this runs at every wake
-        obs = Observation(i, self.tick, zi.real, zi.imag, float(self.heading[i]),  # robot_id,
-                          bool(self.in_nest[i]), bool(self.carried[i]),  # tick, x, y, heading,
-                          bool(self._arrived[i]), picked, density,  # in_nest, carrying, arrived,
-                          bool(self._delivered[i]))  # picked_up, density, delivered
+        # in the fields' order, not by keyword: twice as fast, and this runs at every wake
+        obs = Observation(i, self.tick, zi.real, zi.imag, float(self.heading[i]),
+                          bool(self.in_nest[i]), bool(self.carried[i]), bool(self._arrived[i]),
+                          picked, density, bool(self._delivered[i]))
         self._arrived[i] = False
         self._delivered[i] = False
         self.tally.wakes += 1

@@ -24,12 +24,6 @@ class ProximitySensor:
         self.max_closing = 2.0 * max_step  # bodies can be pushed: a margin of 2 on their speed
         self.next_screen = 0
         self.next_walls = 0
-        self._arange = np.arange(0)
-
-    def _rows(self, n: int) -> np.ndarray:
-        if len(self._arange) != n:
-            self._arange = np.arange(n)
-        return self._arange
 
     def sense(self, tick: int, z, heading, asking=None) -> dict[int, float]:
         """{body index: bearing of its nearest obstacle relative to its heading}, for the
@@ -48,7 +42,7 @@ class ProximitySensor:
             d = np.abs(z[None, :] - z[:, None])
             d.flat[::len(z) + 1] = np.inf  # the diagonal: np.fill_diagonal, without its checks
             js = d.argmin(axis=1)
-            nearest = d[self._rows(len(z)), js]  # d.min(axis=1), at a third of its cost
+            nearest = d[np.arange(len(z)), js]  # d.min(axis=1), at a third of its cost
             pair_near = nearest <= 2 * r + prox
             near |= pair_near
             if np.count_nonzero(pair_near):
