@@ -36,6 +36,9 @@ def config(mode: str, listen: list[str] | None = None, connect: list[str] | None
         c.insert_json5("connect/endpoints", json.dumps(connect))
     c.insert_json5("scouting/multicast/enabled", "false")
     c.insert_json5("transport/link/tx/lease", json.dumps(lease_ms))
+    # our messages are small and some cross machines; shared memory's watchdog woke every
+    # client 20 times a second (1 ms of CPU a second each: a quarter core at 256 robots)
+    c.insert_json5("transport/shared_memory/enabled", "false")
     return c
 
 
