@@ -30,9 +30,13 @@ from robot_agent.__main__ import MEMORY_EXIT
 
 STOP_GRACE_S = 3.0
 SAMPLE_PERIOD_S = 1.0
+# private memory (USS) means walking a process's page tables, ~0.6 ms a robot: sampling all
+# 256 every second took 150-200 ms of CPU in one burst, so a few are sampled per period
+# in turn, and every one once more when the run has finished
+USS_PER_SAMPLE = 8
 
 
-@dataclass
+@dataclass(eq=False)  # a process: equal only to itself
 class Child:
     name: str
     argv: list[str]
@@ -91,6 +95,8 @@ class Launcher:
         self.server: Child | None = None
         self.robots: list[Child] = []
         self.last_sample = 0.0
+        self.uss_next = 0  # the next child whose private memory is sampled
+        self.rss: dict[str, int] = {}  # each live child's resident memory at the last sample
         self.memory_errors: list[int] = []
         self.pids_seen: set[int] = set()  # every robot process this run has had
         self.supervise_server = True  # restart a crashed server (off under a fault schedule)
@@ -204,19 +210,29 @@ class Launcher:
             self.last_sample = now
         return self.world.proc.poll()
 
-    def sample_memory(self) -> dict[str, tuple[int, int]]:
+    def sample_memory(self, full: bool = False) -> None:
+        """Each live child's resident memory now (``rss``, by name); its peak resident
+        memory (the kernel's high-water mark) and, for the next few in turn (all with
+        ``full``), its private memory are kept for the record."""
+        live = [c for c in self.children() if c.proc is not None]
+        if full:
+            uss = live
+        else:
+            start = self.uss_next % max(1, len(live))
+            uss = (live[start:] + live[:start])[:USS_PER_SAMPLE]
+            self.uss_next = start + len(uss)
         out = {}
-        for child in self.children():
-            if child.proc is None:
-                continue
+        for child in live:
             try:
-                info = psutil.Process(child.proc.pid).memory_full_info()
+                proc = psutil.Process(child.proc.pid)
+                rss = proc.memory_info().rss
+                if child in uss:
+                    child.peak_uss = max(child.peak_uss, proc.memory_full_info().uss)
             except (psutil.Error, OSError):
                 continue
-            child.peak_uss = max(child.peak_uss, info.uss)
-            child.peak_rss = max(child.peak_rss, info.rss)
-            out[child.name] = (info.rss, info.uss)
-        return out
+            child.peak_rss = max(child.peak_rss, rss, _high_water_rss(child.proc.pid))
+            out[child.name] = rss
+        self.rss = out
 
     def kill_robot(self, rid: int, sig: int = signal.SIGKILL) -> None:
         proc = self.robots[rid].proc
@@ -301,6 +317,19 @@ class Launcher:
         return world
 
 
+def _high_water_rss(pid: int) -> int:
+    """The kernel's peak resident set of a process (VmHWM), so a peak between samples counts;
+    0 where /proc has no such line."""
+    try:
+        with open(f"/proc/{pid}/status", "rb") as f:
+            for line in f:
+                if line.startswith(b"VmHWM:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError):
+        pass
+    return 0
+
+
 def _stored_totals(path: Path) -> dict[str, int] | None:
     import sqlite3
 
@@ -338,6 +367,7 @@ def run_deployment(launcher: Launcher, on_tick: Callable[[Launcher], None] | Non
             if rc is not None:
                 break
             time.sleep(poll_s)
+        launcher.sample_memory(full=True)  # the run is over: every robot's memory, once more
         if rc != 0:
             raise RuntimeError(f"the world exited with code {rc}; see {launcher.dir}/world.log")
     finally:

@@ -83,10 +83,10 @@ class Monitor:
 
     def _publish_procs(self) -> None:
         mib = 1024 * 1024
-        mem = self.launcher.sample_memory()
+        mem = self.launcher.rss
         robots = {}
         for rid, child in enumerate(self.launcher.robots):
-            rss = mem.get(child.name, (0, 0))[0] / mib
+            rss = mem.get(child.name, 0) / mib
             robots[str(rid)] = [child.pid, round(rss, 1)]
         events = [what for _, what in self.launcher.events[self.events_seen:]]
         self.events_seen = len(self.launcher.events)

@@ -50,6 +50,9 @@ def test_forage_up_runs_one_process_per_robot_and_leaves_nothing(root):
     assert len(set(pids)) == 8 and all(psutil.pid_exists(p) is False for p in pids)
     assert leftovers(record["run"]) == []
     assert record["counters"]["wakes"] == record["counters"]["cmds"] > 0
+    procs = record["processes"]  # every robot's memory is measured (USS in turns, then all)
+    assert len(procs["robot_peak_uss_mib"]) == 8
+    assert all(0 < u <= r for u, r in zip(procs["robot_peak_uss_mib"], procs["robot_peak_rss_mib"]))
 
 
 CASES = [(a, d, 1, "global") for a in ("cpfa", "gcfa") for d in ("random", "clustered", "powerlaw")]
