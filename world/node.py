@@ -16,6 +16,7 @@ import logging
 import queue
 import time
 from collections import Counter, deque
+from itertools import islice
 from typing import Any
 
 import numpy as np
@@ -34,6 +35,7 @@ from world.core import NEVER, World
 log = logging.getLogger("world")
 TELEMETRY_PERIOD_S = 0.1
 LATENCY_SAMPLES = 100_000  # a bounded reservoir of wake-to-answer latencies
+LIVE_LATENCY_SAMPLES = 1_000
 
 
 class WorldNode:
@@ -249,18 +251,24 @@ class WorldNode:
             return
         self.last_telemetry = now
         w = self.world
+        # whole columns at once: this runs on the world's main thread ten times a second
+        poses = np.round(np.column_stack([w.z.real, w.z.imag, w.heading]), 3).tolist()
+        info = self.brain_info
         robots = []
-        for i, (z, h, st, c, a) in enumerate(zip(w.z, w.heading, w.states, w.carried, w.alive)):
-            trips, fill, heard = self.brain_info.get(i, (0, 0, now))
-            robots.append([round(float(z.real), 3), round(float(z.imag), 3), round(float(h), 3),
-                           st, bool(c), bool(a), trips, fill, round(now - heard, 2)])
+        for i, ((x, y, h), st, c, a) in enumerate(zip(poses, w.states, w.carried.tolist(),
+                                                      w.alive.tolist())):
+            trips, fill, heard = info.get(i, (0, 0, now))
+            robots.append([x, y, h, st, c, a, trips, fill, round(now - heard, 2)])
         left = w.resources[w.in_arena]
-        lat = np.array(self.latencies) if self.latencies else np.zeros(1)
+        resources = np.round(np.column_stack([left.real, left.imag]), 3).tolist()
+        # the live figures are of the latest answers (the record has the whole run's)
+        lat = np.fromiter(islice(reversed(self.latencies), LIVE_LATENCY_SAMPLES), float) \
+            if self.latencies else np.zeros(1)
         counters = {**self.counters, "latency_p50_ms": round(float(np.median(lat)) * 1e3, 3),
                     "latency_p99_ms": round(float(np.quantile(lat, 0.99)) * 1e3, 3)}
         msg = {"tick": w.tick, "time_s": w.tick * self.dt, "delivered": w.delivered,
                "total": len(w.resources), "robots": robots,
-               "resources": [[round(float(z.real), 3), round(float(z.imag), 3)] for z in left],
+               "resources": resources,
                "events": self.events[-50:], "counters": counters, "done": done,
                "wall_s": now - self.t0}
         self.events = []
@@ -273,6 +281,18 @@ class WorldNode:
         first = round(sim_s / self.dt)
         lat = [v for v, t in zip(self.latencies, self.latency_ticks) if t >= first]
         return round(float(np.quantile(lat, 0.99)) * 1e3, 3) if lat else None
+
+    def _until(self, target: float, tick: int) -> None:
+        """Paced: handle what arrives until the next tick is due (those answers apply at it)."""
+        while True:
+            left = target - time.perf_counter()
+            if left <= 0:
+                break
+            try:
+                self._handle(self.inbox.get(timeout=left), None, tick)
+            except queue.Empty:
+                break
+        self._drain(None, tick)
 
     def wait_for_swarm(self) -> None:
         deadline = time.perf_counter() + self.startup_s
@@ -307,21 +327,13 @@ class WorldNode:
                     self._end_of_tick(tick, requesters)
             else:
                 self._wake(observations)
-                target = self.t0 + (tick + 1) * self.dt / self.speed
-                while True:  # answers that arrive before the next tick apply at it
-                    left = target - time.perf_counter()
-                    if left <= 0:
-                        break
-                    try:
-                        self._handle(self.inbox.get(timeout=left), None, tick)
-                    except queue.Empty:
-                        break
-                self._drain(None, tick)
             if not w.resources_conserved():
                 self.counters["conservation_violations"] += 1
-            self._telemetry()
+            self._telemetry()  # paced: while the woken brains think
             if w.done or w.tick >= self.max_ticks:
                 break
+            if not lockstep:
+                self._until(self.t0 + (tick + 1) * self.dt / self.speed, tick)
             observations = w.step()
         wall = time.perf_counter() - self.t0
         record = build_record(self.scenario, delivery_ticks=w.tally.delivery_ticks,
