@@ -3,10 +3,11 @@
 1. lockstep speed: 16 robots on the default scenario, simulated s per wall s
    (target >= 50x on this 2-core machine), median of --runs runs;
 2. paced 1x scaling: for growing robot counts, the wake-to-answer latency p50/p99
-   and each robot's resident and private memory; the largest count whose p99 stays
-   under 50 ms (target >= 256).
+   and each robot's resident and private memory; the largest count whose p99 (median
+   of --paced-runs runs) stays under 50 ms (target >= 256).
 
     python bench/speed_distributed.py [--runs 3] [--paced-counts 16,64,128,256] [--paced-s 30]
+                                      [--paced-runs 3] [--gate-phase spread]
 """
 
 from __future__ import annotations
@@ -36,26 +37,32 @@ def lockstep(runs: int, time_limit: float) -> None:
           f"({med / 50:.2f} of the 50x target)")
 
 
-def paced(counts: list[int], seconds: float, gate_phase: str) -> None:
+def paced(counts: list[int], seconds: float, gate_phase: str, runs: int) -> None:
     best = 0
     for n in counts:
         arena = max(14.0, 14.0 * (n / 16) ** 0.5)  # the same robot density as the paper
         sc = Scenario(robots=n, arena_m=min(arena, 200.0), resources=3 * n,
                       time_limit_s=seconds).with_overrides(**{"search.gate_phase": gate_phase})
-        # a 2 s lease (the top of DESIGN.md's 1-2 s): 258 processes starting on 2 cores
-        # starve each other's keep-alives for seconds
-        rec = run_deployment(Launcher(sc, clock="paced", speed=1.0, lease_ms=2000))
-        c, p = rec["counters"], rec["processes"]
-        p99 = c["latency_p99_ms"]
-        ok = p99 < 50.0
+        p99s = []
+        for run in range(runs):
+            # a 2 s lease (the top of DESIGN.md's 1-2 s): 258 processes starting on 2 cores
+            # starve each other's keep-alives for seconds
+            rec = run_deployment(Launcher(sc, clock="paced", speed=1.0, lease_ms=2000))
+            c, p = rec["counters"], rec["processes"]
+            p99s.append(c["latency_p99_ms"])
+            print(f"  paced 1x, {gate_phase} gates, {n:4d} robots ({sc.arena_m:.0f} m), run {run + 1}: "
+                  f"{c['cmds']} answers, wake->answer p50 {c['latency_p50_ms']} ms, p99 "
+                  f"{c['latency_p99_ms']} ms (after the first 5 s: "
+                  f"{c.get('latency_p99_after_5s_ms')} ms); robot RSS median "
+                  f"{statistics.median(p['robot_peak_rss_mib']):.1f} MiB, private (USS) median "
+                  f"{statistics.median(p['robot_peak_uss_mib']):.1f} MiB; stalls "
+                  f"{c.get('stalls', 0)}", flush=True)
+        med = statistics.median(p99s)
+        ok = med < 50.0
         best = n if ok else best
-        print(f"  paced 1x, {gate_phase} gates, {n:4d} robots ({sc.arena_m:.0f} m): wake->answer p50 "
-              f"{c['latency_p50_ms']} ms, p99 {p99} ms {'< 50 ms' if ok else '>= 50 ms'} "
-              f"(after the first 5 s: {c.get('latency_p99_after_5s_ms')} ms); "
-              f"robot RSS median {statistics.median(p['robot_peak_rss_mib']):.1f} MiB, "
-              f"private (USS) median {statistics.median(p['robot_peak_uss_mib']):.1f} MiB; "
-              f"stalls {c.get('stalls', 0)}", flush=True)
-    print(f"paced 1x: largest robot count with p99 < 50 ms: {best} (target >= 256)")
+        print(f"paced 1x, {n} robots: p99 median {med:.1f} ms over {runs} runs (range "
+              f"{min(p99s):.1f}-{max(p99s):.1f}) {'< 50 ms' if ok else '>= 50 ms'}", flush=True)
+    print(f"paced 1x: largest robot count whose median p99 < 50 ms: {best} (target >= 256)")
 
 
 def main() -> int:
@@ -64,13 +71,15 @@ def main() -> int:
     ap.add_argument("--time-limit", type=float, default=20_000.0)
     ap.add_argument("--paced-counts", default="16,64,128,256")
     ap.add_argument("--paced-s", type=float, default=30.0, help="simulated (= wall) seconds")
+    ap.add_argument("--paced-runs", type=int, default=3, help="runs per robot count (median p99)")
     ap.add_argument("--skip-lockstep", action="store_true")
     ap.add_argument("--gate-phase", choices=("global", "spread"), default="global",
                     help="search.gate_phase of the paced runs")
     args = ap.parse_args()
     if not args.skip_lockstep:
         lockstep(args.runs, args.time_limit)
-    paced([int(n) for n in args.paced_counts.split(",") if n], args.paced_s, args.gate_phase)
+    paced([int(n) for n in args.paced_counts.split(",") if n], args.paced_s, args.gate_phase,
+          args.paced_runs)
     return 0
 
 

@@ -64,6 +64,7 @@ class WorldNode:
         self.woken_at: dict[int, float] = {}
         self.latencies: deque[float] = deque(maxlen=LATENCY_SAMPLES)
         self.latency_ticks: deque[int] = deque(maxlen=LATENCY_SAMPLES)  # the tick of each
+        self.handled_latencies: deque[float] = deque(maxlen=LATENCY_SAMPLES)  # to taken up
         self.events: list[list[Any]] = []
         self.expect: dict[int, int] = {}  # robot -> tick of the wake it must answer
         self.announced: dict[int, set[int]] = {}  # tick -> robots whose request reaches then
@@ -78,9 +79,11 @@ class WorldNode:
         self.token = s.liveliness().declare_token(k.alive_world)
         self.wake_pubs = {i: s.declare_publisher(k.wake(i)) for i in range(self.scenario.robots)}
         self.telemetry_pub = s.declare_publisher(k.telemetry)
+        # an answer's latency ends when it reaches this process, not when the main thread
+        # (perhaps busy stepping the world) takes it up: within the tick that makes no odds
         self.cmd_sub = s.declare_subscriber(
-            k.cmd_all, direct(lambda sample: self.inbox.put(("cmd", str(sample.key_expr),
-                                                             sample.payload.to_bytes()))))
+            k.cmd_all, direct(lambda sample: self.inbox.put((
+                "cmd", str(sample.key_expr), (sample.payload.to_bytes(), time.perf_counter())))))
         self.alive_sub = s.liveliness().declare_subscriber(
             k.alive_robots, lambda sample: self.inbox.put(("robot-alive", str(sample.key_expr),
                                                            sample.kind)), history=True)
@@ -117,6 +120,7 @@ class WorldNode:
     def _handle(self, item, answers: dict[int, Command] | None, tick: int) -> None:
         kind, key, payload = item
         if kind == "cmd":
+            payload, arrived = payload
             try:
                 rid = self.keys.robot_of(key)
                 fields = codec.decode("cmd", payload)
@@ -132,7 +136,8 @@ class WorldNode:
             self.brain_info[rid] = (fields["trips"], fields["queue_fill"], time.perf_counter())
             sent = self.woken_at.pop(rid, None)
             if sent is not None:
-                self.latencies.append(time.perf_counter() - sent)
+                self.latencies.append(arrived - sent)
+                self.handled_latencies.append(time.perf_counter() - sent)
                 self.latency_ticks.append(self.world.tick)
             cmd = codec.command_from(fields)
             if fields["request_tick"] >= 0:
@@ -348,6 +353,9 @@ class WorldNode:
             "latency_p99_ms": round(float(np.quantile(lat, 0.99)) * 1e3, 3),
             # without the first 5 simulated seconds: the time-0 decisions are one burst
             "latency_p99_after_5s_ms": self._p99_after(5.0),
+            # wake to the main thread taking the answer up (its own delays included)
+            "latency_handled_p99_ms": round(float(np.quantile(
+                self.handled_latencies or [0.0], 0.99)) * 1e3, 3),
             "conserved": bool(w.resources_conserved()), "drops": w.tally.drops})
         self._telemetry(force=True, done=True)
         return record
