@@ -6,7 +6,7 @@ import argparse
 import json
 import sys
 
-from deploy.launcher import Launcher, run_deployment
+from deploy.launcher import ROBOT_NICE, Launcher, run_deployment
 
 
 def add_up_options(up: argparse.ArgumentParser) -> None:
@@ -16,6 +16,9 @@ def add_up_options(up: argparse.ArgumentParser) -> None:
                     help="lockstep: wall seconds a woken brain may take before it is stalled")
     up.add_argument("--restart", action="store_true", help="restart crashed robots")
     up.add_argument("--mem-mib", type=int, default=None, help="each robot's RLIMIT_DATA cap")
+    up.add_argument("--robot-nice", type=int, default=ROBOT_NICE, metavar="N",
+                    help="robots' CPU priority N steps below the world's and server's "
+                         "(0: the same)")
     up.add_argument("--run-dir", help="where logs, the SQLite store and results go")
     up.add_argument("--deploy", metavar="FILE",
                     help="deployment file: hosts (or network namespaces) and endpoints")
@@ -47,7 +50,7 @@ def cmd_up(args: argparse.Namespace) -> int:
         return 2
     launcher = Launcher(scenario, clock=args.clock, speed=args.speed, restart=args.restart,
                         run_dir=args.run_dir, mem_mib=args.mem_mib, deadline_s=args.deadline,
-                        deployment=deployment)
+                        deployment=deployment, robot_nice=args.robot_nice)
     from deploy.monitor import Monitor
 
     # the monitor is a client here, outside any namespace of a deployment

@@ -30,6 +30,10 @@ from robot_agent.__main__ import MEMORY_EXIT
 
 STOP_GRACE_S = 3.0
 SAMPLE_PERIOD_S = 1.0
+# robots run a little below the world and the server, which keep the clock and route every
+# message: on one machine 256 brains deciding at once otherwise crowd them out
+# (docs/measurements.md); across machines each robot host has its own CPU anyway
+ROBOT_NICE = 5
 # private memory (USS) means walking a process's page tables, ~0.6 ms a robot: sampling all
 # 256 every second took 150-200 ms of CPU in one burst, so a few are sampled per period
 # in turn, and every one once more when the run has finished
@@ -69,7 +73,7 @@ class Launcher:
                  restart: bool = False, restart_delay_s: float = 1.0, run_dir: str | None = None,
                  mem_mib: int | None = None, deadline_s: float = 2.0,
                  extra_world_args: list[str] | None = None, deployment=None,
-                 lease_ms: int | None = None):
+                 lease_ms: int | None = None, robot_nice: int = ROBOT_NICE):
         self.scenario = scenario
         self.clock = clock
         self.speed = speed
@@ -88,6 +92,7 @@ class Launcher:
         else:
             self.listen = [self.endpoint]
         self.mem_mib = mem_mib
+        self.robot_nice = robot_nice
         self.deadline_s = deadline_s
         self.extra_world_args = extra_world_args or []
         (self.dir / "scenario.json").write_text(json.dumps(scenario.to_dict()))
@@ -130,6 +135,8 @@ class Launcher:
                 "--result", str(self.dir / f"robot-{rid}.json")]
         if self.mem_mib is not None:
             argv += ["--mem-mib", str(self.mem_mib)]
+        if self.robot_nice:
+            argv += ["--nice", str(self.robot_nice)]
         return argv
 
     def server_argv(self) -> list[str]:

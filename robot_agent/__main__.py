@@ -6,6 +6,7 @@ that exceeds it exits with code 86 and says so on stderr.
 """
 
 import argparse
+import os
 import resource
 import signal
 import sys
@@ -32,6 +33,8 @@ def main(argv=None) -> int:
                     help="the world's clock (paced: never wait on the server at a wake)")
     ap.add_argument("--mem-mib", type=int, default=DEFAULT_CAP_MIB,
                     help="RLIMIT_DATA cap in MiB (0: none)")
+    ap.add_argument("--nice", type=int, default=0,
+                    help="lower this process's CPU priority by N (the launcher's --robot-nice)")
     ap.add_argument("--fault-alloc-mib", type=int, default=0,
                     help="fault injection: try to allocate this much at the first wake")
     ap.add_argument("--result", metavar="FILE", help="write the robot's counters here at exit")
@@ -42,6 +45,8 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     if args.mem_mib:
         _cap(args.mem_mib)
+    if args.nice > 0:
+        os.nice(args.nice)
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
     session = node = None
     try:

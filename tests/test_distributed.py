@@ -11,7 +11,7 @@ import psutil
 import pytest
 import zenoh
 
-from deploy.launcher import Launcher, run_deployment
+from deploy.launcher import ROBOT_NICE, Launcher, run_deployment
 from experiments.engine import run_trial
 from experiments.record import behaviour
 from protocol import codec
@@ -102,8 +102,11 @@ def _check_no_loss(record):
 
 def test_killed_and_frozen_robots_do_not_stop_the_run():
     sc = Scenario(robots=6, arena_m=6.0, resources=10, seed=4)
+    niceness = {}
 
     def strike(launcher):
+        world, robot = (psutil.Process(c.pid) for c in (launcher.world, launcher.robots[0]))
+        niceness.update(world=world.nice(), robot=robot.nice())
         launcher.kill_robot(1, signal.SIGKILL)
         launcher.kill_robot(2, signal.SIGSTOP)
 
@@ -111,6 +114,7 @@ def test_killed_and_frozen_robots_do_not_stop_the_run():
     _check_no_loss(record)
     assert record["counters"]["deaths"] >= 2  # SIGSTOP: seen dead when its lease ran out
     assert record["processes"]["robot_restarts"] == 0
+    assert niceness["robot"] == min(19, niceness["world"] + ROBOT_NICE)  # yields to the world
 
 
 def test_a_killed_robot_is_restarted_in_place():
