@@ -193,7 +193,7 @@ class RobotNode:
             if batch is not None and getattr(self.brain, "pending", None) is None:
                 self.counters["acked_batches"] += 1  # the server stored it: counted here once
                 self.counters["acked_visits"] += len(batch[1])
-            request_tick = -1
+            request_tick, request = -1, None
             if cmd.request is not None:
                 self.counters["requests"] += 1
                 self.pending_trip = cmd.request.trip
@@ -206,10 +206,15 @@ class RobotNode:
                     # is older), plus the link's delay; the in-process engine does the same
                     request_tick = fields["sent_tick"] + delay
                     self.request_tick = request_tick
-                    self.pending = self.querier.get(
-                        payload=codec.encode("request", cmd.request, tick=request_tick))
+                    request = codec.encode("request", cmd.request, tick=request_tick)
+            # lockstep: the request first, so it is at the server when the tick ends; paced:
+            # the answer first, the world is waiting for it and the server is not
+            if request is not None and self.wait_for_replies:
+                self.pending = self.querier.get(payload=request)
             queue_ = getattr(self.brain, "queue", ())
             self.pub.put(codec.encode("cmd", cmd, robot_id=self.robot_id, boot_id=self.boot_id,
                                       tick=obs.tick, request_tick=request_tick,
                                       trips=getattr(self.brain, "trip", 0),
                                       queue_fill=len(queue_)))
+            if request is not None and not self.wait_for_replies:
+                self.pending = self.querier.get(payload=request)
