@@ -4,7 +4,7 @@ Seeds derive from the sweep's base seed and a trial's coordinates *other than
 the algorithm*, so every algorithm faces the same layouts (paired
 comparisons) and a trial gives the same row wherever it runs. Rows go to one
 Parquet file, rewritten atomically as results come in; a rerun skips every
-trial whose key (scenario hash + seed) is already there.
+trial whose key (scenario hash + seed) and coordinates are already there.
 
 A ``variant`` axis names sets of coordinates from the file's ``[variants]``
 table (e.g. an algorithm with some of its parameters), for comparisons that are
@@ -180,14 +180,27 @@ def write_rows(path: Path, frame: pd.DataFrame) -> None:
     os.replace(tmp, path)  # atomic: a killed sweep never leaves half a file
 
 
+def _identity(key: str, values) -> tuple[str, ...]:
+    """A trial's row: its key and its coordinates. Two variants can be the very same
+    scenario (an ablation's "-m" may equal a "+m"): each still needs its own row."""
+    return (key, *map(str, values))
+
+
+def _stored(frame: pd.DataFrame, axes: list[str]) -> set[tuple[str, ...]]:
+    if not len(frame):
+        return set()
+    cols = [frame[f"axis.{a}"] if f"axis.{a}" in frame else [None] * len(frame) for a in axes]
+    return {_identity(key, values) for key, *values in zip(frame["trial_key"], *cols)}
+
+
 def run_sweep(sweep: Sweep, out: str | Path, workers: int = 2, harness: str = "inprocess",
               dask: str | None = None, progress: Callable[[int, int], None] | None = None,
               flush_s: float = FLUSH_S) -> pd.DataFrame:
     """Run the trials not yet in ``out``; return all rows."""
     out = Path(out)
     done = read_rows(out)
-    have = set(done["trial_key"]) if len(done) else set()
-    todo = [t for t in sweep.trials() if t.key not in have]
+    have = _stored(done, [name for name, _ in sweep.axes])
+    todo = [t for t in sweep.trials() if _identity(t.key, [v for _, v in t.coords]) not in have]
     rows: list[dict[str, Any]] = []
     last_flush = time.monotonic()
     total = len(todo)

@@ -217,3 +217,21 @@ def test_variants_are_paired_named_coordinate_sets_and_reports_compare_them(tmp_
     f.write_text(VARIANTS.replace('"plus-sweep"]', '"nope"]'))
     with pytest.raises(ValueError, match="nope"):
         load_sweep(f)
+
+
+def test_a_rerun_restores_a_variant_that_is_the_same_scenario_as_another(tmp_path):
+    # an ablation's "-m" can be exactly a "+m"; a sweep stopped between the two must
+    # still give each its row on the rerun
+    f = tmp_path / "twins.toml"
+    f.write_text(VARIANTS.replace('"plus-sweep"]', '"twin"]').replace(
+        'plus-sweep = {algorithm = "gcfa_plus", "plus.sweep" = false}',
+        'twin = {algorithm = "gcfa"}'))
+    out = tmp_path / "t.parquet"
+    first = run_sweep(load_sweep(f), out, workers=1)
+    assert len(first) == 2 * 2 * 4
+    twins = first[first["axis.variant"] == "twin"]
+    gcfa = first[first["axis.variant"] == "gcfa"]
+    assert set(twins["trial_key"]) == set(gcfa["trial_key"])  # the very same trials
+    first.drop(twins.index[:1]).to_parquet(out, index=False)  # stopped before the last one
+    again = run_sweep(load_sweep(f), out, workers=1)
+    assert len(again) == 16 and len(again[again["axis.variant"] == "twin"]) == 4
