@@ -52,7 +52,8 @@ def paced(counts: list[int], seconds: float, gate_phase: str, runs: int) -> None
             p99s.append(c["latency_p99_ms"])
             print(f"  paced 1x, {gate_phase} gates, {n:4d} robots ({sc.arena_m:.0f} m), run {run + 1}: "
                   f"{c['cmds']} answers, wake->answer p50 {c['latency_p50_ms']} ms, p99 "
-                  f"{c['latency_p99_ms']} ms (after the first 5 s: "
+                  f"{c['latency_p99_ms']} ms (taken up by the world's main thread: "
+                  f"{c.get('latency_handled_p99_ms')} ms; after the first 5 s: "
                   f"{c.get('latency_p99_after_5s_ms')} ms); robot RSS median "
                   f"{statistics.median(p['robot_peak_rss_mib']):.1f} MiB, private (USS) median "
                   f"{statistics.median(p['robot_peak_uss_mib']):.1f} MiB; stalls "
