@@ -119,30 +119,32 @@ class ServerNode:
 
     def _on_uploads_paced(self, queries: list[zenoh.Query]) -> None:
         """Paced: answer each request as it comes, with the world's truth of that moment.
-        The truth queries of all requests at hand go out together, so a burst (every robot
-        at time 0) waits for one round trip to the world, not one per request."""
+        One truth query names every robot at hand, so a burst (every robot at time 0)
+        costs one round trip to the world, not one per request."""
         asked = []
         for query in queries:
             got = self._request(query)
             if got is not None:
-                asked.append((query, *got, self._ask_truth(got[0].robot_id)))
-        self._answer_all([(query, req, self._in_nest(truth), tick)
-                          for query, req, tick, truth in asked])
+                asked.append((query, *got))
+        if not asked:
+            return
+        in_nest = self._in_nest(sorted({req.robot_id for _, req, _ in asked}))
+        self._answer_all([(query, req, in_nest.get(req.robot_id, False), tick)
+                          for query, req, tick in asked])
 
-    def _ask_truth(self, robot_id: int):
-        payload = codec.encode("truth_query", {"robot_id": robot_id})
-        return self.session.get(self.keys.truth, payload=payload, timeout=1.0)
-
-    @staticmethod
-    def _in_nest(handler) -> bool:
-        for reply in handler:
+    def _in_nest(self, robot_ids: list[int]) -> dict[int, bool]:
+        """Whether each robot stands in the nest, alive, by the world's ground truth; a
+        robot it gave no truth for is not (refuse rather than trust the robot)."""
+        payload = codec.encode("truth_query", {"robot_ids": robot_ids})
+        for reply in self.session.get(self.keys.truth, payload=payload, timeout=1.0):
             if reply.ok is not None:
                 try:
                     truth = codec.decode("truth", reply.ok.payload.to_bytes())
                 except codec.ProtocolError:
+                    self.core.counters["rejected.truth"] += 1
                     continue
-                return truth["in_nest"] and truth["alive"]
-        return False  # no ground truth: refuse rather than trust the robot
+                return {rid: in_nest and alive for rid, _, _, in_nest, alive in truth["robots"]}
+        return {}
 
     def _answer_all(self, asked: list[tuple[zenoh.Query, ServerRequest, bool, int]]) -> None:
         """Handle (query, request, in the nest, tick) in order, in one commit, then reply."""

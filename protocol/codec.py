@@ -17,10 +17,10 @@ import msgpack
 
 from protocol.messages import Command
 
-PROTOCOL_VERSION = 1
+PROTOCOL_VERSION = 2
 MAX_BYTES = {  # size caps per kind; larger payloads are rejected before decoding
     "wake": 1024, "cmd": 1024, "request": 4096, "reply": 1024, "tick_end": 65536,
-    "tick_done": 1024, "truth_query": 256, "truth": 512, "telemetry": 1 << 20,
+    "tick_done": 1024, "truth_query": 16384, "truth": 196608, "telemetry": 1 << 20,
     "grid": 1 << 20, "procs": 1 << 18,
 }
 MAX_ROBOTS = 4096
@@ -89,11 +89,11 @@ def _pair(item: Check) -> Check:
     return check
 
 
-def _triple(a: Check, b: Check, c: Check) -> Check:
+def _row(*items: Check) -> Check:
     def check(name, v):
-        if not isinstance(v, (list, tuple)) or len(v) != 3:
-            raise ProtocolError("wrong-type", f"{name} must be a triple")
-        return (a(f"{name}[0]", v[0]), b(f"{name}[1]", v[1]), c(f"{name}[2]", v[2]))
+        if not isinstance(v, (list, tuple)) or len(v) != len(items):
+            raise ProtocolError("wrong-type", f"{name} must be a list of {len(items)}")
+        return tuple(c(f"{name}[{i}]", x) for i, (c, x) in enumerate(zip(items, v)))
     return check
 
 
@@ -133,11 +133,11 @@ SCHEMAS: dict[str, tuple[tuple[str, Check], ...]] = {
               ("waypoint", _optional(POINT)), ("block", _optional(_pair(_int(0, 100_000)))),
               ("error", _optional(_str(200))), ("deliver_tick", TICK)),
     "tick_end": (("tick", TICK), ("time_s", _float(1e9)),
-                 ("requests", _list(_triple(ROBOT, _bool, _int(-1, 2**32 - 1)), MAX_ROBOTS))),
+                 ("requests", _list(_row(ROBOT, _bool, _int(-1, 2**32 - 1)), MAX_ROBOTS))),
     "tick_done": (("tick", TICK), ("handled", COUNT)),
-    "truth_query": (("robot_id", ROBOT),),
-    "truth": (("robot_id", ROBOT), ("tick", TICK), ("x", _float()), ("y", _float()),
-              ("in_nest", _bool), ("alive", _bool)),
+    "truth_query": (("robot_ids", _list(ROBOT, MAX_ROBOTS)),),
+    "truth": (("tick", TICK),
+              ("robots", _list(_row(ROBOT, _float(), _float(), _bool, _bool), MAX_ROBOTS))),
     "telemetry": (("tick", TICK), ("time_s", _float(1e9)), ("delivered", COUNT),
                   ("total", COUNT), ("robots", _any), ("resources", _any), ("events", _any),
                   ("counters", _any), ("done", _bool), ("wall_s", _float(1e9))),

@@ -140,9 +140,9 @@ def test_server_killed_and_restarted_loses_nothing_acknowledged():
 
 # -- hostile input ----------------------------------------------------------------------------
 
-GARBAGE = [b"", b"\xc1", b"\x93\x01\x02", msgpack.packb({"v": 1, "k": "cmd"}),
+GARBAGE = [b"", b"\xc1", b"\x93\x01\x02", msgpack.packb({"v": codec.PROTOCOL_VERSION, "k": "cmd"}),
            msgpack.packb({"v": 99, "k": "wake"}), b"\x00" * 70_000,
-           msgpack.packb({"v": 1, "k": "cmd", "robot_id": "zero", "boot_id": 1, "tick": 0,
+           msgpack.packb({"v": codec.PROTOCOL_VERSION, "k": "cmd", "robot_id": "zero", "boot_id": 1, "tick": 0,
                           "target": [1, 2], "wake_tick": 1, "tolerance_m": 0.1, "sense": True,
                           "state": "x", "request_tick": -1})]
 

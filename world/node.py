@@ -93,17 +93,20 @@ class WorldNode:
         self.truth_q = s.declare_queryable(k.truth, direct(self._answer_truth))
 
     def _answer_truth(self, query: zenoh.Query) -> None:
-        """Ground truth for the server, at any time (also while the main loop waits)."""
+        """Ground truth for the server, at any time (also while the main loop waits): one
+        query names every robot whose requests the server has at hand."""
         try:
             payload = query.payload.to_bytes() if query.payload is not None else b""
-            rid = codec.decode("truth_query", payload)["robot_id"]
+            rids = codec.decode("truth_query", payload)["robot_ids"]
             w = self.world
-            if rid >= w.n:
-                raise codec.ProtocolError("unknown-robot", f"no robot {rid} in this run")
-            z = complex(w.z[rid])
-            query.reply(query.key_expr, codec.encode("truth", {
-                "robot_id": rid, "tick": w.tick, "x": z.real, "y": z.imag,
-                "in_nest": w.counts_as_nest(rid), "alive": bool(w.alive[rid])}))
+            unknown = [rid for rid in rids if rid >= w.n]
+            if unknown:
+                raise codec.ProtocolError("unknown-robot", f"no robot {unknown[0]} in this run")
+            rows = []
+            for rid in rids:
+                z = complex(w.z[rid])
+                rows.append((rid, z.real, z.imag, w.counts_as_nest(rid), bool(w.alive[rid])))
+            query.reply(query.key_expr, codec.encode("truth", {"tick": w.tick, "robots": rows}))
         except codec.ProtocolError as exc:
             self.counters["rejected.truth"] += 1
             query.reply_err(str(exc).encode())
