@@ -4,10 +4,16 @@
    (target >= 50x on this 2-core machine), median of --runs runs;
 2. paced 1x scaling: for growing robot counts, the wake-to-answer latency p50/p99
    and each robot's resident and private memory; the largest count whose p99 (median
-   of --paced-runs runs) stays under 50 ms (target >= 256).
+   of --paced-runs runs) stays under 50 ms (target >= 256). Per algorithm, because the
+   two load the swarm differently in a short run: GCFA robots decide in the nest at
+   the start (two wakes and a server round trip each, all within one search gate) and
+   then travel to their blocks without a wake for minutes, so its figure is the
+   start-up burst's; CPFA robots search within seconds, woken at every 0.5 s gate, so
+   its figure is the steady search load. Each run also prints its worst 5-s window.
 
     python bench/speed_distributed.py [--runs 3] [--paced-counts 16,64,128,256] [--paced-s 30]
                                       [--paced-runs 3] [--gate-phase spread]
+                                      [--paced-algorithms gcfa,cpfa]
 """
 
 from __future__ import annotations
@@ -37,11 +43,12 @@ def lockstep(runs: int, time_limit: float) -> None:
           f"({med / 50:.2f} of the 50x target)")
 
 
-def paced(counts: list[int], seconds: float, gate_phase: str, runs: int) -> None:
+def paced(counts: list[int], seconds: float, gate_phase: str, runs: int,
+          algorithm: str) -> None:
     best = 0
     for n in counts:
         arena = max(14.0, 14.0 * (n / 16) ** 0.5)  # the same robot density as the paper
-        sc = Scenario(robots=n, arena_m=min(arena, 200.0), resources=3 * n,
+        sc = Scenario(algorithm=algorithm, robots=n, arena_m=min(arena, 200.0), resources=3 * n,
                       time_limit_s=seconds).with_overrides(**{"search.gate_phase": gate_phase})
         p99s = []
         for run in range(runs):
@@ -50,20 +57,23 @@ def paced(counts: list[int], seconds: float, gate_phase: str, runs: int) -> None
             rec = run_deployment(Launcher(sc, clock="paced", speed=1.0, lease_ms=2000))
             c, p = rec["counters"], rec["processes"]
             p99s.append(c["latency_p99_ms"])
-            print(f"  paced 1x, {gate_phase} gates, {n:4d} robots ({sc.arena_m:.0f} m), run {run + 1}: "
-                  f"{c['cmds']} answers, wake->answer p50 {c['latency_p50_ms']} ms, p99 "
-                  f"{c['latency_p99_ms']} ms (taken up by the world's main thread: "
+            print(f"  paced 1x, {algorithm}, {gate_phase} gates, {n:4d} robots ({sc.arena_m:.0f} m), "
+                  f"run {run + 1}: {c['cmds']} answers, wake->answer p50 {c['latency_p50_ms']} ms, "
+                  f"p99 {c['latency_p99_ms']} ms (taken up by the world's main thread: "
                   f"{c.get('latency_handled_p99_ms')} ms; after the first 5 s: "
-                  f"{c.get('latency_p99_after_5s_ms')} ms); robot RSS median "
+                  f"{c.get('latency_p99_after_5s_ms')} ms; worst 5-s window: "
+                  f"{c.get('latency_p99_worst_5s_ms')} ms); robot RSS median "
                   f"{statistics.median(p['robot_peak_rss_mib']):.1f} MiB, private (USS) median "
                   f"{statistics.median(p['robot_peak_uss_mib']):.1f} MiB; stalls "
                   f"{c.get('stalls', 0)}", flush=True)
         med = statistics.median(p99s)
         ok = med < 50.0
         best = n if ok else best
-        print(f"paced 1x, {n} robots: p99 median {med:.1f} ms over {runs} runs (range "
-              f"{min(p99s):.1f}-{max(p99s):.1f}) {'< 50 ms' if ok else '>= 50 ms'}", flush=True)
-    print(f"paced 1x: largest robot count whose median p99 < 50 ms: {best} (target >= 256)")
+        print(f"paced 1x, {algorithm}, {n} robots: p99 median {med:.1f} ms over {runs} runs "
+              f"(range {min(p99s):.1f}-{max(p99s):.1f}) {'< 50 ms' if ok else '>= 50 ms'}",
+              flush=True)
+    print(f"paced 1x, {algorithm}: largest robot count whose median p99 < 50 ms: {best} "
+          f"(target >= 256)")
 
 
 def main() -> int:
@@ -76,11 +86,14 @@ def main() -> int:
     ap.add_argument("--skip-lockstep", action="store_true")
     ap.add_argument("--gate-phase", choices=("global", "spread"), default="global",
                     help="search.gate_phase of the paced runs")
+    ap.add_argument("--paced-algorithms", default="gcfa,cpfa",
+                    help="gcfa: the start-up burst; cpfa: the steady search load")
     args = ap.parse_args()
     if not args.skip_lockstep:
         lockstep(args.runs, args.time_limit)
-    paced([int(n) for n in args.paced_counts.split(",") if n], args.paced_s, args.gate_phase,
-          args.paced_runs)
+    for algorithm in [a for a in args.paced_algorithms.split(",") if a]:
+        paced([int(n) for n in args.paced_counts.split(",") if n], args.paced_s,
+              args.gate_phase, args.paced_runs, algorithm)
     return 0
 
 

@@ -66,13 +66,19 @@ def open_session(args: argparse.Namespace, retry_s: float = 120.0) -> zenoh.Sess
 
 
 def watch_parent() -> None:
-    """Exit (SIGTERM to ourselves) when the launcher that started us is gone."""
+    """Exit (SIGTERM to ourselves) when the launcher that started us is gone: the kernel
+    tells us on Linux; elsewhere a thread looks twice a second (256 robots polling cost
+    512 thread wake-ups a second between them)."""
     import os
     import signal
     import threading
 
     parent = os.environ.get("FORAGE_PARENT_PID")
     if not parent:
+        return
+    if _die_with_parent(signal.SIGTERM):
+        if os.getppid() != int(parent):  # it died before we asked
+            os.kill(os.getpid(), signal.SIGTERM)
         return
 
     def watch() -> None:
@@ -81,6 +87,19 @@ def watch_parent() -> None:
         os.kill(os.getpid(), signal.SIGTERM)
 
     threading.Thread(target=watch, name="parent-watch", daemon=True).start()
+
+
+def _die_with_parent(sig: int) -> bool:
+    """prctl(PR_SET_PDEATHSIG): the kernel sends ``sig`` when our parent exits."""
+    import ctypes
+    import sys
+
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        return ctypes.CDLL(None, use_errno=True).prctl(1, sig, 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        return False
 
 
 def direct(fn):

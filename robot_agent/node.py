@@ -6,6 +6,11 @@ is sent when the brain makes it; its reply is attached to the brain's next
 wake (in lockstep that is the next tick, as in the in-process engine). No
 reply within the timeout means ``server_lost``: the brain falls back to the
 uninformed search and keeps its frozen batch.
+
+Paced, a wake is answered on the Zenoh thread that received it: no hand-over
+to the main thread, which only watches the world's liveliness. Lockstep may
+wait for a reply at a wake, which must not block the thread that receives it,
+so there the main thread answers.
 """
 
 from __future__ import annotations
@@ -13,6 +18,7 @@ from __future__ import annotations
 import logging
 import queue
 import secrets
+import threading
 import time
 
 import zenoh
@@ -31,6 +37,7 @@ WORLD_GONE = object()
 WORLD_BACK = object()
 WORLD_GRACE_S = 15.0  # the world may vanish briefly (a partition, a lease missed under load)
 NOTHING_SENT = object()  # the link layer lost the request: no answer will come
+FAILED = object()  # answering a wake raised on the Zenoh thread: the main thread re-raises
 
 
 class RobotNode:
@@ -42,6 +49,7 @@ class RobotNode:
         # is on its way); paced: a robot never stalls its wake on the server, and a reply
         # not in yet is attached to a later wake (the brain holds in the nest meanwhile)
         self.wait_for_replies = clock == "lockstep"
+        self.inline = not self.wait_for_replies
         self.keys = keys
         self.robot_id = robot_id
         self.boot_id = secrets.randbits(31)  # new at every process start
@@ -58,14 +66,19 @@ class RobotNode:
         self.request_tick = 0  # the tick the outstanding request reaches the server
         self.counters = {"wakes": 0, "dropped_wakes": 0, "rejected": 0, "requests": 0,
                          "server_lost": 0, "acked_batches": 0, "acked_visits": 0}
+        self.fault_alloc_mib = 0
+        self.hog = None
+        self.failure: BaseException | None = None
+        self.lock = threading.Lock()  # one wake at a time, whichever thread delivers it
         s = session
         self.pub = s.declare_publisher(keys.cmd(robot_id))
-        self.sub = s.declare_subscriber(keys.wake(robot_id),
-                                        direct(lambda sm: self.inbox.put(sm.payload.to_bytes())))
         self.world_sub = s.liveliness().declare_subscriber(
             keys.alive_world, self._world_liveliness, history=True)
         self.querier = s.declare_querier(keys.upload, timeout=server_timeout_s)
         self._wait_for_server(startup_s)
+        # once all it answers with exists (paced, a wake is answered as it arrives)
+        self.sub = s.declare_subscriber(keys.wake(robot_id), direct(
+            self._on_wake if self.inline else lambda sm: self.inbox.put(sm.payload.to_bytes())))
         # declared last: the world starts the run once every robot is alive, so by then
         # every robot can reach the server's queryable
         self.token = s.liveliness().declare_token(keys.alive_robot(robot_id, self.boot_id))
@@ -86,9 +99,22 @@ class RobotNode:
             except Exception:
                 pass
 
+    def _valid_wake(self, payload: bytes) -> dict | None:
+        """A wake's checked fields; None for a malformed one (counted)."""
+        try:
+            fields = codec.decode("wake", payload)
+            if fields["robot_id"] != self.robot_id:
+                raise codec.ProtocolError("impostor", f"wake for robot {fields['robot_id']}")
+        except codec.ProtocolError as exc:
+            self.counters["rejected"] += 1
+            log.warning("robot %d: rejected wake: %s", self.robot_id, exc)
+            return None
+        return fields
+
     def _next_wake(self) -> dict | object:
         """The newest valid wake's fields (older ones are stale; every malformed one is
-        counted), or WORLD_GONE once the world has been away longer than the grace period."""
+        counted), or WORLD_GONE once the world has been away longer than the grace period.
+        Paced, wakes are answered as they come and this returns only WORLD_GONE."""
         newest, gone_since = None, None
         while True:
             timeout = None if gone_since is None else \
@@ -97,23 +123,33 @@ class RobotNode:
                 got = self.inbox.get(timeout=timeout) if newest is None else self.inbox.get_nowait()
             except queue.Empty:
                 return newest if newest is not None else WORLD_GONE  # (the grace ran out)
+            if got is FAILED:
+                raise self.failure
             if got is WORLD_GONE:
                 gone_since = gone_since or time.monotonic()
                 continue
             if got is WORLD_BACK:
                 gone_since = None
                 continue
-            try:
-                fields = codec.decode("wake", got)
-                if fields["robot_id"] != self.robot_id:
-                    raise codec.ProtocolError("impostor", f"wake for robot {fields['robot_id']}")
-            except codec.ProtocolError as exc:
-                self.counters["rejected"] += 1
-                log.warning("robot %d: rejected wake: %s", self.robot_id, exc)
+            fields = self._valid_wake(got)
+            if fields is None:
                 continue
             if newest is not None:
                 self.counters["dropped_wakes"] += 1
             newest = fields
+
+    def _on_wake(self, sample) -> None:
+        """Paced: answer a wake on the Zenoh thread that received it."""
+        with self.lock:
+            if self.failure is not None:
+                return
+            try:
+                fields = self._valid_wake(sample.payload.to_bytes())
+                if fields is not None:
+                    self._answer(fields)
+            except BaseException as exc:  # a memory cap hit, say: the process must end
+                self.failure = exc
+                self.inbox.put(FAILED)
 
     def _server_answer(self, obs: Observation, now_tick: int) -> Observation:
         """Attach the server's reply (or its absence) once it is due at this wake."""
@@ -178,43 +214,48 @@ class RobotNode:
                 "pending_visits": len(pending[1]) if pending else 0}
 
     def run(self, fault_alloc_mib: int = 0) -> None:
-        hog = None
+        """Answer wakes until the world is gone for good."""
+        self.fault_alloc_mib = fault_alloc_mib
         while True:
             fields = self._next_wake()
             if fields is WORLD_GONE:
                 return
-            obs = codec.as_message(Observation, fields)
-            self.counters["wakes"] += 1
-            if fault_alloc_mib and hog is None:  # fault injection: a brain that bloats
-                hog = bytearray(fault_alloc_mib * 1024 * 1024)
-            obs = self._server_answer(obs, fields["sent_tick"])
-            batch = getattr(self.brain, "pending", None)
-            cmd = self.brain.step(obs)
-            if batch is not None and getattr(self.brain, "pending", None) is None:
-                self.counters["acked_batches"] += 1  # the server stored it: counted here once
-                self.counters["acked_visits"] += len(batch[1])
-            request_tick, request = -1, None
-            if cmd.request is not None:
-                self.counters["requests"] += 1
-                self.pending_trip = cmd.request.trip
-                delay = self.links.decide("uploads", self.robot_id)
-                if delay is LOST:  # emulated loss: nothing is sent, no answer will come
-                    self.pending = NOTHING_SENT
-                    self.request_tick = fields["sent_tick"]
-                else:
-                    # when it reaches the server: the world's tick now (a late wake's own tick
-                    # is older), plus the link's delay; the in-process engine does the same
-                    request_tick = fields["sent_tick"] + delay
-                    self.request_tick = request_tick
-                    request = codec.encode("request", cmd.request, tick=request_tick)
-            # lockstep: the request first, so it is at the server when the tick ends; paced:
-            # the answer first, the world is waiting for it and the server is not
-            if request is not None and self.wait_for_replies:
-                self.pending = self.querier.get(payload=request)
-            queue_ = getattr(self.brain, "queue", ())
-            self.pub.put(codec.encode("cmd", cmd, robot_id=self.robot_id, boot_id=self.boot_id,
-                                      tick=obs.tick, request_tick=request_tick,
-                                      trips=getattr(self.brain, "trip", 0),
-                                      queue_fill=len(queue_)))
-            if request is not None and not self.wait_for_replies:
-                self.pending = self.querier.get(payload=request)
+            with self.lock:
+                self._answer(fields)
+
+    def _answer(self, fields: dict) -> None:
+        obs = codec.as_message(Observation, fields)
+        self.counters["wakes"] += 1
+        if self.fault_alloc_mib and self.hog is None:  # fault injection: a brain that bloats
+            self.hog = bytearray(self.fault_alloc_mib * 1024 * 1024)
+        obs = self._server_answer(obs, fields["sent_tick"])
+        batch = getattr(self.brain, "pending", None)
+        cmd = self.brain.step(obs)
+        if batch is not None and getattr(self.brain, "pending", None) is None:
+            self.counters["acked_batches"] += 1  # the server stored it: counted here once
+            self.counters["acked_visits"] += len(batch[1])
+        request_tick, request = -1, None
+        if cmd.request is not None:
+            self.counters["requests"] += 1
+            self.pending_trip = cmd.request.trip
+            delay = self.links.decide("uploads", self.robot_id)
+            if delay is LOST:  # emulated loss: nothing is sent, no answer will come
+                self.pending = NOTHING_SENT
+                self.request_tick = fields["sent_tick"]
+            else:
+                # when it reaches the server: the world's tick now (a late wake's own tick
+                # is older), plus the link's delay; the in-process engine does the same
+                request_tick = fields["sent_tick"] + delay
+                self.request_tick = request_tick
+                request = codec.encode("request", cmd.request, tick=request_tick)
+        # lockstep: the request first, so it is at the server when the tick ends; paced:
+        # the answer first, the world is waiting for it and the server is not
+        if request is not None and self.wait_for_replies:
+            self.pending = self.querier.get(payload=request)
+        queue_ = getattr(self.brain, "queue", ())
+        self.pub.put(codec.encode("cmd", cmd, robot_id=self.robot_id, boot_id=self.boot_id,
+                                  tick=obs.tick, request_tick=request_tick,
+                                  trips=getattr(self.brain, "trip", 0),
+                                  queue_fill=len(queue_)))
+        if request is not None and not self.wait_for_replies:
+            self.pending = self.querier.get(payload=request)

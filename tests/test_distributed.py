@@ -189,9 +189,10 @@ def test_malformed_and_hostile_messages_are_rejected_and_the_run_carries_on(cloc
     assert record["server"]["audit"] and "internal_errors" not in server
 
 
-def test_a_robot_over_its_memory_cap_fails_cleanly_and_is_reported(tmp_path):
+@pytest.mark.parametrize("clock", ["lockstep", "paced"])  # paced: it fails on a zenoh thread
+def test_a_robot_over_its_memory_cap_fails_cleanly_and_is_reported(tmp_path, clock):
     sc = Scenario(robots=2, arena_m=6.0, resources=3, seed=1)
-    launcher = Launcher(sc, run_dir=str(tmp_path))
+    launcher = Launcher(sc, run_dir=str(tmp_path), clock=clock, speed=20.0)
     launcher.robot_argv_base = launcher.robot_argv
 
     def greedy(rid, restarts):
@@ -206,7 +207,7 @@ def test_a_robot_over_its_memory_cap_fails_cleanly_and_is_reported(tmp_path):
     assert leftovers(launcher.run) == []
 
 
-@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT, signal.SIGKILL])  # KILL: on their own
 def test_forage_up_stopped_by_a_signal_leaves_no_process(root, sig):
     proc = subprocess.Popen([sys.executable, "-m", "experiments.cli", "up", "--robots", "6",
                              "--no-dash", "--json"], cwd=root, stdout=subprocess.PIPE,

@@ -290,6 +290,16 @@ class WorldNode:
         lat = [v for v, t in zip(self.latencies, self.latency_ticks) if t >= first]
         return round(float(np.quantile(lat, 0.99)) * 1e3, 3) if lat else None
 
+    def _worst_window_p99(self, window_s: float) -> float | None:
+        """The highest p99 of any whole ``window_s`` of simulated time: whether the p99
+        stays low, not just on average over the run."""
+        if not self.latencies:
+            return None
+        window = np.array(self.latency_ticks) // round(window_s / self.dt)
+        lat = np.array(self.latencies)
+        return round(max(float(np.quantile(lat[window == w], 0.99))
+                         for w in np.unique(window)) * 1e3, 3)
+
     def _until(self, target: float, tick: int) -> None:
         """Paced: handle what arrives until the next tick is due (those answers apply at it)."""
         while True:
@@ -356,6 +366,7 @@ class WorldNode:
             "latency_p99_ms": round(float(np.quantile(lat, 0.99)) * 1e3, 3),
             # without the first 5 simulated seconds: the time-0 decisions are one burst
             "latency_p99_after_5s_ms": self._p99_after(5.0),
+            "latency_p99_worst_5s_ms": self._worst_window_p99(5.0),
             # wake to the main thread taking the answer up (its own delays included)
             "latency_handled_p99_ms": round(float(np.quantile(
                 self.handled_latencies or [0.0], 0.99)) * 1e3, 3),
