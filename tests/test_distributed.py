@@ -192,7 +192,7 @@ def test_malformed_and_hostile_messages_are_rejected_and_the_run_carries_on(cloc
 @pytest.mark.parametrize("clock", ["lockstep", "paced"])  # paced: it fails on a zenoh thread
 def test_a_robot_over_its_memory_cap_fails_cleanly_and_is_reported(tmp_path, clock):
     sc = Scenario(robots=2, arena_m=6.0, resources=3, seed=1)
-    launcher = Launcher(sc, run_dir=str(tmp_path), clock=clock, speed=20.0)
+    launcher = Launcher(sc, run_dir=str(tmp_path), clock=clock, speed=80.0)
     launcher.robot_argv_base = launcher.robot_argv
 
     def greedy(rid, restarts):
