@@ -67,7 +67,7 @@ class ServerNode:
                                             direct(lambda q: self.inbox.put(("upload", q))))
         self.tick_q = s.declare_queryable(keys.tick, direct(lambda q: self.inbox.put(("tick", q))))
         self.world_sub = s.liveliness().declare_subscriber(
-            keys.alive_world, direct(lambda sm: self.inbox.put(("world", sm.kind))), history=True)
+            keys.alive_world, lambda sm: self.inbox.put(("world", sm.kind)), history=True)
 
     def close(self) -> None:
         for ent in (self.upload_q, self.tick_q, self.world_sub, self.grid_pub, self.token):

@@ -31,9 +31,7 @@ REFRESH_HZ = 4
 
 
 class Feed:
-    """Subscriptions of one run (telemetry, grid, processes) into a queue; may record a trace.
-    The callbacks run on Zenoh's own threads: a plain Python callable would get a
-    non-daemon thread that keeps the interpreter from exiting if a session is left open."""
+    """Subscriptions of one run (telemetry, grid, processes) into a queue; may record a trace."""
 
     def __init__(self, session, keys: Keys, trace_path: str | None = None):
         self.session = session
@@ -41,9 +39,7 @@ class Feed:
         self.inbox: queue.Queue = queue.Queue(maxsize=10_000)
         self.trace = open(trace_path, "wb") if trace_path else None
         self.t0 = time.monotonic()
-        from protocol.session import direct  # (zenoh only where a live run is watched)
-
-        self.subs = [session.declare_subscriber(key, direct(self._on(kind))) for kind, key in
+        self.subs = [session.declare_subscriber(key, self._on(kind)) for kind, key in
                      (("telemetry", keys.telemetry), ("grid", keys.grid), ("procs", keys.procs))]
 
     def _on(self, kind: str):

@@ -104,10 +104,8 @@ def _die_with_parent(sig: int) -> bool:
 
 def direct(fn):
     """A handler that runs ``fn`` on the zenoh thread that received the message, not on an
-    extra Python thread (zenoh-python's default): one thread hand-over less per message,
-    and no non-daemon thread to hang the interpreter's exit (a server that got SIGTERM
-    while its launcher was SIGKILLed waited for one for ever). Every handler of ours is
-    one of these. ``fn`` must be short; most only put the message into a queue."""
+    extra Python thread (zenoh-python's default): one thread hand-over less per message.
+    ``fn`` must be short; ours only put the message into a queue."""
     return zenoh.handlers.Callback(fn, indirect=False)
 
 

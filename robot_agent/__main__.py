@@ -81,4 +81,6 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from protocol.process import exit_now  # (imports no zenoh)
+
+    exit_now(main)

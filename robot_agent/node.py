@@ -73,7 +73,7 @@ class RobotNode:
         s = session
         self.pub = s.declare_publisher(keys.cmd(robot_id))
         self.world_sub = s.liveliness().declare_subscriber(
-            keys.alive_world, direct(self._world_liveliness), history=True)
+            keys.alive_world, self._world_liveliness, history=True)
         self.querier = s.declare_querier(keys.upload, timeout=server_timeout_s)
         self._wait_for_server(startup_s)
         # once all it answers with exists (paced, a wake is answered as it arrives)

@@ -6,6 +6,7 @@ import argparse
 import sys
 
 from protocol.keys import Keys
+from protocol.process import exit_now
 from protocol.session import add_node_options, add_session_options, open_session, start_node
 
 
@@ -43,4 +44,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    exit_now(main)

@@ -85,11 +85,11 @@ class WorldNode:
             k.cmd_all, direct(lambda sample: self.inbox.put((
                 "cmd", str(sample.key_expr), (sample.payload.to_bytes(), time.perf_counter())))))
         self.alive_sub = s.liveliness().declare_subscriber(
-            k.alive_robots, direct(lambda sample: self.inbox.put((
-                "robot-alive", str(sample.key_expr), sample.kind))), history=True)
+            k.alive_robots, lambda sample: self.inbox.put(("robot-alive", str(sample.key_expr),
+                                                           sample.kind)), history=True)
         self.server_sub = s.liveliness().declare_subscriber(
-            k.alive_server, direct(lambda sample: self.inbox.put(("server-alive", "",
-                                                                  sample.kind))), history=True)
+            k.alive_server, lambda sample: self.inbox.put(("server-alive", "", sample.kind)),
+            history=True)
         self.truth_q = s.declare_queryable(k.truth, direct(self._answer_truth))
 
     def _answer_truth(self, query: zenoh.Query) -> None:

@@ -1,0 +1,33 @@
+"""How a node process ends (no Zenoh import here: a robot sets its memory cap first)."""
+
+from __future__ import annotations
+
+import logging
+import os
+import sys
+import traceback
+from collections.abc import Callable
+
+
+def exit_now(main: Callable[[], int]) -> None:
+    """Run a node's ``main`` and end the process at once with its exit code.
+
+    By then the node has closed its session and written its result; a normal
+    interpreter exit can still wait for ever on the non-daemon thread that
+    zenoh-python keeps for a plain-Python callback (a server that got SIGTERM after
+    its launcher was SIGKILLed did, in the test suite), and the process would
+    outlive its run."""
+    try:
+        code = main()
+    except SystemExit as exc:
+        code = exc.code if isinstance(exc.code, int) else int(exc.code is not None)
+    except BaseException:  # noqa: BLE001 - reported, then the process ends with 1
+        traceback.print_exc()
+        code = 1
+    logging.shutdown()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(code if 0 <= code < 256 else 1)
