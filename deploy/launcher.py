@@ -362,6 +362,9 @@ def run_deployment(launcher: Launcher, on_tick: Callable[[Launcher], None] | Non
     from deploy.faults import Faults
 
     old = signal.signal(signal.SIGTERM, terminate)
+    # also when started with SIGINT ignored (a shell's background job): Ctrl-C or kill -INT
+    # must still stop the run cleanly
+    old_int = signal.signal(signal.SIGINT, terminate)
     faults = Faults(launcher)
     try:
         launcher.start()
@@ -381,6 +384,7 @@ def run_deployment(launcher: Launcher, on_tick: Callable[[Launcher], None] | Non
         faults.stop()
         launcher.stop()
         signal.signal(signal.SIGTERM, old)
+        signal.signal(signal.SIGINT, old_int)
     record = launcher.record()
     record["processes"]["orphans"] = len(orphans(launcher.run))
     record["faults"] = {"log": [what for _, what in faults.log],
