@@ -71,7 +71,7 @@ class RobotNode:
         self.failure: BaseException | None = None
         self.lock = threading.Lock()  # one wake at a time, whichever thread delivers it
         s = session
-        self.pub = s.declare_publisher(keys.cmd(robot_id))
+        self.pub = s.declare_publisher(keys.cmd(robot_id), express=True)  # as the wakes
         self.world_sub = s.liveliness().declare_subscriber(
             keys.alive_world, self._world_liveliness, history=True)
         self.querier = s.declare_querier(keys.upload, timeout=server_timeout_s)

@@ -77,7 +77,9 @@ class WorldNode:
     def _declare(self) -> None:
         s, k = self.session, self.keys
         self.token = s.liveliness().declare_token(k.alive_world)
-        self.wake_pubs = {i: s.declare_publisher(k.wake(i)) for i in range(self.scenario.robots)}
+        # express: a wake or an answer goes out at once, not batched with what follows it
+        self.wake_pubs = {i: s.declare_publisher(k.wake(i), express=True)
+                          for i in range(self.scenario.robots)}
         self.telemetry_pub = s.declare_publisher(k.telemetry)
         # an answer's latency ends when it reaches this process, not when the main thread
         # (perhaps busy stepping the world) takes it up: within the tick that makes no odds
