@@ -13,7 +13,7 @@ import sys
 
 MEMORY_EXIT = 86
 # RLIMIT_DATA counts reserved private address space, thread stacks included: a robot
-# reserves ~120-130 MiB (8-11 threads) of which ~20 MiB is really used (docs/robot_memory.md)
+# reserves ~110-130 MiB (8-11 threads) of which ~20 MiB is really used (docs/robot_memory.md)
 DEFAULT_CAP_MIB = 192
 
 

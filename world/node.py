@@ -293,8 +293,9 @@ class WorldNode:
         return round(float(np.quantile(lat, 0.99)) * 1e3, 3) if lat else None
 
     def _worst_window_p99(self, window_s: float) -> float | None:
-        """The highest p99 of any whole ``window_s`` of simulated time: whether the p99
-        stays low, not just on average over the run."""
+        """The highest p99 over consecutive ``window_s`` windows of simulated time (from
+        the run's start; the last may be partial), by the tick an answer was taken up:
+        whether the p99 stays low, not just on average over the run."""
         if not self.latencies:
             return None
         window = np.array(self.latency_ticks) // round(window_s / self.dt)
