@@ -318,7 +318,8 @@ class Launcher:
         world["run"] = self.run
         robots = [json.loads(p.read_text()) for p in sorted(self.dir.glob("robot-*.json"))]
         world["robot_counters"] = {k: sum(r.get(k, 0) for r in robots)
-                                   for k in ("wakes", "rejected", "requests", "server_lost",
+                                   for k in ("wakes", "reply_wakes", "rejected", "requests",
+                                             "server_lost",
                                              "acked_batches", "acked_visits", "pending_visits",
                                              "uploads.lost", "uploads.late")}
         return world

@@ -17,7 +17,7 @@ import msgpack
 
 from protocol.messages import Command
 
-PROTOCOL_VERSION = 2
+PROTOCOL_VERSION = 3
 MAX_BYTES = {  # size caps per kind; larger payloads are rejected before decoding
     "wake": 1024, "cmd": 1024, "request": 4096, "reply": 1024, "tick_end": 65536,
     "tick_done": 1024, "truth_query": 16384, "truth": 196608, "telemetry": 1 << 20,
@@ -125,7 +125,7 @@ SCHEMAS: dict[str, tuple[tuple[str, Check], ...]] = {
     "cmd": (("robot_id", ROBOT), ("boot_id", U32), ("tick", TICK),
             ("target", _optional(POINT)), ("wake_tick", TICK), ("tolerance_m", _float(100.0)),
             ("sense", _bool), ("state", _str(32)), ("request_tick", _int(-1, 2**62)),
-            ("trips", U32), ("queue_fill", _int(0, MAX_BATCH))),
+            ("trips", U32), ("queue_fill", _int(0, MAX_BATCH)), ("self_woken", _bool)),
     "request": (("robot_id", ROBOT), ("boot_id", U32), ("trip", U32), ("tick", TICK),
                 ("batch", _list(POINT, MAX_BATCH)), ("lay_at", _optional(POINT)),
                 ("want_waypoint", _bool), ("want_block", _bool)),

@@ -102,11 +102,12 @@ def _die_with_parent(sig: int) -> bool:
         return False
 
 
-def direct(fn):
+def direct(fn, drop=None):
     """A handler that runs ``fn`` on the zenoh thread that received the message, not on an
     extra Python thread (zenoh-python's default): one thread hand-over less per message.
-    ``fn`` must be short; ours only put the message into a queue."""
-    return zenoh.handlers.Callback(fn, indirect=False)
+    ``fn`` must be short. ``drop`` runs when the entity ends (for a get: after its last
+    reply or its timeout; with no route at all, inside ``get`` itself)."""
+    return zenoh.handlers.Callback(fn, drop, indirect=False)
 
 
 def add_node_options(parser: argparse.ArgumentParser) -> None:

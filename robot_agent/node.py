@@ -11,6 +11,15 @@ Paced, a wake is answered on the Zenoh thread that received it: no hand-over
 to the main thread, which only watches the world's liveliness. Lockstep may
 wait for a reply at a wake, which must not block the thread that receives it,
 so there the main thread answers.
+
+Paced, the server's reply is itself the event that wakes the brain (DESIGN.md
+lists it among the wake events): it happens in this process, so the brain is
+woken here, on the thread the reply came in on, with its last observation at
+the reply's due tick, and the answer goes to the world marked ``self_woken``.
+Meanwhile the world is not asked to wake the brain every tick to find the
+reply still out (the brain asks for a wake only after twice the timeout, a
+safety net). Lockstep keeps the in-process engine's order: the reply comes
+with the next wake.
 """
 
 from __future__ import annotations
@@ -38,6 +47,7 @@ WORLD_BACK = object()
 WORLD_GRACE_S = 15.0  # the world may vanish briefly (a partition, a lease missed under load)
 NOTHING_SENT = object()  # the link layer lost the request: no answer will come
 FAILED = object()  # answering a wake raised on the Zenoh thread: the main thread re-raises
+TIMEOUT = "Timeout"  # zenoh's error reply when a query's timeout ran out: no answer
 
 
 class RobotNode:
@@ -65,11 +75,20 @@ class RobotNode:
         self.pending_trip = 0
         self.request_tick = 0  # the tick the outstanding request reaches the server
         self.counters = {"wakes": 0, "dropped_wakes": 0, "rejected": 0, "requests": 0,
-                         "server_lost": 0, "acked_batches": 0, "acked_visits": 0}
+                         "server_lost": 0, "acked_batches": 0, "acked_visits": 0,
+                         "reply_wakes": 0}
         self.fault_alloc_mib = 0
         self.hog = None
         self.failure: BaseException | None = None
-        self.lock = threading.Lock()  # one wake at a time, whichever thread delivers it
+        # one wake at a time, whichever thread delivers it; re-entrant, because a get's
+        # end (its drop callback) may run inside ``get`` itself when no server is there
+        self.lock = threading.RLock()
+        self.answering = False
+        self.reply_woke = False  # a reply came in while a wake was being answered
+        self.last_wake: dict | None = None  # the newest wake's fields, for a reply's wake
+        self.closed = False
+        # paced, while a reply is out the world wakes the brain only after this long
+        self.reply_wait_ticks = 2 * round(server_timeout_s / scenario.params.world.tick_s) + 1
         s = session
         self.pub = s.declare_publisher(keys.cmd(robot_id), express=True)  # as the wakes
         self.world_sub = s.liveliness().declare_subscriber(
@@ -93,6 +112,8 @@ class RobotNode:
         self.inbox.put(WORLD_GONE if sample.kind == zenoh.SampleKind.DELETE else WORLD_BACK)
 
     def close(self) -> None:
+        with self.lock:
+            self.closed = True  # a query that ends with the session wakes nothing
         for ent in (self.token, self.sub, self.world_sub, self.querier, self.pub):
             try:
                 ent.undeclare()
@@ -140,26 +161,56 @@ class RobotNode:
 
     def _on_wake(self, sample) -> None:
         """Paced: answer a wake on the Zenoh thread that received it."""
+        self._guarded(self._answer_valid, sample.payload.to_bytes())
+
+    def _answer_valid(self, payload: bytes) -> None:
+        fields = self._valid_wake(payload)
+        if fields is not None:
+            self._answer(fields)
+
+    def _guarded(self, fn, *args) -> None:
+        """Run ``fn`` under the lock on a Zenoh thread; what it raises ends the process."""
         with self.lock:
-            if self.failure is not None:
+            if self.failure is not None or self.closed:
                 return
             try:
-                fields = self._valid_wake(sample.payload.to_bytes())
-                if fields is not None:
-                    self._answer(fields)
+                fn(*args)
             except BaseException as exc:  # a memory cap hit, say: the process must end
                 self.failure = exc
                 self.inbox.put(FAILED)
 
+    # -- paced: the server's reply wakes the brain ---------------------------------------
+    def _request(self, request: bytes) -> None:
+        """Paced: send a request whose reply (or its absence) wakes the brain here."""
+        token = object()
+        self.pending = token  # before ``get``: its end may be called inside it
+        self.querier.get(direct(lambda reply: self._guarded(self._took, token, reply),
+                                lambda: self._guarded(self._took, token, None)),
+                         payload=request)
+
+    def _took(self, token, reply) -> None:
+        """A reply (None: the query ended) to request ``token``; the first valid one, or
+        the end without one (no answer), wakes the brain."""
+        if self.pending is not token:
+            return  # answered already: this is the query's end, or a second reply
+        got = (self.request_tick + 1, None) if reply is None else self._interpret(reply)
+        if got is None:
+            return  # malformed (counted): wait for another reply or the end
+        self.pending, self.stash = None, got
+        self.reply_woke = True
+        if not self.answering:  # else the wake being answered takes it up when done
+            self._answer(None)
+
     def _server_answer(self, obs: Observation, now_tick: int) -> Observation:
         """Attach the server's reply (or its absence) once it is due at this wake."""
-        sent = self.pending is not None and self.pending is not NOTHING_SENT
+        # (paced, a sent request's reply is taken by ``_took``, not looked for here)
+        sent = self.wait_for_replies and self.pending is not None and \
+            self.pending is not NOTHING_SENT
         if self.pending is NOTHING_SENT or (sent and now_tick > self.request_tick):
             if not sent:  # a lost message's absence is noticed when its reply would be due
                 got = (self.request_tick + 1, None)
             else:
-                got = self._receive(self.pending) if self.wait_for_replies else \
-                    self._poll(self.pending)
+                got = self._receive(self.pending)
             if got is not None:
                 self.pending, self.stash = None, got
         if self.stash is None or self.stash[0] > obs.tick:
@@ -179,19 +230,6 @@ class RobotNode:
                 return got
         return 0, None
 
-    def _poll(self, handler) -> tuple[int, ServerReply | None] | None:
-        """As ``_receive``, without waiting: None while the answer is not in yet."""
-        while True:
-            try:
-                reply = handler.try_recv()
-            except zenoh.ZError:  # closed: the query ended without a valid reply
-                return 0, None
-            if reply is None:
-                return None
-            got = self._interpret(reply)
-            if got is not None:
-                return got
-
     def _interpret(self, reply) -> tuple[int, ServerReply | None] | None:
         """A reply as (due tick, reply or None); None for a malformed one (counted)."""
         if reply.ok is not None:
@@ -203,7 +241,7 @@ class RobotNode:
                 return None
             return fields["deliver_tick"], codec.as_message(ServerReply, fields)
         text = reply.err.payload.to_bytes().decode(errors="replace")
-        if text.startswith("link-loss"):
+        if text.startswith("link-loss") or text == TIMEOUT:
             return self.request_tick + 1, None
         return 0, ServerReply(self.robot_id, self.pending_trip, False, error=text[:200])
 
@@ -223,9 +261,27 @@ class RobotNode:
             with self.lock:
                 self._answer(fields)
 
-    def _answer(self, fields: dict) -> None:
+    def _answer(self, fields: dict | None) -> None:
+        """Answer a wake (None: none), then the wake by a reply that came in meanwhile."""
+        self.answering = True
+        try:
+            if fields is not None:
+                self.counters["wakes"] += 1
+                self._answer_one(fields, self_woken=False)
+            while self.reply_woke:
+                self.reply_woke = False
+                self.counters["reply_wakes"] += 1
+                tick = max(self.last_wake["tick"], self.stash[0])
+                # the last observation at the reply's due tick, its one-off events taken
+                self._answer_one({**self.last_wake, "tick": tick, "sent_tick": tick,
+                                  "arrived": False, "picked_up": False, "density": 0,
+                                  "delivered": False}, self_woken=True)
+        finally:
+            self.answering = False
+
+    def _answer_one(self, fields: dict, self_woken: bool) -> None:
+        self.last_wake = fields
         obs = codec.as_message(Observation, fields)
-        self.counters["wakes"] += 1
         if self.fault_alloc_mib and self.hog is None:  # fault injection: a brain that bloats
             self.hog = bytearray(self.fault_alloc_mib * 1024 * 1024)
         obs = self._server_answer(obs, fields["sent_tick"])
@@ -252,10 +308,16 @@ class RobotNode:
         # the answer first, the world is waiting for it and the server is not
         if request is not None and self.wait_for_replies:
             self.pending = self.querier.get(payload=request)
+        elif not self.wait_for_replies and (request is not None or self._reply_out()):
+            # the reply wakes the brain: the world need not look in every tick meanwhile
+            cmd = cmd._replace(wake_tick=max(cmd.wake_tick, obs.tick + self.reply_wait_ticks))
         queue_ = getattr(self.brain, "queue", ())
         self.pub.put(codec.encode("cmd", cmd, robot_id=self.robot_id, boot_id=self.boot_id,
                                   tick=obs.tick, request_tick=request_tick,
                                   trips=getattr(self.brain, "trip", 0),
-                                  queue_fill=len(queue_)))
+                                  queue_fill=len(queue_), self_woken=self_woken))
         if request is not None and not self.wait_for_replies:
-            self.pending = self.querier.get(payload=request)
+            self._request(request)  # last: its end may wake the brain inside this call
+
+    def _reply_out(self) -> bool:
+        return self.pending is not None and self.pending is not NOTHING_SENT

@@ -10,7 +10,7 @@ GOOD = {
     "wake": (Observation(3, 10, 1.5, -2.0, 0.5, True, False), {"sent_tick": 10}),
     "cmd": (Command((1.0, 2.0), 20, 0.1, True, "search"),
             {"robot_id": 3, "boot_id": 7, "tick": 10, "request_tick": -1, "trips": 2,
-             "queue_fill": 4}),
+             "queue_fill": 4, "self_woken": True}),
     "request": (ServerRequest(3, 7, 2, ((1.0, 1.0), (2.0, 2.0)), None, False, True),
                 {"tick": 10}),
     "reply": (ServerReply(3, 2, True, None, (4, 5)), {"deliver_tick": 11}),

@@ -16,7 +16,7 @@ from experiments.engine import run_trial
 from experiments.record import behaviour
 from protocol import codec
 from protocol.keys import Keys
-from protocol.messages import ServerRequest
+from protocol.messages import Command, ServerRequest
 from protocol.scenario import Scenario
 from protocol.session import config
 
@@ -128,14 +128,36 @@ def test_a_killed_robot_is_restarted_in_place():
     assert record["counters"]["revives"] == 1
 
 
-def test_server_killed_and_restarted_loses_nothing_acknowledged():
+@pytest.mark.parametrize("clock", ["lockstep", "paced"])
+def test_server_killed_and_restarted_loses_nothing_acknowledged(clock):
     sc = Scenario(robots=6, arena_m=7.0, resources=12, seed=2)
     launcher, record = deploy(sc, on_tick=_later(100.0, lambda launcher: launcher.kill_server()),
-                              restart_delay_s=1.0)
+                              restart_delay_s=1.0, clock=clock, speed=10.0)
     stored = _check_no_loss(record)
     assert record["processes"]["server_restarts"] == 1
     robots = record["robot_counters"]
     assert stored <= robots["acked_visits"] + robots["pending_visits"]  # no robot was lost
+    if clock == "paced":  # every request ended in one reply wake: a reply, or none in time
+        assert 0 <= robots["requests"] - robots["reply_wakes"] <= sc.robots
+        seen = record["counters"]["cmds_self_woken"]  # (the run may end before the last)
+        assert robots["reply_wakes"] - sc.robots <= seen <= robots["reply_wakes"]
+
+
+def test_a_paced_reply_wakes_the_brain_in_its_own_process():
+    """Paced, the server's reply is the event that wakes the brain: the robot answers it
+    itself, and the world does not wake a brain every tick to find its reply still out."""
+    sc = Scenario(robots=4, arena_m=6.0, resources=6, seed=5)
+    _, paced = deploy(sc, clock="paced", speed=10.0)
+    assert paced["collected"] == 6
+    robots, world = paced["robot_counters"], paced["counters"]
+    assert robots["reply_wakes"] > 0 and robots["server_lost"] == 0
+    assert robots["reply_wakes"] - sc.robots <= world["cmds_self_woken"] <= robots["reply_wakes"]
+    assert robots["requests"] - robots["reply_wakes"] <= sc.robots  # at most one out each
+    answerable = world["wakes"] + world["cmds_self_woken"]
+    assert answerable - sc.robots <= world["cmds"] <= answerable  # (the last wakes may end it)
+    _, lockstep = deploy(sc)
+    assert "cmds_self_woken" not in lockstep["counters"]
+    assert lockstep["robot_counters"]["reply_wakes"] == 0
 
 
 # -- hostile input ----------------------------------------------------------------------------
@@ -156,6 +178,14 @@ def _attack(launcher, errors):
             for key in (keys.upload, keys.tick, keys.truth):  # queryables
                 for r in s.get(key, payload=payload, timeout=2.0):
                     errors.append(r.err.payload.to_bytes().decode() if r.err else "ok?")
+        # a robot's own boot, but an answer to no wake with a far-future tick: lockstep
+        # refuses it, paced holds it until that robot's next answer replaces it
+        boot = int(str(next(iter(s.liveliness().get(keys.alive_robot(0, "*"), timeout=2.0)))
+                       .ok.key_expr).rsplit("/", 1)[1])
+        s.put(keys.cmd(0), codec.encode("cmd", Command((2.0, 2.0), 1, 0.1, False, "x"),
+                                        robot_id=0, boot_id=boot, tick=10**9,
+                                        request_tick=-1, trips=0, queue_fill=0,
+                                        self_woken=True))
         # well-formed but hostile: an unknown robot, a robot outside the nest
         for rid in (3, 40):
             req = codec.encode("request", ServerRequest(rid, 1, 1, ((1.0, 1.0),)), tick=1)
@@ -182,6 +212,7 @@ def test_malformed_and_hostile_messages_are_rejected_and_the_run_carries_on(cloc
     if clock == "paced":
         assert any("outside-nest" in e for e in errors)
     else:
+        assert record["counters"]["rejected.cmd.self-woken"] == 1
         assert any(e.startswith(("stale", "unannounced")) for e in errors)
     assert any(e.startswith(("unknown-robot", "stale", "unannounced")) for e in errors)
     assert all(e != "ok?" for e in errors)

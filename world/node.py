@@ -68,6 +68,7 @@ class WorldNode:
         self.events: list[list[Any]] = []
         self.expect: dict[int, int] = {}  # robot -> tick of the wake it must answer
         self.announced: dict[int, set[int]] = {}  # tick -> robots whose request reaches then
+        self.parked: dict[int, tuple[int, Command]] = {}  # robot -> a self-woken answer's tick
         self.brain_info: dict[int, tuple[int, int, float]] = {}  # trips, queue fill, last heard
         self.last_telemetry = 0.0
         self.t0 = time.perf_counter()
@@ -137,15 +138,26 @@ class WorldNode:
                 self.counters[f"rejected.cmd.{getattr(exc, 'reason', 'key')}"] += 1
                 log.warning("rejected cmd on %s: %s", key, exc)
                 return
+            if fields["self_woken"] and self.clock == "lockstep":
+                self.counters["rejected.cmd"] += 1
+                self.counters["rejected.cmd.self-woken"] += 1
+                log.warning("rejected cmd on %s: self-woken in lockstep (a reply comes "
+                            "with the next wake)", key)
+                return
             self.counters["cmds"] += 1
             self.brain_info[rid] = (fields["trips"], fields["queue_fill"], time.perf_counter())
+            if fields["self_woken"]:  # paced: woken by the server's reply, not by a wake
+                self.counters["cmds_self_woken"] += 1
+                self._park_or_apply(fields["tick"], rid, codec.command_from(fields))
+                return
+            self.parked.pop(rid, None)  # a robot's answers arrive in order: this one is newer
             sent = self.woken_at.pop(rid, None)
             if sent is not None:
                 self.latencies.append(arrived - sent)
                 self.handled_latencies.append(time.perf_counter() - sent)
                 self.latency_ticks.append(self.world.tick)
             cmd = codec.command_from(fields)
-            if fields["request_tick"] >= 0:
+            if fields["request_tick"] >= 0 and self.clock == "lockstep":  # for its tick end
                 self.announced.setdefault(fields["request_tick"], set()).add(rid)
             if answers is not None and self.expect.get(rid) == fields["tick"]:
                 answers[rid] = cmd
@@ -176,7 +188,21 @@ class WorldNode:
             self.server_up = payload == zenoh.SampleKind.PUT
             self.events.append([tick, "server-up" if self.server_up else "server-down", -1])
 
+    def _park_or_apply(self, tick: int, rid: int, cmd: Command) -> None:
+        """A self-woken answer applies at its tick (the reply's due tick), not before; a
+        robot has at most one waiting (a newer answer replaces it)."""
+        if tick > self.world.tick:
+            self.parked[rid] = (tick, cmd)
+        else:
+            self.parked.pop(rid, None)
+            self.world.command(rid, cmd)
+
+    def _apply_parked(self) -> None:
+        for rid in sorted(r for r, (tick, _) in self.parked.items() if tick <= self.world.tick):
+            self.world.command(rid, self.parked.pop(rid)[1])
+
     def _kill(self, rid: int, why: str) -> None:
+        self.parked.pop(rid, None)
         self.boots.pop(rid, None)
         self.world.kill(rid)
         self.woken_at.pop(rid, None)
@@ -347,6 +373,7 @@ class WorldNode:
                 if requesters and self.server_up:  # a down server: the requests are lost
                     self._end_of_tick(tick, requesters)
             else:
+                self._apply_parked()
                 self._wake(observations)
             if not w.resources_conserved():
                 self.counters["conservation_violations"] += 1
