@@ -27,6 +27,7 @@ from protocol import codec
 from protocol.keys import Keys
 from protocol.links import LOST, LinkLayer
 from protocol.messages import ServerRequest
+from protocol.process import settle_heap
 from protocol.scenario import Scenario
 from protocol.session import direct
 
@@ -245,6 +246,7 @@ class ServerNode:
 
     def serve(self) -> None:
         """Serve until the world has gone away for good."""
+        settle_heap()
         while self.world_gone_since is None or \
                 time.monotonic() - self.world_gone_since < WORLD_GRACE_S:
             try:

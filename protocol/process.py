@@ -1,12 +1,23 @@
-"""How a node process ends (no Zenoh import here: a robot sets its memory cap first)."""
+"""How a node process settles in and ends (no Zenoh import here: a robot sets its memory
+cap first)."""
 
 from __future__ import annotations
 
+import gc
 import logging
 import os
 import sys
 import traceback
 from collections.abc import Callable
+
+
+def settle_heap() -> None:
+    """Leave what start-up built out of the cyclic collector's full passes from now on.
+
+    A full collection scans every tracked object: in the world at 256 robots one took
+    23 ms, on the main thread and holding the GIL, so every wake in flight waited."""
+    gc.collect()
+    gc.freeze()
 
 
 def exit_now(main: Callable[[], int]) -> None:

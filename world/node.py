@@ -28,6 +28,7 @@ from protocol import codec
 from protocol.keys import Keys
 from protocol.links import LinkLayer
 from protocol.messages import Command
+from protocol.process import settle_heap
 from protocol.scenario import Scenario
 from protocol.session import direct
 from world.core import NEVER, World
@@ -357,6 +358,7 @@ class WorldNode:
 
     def run(self) -> dict[str, Any]:
         self.wait_for_swarm()
+        settle_heap()
         self.t0 = time.perf_counter()
         w = self.world
         observations = w.observe_all()
