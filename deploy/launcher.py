@@ -34,6 +34,7 @@ SAMPLE_PERIOD_S = 1.0
 # message: on one machine 256 brains deciding at once otherwise crowd them out
 # (docs/measurements.md); across machines each robot host has its own CPU anyway
 ROBOT_NICE = 5
+UNIX_SOCKETS = os.name == "posix" and os.environ.get("FORAGE_UNIX_SOCKETS", "1") != "0"
 # private memory (USS) means walking a process's page tables, ~0.6 ms a robot: sampling all
 # 256 every second took 150-200 ms of CPU in one burst, so a few are sampled per period
 # in turn, and every one once more when the run has finished
@@ -86,11 +87,18 @@ class Launcher:
         self.lease_ms = lease_ms
         self.port = free_port()
         self.endpoint = f"tcp/127.0.0.1:{self.port}"
+        self.local_endpoint = self.endpoint  # what this machine's own children connect to
         if deployment is not None:
             self.listen = deployment.endpoints("world")[0]
-            self.endpoint = self.listen[0]
+            self.endpoint = self.local_endpoint = self.listen[0]
         else:
             self.listen = [self.endpoint]
+            sock = self.dir / "world.sock"
+            # a Unix socket beside the TCP port (which the dashboard and other machines use):
+            # no TCP stack per message, a sixth less of a robot's CPU per wake
+            if UNIX_SOCKETS and len(str(sock)) < 100:  # (the kernel's limit is 108 bytes)
+                self.local_endpoint = f"unixsock-stream/{sock}"
+                self.listen.append(self.local_endpoint)
         self.mem_mib = mem_mib
         self.robot_nice = robot_nice
         self.deadline_s = deadline_s
@@ -115,7 +123,7 @@ class Launcher:
 
     def _connect(self, role: str) -> list[str]:
         if self.deployment is None:
-            return ["--connect", self.endpoint]
+            return ["--connect", self.local_endpoint]
         return [a for e in self.deployment.endpoints(role)[1] for a in ("--connect", e)]
 
     def _spawn(self, child: Child) -> None:
