@@ -29,16 +29,18 @@ from protocol.session import free_port
 from robot_agent.__main__ import MEMORY_EXIT
 
 STOP_GRACE_S = 3.0
-SAMPLE_PERIOD_S = 1.0
+SAMPLE_PERIOD_S = 1.0  # every child's resident memory once a period, in SLICES turns
+# a slice at a time: all 258 processes of a 256-robot run at once took 13-16 ms of CPU, a
+# burst that held up a tick's wakes on two cores
+SLICES = 10
 # robots run a little below the world and the server, which keep the clock and route every
 # message: on one machine 256 brains deciding at once otherwise crowd them out
 # (docs/measurements.md); across machines each robot host has its own CPU anyway
 ROBOT_NICE = 5
 UNIX_SOCKETS = os.name == "posix" and os.environ.get("FORAGE_UNIX_SOCKETS", "1") != "0"
 # private memory (USS) means walking a process's page tables, ~0.6 ms a robot: sampling all
-# 256 every second took 150-200 ms of CPU in one burst, so a few are sampled per period
-# in turn, and every one once more when the run has finished
-USS_PER_SAMPLE = 8
+# 256 every second took 150-200 ms of CPU in one burst, so one is sampled per slice in
+# turn, and every one once more when the run has finished
 
 
 @dataclass(eq=False)  # a process: equal only to itself
@@ -108,8 +110,9 @@ class Launcher:
         self.server: Child | None = None
         self.robots: list[Child] = []
         self.last_sample = 0.0
+        self.sample_next = 0  # the first child of the next slice sampled
         self.uss_next = 0  # the next child whose private memory is sampled
-        self.rss: dict[str, int] = {}  # each live child's resident memory at the last sample
+        self.rss: dict[str, int] = {}  # each live child's resident memory when last sampled
         self.memory_errors: list[int] = []
         self.pids_seen: set[int] = set()  # every robot process this run has had
         self.supervise_server = True  # restart a crashed server (off under a fault schedule)
@@ -220,34 +223,39 @@ class Launcher:
             self.server.restart_at = None
             self._spawn(self.server)
             self.events.append((now, "restarted server"))
-        if now - self.last_sample >= SAMPLE_PERIOD_S:
+        if now - self.last_sample >= SAMPLE_PERIOD_S / SLICES:
             self.sample_memory()
             self.last_sample = now
         return self.world.proc.poll()
 
     def sample_memory(self, full: bool = False) -> None:
-        """Each live child's resident memory now (``rss``, by name); its peak resident
-        memory (the kernel's high-water mark) and, for the next few in turn (all with
-        ``full``), its private memory are kept for the record."""
+        """The next slice of the live children (all with ``full``): each one's resident
+        memory now (``rss``, by name) and its peak resident memory (the kernel's
+        high-water mark); and the private memory of the next child in turn (all)."""
         live = [c for c in self.children() if c.proc is not None]
         if full:
-            uss = live
+            picked, uss = live, live
         else:
-            start = self.uss_next % max(1, len(live))
-            uss = (live[start:] + live[:start])[:USS_PER_SAMPLE]
-            self.uss_next = start + len(uss)
-        out = {}
-        for child in live:
+            start = self.sample_next % max(1, len(live))
+            picked = (live[start:] + live[:start])[:-(-len(live) // SLICES)]
+            self.sample_next = start + len(picked)
+            self.uss_next %= max(1, len(live))
+            uss = live[self.uss_next:self.uss_next + 1]
+            self.uss_next += 1
+        alive = {c.name for c in live}
+        self.rss = {name: v for name, v in self.rss.items() if name in alive}
+        for child in picked:
             try:
-                proc = psutil.Process(child.proc.pid)
-                rss = proc.memory_info().rss
-                if child in uss:
-                    child.peak_uss = max(child.peak_uss, proc.memory_full_info().uss)
+                self.rss[child.name] = rss = psutil.Process(child.proc.pid).memory_info().rss
             except (psutil.Error, OSError):
                 continue
             child.peak_rss = max(child.peak_rss, rss, _high_water_rss(child.proc.pid))
-            out[child.name] = rss
-        self.rss = out
+        for child in uss:
+            try:
+                child.peak_uss = max(child.peak_uss,
+                                     psutil.Process(child.proc.pid).memory_full_info().uss)
+            except (psutil.Error, OSError):
+                pass
 
     def kill_robot(self, rid: int, sig: int = signal.SIGKILL) -> None:
         proc = self.robots[rid].proc
