@@ -58,7 +58,8 @@ def paced(counts: list[int], seconds: float, gate_phase: str, runs: int,
             c, p = rec["counters"], rec["processes"]
             p99s.append(c["latency_p99_ms"])
             print(f"  paced 1x, {algorithm}, {gate_phase} gates, {n:4d} robots ({sc.arena_m:.0f} m), "
-                  f"run {run + 1}: {c['cmds']} answers, wake->answer p50 {c['latency_p50_ms']} ms, "
+                  f"run {run + 1}: {c['wakes']} wakes, {c.get('cmds_self_woken', 0)} answers woken by a "
+                  f"server reply, wake->answer p50 {c['latency_p50_ms']} ms, "
                   f"p99 {c['latency_p99_ms']} ms (taken up by the world's main thread: "
                   f"{c.get('latency_handled_p99_ms')} ms; after the first 5 s: "
                   f"{c.get('latency_p99_after_5s_ms')} ms; worst 5-s window: "
