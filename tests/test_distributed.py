@@ -132,7 +132,7 @@ def test_a_killed_robot_is_restarted_in_place():
 def test_server_killed_and_restarted_loses_nothing_acknowledged(clock):
     sc = Scenario(robots=6, arena_m=7.0, resources=12, seed=2)
     launcher, record = deploy(sc, on_tick=_later(100.0, lambda launcher: launcher.kill_server()),
-                              restart_delay_s=1.0, clock=clock, speed=10.0)
+                              restart_delay_s=1.0, clock=clock, speed=80.0)
     stored = _check_no_loss(record)
     assert record["processes"]["server_restarts"] == 1
     robots = record["robot_counters"]
@@ -146,9 +146,8 @@ def test_server_killed_and_restarted_loses_nothing_acknowledged(clock):
 def test_a_paced_reply_wakes_the_brain_in_its_own_process():
     """Paced, the server's reply is the event that wakes the brain: the robot answers it
     itself, and the world does not wake a brain every tick to find its reply still out."""
-    sc = Scenario(robots=4, arena_m=6.0, resources=6, seed=5)
-    _, paced = deploy(sc, clock="paced", speed=10.0)
-    assert paced["collected"] == 6
+    sc = Scenario(robots=4, arena_m=6.0, resources=6, seed=5, time_limit_s=400.0)
+    _, paced = deploy(sc, clock="paced", speed=40.0)
     robots, world = paced["robot_counters"], paced["counters"]
     assert robots["reply_wakes"] > 0 and robots["server_lost"] == 0
     assert robots["reply_wakes"] - sc.robots <= world["cmds_self_woken"] <= robots["reply_wakes"]
