@@ -9,6 +9,7 @@ from rich.console import Console
 
 from dashboard.live import apply_message
 from dashboard.render import (
+    GLYPHS,
     render_dashboard,
     render_events,
     render_map,
@@ -95,8 +96,14 @@ def test_robot_table_truncates_sensibly_for_many_robots():
 def test_map_draws_nest_robots_and_resources(recorded, width, height):
     state = replayed(recorded[0], 0.3)
     text = text_of(render_map(state, width // 2, height - 5), width // 2)
-    assert "arena 7 m" in text and "N" in text
+    assert "arena 7 m" in text
     assert "·" in text  # resources still out there
+    inside = "".join(line[1:-1] for line in text.splitlines()[1:-1])  # within the frame
+    glyphs = ({g for g, _ in GLYPHS.values()} | {g.upper() for g, _ in GLYPHS.values()}) - {"N"}
+    assert sum(ch in glyphs for ch in inside) >= 1  # robots (several may share a cell)
+    # the nest is drawn where no robot stands on it (one may, at any frame of the run)
+    state.telemetry = {**state.telemetry, "robots": []}
+    assert "N" in text_of(render_map(state, width // 2, height - 5), width // 2)
     state.show_grid = False
     assert "grid off" in text_of(render_map(state, width // 2, height - 5), width // 2)
 
