@@ -14,8 +14,9 @@ from collections.abc import Callable
 def settle_heap() -> None:
     """Leave what start-up built out of the cyclic collector's full passes from now on.
 
-    A full collection scans every tracked object: in the world at 256 robots one took
-    23 ms, on the main thread and holding the GIL, so every wake in flight waited."""
+    A full collection scans every tracked object, on the main thread and holding the
+    GIL: a 30-s run of the world at 256 robots had two, the largest 23 ms (whether
+    inside the timed part was not measured); after the freeze a full pass takes ~1 ms."""
     gc.collect()
     gc.freeze()
 

@@ -134,16 +134,13 @@ class WorldNode:
                 if fields["robot_id"] != rid or self.boots.get(rid) != fields["boot_id"]:
                     raise codec.ProtocolError("impostor", f"cmd on {key} from robot "
                                               f"{fields['robot_id']} boot {fields['boot_id']}")
+                if fields["self_woken"] and self.clock == "lockstep":
+                    raise codec.ProtocolError("self-woken", "answers no wake; in lockstep a "
+                                              "reply comes with the next wake")
             except (codec.ProtocolError, ValueError) as exc:
                 self.counters["rejected.cmd"] += 1
                 self.counters[f"rejected.cmd.{getattr(exc, 'reason', 'key')}"] += 1
                 log.warning("rejected cmd on %s: %s", key, exc)
-                return
-            if fields["self_woken"] and self.clock == "lockstep":
-                self.counters["rejected.cmd"] += 1
-                self.counters["rejected.cmd.self-woken"] += 1
-                log.warning("rejected cmd on %s: self-woken in lockstep (a reply comes "
-                            "with the next wake)", key)
                 return
             self.counters["cmds"] += 1
             self.brain_info[rid] = (fields["trips"], fields["queue_fill"], time.perf_counter())
