@@ -30,17 +30,16 @@ from robot_agent.__main__ import MEMORY_EXIT
 
 STOP_GRACE_S = 3.0
 SAMPLE_PERIOD_S = 1.0  # every child's resident memory once a period, in SLICES turns
-# a slice at a time: all 258 processes of a 256-robot run at once took 13-16 ms of CPU, a
-# burst that held up a tick's wakes on two cores
+# a slice at a time: all 258 processes of a 256-robot run at once took 13-16 ms of CPU in
+# one burst. Private memory (USS) means walking a process's page tables, ~0.6 ms a robot
+# (all 256 every second took 150-200 ms), so one child's is sampled a slice, in turn, and
+# every one's once more when the run has finished
 SLICES = 10
 # robots run a little below the world and the server, which keep the clock and route every
 # message: on one machine 256 brains deciding at once otherwise crowd them out
 # (docs/measurements.md); across machines each robot host has its own CPU anyway
 ROBOT_NICE = 5
 UNIX_SOCKETS = os.name == "posix" and os.environ.get("FORAGE_UNIX_SOCKETS", "1") != "0"
-# private memory (USS) means walking a process's page tables, ~0.6 ms a robot: sampling all
-# 256 every second took 150-200 ms of CPU in one burst, so one is sampled per slice in
-# turn, and every one once more when the run has finished
 
 
 @dataclass(eq=False)  # a process: equal only to itself

@@ -59,7 +59,6 @@ class RobotNode:
         # is on its way); paced: a robot never stalls its wake on the server, and a reply
         # not in yet is attached to a later wake (the brain holds in the nest meanwhile)
         self.wait_for_replies = clock == "lockstep"
-        self.inline = not self.wait_for_replies
         self.keys = keys
         self.robot_id = robot_id
         self.boot_id = secrets.randbits(31)  # new at every process start
@@ -97,7 +96,8 @@ class RobotNode:
         self._wait_for_server(startup_s)
         # once all it answers with exists (paced, a wake is answered as it arrives)
         self.sub = s.declare_subscriber(keys.wake(robot_id), direct(
-            self._on_wake if self.inline else lambda sm: self.inbox.put(sm.payload.to_bytes())))
+            (lambda sm: self.inbox.put(sm.payload.to_bytes())) if self.wait_for_replies
+            else self._on_wake))
         # declared last: the world starts the run once every robot is alive, so by then
         # every robot can reach the server's queryable
         self.token = s.liveliness().declare_token(keys.alive_robot(robot_id, self.boot_id))
