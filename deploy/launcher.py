@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import os
 import secrets
+import shutil
 import signal
 import socket
 import subprocess
@@ -40,6 +41,12 @@ SLICES = 10
 # (docs/measurements.md); across machines each robot host has its own CPU anyway
 ROBOT_NICE = 5
 UNIX_SOCKETS = os.name == "posix" and os.environ.get("FORAGE_UNIX_SOCKETS", "1") != "0"
+# a run without --run-dir keeps its logs, store and record for inspection under RUNS_DIR;
+# the newest RUNS_KEPT stay, older ones go when a run starts (tests and benchmarks made
+# hundreds), but never one touched within RUNS_IDLE_S: a live run rewrites its progress file
+RUNS_DIR = Path(tempfile.gettempdir()) / "forage-runs"
+RUNS_KEPT = 20
+RUNS_IDLE_S = 3600.0
 
 
 @dataclass(eq=False)  # a process: equal only to itself
@@ -56,6 +63,25 @@ class Child:
     @property
     def pid(self) -> int | None:
         return self.proc.pid if self.proc else None
+
+
+def new_run_dir(base: Path = RUNS_DIR, kept: int = RUNS_KEPT,
+                idle_s: float = RUNS_IDLE_S) -> Path:
+    """A fresh run directory under ``base``, after removing the old ones beyond the newest
+    ``kept`` (this one included) that have been idle for ``idle_s``."""
+    base.mkdir(parents=True, exist_ok=True)
+    runs = []
+    for path in base.glob("run-*"):
+        try:
+            runs.append((path.stat().st_mtime, path))
+        except OSError:  # another launcher removed it just now
+            pass
+    runs.sort(reverse=True)
+    now = time.time()
+    for mtime, path in runs[max(kept - 1, 0):]:
+        if now - mtime > idle_s and path.is_dir():
+            shutil.rmtree(path, ignore_errors=True)
+    return Path(tempfile.mkdtemp(prefix="run-", dir=base))
 
 
 def _wait_port(port: int, timeout: float, proc: subprocess.Popen) -> None:
@@ -82,7 +108,7 @@ class Launcher:
         self.restart = restart
         self.restart_delay_s = restart_delay_s
         self.run = f"run-{os.getpid()}-{secrets.token_hex(3)}"
-        self.dir = Path(run_dir or tempfile.mkdtemp(prefix="forage-"))
+        self.dir = Path(run_dir) if run_dir else new_run_dir()
         self.dir.mkdir(parents=True, exist_ok=True)
         self.deployment = deployment
         self.lease_ms = lease_ms
