@@ -3,6 +3,9 @@
 The memory cap (RLIMIT_DATA) is set first thing, before numpy or Zenoh are
 imported, so everything the process ever allocates counts against it. A robot
 that exceeds it exits with code 86 and says so on stderr.
+
+A robot has a single link, to its router, and receives on it as one task: one
+Zenoh receive thread serves it (Zenoh starts two here by default).
 """
 
 import argparse
@@ -15,6 +18,9 @@ MEMORY_EXIT = 86
 # RLIMIT_DATA counts reserved private address space, thread stacks included: a robot
 # reserves ~110-130 MiB (8-11 threads) of which ~20 MiB is really used (docs/robot_memory.md)
 DEFAULT_CAP_MIB = 192
+# read by Zenoh's runtime when it starts (a user's own ZENOH_RUNTIME wins); at 256 robots
+# on two cores this lowered the start-up burst's wake-to-answer p99 (docs/measurements.md)
+RUNTIME = "(rx: (worker_threads: 1))"
 
 
 def _cap(mib: int) -> None:
@@ -48,6 +54,7 @@ def main(argv=None) -> int:
     if args.nice > 0:
         os.nice(args.nice)
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
+    os.environ.setdefault("ZENOH_RUNTIME", RUNTIME)  # before Zenoh is imported
     session = node = None
     try:
         import json

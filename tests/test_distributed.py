@@ -102,11 +102,12 @@ def _check_no_loss(record):
 
 def test_killed_and_frozen_robots_do_not_stop_the_run():
     sc = Scenario(robots=6, arena_m=6.0, resources=10, seed=4)
-    niceness = {}
+    niceness, threads = {}, []
 
     def strike(launcher):
         world, robot = (psutil.Process(c.pid) for c in (launcher.world, launcher.robots[0]))
         niceness.update(world=world.nice(), robot=robot.nice())
+        threads.extend(_thread_names(robot.pid))
         launcher.kill_robot(1, signal.SIGKILL)
         launcher.kill_robot(2, signal.SIGSTOP)
 
@@ -115,6 +116,19 @@ def test_killed_and_frozen_robots_do_not_stop_the_run():
     assert record["counters"]["deaths"] >= 2  # SIGSTOP: seen dead when its lease ran out
     assert record["processes"]["robot_restarts"] == 0
     assert niceness["robot"] == min(19, niceness["world"] + ROBOT_NICE)  # yields to the world
+    if sys.platform.startswith("linux"):  # its one link has one receive thread (RUNTIME)
+        assert sum(name.startswith("rx-") for name in threads) == 1, threads
+
+
+def _thread_names(pid: int) -> list[str]:
+    names = []
+    for task in psutil.Process(pid).threads():
+        try:
+            with open(f"/proc/{pid}/task/{task.id}/comm") as f:
+                names.append(f.read().strip())
+        except OSError:
+            pass
+    return names
 
 
 def test_a_killed_robot_is_restarted_in_place():
