@@ -16,7 +16,7 @@ import sys
 
 MEMORY_EXIT = 86
 # RLIMIT_DATA counts reserved private address space, thread stacks included: a robot
-# reserves ~110-130 MiB (8-11 threads) of which ~20 MiB is really used (docs/robot_memory.md)
+# reserves ~110-120 MiB (7 threads) of which ~20 MiB is really used (docs/robot_memory.md)
 DEFAULT_CAP_MIB = 192
 # read by Zenoh's runtime when it starts (a user's own ZENOH_RUNTIME wins); at 256 robots
 # on two cores this lowered the start-up burst's wake-to-answer p99 (docs/measurements.md)
