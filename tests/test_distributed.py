@@ -173,6 +173,30 @@ def test_a_paced_reply_wakes_the_brain_in_its_own_process():
     assert lockstep["robot_counters"]["reply_wakes"] == 0
 
 
+def test_the_world_shows_the_arena_before_its_first_wake():
+    """Once the swarm is up the world sends a tick-0 telemetry before it wakes anyone
+    (its one-off costs then fall before the clock starts, not at tick 0)."""
+    sc = Scenario(robots=2, arena_m=6.0, resources=4, time_limit_s=20.0)
+    seen, opened = [], []
+
+    def watch(launcher):  # attached as soon as the world listens, long before the swarm is up
+        if not opened:
+            s = zenoh.open(config("client", connect=[launcher.endpoint]))
+            sub = s.declare_subscriber(Keys(launcher.run).telemetry, lambda sample: seen.append(
+                codec.decode("telemetry", sample.payload.to_bytes())))
+            opened.append((s, sub))
+
+    try:
+        deploy(sc, on_tick=watch, clock="paced", speed=10.0)
+    finally:
+        for s, sub in opened:
+            sub.undeclare()
+            s.close()
+    assert seen[0]["tick"] == 0 and not seen[0]["done"]
+    assert seen[0]["counters"].get("wakes", 0) == 0 < seen[-1]["counters"]["wakes"]
+    assert seen[-1]["done"]
+
+
 # -- hostile input ----------------------------------------------------------------------------
 
 GARBAGE = [b"", b"\xc1", b"\x93\x01\x02", msgpack.packb({"v": codec.PROTOCOL_VERSION, "k": "cmd"}),

@@ -355,6 +355,11 @@ class WorldNode:
 
     def run(self) -> dict[str, Any]:
         self.wait_for_swarm()
+        # the arena as the swarm found it, before any wake: the first telemetry's one-off
+        # costs (numpy's first quantile alone ~10 ms of CPU) then fall before the clock,
+        # not on the main thread at tick 0, the busiest tick of a paced start
+        self.t0 = time.perf_counter()
+        self._telemetry(force=True)
         settle_heap()
         self.t0 = time.perf_counter()
         w = self.world
