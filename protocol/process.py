@@ -6,9 +6,14 @@ from __future__ import annotations
 import gc
 import logging
 import os
+import signal
 import sys
+import threading
 import traceback
 from collections.abc import Callable
+
+SIGTERM_EXIT = 128 + signal.SIGTERM
+EXIT_GRACE_S = 5.0  # how long a SIGTERM's unwinding may take before the process just ends
 
 
 def settle_heap() -> None:
@@ -19,6 +24,28 @@ def settle_heap() -> None:
     inside the timed part was not measured); after the freeze a full pass takes ~1 ms."""
     gc.collect()
     gc.freeze()
+
+
+def exit_on_sigterm() -> None:
+    """SIGTERM unwinds the main thread once (sessions close, results are written).
+
+    A repeated SIGTERM is ignored, so it cannot cut that unwinding short; and should the
+    unwinding hang or go astray anyway, the process still ends ``EXIT_GRACE_S`` later: a
+    robot whose launcher had been SIGKILLed was once found orphaned, its main thread in
+    the interpreter's shutdown waiting for zenoh-python's callback thread (how it got
+    past ``exit_now`` we did not find out)."""
+
+    def on_sigterm(signum, frame):
+        signal.signal(signum, signal.SIG_IGN)
+        deadline = threading.Timer(EXIT_GRACE_S, os._exit, (SIGTERM_EXIT,))
+        deadline.daemon = True  # it must not hold the exit up itself
+        try:
+            deadline.start()
+        except RuntimeError:  # no thread to be had (a robot at its memory cap): unwind anyway
+            pass
+        sys.exit(SIGTERM_EXIT)
+
+    signal.signal(signal.SIGTERM, on_sigterm)
 
 
 def exit_now(main: Callable[[], int]) -> None:
@@ -36,10 +63,12 @@ def exit_now(main: Callable[[], int]) -> None:
     except BaseException:  # noqa: BLE001 - reported, then the process ends with 1
         traceback.print_exc()
         code = 1
-    logging.shutdown()
-    for stream in (sys.stdout, sys.stderr):
-        try:
-            stream.flush()
-        except (OSError, ValueError):
-            pass
-    os._exit(code if 0 <= code < 256 else 1)
+    try:
+        logging.shutdown()
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (OSError, ValueError):
+                pass
+    finally:  # whatever is raised here, the process ends
+        os._exit(code if isinstance(code, int) and 0 <= code < 256 else 1)

@@ -120,13 +120,12 @@ def start_node(args: argparse.Namespace, name: str):
     """What every node does first: log format, a SIGTERM that unwinds (so sessions close),
     exit with the launcher, and the scenario it runs."""
     import logging
-    import signal
-    import sys
 
+    from protocol.process import exit_on_sigterm
     from protocol.scenario import scenario_from_mapping
 
     logging.basicConfig(level=logging.WARNING, format=f"{name}: %(message)s")
-    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
+    exit_on_sigterm()
     watch_parent()
     with open(args.scenario_json) as f:
         return scenario_from_mapping(json.load(f))

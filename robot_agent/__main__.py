@@ -11,8 +11,9 @@ Zenoh receive thread serves it (Zenoh starts two here by default).
 import argparse
 import os
 import resource
-import signal
 import sys
+
+from protocol.process import exit_on_sigterm  # (imports no zenoh)
 
 MEMORY_EXIT = 86
 # RLIMIT_DATA counts reserved private address space, thread stacks included: a robot
@@ -53,7 +54,7 @@ def main(argv=None) -> int:
         _cap(args.mem_mib)
     if args.nice > 0:
         os.nice(args.nice)
-    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
+    exit_on_sigterm()
     os.environ.setdefault("ZENOH_RUNTIME", RUNTIME)  # before Zenoh is imported
     session = node = None
     try:
