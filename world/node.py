@@ -356,8 +356,9 @@ class WorldNode:
     def run(self) -> dict[str, Any]:
         self.wait_for_swarm()
         # the arena as the swarm found it, before any wake: the first telemetry's one-off
-        # costs (numpy's first quantile alone ~10 ms of CPU) then fall before the clock,
-        # not on the main thread at tick 0, the busiest tick of a paced start
+        # costs (numpy's first median alone ~10 ms of CPU) then fall before the clock,
+        # not on the main thread at tick 0, the busiest tick of a paced start; its wall
+        # time counts from here, the clock's from just below
         self.t0 = time.perf_counter()
         self._telemetry(force=True)
         settle_heap()
