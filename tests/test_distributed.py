@@ -233,6 +233,49 @@ def _attack(launcher, errors):
                     errors.append(r.err.payload.to_bytes().decode())
 
 
+def test_a_robot_whose_link_drops_before_the_clock_starts_is_waited_for_not_killed(tmp_path):
+    """256 processes starting on two cores once starved links past their lease before the
+    clock: the world killed those robots' bodies at tick 0, and the run went on without
+    them. Real liveliness tokens here, on a real router; the robots' brains are not needed
+    to start the clock."""
+    from protocol.session import free_port
+    from world.node import WorldNode
+
+    keys, endpoint = Keys("run-drop"), f"tcp/127.0.0.1:{free_port()}"
+    progress = tmp_path / "progress.json"
+    with zenoh.open(config("router", listen=[endpoint])) as router, \
+            zenoh.open(config("client", connect=[endpoint])) as client:
+        node = WorldNode(router, keys, Scenario(robots=2, arena_m=6.0, resources=4), "lockstep",
+                         startup_s=20.0, progress_path=str(progress))
+        try:
+            live = client.liveliness()
+            server = live.declare_token(keys.alive_server)
+            first = live.declare_token(keys.alive_robot(0, 11))
+            _until(lambda: node.inbox.qsize() == 2)  # (the world takes them up below)
+            first.undeclare()  # robot 0's link lost: what its lease running out looks like
+            _until(lambda: node.inbox.qsize() == 3)
+            again = live.declare_token(keys.alive_robot(0, 11))  # its session back
+            _until(lambda: node.inbox.qsize() == 4)
+            other = live.declare_token(keys.alive_robot(1, 22))
+            node.wait_for_swarm()
+            assert node.boots == {0: 11, 1: 22}
+            assert node.world.alive.all() and node.counters["deaths"] == 0
+            assert node.counters["startup_drops"] == 1 and node.events == [[0, "server-up", -1]]
+            # what the launcher reads to start more robots: the count before the last came up
+            assert json.loads(progress.read_text()) == {"robots_up": 1, "server_up": True}
+            for token in (server, again, other):
+                token.undeclare()
+        finally:
+            node.close()
+
+
+def _until(condition, timeout_s: float = 10.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not condition():
+        assert time.monotonic() < deadline, "timed out"
+        time.sleep(0.02)
+
+
 @pytest.mark.parametrize("clock", ["paced", "lockstep"])
 def test_malformed_and_hostile_messages_are_rejected_and_the_run_carries_on(clock):
     sc = Scenario(robots=4, arena_m=6.0, resources=6, seed=3)

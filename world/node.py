@@ -61,6 +61,7 @@ class WorldNode:
         self.inbox: queue.Queue = queue.Queue()
         self.counters: Counter[str] = Counter()
         self.boots: dict[int, int] = {}  # robot -> boot id of its live process
+        self.started = False  # the clock has started
         self.server_up = False
         self.woken_at: dict[int, float] = {}
         self.latencies: deque[float] = deque(maxlen=LATENCY_SAMPLES)
@@ -172,7 +173,13 @@ class WorldNode:
             if not 0 <= rid < self.world.n:
                 self.counters["rejected.alive"] += 1
                 return
-            if payload == zenoh.SampleKind.PUT:
+            if not self.started:  # a link lost before the clock: that robot is not up yet
+                if payload == zenoh.SampleKind.PUT:
+                    self.boots[rid] = boot
+                elif self.boots.get(rid) == boot:
+                    del self.boots[rid]
+                    self.counters["startup_drops"] += 1
+            elif payload == zenoh.SampleKind.PUT:
                 if self.boots.get(rid) not in (None, boot):
                     self._kill(rid, "replaced")
                 if self.boots.get(rid) is None and tick > 0:
@@ -340,8 +347,16 @@ class WorldNode:
         self._drain(None, tick)
 
     def wait_for_swarm(self) -> None:
+        """Until every robot and the server are up at once. Before the clock a robot whose
+        link is lost (its lease ran out: 256 processes starting on two cores can starve
+        one, or the router, for seconds) is just not up, until its session reconnects.
+        The progress file says how many are up, for the launcher to start more."""
         deadline = time.perf_counter() + self.startup_s
+        shown = None
         while len(self.boots) < self.scenario.robots or not self.server_up:
+            if shown != (len(self.boots), self.server_up):
+                shown = (len(self.boots), self.server_up)
+                write_json(self.progress_path, {"robots_up": shown[0], "server_up": shown[1]})
             left = deadline - time.perf_counter()
             if left <= 0:
                 missing = sorted(set(range(self.scenario.robots)) - set(self.boots))
@@ -355,6 +370,7 @@ class WorldNode:
 
     def run(self) -> dict[str, Any]:
         self.wait_for_swarm()
+        self.started = True
         # the arena as the swarm found it, before any wake: the first telemetry's one-off
         # costs (numpy's first median alone ~10 ms of CPU) then fall before the clock,
         # not on the main thread at tick 0, the busiest tick of a paced start; its wall
