@@ -40,6 +40,11 @@ SLICES = 10
 # message: on one machine 256 brains deciding at once otherwise crowd them out
 # (docs/measurements.md); across machines each robot host has its own CPU anyway
 ROBOT_NICE = 5
+# robots starting at once: the next one is started when fewer than this many are not up
+# yet (the world's progress file counts them). All 256 of a large run at once starved the
+# world, the router of every link, and links lost their lease before the clock started
+STARTING_MAX = 16
+STARTING_STALL_S = 30.0  # with no robot coming up for this long, start the rest anyway
 UNIX_SOCKETS = os.name == "posix" and os.environ.get("FORAGE_UNIX_SOCKETS", "1") != "0"
 # a run without --run-dir keeps its logs, store and record for inspection under RUNS_DIR;
 # the newest RUNS_KEPT stay, older ones go when a run starts (tests and benchmarks made
@@ -103,7 +108,8 @@ class Launcher:
                  restart: bool = False, restart_delay_s: float = 1.0, run_dir: str | None = None,
                  mem_mib: int | None = None, deadline_s: float = 2.0,
                  extra_world_args: list[str] | None = None, deployment=None,
-                 lease_ms: int | None = None, robot_nice: int = ROBOT_NICE):
+                 lease_ms: int | None = None, robot_nice: int = ROBOT_NICE,
+                 starting_max: int = STARTING_MAX):
         self.scenario = scenario
         self.clock = clock
         self.speed = speed
@@ -130,6 +136,8 @@ class Launcher:
                 self.listen.append(self.local_endpoint)
         self.mem_mib = mem_mib
         self.robot_nice = robot_nice
+        self.starting_max = starting_max
+        self.starts_held = self.starts_stalled = 0  # robots started late, or without room
         self.deadline_s = deadline_s
         self.extra_world_args = extra_world_args or []
         (self.dir / "scenario.json").write_text(json.dumps(scenario.to_dict()))
@@ -195,10 +203,26 @@ class Launcher:
             _wait_port(self.port, 30.0, self.world.proc)
         self.server = Child("server", self.server_argv())
         self._spawn(self.server)
+        up, since = 0, time.monotonic()
         for rid in range(self.scenario.robots):
+            self.starts_held += rid - up >= self.starting_max
+            while rid - up >= self.starting_max and self.world.proc.poll() is None:
+                if time.monotonic() - since > STARTING_STALL_S:
+                    self.starts_stalled += 1
+                    break
+                time.sleep(0.02)
+                if (now_up := self.robots_up()) > up:
+                    up, since = now_up, time.monotonic()
             child = Child(f"robot-{rid}", self.robot_argv(rid, 0))
             self._spawn(child)
             self.robots.append(child)
+
+    def robots_up(self) -> int:
+        """How many robots the world has seen come up before its clock started."""
+        try:
+            return int(json.loads((self.dir / "progress.json").read_text())["robots_up"])
+        except (OSError, ValueError, KeyError):
+            return 0
 
     def sim_time(self) -> float | None:
         """The world's simulated time, from its progress file (None before the run starts)."""
@@ -351,6 +375,8 @@ class Launcher:
             "robot_pids_seen": sorted({c.pid for c in self.robots if c.pid} | self.pids_seen),
             "robot_restarts": sum(c.restarts for c in self.robots),
             "server_restarts": self.server.restarts if self.server else 0,
+            "robot_starts_held": self.starts_held,  # until fewer than starting_max were coming up
+            "robot_starts_stalled": self.starts_stalled,  # started after STARTING_STALL_S anyway
             "memory_errors": self.memory_errors,
             "robot_peak_uss_mib": [round(c.peak_uss / mib, 2) for c in self.robots],
             "robot_peak_rss_mib": [round(c.peak_rss / mib, 2) for c in self.robots],

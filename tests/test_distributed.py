@@ -111,8 +111,11 @@ def test_killed_and_frozen_robots_do_not_stop_the_run():
         launcher.kill_robot(1, signal.SIGKILL)
         launcher.kill_robot(2, signal.SIGSTOP)
 
-    _, record = deploy(sc, on_tick=_later(200.0, strike))
+    _, record = deploy(sc, on_tick=_later(200.0, strike), starting_max=2)
     _check_no_loss(record)
+    # the third robot waited for room: at most two were coming up at once (the world's count)
+    assert record["processes"]["robot_starts_held"] >= 1
+    assert record["processes"]["robot_starts_stalled"] == 0
     assert record["counters"]["deaths"] >= 2  # SIGSTOP: seen dead when its lease ran out
     assert record["processes"]["robot_restarts"] == 0
     assert niceness["robot"] == min(19, niceness["world"] + ROBOT_NICE)  # yields to the world
