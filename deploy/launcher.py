@@ -36,10 +36,10 @@ SAMPLE_PERIOD_S = 1.0  # every child's resident memory once a period, in SLICES 
 # (all 256 every second took 150-200 ms), so one child's is sampled a slice, in turn, and
 # every one's once more when the run has finished
 SLICES = 10
-# robots run a little below the world and the server, which keep the clock and route every
-# message: on one machine 256 brains deciding at once otherwise crowd them out
-# (docs/measurements.md); across machines each robot host has its own CPU anyway
-ROBOT_NICE = 5
+# how many nice levels the robots run below the world and the server (--robot-nice). 0:
+# the 5 of earlier versions never took effect under Linux's autogroup, and once it did it
+# made no measurable difference to a paced start (docs/measurements.md)
+ROBOT_NICE = 0
 # robots starting at once: the next one is started when fewer than this many are not up
 # yet (the world's progress file counts them). All 256 of a large run at once starved the
 # world, the router of every link, and links lost their lease before the clock started

@@ -26,6 +26,24 @@ def settle_heap() -> None:
     gc.freeze()
 
 
+def lower_priority(steps: int) -> None:
+    """Run ``steps`` nice levels below the processes beside us, on Linux too.
+
+    With the kernel's autogroup on (``/proc/sys/kernel/sched_autogroup_enabled``), the
+    scheduler first shares the CPU between sessions, and a nice value only orders the
+    threads within one; the launcher starts every node in a session of its own, so a
+    plain ``os.nice`` changed nothing between a robot and the world. A session's group
+    has a nice value of its own, set here as well, but only when this process leads its
+    session: otherwise the group is, say, a user's terminal, shell included."""
+    os.nice(steps)
+    if os.getsid(0) == os.getpid():
+        try:
+            with open("/proc/self/autogroup", "w") as f:
+                f.write(str(steps))
+        except OSError:  # not Linux, or no autogroup in this kernel
+            pass
+
+
 def exit_on_sigterm() -> None:
     """SIGTERM unwinds the main thread once (sessions close, results are written).
 

@@ -13,7 +13,7 @@ import os
 import resource
 import sys
 
-from protocol.process import exit_on_sigterm  # (imports no zenoh)
+from protocol.process import exit_on_sigterm, lower_priority  # (imports no zenoh)
 
 MEMORY_EXIT = 86
 # RLIMIT_DATA counts reserved private address space, thread stacks included: a robot
@@ -53,7 +53,7 @@ def main(argv=None) -> int:
     if args.mem_mib:
         _cap(args.mem_mib)
     if args.nice > 0:
-        os.nice(args.nice)
+        lower_priority(args.nice)
     exit_on_sigterm()
     os.environ.setdefault("ZENOH_RUNTIME", RUNTIME)  # before Zenoh is imported
     session = node = None

@@ -11,7 +11,7 @@ import psutil
 import pytest
 import zenoh
 
-from deploy.launcher import ROBOT_NICE, Launcher, run_deployment
+from deploy.launcher import Launcher, run_deployment
 from experiments.engine import run_trial
 from experiments.record import behaviour
 from protocol import codec
@@ -106,21 +106,35 @@ def test_killed_and_frozen_robots_do_not_stop_the_run():
 
     def strike(launcher):
         world, robot = (psutil.Process(c.pid) for c in (launcher.world, launcher.robots[0]))
-        niceness.update(world=world.nice(), robot=robot.nice())
+        niceness.update(world=world.nice(), robot=robot.nice(),
+                        groups=[_autogroup(c.pid) for c in (launcher.world, launcher.robots[0])])
         threads.extend(_thread_names(robot.pid))
         launcher.kill_robot(1, signal.SIGKILL)
         launcher.kill_robot(2, signal.SIGSTOP)
 
-    _, record = deploy(sc, on_tick=_later(200.0, strike), starting_max=2)
+    _, record = deploy(sc, on_tick=_later(200.0, strike), robot_nice=5, starting_max=2)
     _check_no_loss(record)
     # the third robot waited for room: at most two were coming up at once (the world's count)
     assert record["processes"]["robot_starts_held"] >= 1
     assert record["processes"]["robot_starts_stalled"] == 0
     assert record["counters"]["deaths"] >= 2  # SIGSTOP: seen dead when its lease ran out
     assert record["processes"]["robot_restarts"] == 0
-    assert niceness["robot"] == min(19, niceness["world"] + ROBOT_NICE)  # yields to the world
+    assert niceness["robot"] == min(19, niceness["world"] + 5)  # yields to the world
+    world_group, robot_group = niceness["groups"]
+    if robot_group is not None:  # Linux's autogroup: nice counts within a session's group,
+        assert robot_group != world_group  # and each node has a session of its own
+        assert robot_group.endswith(" nice 5") and world_group.endswith(" nice 0")
     if sys.platform.startswith("linux"):  # its one link has one receive thread (RUNTIME)
         assert sum(name.startswith("rx-") for name in threads) == 1, threads
+
+
+def _autogroup(pid: int) -> str | None:
+    """The process's scheduling group and its nice ("/autogroup-7 nice 5"), if any."""
+    try:
+        with open(f"/proc/{pid}/autogroup") as f:
+            return f.read().strip()
+    except OSError:
+        return None
 
 
 def _thread_names(pid: int) -> list[str]:
