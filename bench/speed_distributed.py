@@ -9,7 +9,9 @@
    the start (two wakes and a server round trip each, all within one search gate) and
    then travel to their blocks without a wake for minutes, so its figure is the
    start-up burst's; CPFA robots search within seconds, woken at every 0.5 s gate, so
-   its figure is the steady search load. Each run also prints its worst 5-s window.
+   its figure is the steady search load. Each run also prints its worst 5-s window,
+   and how many robots it lost (their links' lease ran out): a run that lost any did
+   not measure that many robots, so its count does not pass.
 
     python bench/speed_distributed.py [--runs 3] [--paced-counts 16,64,128,256] [--paced-s 30]
                                       [--paced-runs 3] [--gate-phase spread]
@@ -50,13 +52,14 @@ def paced(counts: list[int], seconds: float, gate_phase: str, runs: int,
         arena = max(14.0, 14.0 * (n / 16) ** 0.5)  # the same robot density as the paper
         sc = Scenario(algorithm=algorithm, robots=n, arena_m=min(arena, 200.0), resources=3 * n,
                       time_limit_s=seconds).with_overrides(**{"search.gate_phase": gate_phase})
-        p99s = []
+        p99s, lost = [], 0
         for run in range(runs):
             # a 2 s lease (the top of DESIGN.md's 1-2 s): 258 processes starting on 2 cores
             # starve each other's keep-alives for seconds
             rec = run_deployment(Launcher(sc, clock="paced", speed=1.0, lease_ms=2000))
             c, p = rec["counters"], rec["processes"]
             p99s.append(c["latency_p99_ms"])
+            lost += c.get("deaths", 0) > 0  # a run that lost robots did not measure n of them
             print(f"  paced 1x, {algorithm}, {gate_phase} gates, {n:4d} robots ({sc.arena_m:.0f} m), "
                   f"run {run + 1}: {c['wakes']} wakes, {c.get('cmds_self_woken', 0)} answers woken by a "
                   f"server reply, wake->answer p50 {c['latency_p50_ms']} ms, "
@@ -66,13 +69,14 @@ def paced(counts: list[int], seconds: float, gate_phase: str, runs: int,
                   f"{c.get('latency_p99_worst_5s_ms')} ms); robot RSS median "
                   f"{statistics.median(p['robot_peak_rss_mib']):.1f} MiB, private (USS) median "
                   f"{statistics.median(p['robot_peak_uss_mib']):.1f} MiB; stalls "
-                  f"{c.get('stalls', 0)}", flush=True)
+                  f"{c.get('stalls', 0)}, robots lost {c.get('deaths', 0)}, links lost before "
+                  f"the clock {c.get('startup_drops', 0)}", flush=True)
         med = statistics.median(p99s)
-        ok = med < 50.0
+        ok = med < 50.0 and not lost
         best = n if ok else best
         print(f"paced 1x, {algorithm}, {n} robots: p99 median {med:.1f} ms over {runs} runs "
-              f"(range {min(p99s):.1f}-{max(p99s):.1f}) {'< 50 ms' if ok else '>= 50 ms'}",
-              flush=True)
+              f"(range {min(p99s):.1f}-{max(p99s):.1f}; {lost} runs lost robots) "
+              f"{'< 50 ms' if ok else 'not < 50 ms with every robot'}", flush=True)
     print(f"paced 1x, {algorithm}: largest robot count whose median p99 < 50 ms: {best} "
           f"(target >= 256)")
 
