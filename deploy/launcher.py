@@ -191,6 +191,8 @@ class Launcher:
                 "--result", str(self.dir / "server.json")]
 
     def start(self) -> None:
+        # a --run-dir used before keeps the last run's progress: not this world's count or time
+        (self.dir / "progress.json").unlink(missing_ok=True)
         world_argv = [sys.executable, "-m", "world", *self._common(), "--mode", "router",
                       *[a for e in self.listen for a in ("--listen", e)], "--clock", self.clock, "--speed",
                       str(self.speed), "--deadline", str(self.deadline_s), "--result",

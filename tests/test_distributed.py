@@ -335,6 +335,18 @@ def test_a_robot_over_its_memory_cap_fails_cleanly_and_is_reported(tmp_path, clo
     assert leftovers(launcher.run) == []
 
 
+def test_a_reused_run_dir_starts_from_this_run_s_progress(tmp_path):
+    """A run directory used before keeps the last run's progress file; the launcher reads
+    its robots-up count to start more robots, and its time for a fault schedule."""
+    (tmp_path / "progress.json").write_text(json.dumps(
+        {"robots_up": 99, "server_up": True, "tick": 10**6, "time_s": 1e6}))
+    launcher = Launcher(Scenario(robots=3, arena_m=6.0, resources=3, seed=1),
+                        run_dir=str(tmp_path), starting_max=1)
+    record = run_deployment(launcher)
+    assert record["processes"]["robot_starts_held"] == 2  # each waited for the one before
+    assert record["collected"] == 3 and leftovers(launcher.run) == []
+
+
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT, signal.SIGKILL])  # KILL: on their own
 def test_forage_up_stopped_by_a_signal_leaves_no_process(root, sig):
     proc = subprocess.Popen([sys.executable, "-m", "experiments.cli", "up", "--robots", "6",
