@@ -182,7 +182,7 @@ class WorldNode:
             elif payload == zenoh.SampleKind.PUT:
                 if self.boots.get(rid) not in (None, boot):
                     self._kill(rid, "replaced")
-                if self.boots.get(rid) is None and tick > 0:
+                if self.boots.get(rid) is None and not self.world.alive[rid]:  # was killed
                     self.world.revive(rid)
                     self.counters["revives"] += 1
                     self.events.append([tick, "revive", rid])
