@@ -219,19 +219,20 @@ class Launcher:
             self._spawn(child)
             self.robots.append(child)
 
+    def _progress(self, field: str) -> float | None:
+        """One field of the world's progress file (None while it is not there)."""
+        try:
+            return float(json.loads((self.dir / "progress.json").read_text())[field])
+        except (OSError, ValueError, KeyError, TypeError):
+            return None
+
     def robots_up(self) -> int:
         """How many robots the world has seen come up before its clock started."""
-        try:
-            return int(json.loads((self.dir / "progress.json").read_text())["robots_up"])
-        except (OSError, ValueError, KeyError):
-            return 0
+        return int(self._progress("robots_up") or 0)
 
     def sim_time(self) -> float | None:
         """The world's simulated time, from its progress file (None before the run starts)."""
-        try:
-            return float(json.loads((self.dir / "progress.json").read_text())["time_s"])
-        except (OSError, ValueError, KeyError):
-            return None
+        return self._progress("time_s")
 
     def stored(self) -> dict[str, int] | None:
         """What the server's SQLite file holds, read here after the run (the source of truth)."""
