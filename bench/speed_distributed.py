@@ -70,7 +70,9 @@ def paced(counts: list[int], seconds: float, gate_phase: str, runs: int,
                   f"{statistics.median(p['robot_peak_rss_mib']):.1f} MiB, private (USS) median "
                   f"{statistics.median(p['robot_peak_uss_mib']):.1f} MiB; stalls "
                   f"{c.get('stalls', 0)}, robots lost {c.get('deaths', 0)}, links lost before "
-                  f"the clock {c.get('startup_drops', 0)}", flush=True)
+                  f"the clock {c.get('startup_drops', 0)}; ticks behind the clock's schedule "
+                  f"by up to {c.get('tick_lag_max_ms')} ms (p99 {c.get('tick_lag_p99_ms')} ms)",
+                  flush=True)
         med = statistics.median(p99s)
         ok = med < 50.0 and not lost
         best = n if ok else best

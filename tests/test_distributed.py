@@ -185,9 +185,23 @@ def test_a_paced_reply_wakes_the_brain_in_its_own_process():
     assert robots["requests"] - robots["reply_wakes"] <= sc.robots  # at most one out each
     answerable = world["wakes"] + world["cmds_self_woken"]
     assert answerable - sc.robots <= world["cmds"] <= answerable  # (the last wakes may end it)
+    lag = paced["counters"]
+    assert 0 <= lag["tick_lag_p99_ms"] <= lag["tick_lag_max_ms"] <= paced["wall_s"] * 1e3
     _, lockstep = deploy(sc)
     assert "cmds_self_woken" not in lockstep["counters"]
+    assert "tick_lag_max_ms" not in lockstep["counters"]  # lockstep keeps no schedule
     assert lockstep["robot_counters"]["reply_wakes"] == 0
+
+
+def test_a_paced_world_that_cannot_keep_its_speed_reports_how_far_behind_it_fell():
+    """A paced clock asked for more than the world can do falls behind its schedule;
+    the record says by how much, rather than only a wall time to divide."""
+    sc = Scenario(robots=2, arena_m=6.0, resources=40, seed=3, time_limit_s=200.0)
+    _, rec = deploy(sc, clock="paced", speed=20_000.0)  # 3,200 ticks due in 10 ms
+    behind_ms = (rec["wall_s"] - rec["sim_time_s"] / 20_000.0) * 1e3
+    assert behind_ms > 100  # (a tick takes the world ~0.1 ms here, not 3 us)
+    # the last tick's lag is the run's shortfall, but for its own step and wakes
+    assert 0.5 * behind_ms <= rec["counters"]["tick_lag_max_ms"] <= rec["wall_s"] * 1e3
 
 
 def test_the_world_shows_the_arena_before_its_first_wake():

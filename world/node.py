@@ -67,6 +67,8 @@ class WorldNode:
         self.latencies: deque[float] = deque(maxlen=LATENCY_SAMPLES)
         self.latency_ticks: deque[int] = deque(maxlen=LATENCY_SAMPLES)  # the tick of each
         self.handled_latencies: deque[float] = deque(maxlen=LATENCY_SAMPLES)  # to taken up
+        # paced: how late each tick's wakes went out against the clock's schedule
+        self.tick_lags: deque[float] = deque(maxlen=LATENCY_SAMPLES)
         self.events: list[list[Any]] = []
         self.expect: dict[int, int] = {}  # robot -> tick of the wake it must answer
         self.announced: dict[int, set[int]] = {}  # tick -> robots whose request reaches then
@@ -394,6 +396,8 @@ class WorldNode:
                 if requesters and self.server_up:  # a down server: the requests are lost
                     self._end_of_tick(tick, requesters)
             else:
+                due = self.t0 + tick * self.dt / self.speed
+                self.tick_lags.append(max(0.0, time.perf_counter() - due))
                 self._apply_parked()
                 self._wake(observations)
             if not w.resources_conserved():
@@ -422,6 +426,11 @@ class WorldNode:
             "latency_handled_p99_ms": round(float(np.quantile(
                 self.handled_latencies or [0.0], 0.99)) * 1e3, 3),
             "conserved": bool(w.resources_conserved()), "drops": w.tally.drops})
+        if not lockstep:  # a late tick is time the emulation fell behind real time
+            lags = np.array(self.tick_lags) if self.tick_lags else np.zeros(1)
+            record["counters"].update({
+                "tick_lag_p99_ms": round(float(np.quantile(lags, 0.99)) * 1e3, 3),
+                "tick_lag_max_ms": round(float(lags.max()) * 1e3, 3)})
         self._telemetry(force=True, done=True)
         return record
 
