@@ -205,4 +205,7 @@ def render_summary(record: dict) -> Table:
                                f"{p.get('server_restarts', 0)}")
     table.add_row("messages", f"{c.get('wakes', 0):,} wakes, {c.get('stalls', 0)} stalls, "
                               f"p99 {c.get('latency_p99_ms', '-')} ms")
+    if "tick_lag_max_ms" in c:  # paced: whether the clock kept its speed
+        table.add_row("paced clock", f"ticks up to {c['tick_lag_max_ms']:,.1f} ms behind "
+                                     f"schedule (p99 {c['tick_lag_p99_ms']:,.1f} ms)")
     return table
