@@ -10,8 +10,10 @@
    then travel to their blocks without a wake for minutes, so its figure is the
    start-up burst's; CPFA robots search within seconds, woken at every 0.5 s gate, so
    its figure is the steady search load. Each run also prints its worst 5-s window,
-   and how many robots it lost (their links' lease ran out): a run that lost any did
-   not measure that many robots, so its count does not pass.
+   how far its ticks fell behind the clock's schedule (the latency starts when a
+   tick's wakes go out, so it does not show that), and how many robots it lost (their
+   links' lease ran out): a run that lost any did not measure that many robots, so its
+   count does not pass.
 
     python bench/speed_distributed.py [--runs 3] [--paced-counts 16,64,128,256] [--paced-s 30]
                                       [--paced-runs 3] [--gate-phase spread]
