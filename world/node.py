@@ -67,8 +67,10 @@ class WorldNode:
         self.latencies: deque[float] = deque(maxlen=LATENCY_SAMPLES)
         self.latency_ticks: deque[int] = deque(maxlen=LATENCY_SAMPLES)  # the tick of each
         self.handled_latencies: deque[float] = deque(maxlen=LATENCY_SAMPLES)  # to taken up
-        # paced: how late each tick's wakes went out against the clock's schedule
+        # paced: how late each tick's wakes went out against the clock's schedule (the
+        # latest ticks', and the whole run's worst)
         self.tick_lags: deque[float] = deque(maxlen=LATENCY_SAMPLES)
+        self.tick_lag_max = 0.0
         self.events: list[list[Any]] = []
         self.expect: dict[int, int] = {}  # robot -> tick of the wake it must answer
         self.announced: dict[int, set[int]] = {}  # tick -> robots whose request reaches then
@@ -398,6 +400,7 @@ class WorldNode:
             else:
                 due = self.t0 + tick * self.dt / self.speed
                 self.tick_lags.append(max(0.0, time.perf_counter() - due))
+                self.tick_lag_max = max(self.tick_lag_max, self.tick_lags[-1])
                 self._apply_parked()
                 self._wake(observations)
             if not w.resources_conserved():
@@ -430,7 +433,7 @@ class WorldNode:
             lags = np.array(self.tick_lags) if self.tick_lags else np.zeros(1)
             record["counters"].update({
                 "tick_lag_p99_ms": round(float(np.quantile(lags, 0.99)) * 1e3, 3),
-                "tick_lag_max_ms": round(float(lags.max()) * 1e3, 3)})
+                "tick_lag_max_ms": round(self.tick_lag_max * 1e3, 3)})
         self._telemetry(force=True, done=True)
         return record
 
