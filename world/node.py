@@ -398,9 +398,9 @@ class WorldNode:
                 if requesters and self.server_up:  # a down server: the requests are lost
                     self._end_of_tick(tick, requesters)
             else:
-                due = self.t0 + tick * self.dt / self.speed
-                self.tick_lags.append(max(0.0, time.perf_counter() - due))
-                self.tick_lag_max = max(self.tick_lag_max, self.tick_lags[-1])
+                lag = max(0.0, time.perf_counter() - (self.t0 + tick * self.dt / self.speed))
+                self.tick_lags.append(lag)
+                self.tick_lag_max = max(self.tick_lag_max, lag)
                 self._apply_parked()
                 self._wake(observations)
             if not w.resources_conserved():
