@@ -11,7 +11,8 @@
    start-up burst's; CPFA robots search within seconds, woken at every 0.5 s gate, so
    its figure is the steady search load. Each run also prints its worst 5-s window,
    how far its ticks fell behind the clock's schedule (the latency starts when a
-   tick's wakes go out, so it does not show that), and how many robots it lost (their
+   tick's wakes go out, so it does not show that), how busy the machine was (at its
+   busiest quarter second, in a GCFA run the start-up, and over the run), and how many robots it lost (their
    links' lease ran out): a run that lost any did not measure that many robots, so its
    count does not pass.
 
@@ -73,7 +74,10 @@ def paced(counts: list[int], seconds: float, gate_phase: str, runs: int,
                   f"{statistics.median(p['robot_peak_uss_mib']):.1f} MiB; stalls "
                   f"{c.get('stalls', 0)}, robots lost {c.get('deaths', 0)}, links lost before "
                   f"the clock {c.get('startup_drops', 0)}; ticks behind the clock's schedule "
-                  f"by up to {c.get('tick_lag_max_ms')} ms (p99 {c.get('tick_lag_p99_ms')} ms)",
+                  f"by up to {c.get('tick_lag_max_ms')} ms (p99 {c.get('tick_lag_p99_ms')} ms); "
+                  f"machine busy {c.get('machine_busy_peak_pct')} % of its "
+                  f"{c.get('machine_cores')} cores at its busiest quarter second, "
+                  f"{c.get('machine_busy_pct')} % over the run",
                   flush=True)
         med = statistics.median(p99s)
         ok = med < 50.0 and not lost

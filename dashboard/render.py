@@ -208,4 +208,8 @@ def render_summary(record: dict) -> Table:
     if "tick_lag_max_ms" in c:  # paced: whether the clock kept its speed
         table.add_row("paced clock", f"ticks up to {c['tick_lag_max_ms']:,.1f} ms behind "
                                      f"schedule (p99 {c['tick_lag_p99_ms']:,.1f} ms)")
+    if "machine_busy_pct" in c:  # whether the machine had a core to spare
+        table.add_row("machine", f"{c['machine_busy_peak_pct']:.0f} % busy at the busiest "
+                                 f"quarter second, {c['machine_busy_pct']:.0f} % over the run "
+                                 f"({c['machine_cores']} cores)")
     return table

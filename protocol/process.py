@@ -9,6 +9,7 @@ import os
 import signal
 import sys
 import threading
+import time
 import traceback
 from collections.abc import Callable
 
@@ -24,6 +25,50 @@ def settle_heap() -> None:
     inside the timed part was not measured); after the freeze a full pass takes ~1 ms."""
     gc.collect()
     gc.freeze()
+
+
+def machine_busy_s() -> float:
+    """CPU time the whole machine has spent busy so far, all cores added up: whatever
+    runs beside the swarm competes with it too (a guest's time is already in user)."""
+    import psutil  # here, not at the top: every robot imports this module, none needs it
+
+    t = psutil.cpu_times()
+    idle = t.idle + getattr(t, "iowait", 0.0) + getattr(t, "guest", 0.0) + \
+        getattr(t, "guest_nice", 0.0)
+    return sum(t) - idle
+
+
+class MachineLoad:
+    """How busy the machine was, as a share of all its cores: over a whole run, and in
+    its busiest ``window_s`` (a paced start-up's burst lasts about half a second)."""
+
+    def __init__(self, window_s: float = 0.25):
+        self.cores = os.cpu_count() or 1
+        self.window_s = window_s
+        self.start = self.last = (time.perf_counter(), machine_busy_s())
+        self.peak = 0.0
+
+    def tick(self) -> None:
+        """Call often (once a tick): a reading once a window is over."""
+        now = time.perf_counter()
+        if now - self.last[0] >= self.window_s:
+            here = (now, machine_busy_s())
+            self.peak = max(self.peak, self._pct(self.last, here))
+            self.last = here
+
+    def _pct(self, since: tuple[float, float], end: tuple[float, float]) -> float:
+        wall = end[0] - since[0]
+        if wall <= 0:
+            return 0.0
+        # the kernel counts CPU time in ticks (10 ms): a quarter second can read over 100
+        return round(min(100.0, 100.0 * (end[1] - since[1]) / (wall * self.cores)), 1)
+
+    def summary(self) -> dict[str, float]:
+        end = (time.perf_counter(), machine_busy_s())
+        whole = self._pct(self.start, end)
+        return {"machine_cores": self.cores, "machine_busy_pct": whole,
+                # (a run shorter than one window: its whole)
+                "machine_busy_peak_pct": self.peak if self.last != self.start else whole}
 
 
 def lower_priority(steps: int) -> None:

@@ -130,12 +130,14 @@ def test_whole_screen_fits_the_terminal(recorded, width, height):
 def test_summary_is_the_record_in_human_form(recorded):
     text = text_of(render_summary(recorded[1]), 100)
     assert "collected" in text and "10 / 10" in text and "run summary" in text
-    assert "behind" not in text  # lockstep keeps no schedule to fall behind
+    assert "behind" not in text and "busy" not in text  # lockstep keeps no schedule
     rec = recorded[1]
     paced = {**rec, "counters": {**rec["counters"], "tick_lag_max_ms": 61.3,
-                                 "tick_lag_p99_ms": 14.5}}
+                                 "tick_lag_p99_ms": 14.5, "machine_cores": 2,
+                                 "machine_busy_pct": 31.4, "machine_busy_peak_pct": 93.6}}
     text = text_of(render_summary(paced), 100)
     assert "ticks up to 61.3 ms behind schedule (p99 14.5 ms)" in text
+    assert "94 % busy at the busiest quarter second, 31 % over the run (2 cores)" in text
 
 
 @pytest.mark.skipif(shutil.which("tmux") is None, reason="tmux is not installed")

@@ -1,10 +1,13 @@
-"""How a node process ends: a SIGTERM unwinds it once, and nothing keeps it alive after."""
+"""How a node process ends (a SIGTERM unwinds it once, and nothing keeps it alive after),
+and what it measures of its machine."""
 
+import os
 import signal
 import subprocess
 import sys
+import time
 
-from protocol.process import EXIT_GRACE_S, SIGTERM_EXIT
+from protocol.process import EXIT_GRACE_S, SIGTERM_EXIT, MachineLoad
 
 NODE = """
 import time
@@ -46,3 +49,21 @@ def test_a_sigterm_ends_the_process_even_when_its_unwinding_hangs(root):
         assert proc.wait(timeout=EXIT_GRACE_S + 10) == SIGTERM_EXIT
     finally:
         proc.kill()
+
+
+def test_the_machine_load_is_a_share_of_all_cores_and_finds_its_busiest_window():
+    load = MachineLoad(window_s=0.2)
+    cpu0, t0 = time.process_time(), time.perf_counter()
+    while time.perf_counter() - t0 < 0.5:  # one core kept busy by this very process
+        load.tick()
+    for _ in range(20):  # then a second of rest
+        time.sleep(0.05)
+        load.tick()
+    own = 100.0 * (time.process_time() - cpu0) / ((time.perf_counter() - t0) * os.cpu_count())
+    got = load.summary()
+    assert got["machine_cores"] == os.cpu_count()
+    # the machine is at least as busy as we made it (the kernel counts in 10-ms ticks) ...
+    assert own - 5 <= got["machine_busy_pct"] <= 100.0
+    # ... and its busiest window was the one core we kept busy, not the run's average
+    assert 100.0 / os.cpu_count() - 10 <= got["machine_busy_peak_pct"] <= 100.0
+    assert got["machine_busy_peak_pct"] >= got["machine_busy_pct"] - 5

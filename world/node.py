@@ -28,7 +28,7 @@ from protocol import codec
 from protocol.keys import Keys
 from protocol.links import LinkLayer
 from protocol.messages import Command
-from protocol.process import settle_heap
+from protocol.process import MachineLoad, settle_heap
 from protocol.scenario import Scenario
 from protocol.session import direct
 from world.core import NEVER, World
@@ -383,6 +383,7 @@ class WorldNode:
         self._telemetry(force=True)
         settle_heap()
         self.t0 = time.perf_counter()
+        load = MachineLoad()
         w = self.world
         observations = w.observe_all()
         lockstep = self.clock == "lockstep"
@@ -401,6 +402,7 @@ class WorldNode:
                 lag = max(0.0, time.perf_counter() - (self.t0 + tick * self.dt / self.speed))
                 self.tick_lags.append(lag)
                 self.tick_lag_max = max(self.tick_lag_max, lag)
+                load.tick()
                 self._apply_parked()
                 self._wake(observations)
             if not w.resources_conserved():
@@ -433,7 +435,9 @@ class WorldNode:
             lags = np.array(self.tick_lags) if self.tick_lags else np.zeros(1)
             record["counters"].update({
                 "tick_lag_p99_ms": round(float(np.quantile(lags, 0.99)) * 1e3, 3),
-                "tick_lag_max_ms": round(self.tick_lag_max * 1e3, 3)})
+                "tick_lag_max_ms": round(self.tick_lag_max * 1e3, 3),
+                # and why it may have: a machine with no core to spare
+                **load.summary()})
         self._telemetry(force=True, done=True)
         return record
 
