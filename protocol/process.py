@@ -1,5 +1,5 @@
-"""How a node process settles in and ends (no Zenoh import here: a robot sets its memory
-cap first)."""
+"""How a node process settles in and ends, and what it measures of the machine it shares
+(no Zenoh import here: a robot sets its memory cap first)."""
 
 from __future__ import annotations
 
