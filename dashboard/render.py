@@ -209,7 +209,7 @@ def render_summary(record: dict) -> Table:
         table.add_row("paced clock", f"ticks up to {c['tick_lag_max_ms']:,.1f} ms behind "
                                      f"schedule (p99 {c['tick_lag_p99_ms']:,.1f} ms)")
     if "machine_busy_pct" in c:  # whether the machine had a core to spare
-        table.add_row("machine", f"{c['machine_busy_peak_pct']:.0f} % busy at the busiest "
-                                 f"quarter second, {c['machine_busy_pct']:.0f} % over the run "
-                                 f"({c['machine_cores']} cores)")
+        table.add_row("machine", f"{c['machine_cores']} cores: {c['machine_busy_peak_pct']:.0f} % "
+                                 f"busy at the busiest 0.25 s, {c['machine_busy_pct']:.0f} % "
+                                 "over the run")
     return table

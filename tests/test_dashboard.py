@@ -137,7 +137,7 @@ def test_summary_is_the_record_in_human_form(recorded):
                                  "machine_busy_pct": 31.4, "machine_busy_peak_pct": 93.6}}
     text = text_of(render_summary(paced), 100)
     assert "ticks up to 61.3 ms behind schedule (p99 14.5 ms)" in text
-    assert "94 % busy at the busiest quarter second, 31 % over the run (2 cores)" in text
+    assert "2 cores: 94 % busy at the busiest 0.25 s, 31 % over the run" in text
 
 
 @pytest.mark.skipif(shutil.which("tmux") is None, reason="tmux is not installed")
