@@ -85,7 +85,8 @@ def paced(counts: list[int], seconds: float, gate_phase: str, runs: int,
         print(f"paced 1x, {algorithm}, {n} robots: p99 median {med:.1f} ms over {runs} runs "
               f"(range {min(p99s):.1f}-{max(p99s):.1f}; {lost} runs lost robots) "
               f"{'< 50 ms' if ok else 'not < 50 ms with every robot'}", flush=True)
-    print(f"paced 1x, {algorithm}: largest robot count whose median p99 < 50 ms: {best} "
+    got = best if best else f"none of those run ({','.join(map(str, counts))})"
+    print(f"paced 1x, {algorithm}: largest robot count whose median p99 < 50 ms: {got} "
           f"(target >= 256)")
 
 
