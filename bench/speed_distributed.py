@@ -12,9 +12,9 @@
    its figure is the steady search load. Each run also prints its worst 5-s window,
    how far its ticks fell behind the clock's schedule (the latency starts when a
    tick's wakes go out, so it does not show that), how busy the machine was (at its
-   busiest quarter second, in a GCFA run the start-up, and over the run), and how many robots it lost (their
-   links' lease ran out): a run that lost any did not measure that many robots, so its
-   count does not pass.
+   busiest quarter second, in a GCFA run the start-up, and over the run), and how
+   many robots it lost (their links' lease ran out): a run that lost any did not
+   measure that many robots, so its count does not pass.
 
     python bench/speed_distributed.py [--runs 3] [--paced-counts 16,64,128,256] [--paced-s 30]
                                       [--paced-runs 3] [--gate-phase spread]
