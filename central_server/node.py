@@ -28,6 +28,7 @@ from protocol.keys import Keys
 from protocol.links import LOST, LinkLayer
 from protocol.messages import ServerRequest
 from protocol.process import settle_heap
+from protocol.rejections import Rejections
 from protocol.scenario import Scenario
 from protocol.session import direct
 
@@ -55,6 +56,7 @@ class ServerNode:
         if restarted:
             self.core.rng = np.random.default_rng([scenario.seed, int(time.time_ns() % 2**32)])
         self.inbox: queue.Queue = queue.Queue()
+        self.rejections = Rejections(log)
         # lockstep: requests waiting for the world's end of tick, by (robot, boot, tick)
         self.pending: dict[tuple[int, int, int], tuple[zenoh.Query, ServerRequest, float]] = {}
         self.max_pending = 4 * scenario.robots + 16  # bounded, whatever a hostile client sends
@@ -64,7 +66,7 @@ class ServerNode:
         s = session
         self.token = s.liveliness().declare_token(keys.alive_server)
         self.grid_pub = s.declare_publisher(keys.grid)
-        self.upload_q = s.declare_queryable(keys.upload,
+        self.upload_q = s.declare_queryable(keys.upload_all,
                                             direct(lambda q: self.inbox.put(("upload", q))))
         self.tick_q = s.declare_queryable(keys.tick, direct(lambda q: self.inbox.put(("tick", q))))
         self.world_sub = s.liveliness().declare_subscriber(
@@ -87,15 +89,23 @@ class ServerNode:
         self.core.counters[f"rejected.{reason}"] += 1
         if not text.startswith(reason):
             text = f"{reason}: {text}"
-        log.warning("rejected: %s", text)
+        self.rejections.note(reason, text)
         query.reply_err(text.encode())
 
     def _request(self, query: zenoh.Query) -> tuple[ServerRequest, int] | None:
-        """The request a query carries and its tick; None after a clear error reply."""
+        """The request a query carries and its tick; None after a clear error reply. A
+        request must come on its own robot's key (the router lets robot r query only
+        server/upload/r, so the key says who sent it)."""
         try:
             fields = codec.decode("request", _payload(query))
+            if self.keys.uploader_of(query.key_expr) != fields["robot_id"]:
+                raise codec.ProtocolError("impostor", f"a request of robot {fields['robot_id']} "
+                                                      f"on {query.key_expr}")
         except codec.ProtocolError as exc:
             self._reject(query, exc.reason, str(exc))
+            return None
+        except ValueError:
+            self._reject(query, "impostor", f"no robot id in {query.key_expr}")
             return None
         return codec.as_message(ServerRequest, fields), fields["tick"]
 
@@ -129,13 +139,21 @@ class ServerNode:
                 asked.append((query, *got))
         if not asked:
             return
-        in_nest = self._in_nest(sorted({req.robot_id for _, req, _ in asked}))
-        self._answer_all([(query, req, in_nest.get(req.robot_id, False), tick)
-                          for query, req, tick in asked])
+        truth = self._in_nest(sorted({req.robot_id for _, req, _ in asked}))
+        valid = []
+        for query, req, tick in asked:
+            in_nest, boot = truth.get(req.robot_id, (False, -1))
+            if boot >= 0 and req.boot_id != boot:  # boot ids are public: check, not trust
+                self._reject(query, "wrong-boot", f"robot {req.robot_id} runs boot {boot}, "
+                                                  f"not {req.boot_id}")
+            else:
+                valid.append((query, req, in_nest, tick))
+        self._answer_all(valid)
 
-    def _in_nest(self, robot_ids: list[int]) -> dict[int, bool]:
-        """Whether each robot stands in the nest, alive, by the world's ground truth; a
-        robot it gave no truth for is not (refuse rather than trust the robot)."""
+    def _in_nest(self, robot_ids: list[int]) -> dict[int, tuple[bool, int]]:
+        """Whether each robot stands in the nest, alive, by the world's ground truth, and
+        the boot id of its live process; a robot it gave no truth for is not in the nest
+        (refuse rather than trust the robot)."""
         payload = codec.encode("truth_query", {"robot_ids": robot_ids})
         for reply in self.session.get(self.keys.truth, payload=payload, timeout=1.0):
             if reply.ok is not None:
@@ -144,7 +162,8 @@ class ServerNode:
                 except codec.ProtocolError:
                     self.core.counters["rejected.truth"] += 1
                     continue
-                return {rid: in_nest and alive for rid, _, _, in_nest, alive in truth["robots"]}
+                return {rid: (in_nest and alive, boot)
+                        for rid, _, _, in_nest, alive, boot in truth["robots"]}
         return {}
 
     def _answer_all(self, asked: list[tuple[zenoh.Query, ServerRequest, bool, int]]) -> None:
@@ -184,6 +203,10 @@ class ServerNode:
         self._answer_all(asked)
         handled = len(asked)
         self.last_tick = tick
+        boots = {rid: boot for rid, _, boot in fields["requests"]}
+        for key in [k for k in self.pending if k[2] == tick and boots.get(k[0], k[1]) != k[1]]:
+            self._reject(self.pending.pop(key)[0], "wrong-boot",
+                         f"robot {key[0]} runs boot {boots[key[0]]}, not {key[1]}")
         self._expire(lambda key, since: key[2] <= tick)
         query.reply(query.key_expr, codec.encode("tick_done", {"tick": tick, "handled": handled}))
         self._publish_grid()

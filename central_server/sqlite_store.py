@@ -22,6 +22,8 @@ CREATE TABLE IF NOT EXISTS reservations (ix INTEGER, iy INTEGER, count INTEGER N
                                          PRIMARY KEY (ix, iy));
 CREATE TABLE IF NOT EXISTS uploads (robot_id INTEGER PRIMARY KEY, boot_id INTEGER NOT NULL,
                                     trip INTEGER NOT NULL);
+CREATE TABLE IF NOT EXISTS upload_log (robot_id INTEGER NOT NULL, boot_id INTEGER NOT NULL,
+                                       trip INTEGER NOT NULL);
 CREATE TABLE IF NOT EXISTS waypoints (id INTEGER PRIMARY KEY AUTOINCREMENT, x REAL NOT NULL,
                                       y REAL NOT NULL, laid_s REAL NOT NULL);
 """
@@ -84,6 +86,9 @@ class SqliteStore:
             db.execute("INSERT INTO uploads VALUES (?, ?, ?) ON CONFLICT(robot_id) "
                        "DO UPDATE SET boot_id = excluded.boot_id, trip = excluded.trip",
                        (robot, boot, trip))
+            # every stored upload's key, for the audit: none twice, none of a boot the
+            # world never bound (one row a nest visit: on disk, never in the server's memory)
+            db.execute("INSERT INTO upload_log VALUES (?, ?, ?)", (robot, boot, trip))
         if change.laid is not None:
             w = change.laid
             db.execute("INSERT INTO waypoints (x, y, laid_s) VALUES (?, ?, ?)",

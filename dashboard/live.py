@@ -74,12 +74,21 @@ class Feed:
             self.trace.close()
 
 
-def apply_message(state: DashState, kind: str, payload: bytes) -> None:
+def apply_message(state: DashState, kind: str, payload: bytes) -> bool:
+    """Decode a message through the codec's full schema into the state, as a node would;
+    a bad one (or one of no kind the dashboard shows) is counted and changes nothing."""
+    handlers = {"telemetry": state.on_telemetry, "grid": state.on_grid,
+                "procs": state.on_procs}
     try:
-        msg = codec.decode(kind, payload)
-    except codec.ProtocolError:
-        return
-    {"telemetry": state.on_telemetry, "grid": state.on_grid, "procs": state.on_procs}[kind](msg)
+        msg = codec.decode(kind, payload) if kind in handlers else None
+    except codec.ProtocolError as exc:
+        state.rejected[f"{kind}.{exc.reason}"] += 1
+        return False
+    if msg is None:
+        state.rejected["unknown-kind"] += 1
+        return False
+    handlers[kind](msg)
+    return True
 
 
 class Keyboard:

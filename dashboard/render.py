@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 from rich.console import Group
 from rich.layout import Layout
 from rich.panel import Panel
@@ -16,6 +18,16 @@ GLYPHS = {  # state -> (glyph, colour); upper case while carrying
     "surveying": ("v", "green"), "returning": ("r", "blue"), "nest": ("n", "white"),
     "rebooting": ("b", "white"), "dead": ("x", "red"), "": ("?", "white"),
 }
+# control characters (raw ANSI escapes among them) and bidi overrides, escaped wherever a
+# string from the wire is drawn; rich's markup is never parsed in them either (Text, not str)
+UNSAFE = re.compile("[\x00-\x1f\x7f-\x9f\u061c\u200b-\u200f\u202a-\u202e\u2066-\u2069]")
+
+
+def plain(value) -> str:
+    """A wire string made safe to draw: every control or bidi character as an escape."""
+    return UNSAFE.sub(lambda m: f"\\u{ord(m.group()):04x}", str(value))
+
+
 HEAT = ["grey7", "grey15", "grey23", "grey30", "grey37", "grey46", "grey54", "grey62"]
 
 
@@ -117,11 +129,11 @@ def render_robots(state: DashState, max_rows: int, width: int = 80) -> Panel:
         up = "[green]yes" if r["alive"] else "[red]dead"
         load = "1" if r["carrying"] else ""
         if wide:
-            table.add_row(str(r["id"]), str(pid or "-"), r["state"] or "-", load,
+            table.add_row(str(r["id"]), str(pid or "-"), Text(plain(r["state"] or "-")), load,
                           str(r["trips"]), str(r["queue"]), f"{rss:.0f}" if rss else "-",
                           f"{r['heard']:.1f}s", up)
         else:
-            table.add_row(str(r["id"]), (r["state"] or "-")[:9], load, str(r["trips"]),
+            table.add_row(str(r["id"]), Text(plain(r["state"] or "-")[:9]), load, str(r["trips"]),
                           str(r["queue"]), up)
     more = len(robots) - len(shown)
     title = f"robots ({len(robots)})" + (f", {more} more not shown" if more > 0 else "")
@@ -139,7 +151,7 @@ def render_server(state: DashState) -> Panel:
     lines = [
         f"uploads accepted {c.get('uploads.accepted', 0)}  duplicates "
         f"{c.get('uploads.duplicate', 0)}  rejected {c.get('rejected', 0)}",
-        "  ".join(f"{k} {v}" for k, v in sorted(rejected.items())) or "no rejections",
+        "  ".join(f"{plain(k)} {v}" for k, v in sorted(rejected.items())) or "no rejections",
         f"grid {g['n']}x{g['n']}: min {min(counts)} max {max(counts)} coverage {covered:.0%}",
         f"blocks {c.get('blocks', 0)}  pheromone waypoints {len(g['waypoints'])}",
     ]
@@ -155,14 +167,15 @@ def render_network(state: DashState) -> Panel:
         f"wake->answer p50 {c.get('latency_p50_ms', 0):.1f} ms  p99 "
         f"{c.get('latency_p99_ms', 0):.1f} ms",
         f"stalls {c.get('stalls', 0)}  late {c.get('late', 0)}  deaths {c.get('deaths', 0)}  "
-        f"rejected {c.get('rejected.cmd', 0)}",
+        f"rejected {c.get('rejected.cmd', 0)}"
+        + (f"  dropped here {sum(state.rejected.values())}" if state.rejected else ""),
     ]
     return Panel(Text("\n".join(lines)), title="network")
 
 
 def render_events(state: DashState, max_rows: int) -> Panel:
     rows = list(state.events)[-max(1, max_rows):]
-    text = Text("\n".join(f"{t:7.0f}s  {what}" for t, what in rows) or "no events yet")
+    text = Text("\n".join(f"{t:7.0f}s  {plain(what)}" for t, what in rows) or "no events yet")
     return Panel(text, title="events")
 
 

@@ -6,7 +6,7 @@ the newest of each plus short bounded histories, so drawing never falls behind.
 
 from __future__ import annotations
 
-from collections import deque
+from collections import Counter, deque
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -23,6 +23,7 @@ class DashState:
     events: deque = field(default_factory=lambda: deque(maxlen=EVENT_LOG))
     tenths: dict[int, float] = field(default_factory=dict)  # k -> sim time k*10 % was reached
     rates: dict[str, float] = field(default_factory=dict)
+    rejected: Counter = field(default_factory=Counter)  # bad messages dropped, by kind.reason
     show_grid: bool = True
     paused: bool = False
     _last: tuple[float, dict[str, int]] | None = None

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 
 from deploy.launcher import ROBOT_NICE, Launcher, run_deployment
 
@@ -26,6 +27,9 @@ def add_up_options(up: argparse.ArgumentParser) -> None:
     up.add_argument("--json", action="store_true", help="print exactly one JSON run record")
     up.add_argument("--trace", metavar="FILE", help="record telemetry and grid for replay")
     up.add_argument("--faults", metavar="FILE", help="fault plan: a [faults] table of faults.*")
+    up.add_argument("--insecure", action="store_true",
+                    help="no authentication and no access rules: any process that reaches "
+                         "the port may end the run or steer a robot")
 
 
 def add_up_command(sub, add_scenario_options) -> None:
@@ -50,7 +54,9 @@ def cmd_up(args: argparse.Namespace) -> int:
         return 2
     launcher = Launcher(scenario, clock=args.clock, speed=args.speed, restart=args.restart,
                         run_dir=args.run_dir, mem_mib=args.mem_mib, deadline_s=args.deadline,
-                        deployment=deployment, robot_nice=args.robot_nice)
+                        deployment=deployment, robot_nice=args.robot_nice,
+                        insecure=args.insecure)
+    announce(launcher)
     from deploy.monitor import Monitor
 
     # the monitor is a client here, outside any namespace of a deployment
@@ -77,6 +83,21 @@ def cmd_up(args: argparse.Namespace) -> int:
     return 0
 
 
+INSECURE_WARNING = (
+    "forage up: WARNING: --insecure: no authentication, no access rules. Any process that "
+    "can reach {endpoint} can end this run, steer its robots and alter its results.")
+
+
+def announce(launcher: Launcher) -> None:
+    """Where an outside client finds the run (stderr: with --json stdout is the record)."""
+    info = launcher.connect_info()
+    if launcher.insecure:
+        print(INSECURE_WARNING.format(endpoint=info["endpoint"]), file=sys.stderr)
+    creds = info["credentials"] or "none (--insecure)"
+    print(f"forage up: run {info['run']} at {info['endpoint']}; observer credentials: {creds}; "
+          f"all of it in {launcher.connect_file}", file=sys.stderr, flush=True)
+
+
 def main_up(argv: list[str]) -> int:
     from experiments.cli import build_parser
 
@@ -86,9 +107,14 @@ def main_up(argv: list[str]) -> int:
 
 def add_dash_commands(sub) -> None:
     dash = sub.add_parser("dash", help="attach the dashboard to a running deployment")
-    dash.add_argument("--run", required=True, help="the run name (forage up prints it)")
+    dash.add_argument("--run-dir", metavar="DIR",
+                      help="the run's directory: its connect.json gives run, endpoint and "
+                           "the observer's credentials")
+    dash.add_argument("--run", help="the run name (forage up prints it)")
     dash.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
-                      required=True, help="a router of the run, e.g. tcp/127.0.0.1:7447")
+                      help="a router of the run, e.g. tcp/127.0.0.1:7447")
+    dash.add_argument("--credentials", metavar="FILE",
+                      help="observer credentials (user:password), else the run directory's")
     dash.set_defaults(func=cmd_dash)
     replay = sub.add_parser("replay", help="play a trace recorded with forage up --trace")
     replay.add_argument("trace")
@@ -100,10 +126,35 @@ def cmd_dash(args: argparse.Namespace) -> int:
     import zenoh
 
     from dashboard.live import attach
+    from protocol.security import CredentialsError, read_credentials
     from protocol.session import config
 
-    with zenoh.open(config("client", connect=args.connect)) as session:
-        return attach(session, args.run)
+    info = {}
+    if args.run_dir:
+        try:
+            info = json.loads((Path(args.run_dir) / "connect.json").read_text())
+        except (OSError, ValueError) as exc:
+            print(f"forage dash: {args.run_dir}/connect.json: {exc}", file=sys.stderr)
+            return 2
+    run = args.run or info.get("run")
+    connect = args.connect or ([info["endpoint"]] if info.get("endpoint") else [])
+    if not run or not connect:
+        print("forage dash: give --run-dir DIR, or --run and --connect", file=sys.stderr)
+        return 2
+    creds_path = args.credentials or info.get("credentials")
+    try:
+        creds = read_credentials(creds_path) if creds_path else None
+    except CredentialsError as exc:
+        print(f"forage dash: {exc}", file=sys.stderr)
+        return 2
+    try:
+        session = zenoh.open(config("client", connect=connect, auth=creds))
+    except zenoh.ZError:
+        why = "are the credentials right?" if creds else "does the run need credentials?"
+        print(f"forage dash: cannot connect to {', '.join(connect)}: {why}", file=sys.stderr)
+        return 1
+    with session:
+        return attach(session, run)
 
 
 def cmd_replay(args: argparse.Namespace) -> int:

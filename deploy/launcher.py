@@ -25,6 +25,7 @@ from typing import Any
 
 import psutil
 
+from protocol import security
 from protocol.scenario import Scenario
 from protocol.session import free_port
 from robot_agent.__main__ import MEMORY_EXIT
@@ -109,7 +110,7 @@ class Launcher:
                  mem_mib: int | None = None, deadline_s: float = 2.0,
                  extra_world_args: list[str] | None = None, deployment=None,
                  lease_ms: int | None = None, robot_nice: int = ROBOT_NICE,
-                 starting_max: int = STARTING_MAX):
+                 starting_max: int = STARTING_MAX, insecure: bool = False):
         self.scenario = scenario
         self.clock = clock
         self.speed = speed
@@ -141,6 +142,18 @@ class Launcher:
         self.deadline_s = deadline_s
         self.extra_world_args = extra_world_args or []
         (self.dir / "scenario.json").write_text(json.dumps(scenario.to_dict()))
+        self.insecure = insecure
+        self.credentials: dict[str, security.Credentials] = {}
+        self.users_file = self.dir / "users.txt"  # the router's dictionary
+        self.observer_file = self.dir / "observer.credentials"  # for forage dash and others
+        if not insecure:
+            self.credentials = security.new_credentials(security.identities(scenario.robots))
+            security.write_dictionary(self.users_file, self.credentials)
+            security.write_private(self.observer_file,
+                                   self.credentials[security.OBSERVER].line() + "\n")
+        # how an outside client finds this run (no secret in it: a path to one)
+        self.connect_file = self.dir / "connect.json"
+        self.connect_file.write_text(json.dumps(self.connect_info(), indent=1) + "\n")
         self.world: Child | None = None
         self.server: Child | None = None
         self.robots: list[Child] = []
@@ -153,6 +166,16 @@ class Launcher:
         self.supervise_server = True  # restart a crashed server (off under a fault schedule)
         self.robots_injected: set[int] = set()  # killed by the fault schedule: not restarted here
         self.events: list[tuple[float, str]] = []
+        self.monitor_failures: list[str] = []  # the monitor's errors (the run went on without it)
+
+    def connect_info(self) -> dict[str, Any]:
+        return {"run": self.run, "endpoint": self.endpoint,
+                "credentials": None if self.insecure else str(self.observer_file),
+                "insecure": self.insecure}
+
+    def own_credentials(self, identity: str) -> security.Credentials | None:
+        """An identity's credentials (None when the run is --insecure)."""
+        return self.credentials.get(identity)
 
     # -- processes --------------------------------------------------------------
     def _common(self) -> list[str]:
@@ -166,6 +189,9 @@ class Launcher:
 
     def _spawn(self, child: Child) -> None:
         env = dict(os.environ, FORAGE_PARENT_PID=str(os.getpid()))
+        env.pop(security.ENV, None)
+        if child.name in self.credentials:  # its own identity, by environment, not argv
+            env[security.ENV] = self.credentials[child.name].line()
         argv = child.argv
         if self.deployment is not None:  # e.g. `ip netns exec NS` for a namespace host
             role = "robots" if child.name.startswith("robot") else child.name
@@ -198,6 +224,7 @@ class Launcher:
                       str(self.speed), "--deadline", str(self.deadline_s), "--result",
                       str(self.dir / "world.json"), "--progress", str(self.dir / "progress.json"),
                       "--startup", str(30 + self.scenario.robots),
+                      *([] if self.insecure else ["--users", str(self.users_file)]),
                       *self.extra_world_args]
         self.world = Child("world", world_argv)
         self._spawn(self.world)
@@ -384,17 +411,53 @@ class Launcher:
             "robot_peak_uss_mib": [round(c.peak_uss / mib, 2) for c in self.robots],
             "robot_peak_rss_mib": [round(c.peak_rss / mib, 2) for c in self.robots],
             "world_peak_rss_mib": round(self.world.peak_rss / mib, 2) if self.world else None,
+            "monitor_failures": self.monitor_failures,
         }
+        world["audit"] = self._audit(world.pop("bound_boots", []), server)
+        server["audit"] = world["audit"]["ok"]
         world["server"] = server
         world["store"] = self.stored()
         world["run"] = self.run
+        world["security"] = {"authentication": not self.insecure,
+                             "access_control": not self.insecure}
         robots = [json.loads(p.read_text()) for p in sorted(self.dir.glob("robot-*.json"))]
         world["robot_counters"] = {k: sum(r.get(k, 0) for r in robots)
                                    for k in ("wakes", "reply_wakes", "rejected", "requests",
                                              "server_lost",
                                              "acked_batches", "acked_visits", "pending_visits",
+                                             "memory_errors",
                                              "uploads.lost", "uploads.late")}
         return world
+
+
+    def _audit(self, bound_boots: list[list[int]], server: dict[str, Any]) -> dict[str, Any]:
+        """What tampering breaks: the grid holds exactly the acknowledged visits and
+        reservations (the server's own audit), and every stored upload is of a (robot,
+        boot) the world bound, none twice."""
+        bound = {(r, b) for r, b in bound_boots}
+        log = _upload_log(self.dir / "server.sqlite")
+        unbound = sum(n for (r, b, _), n in log.items() if (r, b) not in bound)
+        twice = sum(n - 1 for n in log.values() if n > 1)
+        grid = bool(server.get("audit", False))
+        return {"grid": grid, "unbound_uploads": unbound, "duplicate_uploads": twice,
+                "ok": grid and unbound == 0 and twice == 0}
+
+
+def _upload_log(path: Path) -> dict[tuple[int, int, int], int]:
+    """How often the store holds each (robot, boot, trip)."""
+    import sqlite3
+
+    if not path.exists():
+        return {}
+    db = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
+    try:
+        rows = db.execute("SELECT robot_id, boot_id, trip, COUNT(*) FROM upload_log "
+                          "GROUP BY robot_id, boot_id, trip").fetchall()
+        return {(r, b, t): n for r, b, t, n in rows}
+    except sqlite3.Error:
+        return {}
+    finally:
+        db.close()
 
 
 def _high_water_rss(pid: int) -> int:
@@ -446,7 +509,11 @@ def run_deployment(launcher: Launcher, on_tick: Callable[[Launcher], None] | Non
             faults.step()
             rc = launcher.poll()
             if on_tick is not None:
-                on_tick(launcher)
+                try:
+                    on_tick(launcher)
+                except Exception as exc:  # an observer never decides a run's outcome
+                    launcher.monitor_failures.append(f"{type(exc).__name__}: {exc}"[:300])
+                    on_tick = None
             if rc is not None:
                 break
             time.sleep(poll_s)

@@ -18,6 +18,7 @@ from dashboard.state import DashState
 from deploy.launcher import Launcher
 from protocol import codec
 from protocol.keys import Keys
+from protocol.security import LAUNCHER
 
 PROCS_PERIOD_S = 1.0
 
@@ -76,7 +77,8 @@ class Monitor:
 
         from protocol.session import config
 
-        self.session = zenoh.open(config("client", connect=[self.launcher.endpoint]))
+        self.session = zenoh.open(config("client", connect=[self.launcher.endpoint],
+                                         auth=self.launcher.own_credentials(LAUNCHER)))
         keys = Keys(self.launcher.run)
         self.feed = Feed(self.session, keys, self.trace)
         self.procs_pub = self.session.declare_publisher(keys.procs)

@@ -17,15 +17,19 @@ import msgpack
 
 from protocol.messages import Command
 
-PROTOCOL_VERSION = 3
+PROTOCOL_VERSION = 4
 MAX_BYTES = {  # size caps per kind; larger payloads are rejected before decoding
-    "wake": 1024, "cmd": 1024, "request": 4096, "reply": 1024, "tick_end": 65536,
+    "wake": 1024, "cmd": 1024, "request": 8192, "reply": 1024, "tick_end": 65536,
     "tick_done": 1024, "truth_query": 16384, "truth": 196608, "telemetry": 1 << 20,
     "grid": 1 << 20, "procs": 1 << 18,
 }
 MAX_ROBOTS = 4096
 MAX_COORD = 1e4
 MAX_BATCH = 256
+MAX_RESOURCES = 10_000
+MAX_EVENTS = 50  # a telemetry message carries the events since the one before, at most these
+MAX_COUNTERS = 256
+EVENTS = ("stall", "died", "replaced", "revive", "server-up", "server-down")
 
 
 class ProtocolError(ValueError):
@@ -49,14 +53,17 @@ def _int(lo: int, hi: int) -> Check:
     return check
 
 
-def _float(lim: float = MAX_COORD) -> Check:
+def _float(lim: float = MAX_COORD, lo: float | None = None) -> Check:
+    """A finite number within +-lim (within [lo, lim] when ``lo`` is given)."""
+    low = -lim if lo is None else lo
+
     def check(name, v):
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             raise ProtocolError("wrong-type", f"{name} must be a number, got {type(v).__name__}")
         v = float(v)
-        if not math.isfinite(v) or abs(v) > lim:
+        if not math.isfinite(v) or not low <= v <= lim:
             raise ProtocolError("out-of-range", f"{name}={v} is not a finite number within "
-                                                f"+-{lim:g}")
+                                                f"[{low:g}, {lim:g}]")
         return v
     return check
 
@@ -97,23 +104,71 @@ def _row(*items: Check) -> Check:
     return check
 
 
-def _list(item: Check, maxlen: int) -> Check:
+def _list(item: Check, maxlen: int, too_long: str = "wrong-type") -> Check:
     def check(name, v):
-        if not isinstance(v, (list, tuple)) or len(v) > maxlen:
-            raise ProtocolError("wrong-type", f"{name} must be a list of at most {maxlen}")
+        if not isinstance(v, (list, tuple)):
+            raise ProtocolError("wrong-type", f"{name} must be a list")
+        if len(v) > maxlen:
+            raise ProtocolError(too_long, f"{name} has {len(v)} items, at most {maxlen}")
         return tuple(item(f"{name}[{i}]", x) for i, x in enumerate(v))
     return check
 
 
-def _any(name, v):
+def _one_of(choices: tuple[str, ...]) -> Check:
+    def check(name, v):
+        if v not in choices:
+            raise ProtocolError("out-of-range", f"{name} must be one of {', '.join(choices)}")
+        return v
+    return check
+
+
+def _number(name, v):
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise ProtocolError("wrong-type", f"{name} must be a number, got {type(v).__name__}")
+    if isinstance(v, float) and not math.isfinite(v):
+        raise ProtocolError("out-of-range", f"{name} must be finite")
+    return v
+
+
+def _map(key: Check, value: Check, maxlen: int) -> Check:
+    def check(name, v):
+        if not isinstance(v, dict) or len(v) > maxlen:
+            raise ProtocolError("wrong-type", f"{name} must be a map of at most {maxlen}")
+        return {key(f"{name} key", k): value(f"{name}[{k!r}]", x) for k, x in v.items()}
+    return check
+
+
+def _fields(*fields: tuple[str, Check]) -> Check:
+    """A map with exactly these fields (for nested messages)."""
+    def check(name, v):
+        if not isinstance(v, dict):
+            raise ProtocolError("wrong-type", f"{name} must be a map")
+        missing = [f for f, _ in fields if f not in v]
+        if missing:
+            raise ProtocolError("missing-field", f"{name} lacks {missing[0]}")
+        return {f: c(f"{name}.{f}", v[f]) for f, c in fields}
+    return check
+
+
+def _digits(name, v):
+    if not isinstance(v, str) or not v.isascii() or not v.isdigit() or len(v) > 4:
+        raise ProtocolError("wrong-type", f"{name} must be a robot id as text")
+    ROBOT(name, int(v))
     return v
 
 
 ROBOT = _int(0, MAX_ROBOTS - 1)
 TICK = _int(0, 2**62)
 U32 = _int(0, 2**32 - 1)
+BOOT = _int(0, 2**31 - 1)  # a robot process's random boot id
+BOUND_BOOT = _int(-1, 2**31 - 1)  # -1: no live process bound
 POINT = _pair(_float())
 COUNT = _int(0, 2**31)
+SECONDS = _float(1e9, lo=0.0)
+COUNTERS = _map(_str(64), _number, MAX_COUNTERS)
+ROBOT_ROW = _row(_float(), _float(), _float(10.0), _str(32), _bool, _bool, U32,
+                 _int(0, MAX_BATCH), SECONDS)  # x, y, heading, state, carrying, alive,
+# trips, queue_fill, heard_s_ago
 
 
 
@@ -122,29 +177,51 @@ SCHEMAS: dict[str, tuple[tuple[str, Check], ...]] = {
              ("heading", _float(10.0)), ("in_nest", _bool), ("carrying", _bool),
              ("arrived", _bool), ("picked_up", _bool), ("density", _int(0, 100_000)),
              ("delivered", _bool), ("sent_tick", TICK)),
-    "cmd": (("robot_id", ROBOT), ("boot_id", U32), ("tick", TICK),
-            ("target", _optional(POINT)), ("wake_tick", TICK), ("tolerance_m", _float(100.0)),
+    "cmd": (("robot_id", ROBOT), ("boot_id", BOOT), ("tick", TICK),
+            ("target", _optional(POINT)), ("wake_tick", TICK),
+            ("tolerance_m", _float(100.0, lo=0.0)),
             ("sense", _bool), ("state", _str(32)), ("request_tick", _int(-1, 2**62)),
             ("trips", U32), ("queue_fill", _int(0, MAX_BATCH)), ("self_woken", _bool)),
-    "request": (("robot_id", ROBOT), ("boot_id", U32), ("trip", U32), ("tick", TICK),
-                ("batch", _list(POINT, MAX_BATCH)), ("lay_at", _optional(POINT)),
+    "request": (("robot_id", ROBOT), ("boot_id", BOOT), ("trip", U32), ("tick", TICK),
+                ("batch", _list(POINT, MAX_BATCH, "batch-too-long")),
+                ("lay_at", _optional(POINT)),
                 ("want_waypoint", _bool), ("want_block", _bool)),
     "reply": (("robot_id", ROBOT), ("trip", U32), ("acked", _bool),
               ("waypoint", _optional(POINT)), ("block", _optional(_pair(_int(0, 100_000)))),
               ("error", _optional(_str(200))), ("deliver_tick", TICK)),
-    "tick_end": (("tick", TICK), ("time_s", _float(1e9)),
-                 ("requests", _list(_row(ROBOT, _bool, _int(-1, 2**32 - 1)), MAX_ROBOTS))),
+    "tick_end": (("tick", TICK), ("time_s", SECONDS),
+                 ("requests", _list(_row(ROBOT, _bool, BOUND_BOOT), MAX_ROBOTS))),
     "tick_done": (("tick", TICK), ("handled", COUNT)),
     "truth_query": (("robot_ids", _list(ROBOT, MAX_ROBOTS)),),
     "truth": (("tick", TICK),
-              ("robots", _list(_row(ROBOT, _float(), _float(), _bool, _bool), MAX_ROBOTS))),
-    "telemetry": (("tick", TICK), ("time_s", _float(1e9)), ("delivered", COUNT),
-                  ("total", COUNT), ("robots", _any), ("resources", _any), ("events", _any),
-                  ("counters", _any), ("done", _bool), ("wall_s", _float(1e9))),
-    "grid": (("n", _int(1, 10_000)), ("cell_m", _float()), ("visits", _any),
-             ("reservations", _any), ("waypoints", _any), ("counters", _any)),
-    "procs": (("procs", _any),),
+              ("robots", _list(_row(ROBOT, _float(), _float(), _bool, _bool, BOUND_BOOT),
+                               MAX_ROBOTS))),
+    "telemetry": (("tick", TICK), ("time_s", SECONDS), ("delivered", COUNT),
+                  ("total", COUNT), ("robots", _list(ROBOT_ROW, MAX_ROBOTS)),
+                  ("resources", _list(POINT, MAX_RESOURCES)),
+                  ("events", _list(_row(TICK, _one_of(EVENTS), _int(-1, MAX_ROBOTS - 1)),
+                                   MAX_EVENTS)),
+                  ("counters", COUNTERS), ("done", _bool), ("wall_s", SECONDS)),
+    "grid": (("n", _int(1, 2000)), ("cell_m", _float(lo=1e-3)),
+             ("visits", _list(COUNT, 2000 * 2000)), ("reservations", _list(COUNT, 2000 * 2000)),
+             ("waypoints", _list(_row(_float(), _float(), SECONDS), 4096)),
+             ("counters", COUNTERS)),
+    "procs": (("procs", _fields(
+        ("robots", _map(_digits, _row(_optional(_int(0, 2**31)), _float(1e6, lo=0.0)),
+                        MAX_ROBOTS)),
+        ("events", _list(_str(200), 256)))),),
 }
+
+
+def _grid_shape(msg: dict[str, Any]) -> None:
+    cells = msg["n"] * msg["n"]
+    for name in ("visits", "reservations"):
+        if len(msg[name]) != cells:
+            raise ProtocolError("wrong-type", f"grid {name} must have n*n = {cells} counts, "
+                                              f"got {len(msg[name])}")
+
+
+WHOLE_CHECKS: dict[str, Callable[[dict[str, Any]], None]] = {"grid": _grid_shape}
 
 
 def encode(kind: str, message: Any, **extra: Any) -> bytes:
@@ -168,9 +245,10 @@ def decode(kind: str, payload: bytes | bytearray | memoryview) -> dict[str, Any]
     if len(data) > limit:
         raise ProtocolError("oversized", f"{kind} message of {len(data)} bytes exceeds {limit}")
     try:
+        # every item takes a byte at least: no length bound beyond the payload's own
         body = msgpack.unpackb(data, raw=False, strict_map_key=True, max_str_len=limit,
                                max_bin_len=limit, max_ext_len=0,
-                               max_array_len=MAX_ROBOTS * 4, max_map_len=64)
+                               max_array_len=limit, max_map_len=min(limit, MAX_ROBOTS))
     except Exception as exc:  # msgpack raises many types on garbage and truncation
         raise ProtocolError("malformed", f"{kind} payload is not valid msgpack "
                                          f"({type(exc).__name__})") from None
@@ -186,6 +264,8 @@ def decode(kind: str, payload: bytes | bytearray | memoryview) -> dict[str, Any]
         if name not in body:
             raise ProtocolError("missing-field", f"{kind} message lacks {name}")
         out[name] = check(name, body[name])
+    if kind in WHOLE_CHECKS:
+        WHOLE_CHECKS[kind](out)
     return out
 
 

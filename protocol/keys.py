@@ -37,9 +37,12 @@ class Keys:
     def cmd_all(self) -> str:
         return f"{self.prefix}/robot/*/cmd"
 
+    def upload(self, robot_id: int) -> str:  # robot -> server, query/reply: its own key
+        return f"{self.prefix}/server/upload/{robot_id}"
+
     @property
-    def upload(self) -> str:  # robot -> server, query/reply
-        return f"{self.prefix}/server/upload"
+    def upload_all(self) -> str:
+        return f"{self.prefix}/server/upload/*"
 
     @property
     def tick(self) -> str:  # world -> server, query/reply (lockstep end of tick)
@@ -80,3 +83,7 @@ class Keys:
         """The robot id in a robot key or liveliness key (ValueError when there is none)."""
         parts = str(key).split("/")
         return int(parts[parts.index("robot") + 1])
+
+    def uploader_of(self, key: str) -> int:
+        """The robot id an upload key is for (ValueError when there is none)."""
+        return int(str(key).rsplit("/", 1)[1])

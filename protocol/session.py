@@ -16,6 +16,8 @@ import time
 
 import zenoh
 
+from protocol.security import MAX_MESSAGE_BYTES, Credentials, own_credentials, size_filters
+
 LEASE_MS = 1000  # ZENOH_NOTES.md: with a 1 s lease a frozen peer is seen dead in ~0.75 s
 
 
@@ -27,7 +29,11 @@ def free_port() -> int:
 
 
 def config(mode: str, listen: list[str] | None = None, connect: list[str] | None = None,
-           lease_ms: int = LEASE_MS) -> zenoh.Config:
+           lease_ms: int = LEASE_MS, auth: Credentials | None = None,
+           users_file: str | None = None, acl: dict | None = None) -> zenoh.Config:
+    """A session's configuration. ``auth``: this process's identity; ``users_file`` (a
+    router): the dictionary every client's credentials are checked against; ``acl``:
+    the router's access rules (protocol.security.access_control)."""
     c = zenoh.Config()
     c.insert_json5("mode", json.dumps(mode))
     if listen:
@@ -39,6 +45,18 @@ def config(mode: str, listen: list[str] | None = None, connect: list[str] | None
     # our messages are small and some cross machines; shared memory's watchdog woke every
     # client 20 times a second (1 ms of CPU a second each: a quarter core at 256 robots)
     c.insert_json5("transport/shared_memory/enabled", "false")
+    # limits below Python: a larger message is dropped before it is assembled in memory
+    # (a 50 MiB put raised a router's RSS by 97 MiB without it), and each key is held to
+    # the codec's cap for its kind before any callback runs
+    c.insert_json5("transport/link/rx/max_message_size", json.dumps(MAX_MESSAGE_BYTES))
+    c.insert_json5("low_pass_filter", json.dumps(size_filters("swarm/*")))
+    if auth is not None or users_file:
+        usrpwd = {"dictionary_file": users_file} if users_file else {}
+        if auth is not None:
+            usrpwd.update(user=auth.user, password=auth.password)
+        c.insert_json5("transport/auth/usrpwd", json.dumps(usrpwd))
+    if acl is not None:
+        c.insert_json5("access_control", json.dumps(acl))
     return c
 
 
@@ -49,16 +67,23 @@ def add_session_options(parser: argparse.ArgumentParser) -> None:
                    help="e.g. tcp/127.0.0.1:7447 (repeatable)")
     g.add_argument("--listen", action="append", default=[], metavar="ENDPOINT")
     g.add_argument("--lease-ms", type=int, default=LEASE_MS)
+    g.add_argument("--users", metavar="FILE",
+                   help="router: the run's credentials dictionary (clients must log in); "
+                        "a process's own credentials come from $FORAGE_AUTH, never argv")
 
 
-def open_session(args: argparse.Namespace, retry_s: float = 120.0) -> zenoh.Session:
-    """Open a session; a client retries while its router is not up yet, or too busy to
-    answer: 258 processes starting at once on two cores kept one out for over 10 s."""
+def open_session(args: argparse.Namespace, retry_s: float = 120.0,
+                 acl: dict | None = None) -> zenoh.Session:
+    """Open a session as this process's identity ($FORAGE_AUTH); a client retries while
+    its router is not up yet, or too busy to answer: 258 processes starting at once on
+    two cores kept one out for over 10 s."""
     zenoh.init_log_from_env_or("error")
     deadline = time.monotonic() + retry_s
+    cfg = config(args.mode, args.listen, args.connect, args.lease_ms, auth=own_credentials(),
+                 users_file=getattr(args, "users", None), acl=acl)
     while True:
         try:
-            return zenoh.open(config(args.mode, args.listen, args.connect, args.lease_ms))
+            return zenoh.open(cfg)
         except zenoh.ZError:
             if time.monotonic() > deadline:
                 raise

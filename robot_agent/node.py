@@ -37,6 +37,7 @@ from protocol import codec
 from protocol.keys import Keys
 from protocol.links import LOST, LinkLayer
 from protocol.messages import Observation, ServerReply
+from protocol.rejections import Rejections
 from protocol.scenario import Scenario
 from protocol.session import direct
 from robot_agent.registry import make_brain
@@ -75,7 +76,8 @@ class RobotNode:
         self.request_tick = 0  # the tick the outstanding request reaches the server
         self.counters = {"wakes": 0, "dropped_wakes": 0, "rejected": 0, "requests": 0,
                          "server_lost": 0, "acked_batches": 0, "acked_visits": 0,
-                         "reply_wakes": 0}
+                         "reply_wakes": 0, "memory_errors": 0}
+        self.rejections = Rejections(log)
         self.fault_alloc_mib = 0
         self.hog = None
         self.failure: BaseException | None = None
@@ -92,12 +94,12 @@ class RobotNode:
         self.pub = s.declare_publisher(keys.cmd(robot_id), express=True)  # as the wakes
         self.world_sub = s.liveliness().declare_subscriber(
             keys.alive_world, self._world_liveliness, history=True)
-        self.querier = s.declare_querier(keys.upload, timeout=server_timeout_s)
+        self.querier = s.declare_querier(keys.upload(robot_id), timeout=server_timeout_s)
         self._wait_for_server(startup_s)
         # once all it answers with exists (paced, a wake is answered as it arrives)
-        self.sub = s.declare_subscriber(keys.wake(robot_id), direct(
+        self.sub = s.declare_subscriber(keys.wake(robot_id), direct(self._counting_memory(
             (lambda sm: self.inbox.put(sm.payload.to_bytes())) if self.wait_for_replies
-            else self._on_wake))
+            else self._on_wake)))
         # declared last: the world starts the run once every robot is alive, so by then
         # every robot can reach the server's queryable
         self.token = s.liveliness().declare_token(keys.alive_robot(robot_id, self.boot_id))
@@ -128,9 +130,19 @@ class RobotNode:
                 raise codec.ProtocolError("impostor", f"wake for robot {fields['robot_id']}")
         except codec.ProtocolError as exc:
             self.counters["rejected"] += 1
-            log.warning("robot %d: rejected wake: %s", self.robot_id, exc)
+            self.rejections.note(exc.reason, f"wake: {exc}")
             return None
         return fields
+
+    def _counting_memory(self, fn):
+        """A callback whose MemoryError (a payload too big to copy, say) is counted and
+        dropped, not raised into Zenoh's thread."""
+        def callback(sample) -> None:
+            try:
+                fn(sample)
+            except MemoryError:
+                self.counters["memory_errors"] += 1
+        return callback
 
     def _next_wake(self) -> dict | object:
         """The newest valid wake's fields (older ones are stale; every malformed one is
@@ -237,7 +249,7 @@ class RobotNode:
                 fields = codec.decode("reply", reply.ok.payload.to_bytes())
             except codec.ProtocolError as exc:
                 self.counters["rejected"] += 1
-                log.warning("robot %d: bad reply: %s", self.robot_id, exc)
+                self.rejections.note(exc.reason, f"reply: {exc}")
                 return None
             return fields["deliver_tick"], codec.as_message(ServerReply, fields)
         text = reply.err.payload.to_bytes().decode(errors="replace")

@@ -24,12 +24,17 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     scenario = start_node(args, "world")
     from experiments.record import write_json
+    from protocol.security import access_control
     from world.node import WorldNode
 
-    session = open_session(args)
+    # with the run's credentials dictionary the router lets each identity do only what
+    # its role needs (protocol/security.py); without it (--insecure) anyone may do anything
+    keys = Keys(args.run)
+    acl = access_control(keys.prefix, scenario.robots) if args.users else None
+    session = open_session(args, acl=acl)
     node = None
     try:
-        node = WorldNode(session, Keys(args.run), scenario, args.clock, args.speed,
+        node = WorldNode(session, keys, scenario, args.clock, args.speed,
                          args.deadline, args.startup, progress_path=args.progress)
         record = node.run()
         write_json(args.result, record)

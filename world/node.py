@@ -29,6 +29,7 @@ from protocol.keys import Keys
 from protocol.links import LinkLayer
 from protocol.messages import Command
 from protocol.process import MachineLoad, settle_heap
+from protocol.rejections import Rejections
 from protocol.scenario import Scenario
 from protocol.session import direct
 from world.core import NEVER, World
@@ -60,7 +61,14 @@ class WorldNode:
         self.max_ticks = round(scenario.time_limit_s / self.dt)
         self.inbox: queue.Queue = queue.Queue()
         self.counters: Counter[str] = Counter()
-        self.boots: dict[int, int] = {}  # robot -> boot id of its live process
+        self.boots: dict[int, int] = {}  # robot -> boot id of its live process (its one token)
+        # robot -> boots whose tokens came while another was bound: one is taken up only
+        # once the bound token has gone (a reboot whose old lease had not run out yet)
+        self.waiting: dict[int, list[int]] = {}
+        self.bound: set[tuple[int, int]] = set()  # every (robot, boot) this run bound
+        self.answered: dict[int, int] = {}  # robot -> tick of its newest answer to a wake
+        self.heard: set[tuple[int, int]] = set()  # (robot, boot) that answered at least once
+        self.rejections = Rejections(log)
         self.started = False  # the clock has started
         self.server_up = False
         self.woken_at: dict[int, float] = {}
@@ -91,15 +99,26 @@ class WorldNode:
         # an answer's latency ends when it reaches this process, not when the main thread
         # (perhaps busy stepping the world) takes it up: within the tick that makes no odds
         self.cmd_sub = s.declare_subscriber(
-            k.cmd_all, direct(lambda sample: self.inbox.put((
-                "cmd", str(sample.key_expr), (sample.payload.to_bytes(), time.perf_counter())))))
+            k.cmd_all, direct(self._counting_memory(lambda sample: self.inbox.put((
+                "cmd", str(sample.key_expr), (sample.payload.to_bytes(), time.perf_counter()))))))
         self.alive_sub = s.liveliness().declare_subscriber(
             k.alive_robots, lambda sample: self.inbox.put(("robot-alive", str(sample.key_expr),
                                                            sample.kind)), history=True)
         self.server_sub = s.liveliness().declare_subscriber(
             k.alive_server, lambda sample: self.inbox.put(("server-alive", "", sample.kind)),
             history=True)
-        self.truth_q = s.declare_queryable(k.truth, direct(self._answer_truth))
+        self.truth_q = s.declare_queryable(k.truth, direct(self._counting_memory(
+            self._answer_truth)))
+
+    def _counting_memory(self, fn):
+        """A callback whose MemoryError (a payload too big to copy) is counted, not raised
+        into Zenoh's thread."""
+        def callback(sample) -> None:
+            try:
+                fn(sample)
+            except MemoryError:
+                self.counters["memory_errors"] += 1
+        return callback
 
     def _answer_truth(self, query: zenoh.Query) -> None:
         """Ground truth for the server, at any time (also while the main loop waits): one
@@ -114,7 +133,8 @@ class WorldNode:
             rows = []
             for rid in rids:
                 z = complex(w.z[rid])
-                rows.append((rid, z.real, z.imag, w.counts_as_nest(rid), bool(w.alive[rid])))
+                rows.append((rid, z.real, z.imag, w.counts_as_nest(rid), bool(w.alive[rid]),
+                             self.boots.get(rid, -1)))
             query.reply(query.key_expr, codec.encode("truth", {"tick": w.tick, "robots": rows}))
         except codec.ProtocolError as exc:
             self.counters["rejected.truth"] += 1
@@ -136,18 +156,15 @@ class WorldNode:
             try:
                 rid = self.keys.robot_of(key)
                 fields = codec.decode("cmd", payload)
-                if fields["robot_id"] != rid or self.boots.get(rid) != fields["boot_id"]:
-                    raise codec.ProtocolError("impostor", f"cmd on {key} from robot "
-                                              f"{fields['robot_id']} boot {fields['boot_id']}")
-                if fields["self_woken"] and self.clock == "lockstep":
-                    raise codec.ProtocolError("self-woken", "answers no wake; in lockstep a "
-                                              "reply comes with the next wake")
+                self._check_answer(rid, fields)
             except (codec.ProtocolError, ValueError) as exc:
+                reason = getattr(exc, "reason", "key")
                 self.counters["rejected.cmd"] += 1
-                self.counters[f"rejected.cmd.{getattr(exc, 'reason', 'key')}"] += 1
-                log.warning("rejected cmd on %s: %s", key, exc)
+                self.counters[f"rejected.cmd.{reason}"] += 1
+                self.rejections.note(reason, f"cmd on {key}: {exc}")
                 return
             self.counters["cmds"] += 1
+            self.heard.add((rid, fields["boot_id"]))
             self.brain_info[rid] = (fields["trips"], fields["queue_fill"], time.perf_counter())
             if fields["self_woken"]:  # paced: woken by the server's reply, not by a wake
                 self.counters["cmds_self_woken"] += 1
@@ -169,33 +186,74 @@ class WorldNode:
                 self.counters["late"] += answers is not None
                 self.world.command(rid, cmd)
         elif kind == "robot-alive":
-            try:
-                parts = key.split("/")
-                rid, boot = int(parts[-2]), int(parts[-1])
-            except ValueError:
-                return
-            if not 0 <= rid < self.world.n:
-                self.counters["rejected.alive"] += 1
-                return
-            if not self.started:  # a link lost before the clock: that robot is not up yet
-                if payload == zenoh.SampleKind.PUT:
-                    self.boots[rid] = boot
-                elif self.boots.get(rid) == boot:
-                    del self.boots[rid]
-                    self.counters["startup_drops"] += 1
-            elif payload == zenoh.SampleKind.PUT:
-                if self.boots.get(rid) not in (None, boot):
-                    self._kill(rid, "replaced")
-                if self.boots.get(rid) is None and not self.world.alive[rid]:  # was killed
-                    self.world.revive(rid)
-                    self.counters["revives"] += 1
-                    self.events.append([tick, "revive", rid])
-                self.boots[rid] = boot
-            elif self.boots.get(rid) == boot:
-                self._kill(rid, "died")
+            self._token(key, payload == zenoh.SampleKind.PUT, tick)
         elif kind == "server-alive":
             self.server_up = payload == zenoh.SampleKind.PUT
             self.events.append([tick, "server-up" if self.server_up else "server-down", -1])
+
+    def _check_answer(self, rid: int, fields: dict) -> None:
+        """What a cmd must be beyond its schema: from the robot's bound process, for a
+        target inside the arena, and (unless self-woken) the first answer to a wake sent."""
+        if fields["robot_id"] != rid or self.boots.get(rid) != fields["boot_id"]:
+            raise codec.ProtocolError("impostor", f"cmd of robot {fields['robot_id']} boot "
+                                                  f"{fields['boot_id']} on robot {rid}'s key")
+        target, half = fields["target"], self.world.half
+        if target is not None and not (abs(target[0]) <= half and abs(target[1]) <= half):
+            raise codec.ProtocolError("out-of-arena", f"target {target} outside the arena")
+        if fields["self_woken"]:
+            if self.clock == "lockstep":
+                raise codec.ProtocolError("self-woken", "answers no wake; in lockstep a "
+                                          "reply comes with the next wake")
+            return
+        if fields["tick"] > self.world.tick:
+            raise codec.ProtocolError("future", f"answers tick {fields['tick']}, the world is "
+                                                f"at {self.world.tick}")
+        if fields["tick"] <= self.answered.get(rid, -1):
+            raise codec.ProtocolError("duplicate", f"robot {rid} answered tick "
+                                                   f"{self.answered[rid]} already")
+        self.answered[rid] = fields["tick"]
+
+    def _token(self, key: str, put: bool, tick: int) -> None:
+        """A robot's liveliness token came or went. A robot id is bound to one token at a
+        time: a second one is refused (counted, kept waiting) and changes nothing; only
+        the bound token's going is a death (before the clock: that robot is not up yet),
+        after which a waiting token is taken up as the reboot."""
+        try:
+            parts = key.split("/")
+            rid, boot = int(parts[-2]), int(parts[-1])
+        except ValueError:
+            self.counters["rejected.alive"] += 1
+            return
+        if not 0 <= rid < self.world.n or not 0 <= boot < 2**31:
+            self.counters["rejected.alive"] += 1
+            return
+        waiting = self.waiting.setdefault(rid, [])
+        bound = self.boots.get(rid)
+        if put and bound is None:
+            self._bind(rid, boot, tick)
+        elif put and bound != boot:
+            self.counters["rejected.alive.duplicate"] += 1
+            if boot not in waiting and len(waiting) < 4:  # bounded, whatever is declared
+                waiting.append(boot)
+        elif not put and bound == boot:
+            if self.started:
+                self._kill(rid, "died")
+            else:  # a link lost before the clock: that robot is not up yet
+                del self.boots[rid]
+                self.counters["startup_drops"] += 1
+            if waiting:
+                self._bind(rid, waiting.pop(0), tick)
+        elif not put and boot in waiting:
+            waiting.remove(boot)
+
+    def _bind(self, rid: int, boot: int, tick: int) -> None:
+        if self.started and not self.world.alive[rid]:  # a body that was killed: its reboot
+            self.world.revive(rid)
+            self.counters["revives"] += 1
+            self.events.append([tick, "revive", rid])
+        self.boots[rid] = boot
+        self.bound.add((rid, boot))
+        self.answered.pop(rid, None)
 
     def _park_or_apply(self, tick: int, rid: int, cmd: Command) -> None:
         """A self-woken answer applies at its tick (the reply's due tick), not before; a
@@ -322,6 +380,11 @@ class WorldNode:
                                         "delivered": w.delivered, "done": done})
 
     # -- the run ------------------------------------------------------------------------
+    def _silent(self) -> list[int]:
+        """Live robots whose bound process never answered a wake."""
+        return sorted(rid for rid, boot in self.boots.items()
+                      if (rid, boot) not in self.heard and self.world.alive[rid])
+
     def _p99_after(self, sim_s: float) -> float | None:
         first = round(sim_s / self.dt)
         lat = [v for v, t in zip(self.latencies, self.latency_ticks) if t >= first]
@@ -430,7 +493,14 @@ class WorldNode:
             # wake to the main thread taking the answer up (its own delays included)
             "latency_handled_p99_ms": round(float(np.quantile(
                 self.handled_latencies or [0.0], 0.99)) * 1e3, 3),
-            "conserved": bool(w.resources_conserved()), "drops": w.tally.drops})
+            # a bound process that never answered: a swarm that was not there (a token
+            # declared by something that is not a robot, say) is no conserved run
+            "silent_robots": len(self._silent()),
+            "conserved": bool(w.resources_conserved()) and not self._silent(),
+            "drops": w.tally.drops})
+        # every (robot, boot) the world bound: the server's store may hold uploads of these
+        # only (the launcher's audit checks)
+        record["bound_boots"] = sorted([rid, boot] for rid, boot in self.bound)
         if not lockstep:  # a late tick is time the emulation fell behind real time
             lags = np.array(self.tick_lags) if self.tick_lags else np.zeros(1)
             record["counters"].update({

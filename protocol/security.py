@@ -1,0 +1,209 @@
+"""Who may say what: the run's identities, their credentials, and the router's rules.
+
+Every process has an identity: a Zenoh ``usrpwd`` user on one machine (across hosts a
+certificate's common name can take its place: ``access_control(..., subject_field=
+"cert_common_names")``). ``RIGHTS`` gives each role only the keys it needs, in both
+directions: ``ingress`` is what it may send, ``egress`` what the router may hand it
+(a declared publisher needs to see its subscribers' declarations, a querier its
+queryable's). Everything else is denied. The same table builds the router's
+``access_control`` configuration and the table in docs/protocol.md. No Zenoh here.
+"""
+
+from __future__ import annotations
+
+import os
+import secrets
+from dataclasses import dataclass
+from pathlib import Path
+
+from protocol.codec import MAX_BYTES
+
+ENV = "FORAGE_AUTH"  # a process's own "user:password" (the environment is private to its user)
+WORLD, SERVER, LAUNCHER, OBSERVER = "world", "server", "launcher", "observer"
+INGRESS, EGRESS = "ingress", "egress"
+# (flow, messages, keys under swarm/<run>/); {r} is the robot's own id
+Right = tuple[str, tuple[str, ...], tuple[str, ...]]
+RIGHTS: dict[str, tuple[Right, ...]] = {
+    "robot": (
+        (INGRESS, ("put",), ("robot/{r}/cmd",)),
+        (INGRESS, ("declare_subscriber",), ("robot/{r}/wake",)),
+        (INGRESS, ("query",), ("server/upload/{r}",)),
+        (INGRESS, ("liveliness_token",), ("alive/robot/{r}/*",)),
+        (INGRESS, ("declare_liveliness_subscriber", "liveliness_query"), ("alive/world",)),
+        (EGRESS, ("put",), ("robot/{r}/wake",)),
+        (EGRESS, ("reply",), ("server/upload/{r}",)),
+        (EGRESS, ("declare_subscriber",), ("robot/*/cmd",)),
+        (EGRESS, ("declare_queryable",), ("server/upload/*",)),
+        (EGRESS, ("liveliness_token",), ("alive/world",)),
+    ),
+    SERVER: (
+        (INGRESS, ("declare_queryable",), ("server/upload/*", "server/tick")),
+        (INGRESS, ("reply",), ("server/upload/*", "server/tick")),
+        (INGRESS, ("put",), ("server/grid",)),
+        (INGRESS, ("query",), ("world/truth",)),
+        (INGRESS, ("liveliness_token",), ("alive/server",)),
+        (INGRESS, ("declare_liveliness_subscriber", "liveliness_query"), ("alive/world",)),
+        (EGRESS, ("query",), ("server/upload/*", "server/tick")),
+        (EGRESS, ("reply",), ("world/truth",)),
+        (EGRESS, ("declare_queryable",), ("world/truth",)),
+        (EGRESS, ("declare_subscriber",), ("server/grid",)),
+        (EGRESS, ("liveliness_token",), ("alive/world",)),
+    ),
+    # the world is the router: its own session is not a remote face, so these rules
+    # matter only where it is not (kept complete for the table and for other hosts)
+    WORLD: (
+        (INGRESS, ("put",), ("robot/*/wake", "world/telemetry")),
+        (INGRESS, ("declare_subscriber",), ("robot/*/cmd",)),
+        (INGRESS, ("query",), ("server/tick",)),
+        (INGRESS, ("declare_queryable", "reply"), ("world/truth",)),
+        (INGRESS, ("liveliness_token",), ("alive/world",)),
+        (INGRESS, ("declare_liveliness_subscriber", "liveliness_query"),
+         ("alive/robot/*/*", "alive/server")),
+        (EGRESS, ("put",), ("robot/*/cmd",)),
+        (EGRESS, ("query",), ("world/truth",)),
+        (EGRESS, ("reply",), ("server/tick",)),
+        (EGRESS, ("declare_queryable",), ("server/tick",)),
+        (EGRESS, ("declare_subscriber",), ("robot/*/wake", "world/telemetry")),
+        (EGRESS, ("liveliness_token",), ("alive/robot/*/*", "alive/server")),
+    ),
+    LAUNCHER: (  # the launcher's monitor: the process table out, the run's progress in
+        (INGRESS, ("put",), ("launcher/procs",)),
+        (INGRESS, ("declare_subscriber",), ("world/telemetry", "server/grid")),
+        (EGRESS, ("put",), ("world/telemetry", "server/grid")),
+        (EGRESS, ("declare_subscriber",), ("launcher/procs",)),
+    ),
+    OBSERVER: (  # forage dash and any outside client: it only listens
+        (INGRESS, ("declare_subscriber",), ("world/telemetry", "server/grid", "launcher/procs")),
+        (EGRESS, ("put",), ("world/telemetry", "server/grid", "launcher/procs")),
+    ),
+}
+
+
+def robot_identity(robot_id: int) -> str:
+    return f"robot-{robot_id}"
+
+
+def identities(robots: int) -> list[str]:
+    """Every identity of a run with ``robots`` robots."""
+    return [WORLD, SERVER, LAUNCHER, OBSERVER, *(robot_identity(r) for r in range(robots))]
+
+
+def _role(identity: str) -> tuple[str, int | None]:
+    if identity.startswith("robot-"):
+        return "robot", int(identity.removeprefix("robot-"))
+    return identity, None
+
+
+def rights_of(identity: str, prefix: str) -> list[Right]:
+    """The identity's rights with its keys spelt out under ``prefix`` (swarm/<run>)."""
+    role, rid = _role(identity)
+    return [(flow, messages, tuple(f"{prefix}/{k.format(r=rid)}" for k in keys))
+            for flow, messages, keys in RIGHTS[role]]
+
+
+def access_control(prefix: str, robots: int, subject_field: str = "usernames") -> dict:
+    """The router's ``access_control`` section: deny by default, each identity its rights.
+    A rule two identities share (the robots' common egress) is written once."""
+    rules: dict[Right, str] = {}
+    subjects, policies = [], []
+    for identity in identities(robots):
+        ids = []
+        for right in rights_of(identity, prefix):
+            if right not in rules:
+                rules[right] = f"r{len(rules)}"
+            ids.append(rules[right])
+        subjects.append({"id": identity, subject_field: [identity]})
+        policies.append({"id": f"p-{identity}", "rules": ids, "subjects": [identity]})
+    return {
+        "enabled": True,
+        "default_permission": "deny",
+        "rules": [{"id": rid, "messages": list(messages), "flows": [flow],
+                   "permission": "allow", "key_exprs": list(keys)}
+                  for (flow, messages, keys), rid in rules.items()],
+        "subjects": subjects,
+        "policies": policies,
+    }
+
+
+# each key's size caps below Python (Zenoh's low_pass_filter), from the codec's: a larger
+# message is dropped by the router and by every session before a callback sees it
+SIZE_CAPS = (  # (key under swarm/<run>/, messages, codec kind)
+    ("robot/*/wake", ("put",), "wake"),
+    ("robot/*/cmd", ("put",), "cmd"),
+    ("server/upload/*", ("query",), "request"),
+    ("server/upload/*", ("reply",), "reply"),
+    ("server/tick", ("query",), "tick_end"),
+    ("server/tick", ("reply",), "tick_done"),
+    ("world/truth", ("query",), "truth_query"),
+    ("world/truth", ("reply",), "truth"),
+    ("world/telemetry", ("put",), "telemetry"),
+    ("server/grid", ("put",), "grid"),
+    ("launcher/procs", ("put",), "procs"),
+)
+FRAMING_BYTES = 1024  # room for what Zenoh counts beside our payload
+# every session's cap on any one message: above the largest legitimate one (1 MiB telemetry)
+MAX_MESSAGE_BYTES = max(MAX_BYTES.values()) + (1 << 18)
+
+
+def size_filters(prefix: str) -> list[dict]:
+    return [{"id": f"cap-{i}", "flows": [INGRESS, EGRESS], "messages": list(messages),
+             "key_exprs": [f"{prefix}/{key}"], "size_limit": MAX_BYTES[kind] + FRAMING_BYTES}
+            for i, (key, messages, kind) in enumerate(SIZE_CAPS)]
+
+
+@dataclass(frozen=True)
+class Credentials:
+    user: str
+    password: str
+
+    def __str__(self) -> str:  # never print a password by accident
+        return f"Credentials({self.user})"
+
+    __repr__ = __str__
+
+    def line(self) -> str:
+        return f"{self.user}:{self.password}"
+
+
+class CredentialsError(ValueError):
+    """Credentials that cannot be read; the message names the file or variable."""
+
+
+def parse_credentials(text: str, where: str) -> Credentials:
+    user, sep, password = text.strip().partition(":")
+    if not sep or not user or not password:
+        raise CredentialsError(f"{where}: expected one line user:password")
+    return Credentials(user, password)
+
+
+def new_credentials(users: list[str]) -> dict[str, Credentials]:
+    """A fresh random password for each identity (192 bits, URL-safe, no ':')."""
+    return {u: Credentials(u, secrets.token_urlsafe(24)) for u in users}
+
+
+def write_private(path: Path, text: str) -> None:
+    """Write a file only its owner may read or write (0600, whatever was there before)."""
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+    try:
+        os.fchmod(fd, 0o600)
+        os.write(fd, text.encode())
+    finally:
+        os.close(fd)
+
+
+def write_dictionary(path: Path, creds: dict[str, Credentials]) -> None:
+    """The router's dictionary file: one user:password a line."""
+    write_private(path, "".join(c.line() + "\n" for c in creds.values()))
+
+
+def read_credentials(path: str | Path) -> Credentials:
+    try:
+        return parse_credentials(Path(path).read_text(), str(path))
+    except OSError as exc:
+        raise CredentialsError(f"{path}: {exc.strerror or exc}") from None
+
+
+def own_credentials() -> Credentials | None:
+    """This process's identity from its environment (None: no authentication)."""
+    text = os.environ.get(ENV)
+    return parse_credentials(text, ENV) if text else None
