@@ -35,8 +35,8 @@ def with_dash(launcher_box):
         age = now - state["t0"]
         if state["phase"] in (0, 2) and age > (1.0 if state["phase"] == 0 else 4.0):
             state["proc"] = subprocess.Popen(
-                [sys.executable, "-m", "experiments.cli", "dash", "--run", launcher.run,
-                 "--connect", launcher.endpoint], stdout=subprocess.DEVNULL,
+                [sys.executable, "-m", "experiments.cli", "dash", "--run-dir",
+                 str(launcher.dir)], stdout=subprocess.DEVNULL,
                 stderr=subprocess.DEVNULL, stdin=subprocess.DEVNULL)
             state["phase"] += 1
         elif state["phase"] == 1 and age > 2.5:  # detach half way

@@ -249,6 +249,8 @@ class ServerNode:
     def _dispatch(self, item: tuple[str, Any]) -> None:
         try:
             self._route(item)
+        except MemoryError:  # a payload too big to copy: counted, and the server goes on
+            self.core.counters["memory_errors"] += 1
         except Exception:  # the contract: bad input never crashes the server; count it
             self.core.counters["internal_errors"] += 1
             log.exception("while handling %s", item[0])

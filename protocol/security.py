@@ -207,3 +207,18 @@ def own_credentials() -> Credentials | None:
     """This process's identity from its environment (None: no authentication)."""
     text = os.environ.get(ENV)
     return parse_credentials(text, ENV) if text else None
+
+
+def rights_markdown() -> str:
+    """The rules as the table in docs/protocol.md (a test keeps the two the same)."""
+    lines = ["| identity | may send (ingress) | may be handed (egress) |", "|---|---|---|"]
+    names = {"robot": "`robot-<r>`", WORLD: "`world`", SERVER: "`server`",
+             LAUNCHER: "`launcher`", OBSERVER: "`observer`"}
+    for role, rights in RIGHTS.items():
+        cells = []
+        for flow in (INGRESS, EGRESS):
+            cells.append("<br>".join(
+                f"{', '.join(messages)}: {', '.join(f'`{k}`' for k in keys)}"
+                for f, messages, keys in rights if f == flow))
+        lines.append(f"| {names[role]} | {cells[0]} | {cells[1]} |")
+    return "\n".join(lines) + "\n"

@@ -19,6 +19,7 @@ from protocol import codec
 from protocol.keys import Keys
 from protocol.messages import Command, ServerRequest
 from protocol.scenario import Scenario
+from protocol.security import OBSERVER
 from protocol.session import config
 
 SMALL = Scenario(robots=4, arena_m=6.0, resources=6)
@@ -233,7 +234,8 @@ def test_the_world_shows_the_arena_before_its_first_wake():
 
     def watch(launcher):  # attached as soon as the world listens, long before the swarm is up
         if not opened:
-            s = zenoh.open(config("client", connect=[launcher.endpoint]))
+            s = zenoh.open(config("client", connect=[launcher.endpoint],
+                                  auth=launcher.own_credentials(OBSERVER)))
             sub = s.declare_subscriber(Keys(launcher.run).telemetry, lambda sample: seen.append(
                 codec.decode("telemetry", sample.payload.to_bytes())))
             opened.append((s, sub))
@@ -264,7 +266,7 @@ def _attack(launcher, errors):
         for payload in GARBAGE:
             s.put(keys.cmd(0), payload)  # the world listens
             s.put(keys.wake(1), payload)  # a robot listens
-            for key in (keys.upload, keys.tick, keys.truth):  # queryables
+            for key in (keys.upload(0), keys.tick, keys.truth):  # queryables
                 for r in s.get(key, payload=payload, timeout=2.0):
                     errors.append(r.err.payload.to_bytes().decode() if r.err else "ok?")
         # a robot's own boot, but an answer to no wake with a far-future tick: lockstep
@@ -278,7 +280,7 @@ def _attack(launcher, errors):
         # well-formed but hostile: an unknown robot, a robot outside the nest
         for rid in (3, 40):
             req = codec.encode("request", ServerRequest(rid, 1, 1, ((1.0, 1.0),)), tick=1)
-            for r in s.get(keys.upload, payload=req, timeout=3.0):
+            for r in s.get(keys.upload(rid), payload=req, timeout=3.0):
                 if r.ok is not None:
                     errors.append(codec.decode("reply", r.ok.payload.to_bytes())["error"])
                 else:
@@ -332,23 +334,24 @@ def _until(condition, timeout_s: float = 10.0) -> None:
 def test_malformed_and_hostile_messages_are_rejected_and_the_run_carries_on(clock):
     sc = Scenario(robots=4, arena_m=6.0, resources=6, seed=3)
     errors: list[str] = []
+    # --insecure: no router rules, so this tests the nodes' own checks
     _, record = deploy(sc, on_tick=_later(20.0, lambda launcher: _attack(launcher, errors)),
-                       clock=clock,
-                       speed=20.0)
+                       clock=clock, speed=20.0, insecure=True)
     assert record["collected"] == 6
-    assert record["counters"]["rejected.cmd"] >= len(GARBAGE)
-    assert record["robot_counters"]["rejected"] >= len(GARBAGE) - 1  # b"" may be dropped
+    reach = len(GARBAGE) - 1  # the 70 kB one is dropped below Python (the key's size cap)
+    assert record["counters"]["rejected.cmd"] >= reach
+    assert record["robot_counters"]["rejected"] >= reach - 1  # b"" may be dropped
     server = record["server"]["counters"]
-    assert server["rejected"] >= 2 * len(GARBAGE)
+    assert server["rejected"] >= 2 * reach
     assert any(e.startswith(("malformed", "oversized")) for e in errors)
     if clock == "paced":
-        assert any("outside-nest" in e for e in errors)
+        assert any(e.startswith("wrong-boot") for e in errors)  # robot 3, boot 1
     else:
         assert record["counters"]["rejected.cmd.self-woken"] == 1
         assert any(e.startswith(("stale", "unannounced")) for e in errors)
     assert any(e.startswith(("unknown-robot", "stale", "unannounced")) for e in errors)
     assert all(e != "ok?" for e in errors)
-    assert len(errors) == 3 * len(GARBAGE) + 2  # every query got its error reply
+    assert len(errors) == 3 * reach + 2  # every query that reached a node got its error reply
     assert record["server"]["audit"] and "internal_errors" not in server
 
 

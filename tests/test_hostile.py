@@ -1,0 +1,396 @@
+"""A stranger on the same machine, and a robot that speaks for another: real processes,
+real Zenoh, the router's real authentication and access rules (and, with --insecure,
+the nodes' own checks alone)."""
+
+import io
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import psutil
+import pytest
+import zenoh
+from rich.console import Console
+
+from dashboard.render import plain, render_dashboard, render_events
+from dashboard.state import DashState
+from deploy.launcher import Launcher, run_deployment
+from protocol import codec
+from protocol.keys import Keys
+from protocol.messages import Command, ServerRequest
+from protocol.scenario import Scenario
+from protocol.security import OBSERVER, Credentials, robot_identity
+from protocol.session import config
+
+SMALL = Scenario(robots=4, arena_m=6.0, resources=6, seed=3)
+MIB = 1024 * 1024
+
+
+def _open(endpoint: str, auth: Credentials | None):
+    return zenoh.open(config("client", connect=[endpoint], auth=auth))
+
+
+def _leftovers(run: str) -> list[int]:
+    return [p.pid for p in psutil.process_iter(["cmdline"])
+            if run in " ".join(p.info["cmdline"] or [])]
+
+
+def _garbage_cmd(rid: int, boot: int = 1) -> bytes:
+    return codec.encode("cmd", Command((9.0, 9.0), 10**6, 0.1, False, "x"), robot_id=rid,
+                        boot_id=boot, tick=0, request_tick=-1, trips=0, queue_fill=0,
+                        self_woken=False)
+
+
+def _later(sim_s, action):
+    done = []
+
+    def on_tick(launcher):
+        t = launcher.sim_time()
+        if not done and t is not None and t >= sim_s:
+            done.append(True)
+            action(launcher)
+    return on_tick
+
+
+# -- authentication and access rules ---------------------------------------------------------
+
+def test_without_credentials_no_session_opens_and_a_robot_speaks_only_for_itself():
+    seen = {}
+
+    def attack(launcher):
+        keys, ep = Keys(launcher.run), launcher.endpoint
+        wrong = Credentials(robot_identity(3), "not-the-password")
+        for auth in (None, wrong, Credentials("stranger", "x")):
+            with pytest.raises(zenoh.ZError):
+                _open(ep, auth)
+        bad_observer = []
+        with _open(ep, launcher.own_credentials(OBSERVER)) as obs, \
+                _open(ep, launcher.own_credentials(robot_identity(3))) as r3:
+            watch = [obs.declare_subscriber(key, lambda s, k=kind: _decodes(k, s, bad_observer))
+                     for kind, key in (("telemetry", keys.telemetry), ("grid", keys.grid),
+                                       ("procs", keys.procs))]
+            served = []
+            fake_truth = r3.declare_queryable(keys.truth, lambda q: served.append(q.key_expr))
+            time.sleep(0.5)
+            for _ in range(5):  # robot 4's key, and keys only the world or server may use
+                r3.put(keys.cmd(4), _garbage_cmd(4))
+                r3.put(keys.wake(3), b"not a wake")
+                r3.put(keys.telemetry, b"not telemetry")
+                r3.put(keys.grid, b"not a grid")
+                r3.put(keys.procs, b"not procs")
+            seen["tick_end"] = [r.ok is not None or r.err is not None
+                                for r in r3.get(keys.tick, payload=b"x", timeout=1.0)]
+            seen["upload4"] = list(r3.get(keys.upload(4), payload=b"x", timeout=1.0))
+            tok4 = r3.liveliness().declare_token(keys.alive_robot(4, 12345))
+            second = r3.liveliness().declare_token(keys.alive_robot(3, 54321))  # allowed key
+            for _ in range(3):  # robot 3's own cmd key reaches the world: the rules let it
+                r3.put(keys.cmd(3), b"\xc1")
+            replies = []
+            for req in (ServerRequest(4, 1, 1, ((0.0, 0.0),)),  # another robot, own key
+                        ServerRequest(3, 2**31 - 1, 1, ((0.0, 0.0),))):  # a wrong boot
+                payload = codec.encode("request", req, tick=1)
+                for r in r3.get(keys.upload(3), payload=payload, timeout=3.0):
+                    replies.append(r.err.payload.to_bytes().decode() if r.err else "ok")
+            seen["replies"] = replies
+            time.sleep(1.5)  # the server asks the world for truth meanwhile (paced)
+            seen["served_truth"] = len(served)
+            for ent in (*watch, fake_truth, tok4, second):
+                ent.undeclare()
+        seen["bad_observer"] = len(bad_observer)
+
+    launcher = Launcher(SMALL, clock="paced", speed=10.0)
+    record = run_deployment(launcher, on_tick=_later(10.0, attack))
+    assert _leftovers(launcher.run) == []
+    c = record["counters"]
+    assert record["collected"] == SMALL.resources and c["conserved"]
+    assert record["security"] == {"authentication": True, "access_control": True}
+    assert c["rejected.cmd"] == 3 == c["rejected.cmd.malformed"]  # robot 4's never arrived
+    assert c["rejected.alive.duplicate"] == 1  # robot 3's second token: refused, not adopted
+    assert c.get("deaths", 0) == 0 and c["silent_robots"] == 0
+    assert record["robot_counters"]["rejected"] == 0  # no wake but the world's
+    assert seen["bad_observer"] == 0 and seen["served_truth"] == 0
+    assert seen["tick_end"] == [] and seen["upload4"] == []
+    assert len(seen["replies"]) == 2
+    assert seen["replies"][0].startswith("impostor")
+    assert seen["replies"][1].startswith("wrong-boot")
+    server = record["server"]
+    assert server["counters"]["rejected.impostor"] == 1
+    assert server["counters"]["rejected.wrong-boot"] == 1
+    assert server["audit"] and record["audit"]["unbound_uploads"] == 0
+
+
+def _decodes(kind, sample, bad):
+    try:
+        codec.decode(kind, sample.payload.to_bytes())
+    except codec.ProtocolError:
+        bad.append(kind)
+
+
+@pytest.fixture
+def open_dir():
+    """A directory every user may enter (pytest's own are not), so that only the files'
+    own modes can keep another user out."""
+    path = Path(tempfile.mkdtemp(prefix="forage-hostile-"))
+    path.chmod(0o755)
+    yield path
+    shutil.rmtree(path, ignore_errors=True)
+
+
+def test_the_credentials_stay_off_command_lines_and_other_users_cannot_read_them(open_dir):
+    run_dir = open_dir / "run"
+    run_dir.mkdir()
+    run_dir.chmod(0o755)
+    on_cmdlines = []
+
+    def look(launcher):
+        secrets = [c.password for c in launcher.credentials.values()]
+        for p in psutil.process_iter(["cmdline"]):
+            line = " ".join(p.info["cmdline"] or [])
+            if launcher.run in line:
+                on_cmdlines.extend(s for s in secrets if s in line)
+
+    launcher = Launcher(SMALL.replace(robots=2, resources=3), run_dir=str(run_dir))
+    run_deployment(launcher, on_tick=_later(1.0, look))
+    assert on_cmdlines == []
+    for name in ("users.txt", "observer.credentials"):
+        path = run_dir / name
+        assert path.stat().st_mode & 0o777 == 0o600 and path.stat().st_uid == os.getuid()
+        assert ":" in path.read_text()
+        if os.getuid() == 0:  # (the tests run as root in CI)
+            denied = subprocess.run(["cat", str(path)], user="nobody", capture_output=True)
+            assert denied.returncode != 0 and denied.stdout == b""
+    info = json.loads((run_dir / "connect.json").read_text())
+    assert info == {"run": launcher.run, "endpoint": launcher.endpoint,
+                    "credentials": str(run_dir / "observer.credentials"), "insecure": False}
+    if os.getuid() == 0:  # the connection file holds no secret: anyone may read it
+        assert subprocess.run(["cat", str(run_dir / "connect.json")], user="nobody",
+                              capture_output=True).returncode == 0
+
+
+# -- with --insecure: the nodes' and observers' own checks ------------------------------------
+
+HOSTILE_OBSERVED = [  # each of these once ended `forage up` in its monitor, with no record
+    ("telemetry", {"tick": 1, "time_s": 1.0, "delivered": 0, "total": 1, "robots": [],
+                   "resources": [], "events": "x", "counters": {}, "done": False,
+                   "wall_s": 1.0}),
+    ("telemetry", {"tick": 1, "time_s": 1.0, "delivered": 0, "total": 1, "robots": [],
+                   "resources": [], "events": [], "counters": [1], "done": False,
+                   "wall_s": 1.0}),
+    ("grid", {"n": 3, "cell_m": 1.0, "visits": [1], "reservations": "x", "waypoints": 1,
+              "counters": None}),
+    ("procs", {"procs": []}),
+    ("procs", {"procs": {"robots": {"0": "x"}, "events": [None]}}),
+]
+
+
+def _raw(kind, fields):
+    import msgpack
+
+    return msgpack.packb({"v": codec.PROTOCOL_VERSION, "k": kind, **fields})
+
+
+def _rss_and_peak(pid):
+    with open(f"/proc/{pid}/status") as f:
+        status = dict(line.split(":", 1) for line in f if ":" in line)
+    return int(status["VmRSS"].split()[0]) * 1024, int(status["VmHWM"].split()[0]) * 1024
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_insecure_hostile_messages_neither_end_the_run_nor_the_dashboard(root, tmp_path):
+    run_dir = tmp_path / "run"
+    up = subprocess.Popen([sys.executable, "-m", "experiments.cli", "up", "--insecure",
+                           "--robots", "4", "--arena", "6", "--resources", "6", "--clock",
+                           "paced", "--speed", "10", "--run-dir", str(run_dir), "--json"],
+                          cwd=root, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    dash = None
+    try:
+        info = _wait_for(lambda: json.loads((run_dir / "connect.json").read_text()))
+        _wait_for(lambda: json.loads((run_dir / "progress.json").read_text())["time_s"] >= 0)
+        dash = subprocess.Popen([sys.executable, "-m", "experiments.cli", "dash", "--run-dir",
+                                 str(run_dir)], cwd=root, stdin=subprocess.DEVNULL,
+                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        keys, nodes = Keys(info["run"]), _nodes(up.pid, 6)
+        with _open(info["endpoint"], None) as s:
+            time.sleep(1.0)  # the dashboard's subscriptions are up
+            for kind, fields in HOSTILE_OBSERVED:
+                s.put(getattr(keys, kind), _raw(kind, fields))
+            # a second token for a live robot, then withdrawn: neither kills it
+            token = s.liveliness().declare_token(keys.alive_robot(0, 4242))
+            time.sleep(0.5)
+            token.undeclare()
+            before = {pid: _rss_and_peak(pid) for pid in nodes}
+            big = b"\0" * (50 * MIB)
+            for key in (keys.cmd(0), keys.wake(1), keys.telemetry, keys.grid):
+                s.put(key, big)
+            for key in (keys.upload(0), keys.truth, keys.tick):
+                list(s.get(key, payload=big, timeout=1.0))
+            time.sleep(1.0)
+            after = {pid: _rss_and_peak(pid) for pid in nodes if psutil.pid_exists(pid)}
+        out, err = up.communicate(timeout=300)
+    finally:
+        for proc in (up, dash):
+            if proc is not None and proc.poll() is None:
+                proc.kill()
+    assert up.returncode == 0, err[-2000:]
+    assert "WARNING: --insecure" in err
+    record = json.loads(out)
+    assert record["security"] == {"authentication": False, "access_control": False}
+    assert record["collected"] == 6 and record["counters"]["conserved"]
+    assert record["processes"]["monitor_failures"] == []
+    assert record["counters"]["rejected.alive.duplicate"] == 1
+    assert record["counters"].get("deaths", 0) == 0
+    assert dash.wait(timeout=30) == 0, dash.stderr.read()[-2000:]
+    assert set(after) == set(before)  # every node lived through it
+    for pid, (rss, peak) in before.items():
+        assert after[pid][1] <= max(peak, rss + 16 * MIB), (pid, before[pid], after[pid])
+
+
+def _nodes(launcher_pid: int, count: int) -> list[int]:
+    """The world, the server and the robots: the children that have opened a session."""
+    def found():
+        kids = [p for p in psutil.Process(launcher_pid).children()
+                if any(m in " ".join(p.cmdline()) for m in ("-m world", "-m central_server",
+                                                            "-m robot_agent"))]
+        assert len(kids) == count
+        return [p.pid for p in kids]
+    return _wait_for(found)
+
+
+def _wait_for(fn, timeout_s: float = 60.0):
+    deadline = time.monotonic() + timeout_s
+    while True:
+        try:
+            return fn()
+        except (OSError, ValueError, KeyError, AssertionError, psutil.Error):
+            if time.monotonic() > deadline:
+                raise
+            time.sleep(0.1)
+
+
+def test_markup_and_control_characters_from_the_wire_are_drawn_as_plain_text():
+    state = DashState(run="r")
+    hostile = "[blink red]PWNED[/]\x1b[2J\u202e"
+    state.on_telemetry({"tick": 16, "time_s": 1.0, "delivered": 0, "total": 1,
+                        "robots": [[0.0, 0.0, 0.0, hostile[:32], False, True, 0, 0, 0.0]],
+                        "resources": [], "events": [], "counters": {}, "done": False,
+                        "wall_s": 1.0})
+    state.on_procs({"procs": {"robots": {}, "events": ["robot 0 said \x1b[5mhi"]}})
+    buf = io.StringIO()
+    console = Console(file=buf, width=120, height=40, force_terminal=True, color_system="truecolor")
+    console.print(render_dashboard(state, 120, 40))
+    console.print(render_events(state, 5))
+    out = buf.getvalue()
+    assert "[blink red]PWNED[/]" in out  # literally, not as a style
+    assert "\x1b[5m" not in out and "\x1b[2J" not in out and "\u202e" not in out
+    assert "\\u001b[5mhi" in out  # escaped where there is room to show it
+    assert plain(hostile) == "[blink red]PWNED[/]\\u001b[2J\\u202e"
+
+
+def test_a_bad_observer_message_is_counted_and_changes_nothing():
+    from dashboard.live import apply_message
+
+    state = DashState(run="r")
+    for kind, fields in HOSTILE_OBSERVED:
+        assert not apply_message(state, kind, _raw(kind, fields))
+    assert not apply_message(state, "no-such-kind", b"")
+    assert state.telemetry is None and state.grid is None and state.procs == {}
+    assert sum(state.rejected.values()) == len(HOSTILE_OBSERVED) + 1
+
+
+def test_a_trace_with_hostile_frames_replays_to_the_end(tmp_path):
+    import msgpack
+
+    from dashboard.replay import replay
+
+    trace = tmp_path / "t.trace"
+    good = codec.encode("procs", {"procs": {"robots": {}, "events": ["fine"]}})
+    with open(trace, "wb") as f:
+        for kind, fields in HOSTILE_OBSERVED:
+            f.write(msgpack.packb([0.0, kind, _raw(kind, fields)]))
+        f.write(msgpack.packb([0.0, "bogus", b"\x00"]))
+        f.write(msgpack.packb([0.0, "procs", good]))
+    state = replay(str(trace), speed=100.0, console=Console(file=io.StringIO(), width=100))
+    assert state.rejected and any("fine" in what for _, what in state.events)
+
+
+def test_the_router_rules_cover_every_key_and_message_the_nodes_use():
+    """The rules table (protocol/security.py) against what the nodes declare: every key a
+    node uses is granted to its role, and the docs' table lists each role's rights."""
+    from protocol.security import RIGHTS, rights_markdown
+
+    keys = Keys("r")
+    used = {  # role -> (message, key under swarm/r/) the nodes' code uses
+        "robot": [("put", "robot/{r}/cmd"), ("declare_subscriber", "robot/{r}/wake"),
+                  ("query", "server/upload/{r}"), ("liveliness_token", "alive/robot/{r}/*"),
+                  ("declare_liveliness_subscriber", "alive/world")],
+        "server": [("declare_queryable", "server/upload/*"), ("declare_queryable", "server/tick"),
+                   ("put", "server/grid"), ("query", "world/truth"),
+                   ("liveliness_token", "alive/server"),
+                   ("declare_liveliness_subscriber", "alive/world")],
+        "launcher": [("put", "launcher/procs"), ("declare_subscriber", "world/telemetry"),
+                     ("declare_subscriber", "server/grid")],
+        "observer": [("declare_subscriber", k) for k in ("world/telemetry", "server/grid",
+                                                         "launcher/procs")],
+    }
+    for role, uses in used.items():
+        granted = {(m, k) for flow, ms, ks in RIGHTS[role] if flow == "ingress"
+                   for m in ms for k in ks}
+        assert set(uses) <= granted, role
+    # every key the Keys class builds is in some rule
+    built = {keys.wake(0), keys.cmd(0), keys.upload(0), keys.tick, keys.grid, keys.truth,
+             keys.telemetry, keys.procs, keys.alive_robot(0, 1), keys.alive_world,
+             keys.alive_server}
+    patterns = {k.format(r=0) for rights in RIGHTS.values() for _, _, ks in rights for k in ks}
+    for key in built:
+        rel = key.removeprefix(keys.prefix + "/")
+        assert any(_matches(p, rel) for p in patterns), rel
+    doc = (Path(__file__).parent.parent / "docs" / "protocol.md").read_text()
+    assert rights_markdown() in doc  # the docs' table is the rules' own
+
+
+def _matches(pattern: str, key: str) -> bool:
+    p, k = pattern.split("/"), key.split("/")
+    return len(p) == len(k) and all(a in ("*", b) for a, b in zip(p, k))
+
+
+def test_a_run_that_starts_with_tokens_that_are_not_its_robots_says_so():
+    """Tokens declared before the start by something that is not a robot once made a
+    lockstep run start without its robots and still call itself conserved. The world
+    binds the first token of each robot id; the robots' own tokens that come after are
+    refused (counted), and the record says its bound processes never answered."""
+    from protocol.session import free_port
+    from world.node import WorldNode
+
+    keys, endpoint = Keys("run-fake"), f"tcp/127.0.0.1:{free_port()}"
+    sc = Scenario(robots=2, arena_m=6.0, resources=4, time_limit_s=30.0)
+    with zenoh.open(config("router", listen=[endpoint])) as router, \
+            zenoh.open(config("client", connect=[endpoint])) as stranger, \
+            zenoh.open(config("client", connect=[endpoint])) as robots:
+        node = WorldNode(router, keys, sc, "lockstep", deadline_s=0.3, startup_s=20.0)
+        try:
+            live = stranger.liveliness()
+            tokens = [live.declare_token(keys.alive_server)]
+            tokens += [live.declare_token(keys.alive_robot(r, 1000 + r)) for r in range(2)]
+            _wait_for(lambda: _assert(node.inbox.qsize() == 3))
+            tokens += [robots.liveliness().declare_token(keys.alive_robot(r, 7 + r))
+                       for r in range(2)]
+            _wait_for(lambda: _assert(node.inbox.qsize() == 5))
+            record = node.run()
+            assert node.boots == {0: 1000, 1: 1001}  # the first of each, never replaced
+            for token in tokens:
+                token.undeclare()
+        finally:
+            node.close()
+    c = record["counters"]
+    assert c["rejected.alive.duplicate"] == 2 and c.get("deaths", 0) == 0
+    assert c["silent_robots"] == 2 and c["conserved"] is False
+    assert record["collected"] == 0 and record["censored"]
+
+
+def _assert(condition: bool) -> None:
+    assert condition
