@@ -6,13 +6,13 @@ Interleaved pairs of the same run with security on (the default) and off
 1. lockstep, 16 robots, the default scenario: simulated s per wall s, and the world's
    CPU per message (its CPU time while the clock ran, over wakes + answers: the world is
    the router, so it does the access checks);
-2. paced 1x at 128 robots: the wake-to-answer p99, and the machine's busiest quarter
-   second beside it.
+2. paced 1x at 128 robots, GCFA with spread gates (its start-up burst): the
+   wake-to-answer p99, and the machine's busiest quarter second beside it.
 
 Medians with the spread (min-max) over the pairs, and each pair's on/off ratio.
 
     python bench/security_cost.py [--pairs 5] [--time-limit 3000] [--paced-pairs 2]
-                                  [--paced-robots 128] [--paced-s 20]
+                                  [--paced-robots 128] [--paced-s 30]
 """
 
 from __future__ import annotations
@@ -93,7 +93,9 @@ def lockstep(pairs: int, time_limit: float) -> None:
 
 def paced(pairs: int, robots: int, seconds: float) -> None:
     arena = 14.0 * (robots / 16) ** 0.5  # the paper's robot density
-    sc = Scenario(robots=robots, arena_m=arena, resources=3 * robots, time_limit_s=seconds)
+    # spread gates, as bench/speed_distributed.py's capacity figures
+    sc = Scenario(robots=robots, arena_m=arena, resources=3 * robots, time_limit_s=seconds
+                  ).with_overrides(**{"search.gate_phase": "spread"})
     p99 = {True: [], False: []}
     for i in range(pairs):
         for insecure in ((False, True) if i % 2 == 0 else (True, False)):
@@ -114,10 +116,11 @@ def main() -> None:
     ap.add_argument("--time-limit", type=float, default=3000.0)
     ap.add_argument("--paced-pairs", type=int, default=2)
     ap.add_argument("--paced-robots", type=int, default=128)
-    ap.add_argument("--paced-s", type=float, default=20.0)
+    ap.add_argument("--paced-s", type=float, default=30.0)
     args = ap.parse_args()
     print(f"machine: {os.cpu_count()} cores")
-    lockstep(args.pairs, args.time_limit)
+    if args.pairs:
+        lockstep(args.pairs, args.time_limit)
     if args.paced_pairs:
         paced(args.paced_pairs, args.paced_robots, args.paced_s)
 

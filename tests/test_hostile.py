@@ -194,6 +194,9 @@ def _raw(kind, fields):
     return msgpack.packb({"v": codec.PROTOCOL_VERSION, "k": kind, **fields})
 
 
+FLOOD = 500
+
+
 def _rss_and_peak(pid):
     with open(f"/proc/{pid}/status") as f:
         status = dict(line.split(":", 1) for line in f if ":" in line)
@@ -231,6 +234,8 @@ def test_insecure_hostile_messages_neither_end_the_run_nor_the_dashboard(root, t
                 list(s.get(key, payload=big, timeout=1.0))
             time.sleep(1.0)
             after = {pid: _rss_and_peak(pid) for pid in nodes if psutil.pid_exists(pid)}
+            for _ in range(FLOOD):  # every one counted, a few logged
+                s.put(keys.cmd(0), b"\xc1")
         out, err = up.communicate(timeout=300)
     finally:
         for proc in (up, dash):
@@ -245,6 +250,9 @@ def test_insecure_hostile_messages_neither_end_the_run_nor_the_dashboard(root, t
     assert record["counters"]["rejected.alive.duplicate"] == 1
     assert record["counters"].get("deaths", 0) == 0
     assert dash.wait(timeout=30) == 0, dash.stderr.read()[-2000:]
+    assert record["counters"]["rejected.cmd.malformed"] >= FLOOD
+    logged = (run_dir / "world.log").read_text().count("rejected")
+    assert logged <= 30, logged  # a few lines a second, however many came
     assert set(after) == set(before)  # every node lived through it
     for pid, (rss, peak) in before.items():
         assert after[pid][1] <= max(peak, rss + 16 * MIB), (pid, before[pid], after[pid])
@@ -394,3 +402,29 @@ def test_a_run_that_starts_with_tokens_that_are_not_its_robots_says_so():
 
 def _assert(condition: bool) -> None:
     assert condition
+
+
+def test_rejections_are_all_counted_and_a_few_logged_each_second():
+    import logging
+
+    class Clock:
+        now = 0.0
+
+        def __call__(self):
+            return self.now
+
+    lines = []
+    log = logging.getLogger("test-rejections")
+    log.addHandler(handler := logging.Handler())
+    handler.emit = lambda rec: lines.append(rec.getMessage())
+    clock = Clock()
+    from protocol.rejections import Rejections
+
+    r = Rejections(log, per_s=3, clock=clock)
+    for i in range(1000):
+        r.note("malformed", f"cmd {i}")
+    clock.now = 1.5
+    r.note("oversized", "big")
+    assert r.counts == {"malformed": 1000, "oversized": 1}
+    assert len(lines) == 4 and "997 more not logged" in lines[-1]
+    log.removeHandler(handler)
