@@ -218,6 +218,20 @@ def render_summary(record: dict) -> Table:
                                f"{p.get('server_restarts', 0)}")
     table.add_row("messages", f"{c.get('wakes', 0):,} wakes, {c.get('stalls', 0)} stalls, "
                               f"p99 {c.get('latency_p99_ms', '-')} ms")
+    sec = record.get("security")
+    if sec is not None:
+        table.add_row("security", "per-process credentials, access rules on"
+                      if sec.get("authentication") and sec.get("access_control")
+                      else "[bold red]OFF (--insecure)[/]: any process could have altered this run")
+    audit = record.get("audit")
+    if audit is not None:
+        table.add_row("audit", "store and grid agree with what was acknowledged" if audit["ok"]
+                      else f"[bold red]FAILED[/]: grid {audit['grid']}, "
+                           f"{audit['unbound_uploads']} uploads of unbound boots, "
+                           f"{audit['duplicate_uploads']} stored twice")
+    if p.get("monitor_failures"):
+        table.add_row("monitor", Text(plain(f"failed, the run went on: "
+                                            f"{p['monitor_failures'][0]}")))
     if "tick_lag_max_ms" in c:  # paced: whether the clock kept its speed
         table.add_row("paced clock", f"ticks up to {c['tick_lag_max_ms']:,.1f} ms behind "
                                      f"schedule (p99 {c['tick_lag_p99_ms']:,.1f} ms)")
