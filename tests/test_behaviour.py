@@ -1,0 +1,41 @@
+"""The behaviour does not change: the 19-trial check's records, committed once, are
+produced again field for field (all but provenance and wall time)."""
+
+import importlib.util
+import json
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+DATA = ROOT / "tests" / "data" / "behaviour_records.json"
+UNCOMPARED = ("wall_s", "version", "git_commit", "git_dirty", "zenoh_version",
+              "pymunk_version", "numpy_version")
+
+
+def _script():
+    spec = importlib.util.spec_from_file_location("behaviour_records",
+                                                  ROOT / "scripts" / "behaviour_records.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+SCRIPT = _script()
+EXPECTED = json.loads(DATA.read_text())
+
+
+def _compared(record: dict) -> dict:
+    return {k: v for k, v in record.items() if k not in UNCOMPARED}
+
+
+def test_the_check_has_its_19_trials():
+    assert len(EXPECTED) == len(SCRIPT.scenarios()) == 19
+
+
+@pytest.mark.parametrize("index", range(19))
+def test_a_trial_gives_its_committed_record(index):
+    from experiments.engine import run_trial
+
+    record = json.loads(json.dumps(run_trial(SCRIPT.scenarios()[index])))  # as stored
+    assert _compared(record) == _compared(EXPECTED[index])
