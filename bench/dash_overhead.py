@@ -35,15 +35,18 @@ def with_dash(launcher_box):
         age = now - state["t0"]
         if state["phase"] in (0, 2) and age > (1.0 if state["phase"] == 0 else 4.0):
             state["proc"] = subprocess.Popen(
-                [sys.executable, "-m", "experiments.cli", "dash", "--run-dir",
-                 str(launcher.dir)], stdout=subprocess.DEVNULL,
-                stderr=subprocess.DEVNULL, stdin=subprocess.DEVNULL)
+                [sys.executable, "-m", "experiments.cli", "dash", "--run-dir", str(launcher.dir)],
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+                stdin=subprocess.DEVNULL,
+            )
             state["phase"] += 1
         elif state["phase"] == 1 and age > 2.5:  # detach half way
             state["proc"].terminate()
             state["proc"].wait()
             state["phase"] = 2
         launcher_box["proc"] = state["proc"]
+
     return on_tick
 
 
@@ -69,9 +72,11 @@ def main() -> int:
         records.append({k: rec[k] for k in fields})
     same = all(r == records[0] for r in records)
     a, b = statistics.median(plain), statistics.median(watched)
-    print(f"{args.robots} robots, {args.time_limit:.0f} simulated s, lockstep, {args.runs} runs "
-          f"each: median wall {a:.2f} s without a dashboard, {b:.2f} s with one attached and "
-          f"detached ({(b / a - 1) * 100:+.1f} %); records identical: {same}")
+    print(
+        f"{args.robots} robots, {args.time_limit:.0f} simulated s, lockstep, {args.runs} runs "
+        f"each: median wall {a:.2f} s without a dashboard, {b:.2f} s with one attached and "
+        f"detached ({(b / a - 1) * 100:+.1f} %); records identical: {same}"
+    )
     return 0 if same else 1
 
 

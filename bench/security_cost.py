@@ -77,37 +77,44 @@ def lockstep(pairs: int, time_limit: float) -> None:
             figures[insecure]["speed"].append(speed)
             figures[insecure]["cpu_us"].append(per_msg)
             got[insecure] = (speed, per_msg)
-            print(f"  pair {i + 1}, security {'off' if insecure else 'on '}: {speed:5.0f}x real "
-                  f"time, world CPU {per_msg:5.1f} us a message ({c['wakes'] + c['cmds']:,} "
-                  f"messages)", flush=True)
+            print(
+                f"  pair {i + 1}, security {'off' if insecure else 'on '}: {speed:5.0f}x real "
+                f"time, world CPU {per_msg:5.1f} us a message ({c['wakes'] + c['cmds']:,} "
+                f"messages)",
+                flush=True,
+            )
         ratios.append((got[True][0] / got[False][0], got[False][1] / got[True][1]))
     for insecure, name in ((False, "on "), (True, "off")):
         f = figures[insecure]
-        print(f"lockstep, security {name}: speed {spread(f['speed'])}x; world CPU a message "
-              f"{spread(f['cpu_us'])} us")
-    print(f"cost of security, per pair (off/on speed, on/off CPU a message): "
-          f"{', '.join(f'{a:.3f}/{b:.3f}' for a, b in ratios)}; medians "
-          f"{statistics.median(a for a, _ in ratios):.3f} and "
-          f"{statistics.median(b for _, b in ratios):.3f} (1.10 = 10 % dearer)")
+        print(f"lockstep, security {name}: speed {spread(f['speed'])}x; world CPU a message {spread(f['cpu_us'])} us")
+    print(
+        f"cost of security, per pair (off/on speed, on/off CPU a message): "
+        f"{', '.join(f'{a:.3f}/{b:.3f}' for a, b in ratios)}; medians "
+        f"{statistics.median(a for a, _ in ratios):.3f} and "
+        f"{statistics.median(b for _, b in ratios):.3f} (1.10 = 10 % dearer)"
+    )
 
 
 def paced(pairs: int, robots: int, seconds: float) -> None:
     arena = 14.0 * (robots / 16) ** 0.5  # the paper's robot density
     # spread gates, as bench/speed_distributed.py's capacity figures
-    sc = Scenario(robots=robots, arena_m=arena, resources=3 * robots, time_limit_s=seconds
-                  ).with_overrides(**{"search.gate_phase": "spread"})
+    sc = Scenario(robots=robots, arena_m=arena, resources=3 * robots, time_limit_s=seconds).with_overrides(
+        **{"search.gate_phase": "spread"}
+    )
     p99 = {True: [], False: []}
     for i in range(pairs):
-        for insecure in ((False, True) if i % 2 == 0 else (True, False)):
+        for insecure in (False, True) if i % 2 == 0 else (True, False):
             rec, _ = one(sc, insecure, clock="paced", speed=1.0, lease_ms=2000)
             c = rec["counters"]
             p99[insecure].append(c["latency_p99_ms"])
-            print(f"  paced 1x, {robots} robots, pair {i + 1}, security "
-                  f"{'off' if insecure else 'on '}: p99 {c['latency_p99_ms']} ms, machine "
-                  f"{c.get('machine_busy_peak_pct')} % busy at its busiest 0.25 s, robots lost "
-                  f"{c.get('deaths', 0)}", flush=True)
-    print(f"paced 1x, {robots} robots: p99 security on {spread(p99[False])} ms, "
-          f"off {spread(p99[True])} ms")
+            print(
+                f"  paced 1x, {robots} robots, pair {i + 1}, security "
+                f"{'off' if insecure else 'on '}: p99 {c['latency_p99_ms']} ms, machine "
+                f"{c.get('machine_busy_peak_pct')} % busy at its busiest 0.25 s, robots lost "
+                f"{c.get('deaths', 0)}",
+                flush=True,
+            )
+    print(f"paced 1x, {robots} robots: p99 security on {spread(p99[False])} ms, off {spread(p99[True])} ms")
 
 
 def main() -> None:

@@ -34,9 +34,11 @@ def main() -> int:
             speeds.append(r["sim_time_s"] / r["wall_s"])
             walls.append(r["wall_s"])
         med = statistics.median(speeds)
-        print(f"{alg}: median {med:,.0f}x real time over {args.runs} runs "
-              f"(min {min(speeds):,.0f}, max {max(speeds):,.0f}; median trial {statistics.median(walls):.2f} s wall); "
-              f"{med / TARGET:.2f} of the 1,000x target, {med / ARGOS:.1f}x ARGoS's 180x")
+        print(
+            f"{alg}: median {med:,.0f}x real time over {args.runs} runs "
+            f"(min {min(speeds):,.0f}, max {max(speeds):,.0f}; median trial {statistics.median(walls):.2f} s wall); "
+            f"{med / TARGET:.2f} of the 1,000x target, {med / ARGOS:.1f}x ARGoS's 180x"
+        )
     return 0
 
 

@@ -29,8 +29,10 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     finally:
         if node is not None:
-            write_json(args.result, {"counters": node.counters, "audit": node.core.audit(),
-                                     "stored": list(node.store.totals())})
+            write_json(
+                args.result,
+                {"counters": node.counters, "audit": node.core.audit(), "stored": list(node.store.totals())},
+            )
             node.close()
         session.close()
 

@@ -47,8 +47,9 @@ class VisitationGrid:
         return sat[side:, side:] - sat[:-side, side:] - sat[side:, :-side] + sat[:-side, :-side]
 
 
-def select_block(grid: VisitationGrid, side: int, rng: np.random.Generator,
-                 near_first: bool = False) -> tuple[int, int]:
+def select_block(
+    grid: VisitationGrid, side: int, rng: np.random.Generator, near_first: bool = False
+) -> tuple[int, int]:
     """The centre cell of a block with the least visits, uniformly among ties (near_first:
     among the ties nearest the nest, then uniformly)."""
     sums = grid.block_sums(side)
@@ -66,5 +67,6 @@ def block_of(centre: tuple[int, int], side: int, n: int) -> tuple[tuple[int, int
     """The cells of the side x side block around ``centre`` that lie inside the grid."""
     r = min(side, n) // 2
     cx, cy = centre
-    return tuple((ix, iy) for ix in range(cx - r, cx + r + 1) for iy in range(cy - r, cy + r + 1)
-                 if 0 <= ix < n and 0 <= iy < n)
+    return tuple(
+        (ix, iy) for ix in range(cx - r, cx + r + 1) for iy in range(cy - r, cy + r + 1) if 0 <= ix < n and 0 <= iy < n
+    )

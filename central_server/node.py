@@ -40,18 +40,19 @@ WORLD_GRACE_S = 15.0  # as the robots: a partition or a missed lease is not the 
 
 
 class ServerNode:
-    def __init__(self, session: zenoh.Session, keys: Keys, scenario: Scenario, db_path: str,
-                 clock: str):
+    def __init__(self, session: zenoh.Session, keys: Keys, scenario: Scenario, db_path: str, clock: str):
         self.session = session
         self.keys = keys
         self.clock = clock
-        self.store = SqliteStore(db_path, scenario.hash() + f"/{scenario.seed}",
-                                 scenario.params.pheromone.max_waypoints)
+        self.store = SqliteStore(
+            db_path, scenario.hash() + f"/{scenario.seed}", scenario.params.pheromone.max_waypoints
+        )
         # a restarted server cannot know how far its stream had got: it takes a fresh one
         rng = streams(scenario.seed, scenario.robots)[SERVER]
         self.core = CentralServer(scenario, rng, self.store)
-        self.links = LinkLayer(scenario.params.faults, scenario.seed, scenario.robots,
-                               scenario.params.world.tick_s, ("assignments",))
+        self.links = LinkLayer(
+            scenario.params.faults, scenario.seed, scenario.robots, scenario.params.world.tick_s, ("assignments",)
+        )
         restarted = self.core.last_upload or self.core.grid.counts.any()
         if restarted:
             self.core.rng = np.random.default_rng([scenario.seed, int(time.time_ns() % 2**32)])
@@ -66,11 +67,11 @@ class ServerNode:
         s = session
         self.token = s.liveliness().declare_token(keys.alive_server)
         self.grid_pub = s.declare_publisher(keys.grid)
-        self.upload_q = s.declare_queryable(keys.upload_all,
-                                            direct(lambda q: self.inbox.put(("upload", q))))
+        self.upload_q = s.declare_queryable(keys.upload_all, direct(lambda q: self.inbox.put(("upload", q))))
         self.tick_q = s.declare_queryable(keys.tick, direct(lambda q: self.inbox.put(("tick", q))))
         self.world_sub = s.liveliness().declare_subscriber(
-            keys.alive_world, lambda sm: self.inbox.put(("world", sm.kind)), history=True)
+            keys.alive_world, lambda sm: self.inbox.put(("world", sm.kind)), history=True
+        )
 
     def close(self) -> None:
         for ent in (self.upload_q, self.tick_q, self.world_sub, self.grid_pub, self.token):
@@ -99,8 +100,7 @@ class ServerNode:
         try:
             fields = codec.decode("request", _payload(query))
             if self.keys.uploader_of(query.key_expr) != fields["robot_id"]:
-                raise codec.ProtocolError("impostor", f"a request of robot {fields['robot_id']} "
-                                                      f"on {query.key_expr}")
+                raise codec.ProtocolError("impostor", f"a request of robot {fields['robot_id']} on {query.key_expr}")
         except codec.ProtocolError as exc:
             self._reject(query, exc.reason, str(exc))
             return None
@@ -117,8 +117,11 @@ class ServerNode:
         req, tick = got
         key = (req.robot_id, req.boot_id, tick)
         if key[2] <= self.last_tick:
-            self._reject(query, "stale", f"request of robot {key[0]} stamped tick {key[2]}, "
-                                         f"but tick {self.last_tick} is already over")
+            self._reject(
+                query,
+                "stale",
+                f"request of robot {key[0]} stamped tick {key[2]}, but tick {self.last_tick} is already over",
+            )
             return
         if len(self.pending) >= self.max_pending:
             self._reject(query, "overloaded", f"{len(self.pending)} requests already waiting")
@@ -144,8 +147,7 @@ class ServerNode:
         for query, req, tick in asked:
             in_nest, boot = truth.get(req.robot_id, (False, -1))
             if boot >= 0 and req.boot_id != boot:  # boot ids are public: check, not trust
-                self._reject(query, "wrong-boot", f"robot {req.robot_id} runs boot {boot}, "
-                                                  f"not {req.boot_id}")
+                self._reject(query, "wrong-boot", f"robot {req.robot_id} runs boot {boot}, not {req.boot_id}")
             else:
                 valid.append((query, req, in_nest, tick))
         self._answer_all(valid)
@@ -162,22 +164,19 @@ class ServerNode:
                 except codec.ProtocolError:
                     self.core.counters["rejected.truth"] += 1
                     continue
-                return {rid: (in_nest and alive, boot)
-                        for rid, _, _, in_nest, alive, boot in truth["robots"]}
+                return {rid: (in_nest and alive, boot) for rid, _, _, in_nest, alive, boot in truth["robots"]}
         return {}
 
     def _answer_all(self, asked: list[tuple[zenoh.Query, ServerRequest, bool, int]]) -> None:
         """Handle (query, request, in the nest, tick) in order, in one commit, then reply."""
         dt = self.core.scenario.params.world.tick_s
-        replies = self.core.handle_all([(req, in_nest, tick * dt)
-                                        for _, req, in_nest, tick in asked])
+        replies = self.core.handle_all([(req, in_nest, tick * dt) for _, req, in_nest, tick in asked])
         for (query, req, _, tick), reply in zip(asked, replies):
             delay = self.links.decide("assignments", req.robot_id)
             if delay is LOST:  # emulated loss: the robot treats this as no answer at all
                 query.reply_err(b"link-loss: the reply was lost on the way (fault injection)")
                 continue
-            query.reply(query.key_expr,
-                        codec.encode("reply", reply, deliver_tick=tick + 1 + delay))
+            query.reply(query.key_expr, codec.encode("reply", reply, deliver_tick=tick + 1 + delay))
 
     def _on_tick(self, query: zenoh.Query) -> None:
         try:
@@ -205,8 +204,9 @@ class ServerNode:
         self.last_tick = tick
         boots = {rid: boot for rid, _, boot in fields["requests"]}
         for key in [k for k in self.pending if k[2] == tick and boots.get(k[0], k[1]) != k[1]]:
-            self._reject(self.pending.pop(key)[0], "wrong-boot",
-                         f"robot {key[0]} runs boot {boots[key[0]]}, not {key[1]}")
+            self._reject(
+                self.pending.pop(key)[0], "wrong-boot", f"robot {key[0]} runs boot {boots[key[0]]}, not {key[1]}"
+            )
         self._expire(lambda key, since: key[2] <= tick)
         query.reply(query.key_expr, codec.encode("tick_done", {"tick": tick, "handled": handled}))
         self._publish_grid()
@@ -215,8 +215,9 @@ class ServerNode:
         """Refuse the waiting requests the world never announced."""
         for key in [k for k, v in self.pending.items() if old(k, v[2])]:
             q = self.pending.pop(key)[0]
-            self._reject(q, "unannounced", f"robot {key[0]} boot {key[1]}: the world reported "
-                                           f"no such request at tick {key[2]}")
+            self._reject(
+                q, "unannounced", f"robot {key[0]} boot {key[1]}: the world reported no such request at tick {key[2]}"
+            )
 
     def _publish_grid(self, force: bool = False) -> None:
         now = time.perf_counter()
@@ -225,11 +226,19 @@ class ServerNode:
         self.last_grid = now
         g = self.core.grid
         ph = self.core.pheromones
-        self.grid_pub.put(codec.encode("grid", {
-            "n": g.n, "cell_m": g.cell_m, "visits": g.visits.ravel().tolist(),
-            "reservations": g.reservations.ravel().tolist(),
-            "waypoints": [[w.x, w.y, w.laid_s] for w in ph.waypoints],
-            "counters": self.counters}))
+        self.grid_pub.put(
+            codec.encode(
+                "grid",
+                {
+                    "n": g.n,
+                    "cell_m": g.cell_m,
+                    "visits": g.visits.ravel().tolist(),
+                    "reservations": g.reservations.ravel().tolist(),
+                    "waypoints": [[w.x, w.y, w.laid_s] for w in ph.waypoints],
+                    "counters": self.counters,
+                },
+            )
+        )
 
     def _dispatch_all(self, first: tuple[str, Any]) -> None:
         """``first`` and, paced, whatever else is queued now, the uploads as one batch.
@@ -266,14 +275,14 @@ class ServerNode:
         elif kind == "tick":
             self._on_tick(obj)
         elif kind == "world":  # the world may vanish briefly: give it a grace period
-            self.world_gone_since = (self.world_gone_since or time.monotonic()) \
-                if obj == zenoh.SampleKind.DELETE else None
+            self.world_gone_since = (
+                (self.world_gone_since or time.monotonic()) if obj == zenoh.SampleKind.DELETE else None
+            )
 
     def serve(self) -> None:
         """Serve until the world has gone away for good."""
         settle_heap()
-        while self.world_gone_since is None or \
-                time.monotonic() - self.world_gone_since < WORLD_GRACE_S:
+        while self.world_gone_since is None or time.monotonic() - self.world_gone_since < WORLD_GRACE_S:
             try:
                 self._dispatch_all(self.inbox.get(timeout=0.5))
             except queue.Empty:
@@ -282,7 +291,6 @@ class ServerNode:
             self._expire(lambda key, since, now=now: now - since > PENDING_MAX_AGE_S)
             self._publish_grid()
         self._publish_grid(force=True)
-
 
 
 def _payload(query: zenoh.Query) -> bytes:

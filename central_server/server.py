@@ -27,8 +27,7 @@ class CentralServer:
         self.rng = rng
         self.store = store or MemoryStore()
         self.grid = VisitationGrid(scenario.arena_m, scenario.cell_m)
-        self.pheromones = Pheromones(p.cpfa.pheromone_decay, p.pheromone.min_weight,
-                                     p.pheromone.max_waypoints)
+        self.pheromones = Pheromones(p.cpfa.pheromone_decay, p.pheromone.min_weight, p.pheromone.max_waypoints)
         self.block_side = p.gcfa.block_cells
         self.reserve = p.gcfa.reserve_block
         plus = scenario.plus
@@ -49,7 +48,7 @@ class CentralServer:
         for (ix, iy), c in snap.reservations.items():
             self.grid.reservations[ix, iy] = c
         self.last_upload = dict(snap.last_upload)
-        self.pheromones.waypoints = list(snap.waypoints)[-self.pheromones.capacity:]
+        self.pheromones.waypoints = list(snap.waypoints)[-self.pheromones.capacity :]
         self._restored = (int(self.grid.visits.sum()), int(self.grid.reservations.sum()))
 
     def handle(self, req: ServerRequest, in_nest: bool, now_s: float) -> ServerReply:
@@ -71,8 +70,7 @@ class CentralServer:
             if error:
                 self.counters["rejected"] += 1
                 self.counters[f"rejected.{error.split(':')[0]}"] += 1
-                staged.append((req, ServerReply(robot_id=req.robot_id, trip=req.trip,
-                                                acked=False, error=error), ()))
+                staged.append((req, ServerReply(robot_id=req.robot_id, trip=req.trip, acked=False, error=error), ()))
             else:
                 staged.append((req, *self._apply(req, now_s)))
         changes = [c for _, c, _ in staged if isinstance(c, Change)]
@@ -89,11 +87,13 @@ class CentralServer:
             self.last_upload = saved_uploads
             failed = f"store-failed: {type(exc).__name__}: {exc}"[:200]
             self.counters["rejected.store-failed"] += len(changes)
-            return [c if isinstance(c, ServerReply) else
-                    ServerReply(robot_id=r.robot_id, trip=r.trip, acked=False, error=failed)
-                    for r, c, _ in staged]
-        return [c if isinstance(c, ServerReply) else self._acknowledge(r, c, *found)
-                for r, c, found in staged]
+            return [
+                c
+                if isinstance(c, ServerReply)
+                else ServerReply(robot_id=r.robot_id, trip=r.trip, acked=False, error=failed)
+                for r, c, _ in staged
+            ]
+        return [c if isinstance(c, ServerReply) else self._acknowledge(r, c, *found) for r, c, found in staged]
 
     def _apply(self, req: ServerRequest, now_s: float):
         """Apply a valid request in memory: (its Change, (block, waypoint))."""
@@ -135,8 +135,7 @@ class CentralServer:
             if happened is not None:
                 self.counters[name] += 1
         self.counters["requests"] += 1
-        return ServerReply(robot_id=req.robot_id, trip=req.trip, acked=True,
-                           waypoint=waypoint, block=block)
+        return ServerReply(robot_id=req.robot_id, trip=req.trip, acked=True, waypoint=waypoint, block=block)
 
     def _check(self, req: ServerRequest, in_nest: bool) -> str | None:
         if not 0 <= req.robot_id < self.scenario.robots:
@@ -154,6 +153,7 @@ class CentralServer:
     def audit(self) -> bool:
         """The grid holds exactly the acknowledged visits and reservations of this run
         (plus what was restored from the store at start)."""
-        return (int(self.grid.visits.sum()) == self._restored[0] + self.counters["visits"]
-                and int(self.grid.reservations.sum())
-                == self._restored[1] + self.counters["reservations"])
+        return (
+            int(self.grid.visits.sum()) == self._restored[0] + self.counters["visits"]
+            and int(self.grid.reservations.sum()) == self._restored[1] + self.counters["reservations"]
+        )

@@ -45,18 +45,17 @@ class SqliteStore:
         if row is None:
             self.db.execute("INSERT INTO meta VALUES ('scenario', ?)", (scenario_key,))
         elif row[0] != scenario_key:
-            raise StoreMismatch(f"{self.path} holds the state of scenario {row[0]}, "
-                                f"not {scenario_key}; use a fresh file")
+            raise StoreMismatch(
+                f"{self.path} holds the state of scenario {row[0]}, not {scenario_key}; use a fresh file"
+            )
 
     def load(self) -> Snapshot | None:
         q = self.db.execute
         snap = Snapshot(
             visits={(ix, iy): c for ix, iy, c in q("SELECT ix, iy, count FROM visits")},
-            reservations={(ix, iy): c for ix, iy, c in
-                          q("SELECT ix, iy, count FROM reservations")},
+            reservations={(ix, iy): c for ix, iy, c in q("SELECT ix, iy, count FROM reservations")},
             last_upload={r: (b, t) for r, b, t in q("SELECT robot_id, boot_id, trip FROM uploads")},
-            waypoints=[Waypoint(x, y, t) for x, y, t in
-                       q("SELECT x, y, laid_s FROM waypoints ORDER BY id")],
+            waypoints=[Waypoint(x, y, t) for x, y, t in q("SELECT x, y, laid_s FROM waypoints ORDER BY id")],
         )
         empty = not (snap.visits or snap.reservations or snap.last_upload or snap.waypoints)
         return None if empty else snap
@@ -76,25 +75,28 @@ class SqliteStore:
     def _write(self, change: Change) -> None:
         db = self.db
         for ix, iy in change.visits:
-            db.execute("INSERT INTO visits VALUES (?, ?, 1) ON CONFLICT(ix, iy) "
-                       "DO UPDATE SET count = count + 1", (ix, iy))
+            db.execute(
+                "INSERT INTO visits VALUES (?, ?, 1) ON CONFLICT(ix, iy) DO UPDATE SET count = count + 1", (ix, iy)
+            )
         for ix, iy in change.reservations:
-            db.execute("INSERT INTO reservations VALUES (?, ?, 1) ON CONFLICT(ix, iy) "
-                       "DO UPDATE SET count = count + 1", (ix, iy))
+            db.execute(
+                "INSERT INTO reservations VALUES (?, ?, 1) ON CONFLICT(ix, iy) DO UPDATE SET count = count + 1",
+                (ix, iy),
+            )
         if change.upload is not None:
             robot, boot, trip = change.upload
-            db.execute("INSERT INTO uploads VALUES (?, ?, ?) ON CONFLICT(robot_id) "
-                       "DO UPDATE SET boot_id = excluded.boot_id, trip = excluded.trip",
-                       (robot, boot, trip))
+            db.execute(
+                "INSERT INTO uploads VALUES (?, ?, ?) ON CONFLICT(robot_id) "
+                "DO UPDATE SET boot_id = excluded.boot_id, trip = excluded.trip",
+                (robot, boot, trip),
+            )
             # every stored upload's key, for the audit: none twice, none of a boot the
             # world never bound (one row a nest visit: on disk, never in the server's memory)
             db.execute("INSERT INTO upload_log VALUES (?, ?, ?)", (robot, boot, trip))
         if change.laid is not None:
             w = change.laid
-            db.execute("INSERT INTO waypoints (x, y, laid_s) VALUES (?, ?, ?)",
-                       (w.x, w.y, w.laid_s))
-            db.execute("DELETE FROM waypoints WHERE id <= (SELECT MAX(id) FROM waypoints) - ?",
-                       (self.max_waypoints,))
+            db.execute("INSERT INTO waypoints (x, y, laid_s) VALUES (?, ?, ?)", (w.x, w.y, w.laid_s))
+            db.execute("DELETE FROM waypoints WHERE id <= (SELECT MAX(id) FROM waypoints) - ?", (self.max_waypoints,))
 
     def totals(self) -> tuple[int, int]:
         """(visits, reservations) as stored, for audits."""

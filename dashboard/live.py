@@ -39,8 +39,10 @@ class Feed:
         self.inbox: queue.Queue = queue.Queue(maxsize=10_000)
         self.trace = open(trace_path, "wb") if trace_path else None
         self.t0 = time.monotonic()
-        self.subs = [session.declare_subscriber(key, self._on(kind)) for kind, key in
-                     (("telemetry", keys.telemetry), ("grid", keys.grid), ("procs", keys.procs))]
+        self.subs = [
+            session.declare_subscriber(key, self._on(kind))
+            for kind, key in (("telemetry", keys.telemetry), ("grid", keys.grid), ("procs", keys.procs))
+        ]
 
     def _on(self, kind: str):
         def callback(sample) -> None:
@@ -49,6 +51,7 @@ class Feed:
                 self.inbox.put_nowait((kind, payload))
             except queue.Full:  # the drawing loop is far behind: drop, it shows the newest
                 pass
+
         return callback
 
     def apply(self, state: DashState) -> int:
@@ -77,8 +80,7 @@ class Feed:
 def apply_message(state: DashState, kind: str, payload: bytes) -> bool:
     """Decode a message through the codec's full schema into the state, as a node would;
     a bad one (or one of no kind the dashboard shows) is counted and changes nothing."""
-    handlers = {"telemetry": state.on_telemetry, "grid": state.on_grid,
-                "procs": state.on_procs}
+    handlers = {"telemetry": state.on_telemetry, "grid": state.on_grid, "procs": state.on_procs}
     try:
         msg = codec.decode(kind, payload) if kind in handlers else None
     except codec.ProtocolError as exc:

@@ -14,9 +14,16 @@ from rich.text import Text
 from dashboard.state import DashState
 
 GLYPHS = {  # state -> (glyph, colour); upper case while carrying
-    "departing": ("d", "cyan"), "searching": ("s", "yellow"), "spiral": ("o", "magenta"), "sweep": ("w", "magenta"),
-    "surveying": ("v", "green"), "returning": ("r", "blue"), "nest": ("n", "white"),
-    "rebooting": ("b", "white"), "dead": ("x", "red"), "": ("?", "white"),
+    "departing": ("d", "cyan"),
+    "searching": ("s", "yellow"),
+    "spiral": ("o", "magenta"),
+    "sweep": ("w", "magenta"),
+    "surveying": ("v", "green"),
+    "returning": ("r", "blue"),
+    "nest": ("n", "white"),
+    "rebooting": ("b", "white"),
+    "dead": ("x", "red"),
+    "": ("?", "white"),
 }
 # control characters (raw ANSI escapes among them) and bidi overrides, escaped wherever a
 # string from the wire is drawn; rich's markup is never parsed in them either (Text, not str)
@@ -65,8 +72,7 @@ def render_map(state: DashState, width: int, height: int) -> Panel:
         r, c = at(x, y)
         cells[r][c] = ("·", "green")
     for robot in state.robots():
-        glyph, colour = GLYPHS.get("dead" if not robot["alive"] else robot["state"],
-                                   GLYPHS[""])
+        glyph, colour = GLYPHS.get("dead" if not robot["alive"] else robot["state"], GLYPHS[""])
         if robot["carrying"]:
             glyph = glyph.upper()
         r, c = at(robot["x"], robot["y"])
@@ -103,8 +109,10 @@ def render_progress(state: DashState) -> Panel:
         eta = f"  ~{remaining:,.0f} sim s to go (linear)"
     tenths = "  ".join(f"{k * 10}%:{state.tenths[k]:.0f}" for k in sorted(state.tenths))
     body = Group(
-        Text(f"delivered {done}/{total} ({done / total:.0%})   t = {t['time_s']:,.0f} s   "
-             f"{factor:,.0f}x real time{eta}" + ("   DONE" if state.done else "")),
+        Text(
+            f"delivered {done}/{total} ({done / total:.0%})   t = {t['time_s']:,.0f} s   "
+            f"{factor:,.0f}x real time{eta}" + ("   DONE" if state.done else "")
+        ),
         Text(tenths or "no tenth reached yet", style="dim"),
         ProgressBar(total=total, completed=done, width=None),
     )
@@ -118,23 +126,32 @@ def render_robots(state: DashState, max_rows: int, width: int = 80) -> Panel:
     robots.sort(key=lambda r: (r["alive"], -r["heard"], r["id"]))
     table = Table(expand=True, box=None, pad_edge=False, padding=(0, 1, 0, 0))
     wide = width >= 60
-    cols = ("id", "pid", "state", "load", "trips", "queue", "MiB", "heard", "up") if wide \
+    cols = (
+        ("id", "pid", "state", "load", "trips", "queue", "MiB", "heard", "up")
+        if wide
         else ("id", "state", "load", "trips", "q", "up")
+    )
     for col in cols:
-        table.add_column(col, justify="left" if col in ("state", "up") else "right",
-                         no_wrap=True)
-    shown = robots[:max(1, max_rows)]
+        table.add_column(col, justify="left" if col in ("state", "up") else "right", no_wrap=True)
+    shown = robots[: max(1, max_rows)]
     for r in sorted(shown, key=lambda r: r["id"]) if len(robots) <= max_rows else shown:
         pid, rss = pids.get(r["id"], (None, None))
         up = "[green]yes" if r["alive"] else "[red]dead"
         load = "1" if r["carrying"] else ""
         if wide:
-            table.add_row(str(r["id"]), str(pid or "-"), Text(plain(r["state"] or "-")), load,
-                          str(r["trips"]), str(r["queue"]), f"{rss:.0f}" if rss else "-",
-                          f"{r['heard']:.1f}s", up)
+            table.add_row(
+                str(r["id"]),
+                str(pid or "-"),
+                Text(plain(r["state"] or "-")),
+                load,
+                str(r["trips"]),
+                str(r["queue"]),
+                f"{rss:.0f}" if rss else "-",
+                f"{r['heard']:.1f}s",
+                up,
+            )
         else:
-            table.add_row(str(r["id"]), Text(plain(r["state"] or "-")[:9]), load, str(r["trips"]),
-                          str(r["queue"]), up)
+            table.add_row(str(r["id"]), Text(plain(r["state"] or "-")[:9]), load, str(r["trips"]), str(r["queue"]), up)
     more = len(robots) - len(shown)
     title = f"robots ({len(robots)})" + (f", {more} more not shown" if more > 0 else "")
     return Panel(table, title=title)
@@ -164,8 +181,7 @@ def render_network(state: DashState) -> Panel:
     r = state.rates
     lines = [
         f"wake {r.get('wakes', 0):6.0f}/s   cmd {r.get('cmds', 0):6.0f}/s",
-        f"wake->answer p50 {c.get('latency_p50_ms', 0):.1f} ms  p99 "
-        f"{c.get('latency_p99_ms', 0):.1f} ms",
+        f"wake->answer p50 {c.get('latency_p50_ms', 0):.1f} ms  p99 {c.get('latency_p99_ms', 0):.1f} ms",
         f"stalls {c.get('stalls', 0)}  late {c.get('late', 0)}  deaths {c.get('deaths', 0)}  "
         f"rejected {c.get('rejected.cmd', 0)}"
         + (f"  dropped here {sum(state.rejected.values())}" if state.rejected else ""),
@@ -174,7 +190,7 @@ def render_network(state: DashState) -> Panel:
 
 
 def render_events(state: DashState, max_rows: int) -> Panel:
-    rows = list(state.events)[-max(1, max_rows):]
+    rows = list(state.events)[-max(1, max_rows) :]
     text = Text("\n".join(f"{t:7.0f}s  {plain(what)}" for t, what in rows) or "no events yet")
     return Panel(text, title="events")
 
@@ -184,18 +200,20 @@ def render_dashboard(state: DashState, width: int, height: int) -> Layout:
     layout = Layout()
     top = 5
     body = max(12, height - top)
-    layout.split_column(Layout(render_progress(state), name="progress", size=top),
-                        Layout(name="body", size=body))
+    layout.split_column(Layout(render_progress(state), name="progress", size=top), Layout(name="body", size=body))
     map_w = max(30, min(width * 9 // 20, body * 2 + 2))
     side_w = max(30, width - map_w)
-    layout["body"].split_row(Layout(render_map(state, map_w, body), name="map", size=map_w),
-                             Layout(name="side", size=side_w))
+    layout["body"].split_row(
+        Layout(render_map(state, map_w, body), name="map", size=map_w), Layout(name="side", size=side_w)
+    )
     server_h, network_h = 6, 5
     events_h = max(0, min(10, body - server_h - network_h - 8))
     robots_h = body - server_h - network_h - events_h
-    parts = [Layout(render_robots(state, robots_h - 3, side_w), name="robots", size=robots_h),
-             Layout(render_server(state), name="server", size=server_h),
-             Layout(render_network(state), name="network", size=network_h)]
+    parts = [
+        Layout(render_robots(state, robots_h - 3, side_w), name="robots", size=robots_h),
+        Layout(render_server(state), name="server", size=server_h),
+        Layout(render_network(state), name="network", size=network_h),
+    ]
     if events_h >= 3:
         parts.append(Layout(render_events(state, events_h - 2), name="events", size=events_h))
     layout["side"].split_column(*parts)
@@ -213,30 +231,45 @@ def render_summary(record: dict) -> Table:
         table.add_row(k, v)
     c = record.get("counters", {})
     p = record.get("processes", {})
-    table.add_row("processes", f"{p.get('robots', '-')} robots, restarts "
-                               f"{p.get('robot_restarts', 0)}, server restarts "
-                               f"{p.get('server_restarts', 0)}")
-    table.add_row("messages", f"{c.get('wakes', 0):,} wakes, {c.get('stalls', 0)} stalls, "
-                              f"p99 {c.get('latency_p99_ms', '-')} ms")
+    table.add_row(
+        "processes",
+        f"{p.get('robots', '-')} robots, restarts "
+        f"{p.get('robot_restarts', 0)}, server restarts "
+        f"{p.get('server_restarts', 0)}",
+    )
+    table.add_row(
+        "messages", f"{c.get('wakes', 0):,} wakes, {c.get('stalls', 0)} stalls, p99 {c.get('latency_p99_ms', '-')} ms"
+    )
     sec = record.get("security")
     if sec is not None:
-        table.add_row("security", "per-process credentials, access rules on"
-                      if sec.get("authentication") and sec.get("access_control")
-                      else "[bold red]OFF (--insecure)[/]: any process could have altered this run")
+        table.add_row(
+            "security",
+            "per-process credentials, access rules on"
+            if sec.get("authentication") and sec.get("access_control")
+            else "[bold red]OFF (--insecure)[/]: any process could have altered this run",
+        )
     audit = record.get("audit")
     if audit is not None:
-        table.add_row("audit", "store and grid agree with what was acknowledged" if audit["ok"]
-                      else f"[bold red]FAILED[/]: grid {audit['grid']}, "
-                           f"{audit['unbound_uploads']} uploads of unbound boots, "
-                           f"{audit['duplicate_uploads']} stored twice")
+        table.add_row(
+            "audit",
+            "store and grid agree with what was acknowledged"
+            if audit["ok"]
+            else f"[bold red]FAILED[/]: grid {audit['grid']}, "
+            f"{audit['unbound_uploads']} uploads of unbound boots, "
+            f"{audit['duplicate_uploads']} stored twice",
+        )
     if p.get("monitor_failures"):
-        table.add_row("monitor", Text(plain(f"failed, the run went on: "
-                                            f"{p['monitor_failures'][0]}")))
+        table.add_row("monitor", Text(plain(f"failed, the run went on: {p['monitor_failures'][0]}")))
     if "tick_lag_max_ms" in c:  # paced: whether the clock kept its speed
-        table.add_row("paced clock", f"ticks up to {c['tick_lag_max_ms']:,.1f} ms behind "
-                                     f"schedule (p99 {c['tick_lag_p99_ms']:,.1f} ms)")
+        table.add_row(
+            "paced clock",
+            f"ticks up to {c['tick_lag_max_ms']:,.1f} ms behind schedule (p99 {c['tick_lag_p99_ms']:,.1f} ms)",
+        )
     if "machine_busy_pct" in c:  # whether the machine had a core to spare
-        table.add_row("machine", f"{c['machine_cores']} cores: {c['machine_busy_peak_pct']:.0f} % "
-                                 f"busy at the busiest 0.25 s, {c['machine_busy_pct']:.0f} % "
-                                 "over the run")
+        table.add_row(
+            "machine",
+            f"{c['machine_cores']} cores: {c['machine_busy_peak_pct']:.0f} % "
+            f"busy at the busiest 0.25 s, {c['machine_busy_pct']:.0f} % "
+            "over the run",
+        )
     return table

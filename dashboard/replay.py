@@ -18,8 +18,7 @@ def frames(path: str):
     """(seconds since the recording started, kind, payload) frames of a trace file."""
     with open(path, "rb") as f:
         for item in msgpack.Unpacker(f, raw=False, max_buffer_size=8 << 20):
-            if (isinstance(item, list) and len(item) == 3 and isinstance(item[1], str)
-                    and isinstance(item[2], bytes)):
+            if isinstance(item, list) and len(item) == 3 and isinstance(item[1], str) and isinstance(item[2], bytes):
                 yield float(item[0]), item[1], item[2]
 
 
@@ -27,8 +26,7 @@ def replay(path: str, speed: float = 1.0, console=None) -> DashState:
     state = DashState(run=path)
     view = LiveView(state, console)
     keyboard = Keyboard()
-    with keyboard.active(), Live(console=view.console, screen=console is None,
-                                 auto_refresh=False) as live:
+    with keyboard.active(), Live(console=view.console, screen=console is None, auto_refresh=False) as live:
         clock = 0.0  # trace time shown so far
         last = time.monotonic()
         for at, kind, payload in frames(path):

@@ -53,8 +53,7 @@ class DashState:
         old = (self.grid or {}).get("counters", {})
         for name in ("rejected",):
             if msg["counters"].get(name, 0) > old.get(name, 0):
-                self.events.append((self.sim_time, f"server rejected {msg['counters'][name]} "
-                                                    f"request(s) so far"))
+                self.events.append((self.sim_time, f"server rejected {msg['counters'][name]} request(s) so far"))
         self.grid = msg
 
     def on_procs(self, msg: dict[str, Any]) -> None:

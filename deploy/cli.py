@@ -13,23 +13,30 @@ from deploy.launcher import ROBOT_NICE, Launcher, run_deployment
 def add_up_options(up: argparse.ArgumentParser) -> None:
     up.add_argument("--clock", choices=("lockstep", "paced"), default="lockstep")
     up.add_argument("--speed", type=float, default=1.0, help="paced: K x real time")
-    up.add_argument("--deadline", type=float, default=2.0,
-                    help="lockstep: wall seconds a woken brain may take before it is stalled")
+    up.add_argument(
+        "--deadline", type=float, default=2.0, help="lockstep: wall seconds a woken brain may take before it is stalled"
+    )
     up.add_argument("--restart", action="store_true", help="restart crashed robots")
     up.add_argument("--mem-mib", type=int, default=None, help="each robot's RLIMIT_DATA cap")
-    up.add_argument("--robot-nice", type=int, default=ROBOT_NICE, metavar="N",
-                    help="robots' CPU priority N steps below the world's and server's "
-                         "(0: the same)")
+    up.add_argument(
+        "--robot-nice",
+        type=int,
+        default=ROBOT_NICE,
+        metavar="N",
+        help="robots' CPU priority N steps below the world's and server's (0: the same)",
+    )
     up.add_argument("--run-dir", help="where logs, the SQLite store and results go")
-    up.add_argument("--deploy", metavar="FILE",
-                    help="deployment file: hosts (or network namespaces) and endpoints")
+    up.add_argument("--deploy", metavar="FILE", help="deployment file: hosts (or network namespaces) and endpoints")
     up.add_argument("--no-dash", action="store_true", help="print progress lines instead")
     up.add_argument("--json", action="store_true", help="print exactly one JSON run record")
     up.add_argument("--trace", metavar="FILE", help="record telemetry and grid for replay")
     up.add_argument("--faults", metavar="FILE", help="fault plan: a [faults] table of faults.*")
-    up.add_argument("--insecure", action="store_true",
-                    help="no authentication and no access rules: any process that reaches "
-                         "the port may end the run or steer a robot")
+    up.add_argument(
+        "--insecure",
+        action="store_true",
+        help="no authentication and no access rules: any process that reaches "
+        "the port may end the run or steer a robot",
+    )
 
 
 def add_up_command(sub, add_scenario_options) -> None:
@@ -52,10 +59,18 @@ def cmd_up(args: argparse.Namespace) -> int:
     except DeploymentError as exc:
         print(f"forage up: {exc}", file=sys.stderr)
         return 2
-    launcher = Launcher(scenario, clock=args.clock, speed=args.speed, restart=args.restart,
-                        run_dir=args.run_dir, mem_mib=args.mem_mib, deadline_s=args.deadline,
-                        deployment=deployment, robot_nice=args.robot_nice,
-                        insecure=args.insecure)
+    launcher = Launcher(
+        scenario,
+        clock=args.clock,
+        speed=args.speed,
+        restart=args.restart,
+        run_dir=args.run_dir,
+        mem_mib=args.mem_mib,
+        deadline_s=args.deadline,
+        deployment=deployment,
+        robot_nice=args.robot_nice,
+        insecure=args.insecure,
+    )
     announce(launcher)
     from deploy.monitor import Monitor
 
@@ -85,7 +100,8 @@ def cmd_up(args: argparse.Namespace) -> int:
 
 INSECURE_WARNING = (
     "forage up: WARNING: --insecure: no authentication, no access rules. Any process that "
-    "can reach {endpoint} can end this run, steer its robots and alter its results.")
+    "can reach {endpoint} can end this run, steer its robots and alter its results."
+)
 
 
 def announce(launcher: Launcher) -> None:
@@ -94,8 +110,12 @@ def announce(launcher: Launcher) -> None:
     if launcher.insecure:
         print(INSECURE_WARNING.format(endpoint=info["endpoint"]), file=sys.stderr)
     creds = info["credentials"] or "none (--insecure)"
-    print(f"forage up: run {info['run']} at {info['endpoint']}; observer credentials: {creds}; "
-          f"all of it in {launcher.connect_file}", file=sys.stderr, flush=True)
+    print(
+        f"forage up: run {info['run']} at {info['endpoint']}; observer credentials: {creds}; "
+        f"all of it in {launcher.connect_file}",
+        file=sys.stderr,
+        flush=True,
+    )
 
 
 def main_up(argv: list[str]) -> int:
@@ -107,14 +127,22 @@ def main_up(argv: list[str]) -> int:
 
 def add_dash_commands(sub) -> None:
     dash = sub.add_parser("dash", help="attach the dashboard to a running deployment")
-    dash.add_argument("--run-dir", metavar="DIR",
-                      help="the run's directory: its connect.json gives run, endpoint and "
-                           "the observer's credentials")
+    dash.add_argument(
+        "--run-dir",
+        metavar="DIR",
+        help="the run's directory: its connect.json gives run, endpoint and the observer's credentials",
+    )
     dash.add_argument("--run", help="the run name (forage up prints it)")
-    dash.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
-                      help="a router of the run, e.g. tcp/127.0.0.1:7447")
-    dash.add_argument("--credentials", metavar="FILE",
-                      help="observer credentials (user:password), else the run directory's")
+    dash.add_argument(
+        "--connect",
+        action="append",
+        default=[],
+        metavar="ENDPOINT",
+        help="a router of the run, e.g. tcp/127.0.0.1:7447",
+    )
+    dash.add_argument(
+        "--credentials", metavar="FILE", help="observer credentials (user:password), else the run directory's"
+    )
     dash.set_defaults(func=cmd_dash)
     replay = sub.add_parser("replay", help="play a trace recorded with forage up --trace")
     replay.add_argument("trace")

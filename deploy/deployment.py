@@ -59,16 +59,23 @@ def load_deployment(path: str | Path) -> Deployment:
         for key in ("listen", "connect"):
             if not all(isinstance(e, str) and "/" in e for e in h.get(key, ())):
                 raise DeploymentError(f"{name}.{key}: endpoints look like tcp/10.0.0.1:7447")
-        hosts.append(Host(name=name, runs=runs, netns=h.get("netns"), link=h.get("link"),
-                          listen=tuple(h.get("listen", ())), connect=tuple(h.get("connect", ()))))
+        hosts.append(
+            Host(
+                name=name,
+                runs=runs,
+                netns=h.get("netns"),
+                link=h.get("link"),
+                listen=tuple(h.get("listen", ())),
+                connect=tuple(h.get("connect", ())),
+            )
+        )
     for role in ROLES:
         owners = [h.name for h in hosts if role in h.runs]
         if len(owners) != 1:
             raise DeploymentError(f"{role}: must run on exactly one host, found {owners or 'none'}")
     dep = Deployment(tuple(hosts))
     if not dep.host_of("world").listen:
-        raise DeploymentError(f"{dep.host_of('world').name}.listen: the world's router needs "
-                              f"an endpoint to listen on")
+        raise DeploymentError(f"{dep.host_of('world').name}.listen: the world's router needs an endpoint to listen on")
     for role in ("server", "robots"):
         if not dep.host_of(role).connect and dep.host_of(role) is not dep.host_of("world"):
             raise DeploymentError(f"{dep.host_of(role).name}.connect: needs the router's endpoint")

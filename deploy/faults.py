@@ -21,10 +21,8 @@ class FaultInjector:
         self.launcher = launcher
         self.crashed = crash_set(scenario)
         self.crash_at = f.crash_at_s if self.crashed else None
-        self.restart_at = f.crash_at_s + f.crash_restart_s if self.crashed and \
-            f.crash_restart_s >= 0 else None
-        self.down = (f.server_down_at_s, f.server_down_at_s + f.server_down_s) \
-            if f.server_down_s > 0 else None
+        self.restart_at = f.crash_at_s + f.crash_restart_s if self.crashed and f.crash_restart_s >= 0 else None
+        self.down = (f.server_down_at_s, f.server_down_at_s + f.server_down_s) if f.server_down_s > 0 else None
         if self.down is not None:
             launcher.supervise_server = False  # the schedule brings it back, not the supervisor
         for rid in self.crashed:
@@ -65,8 +63,7 @@ class NetworkFaults:
         f = scenario.params.faults
         self.launcher = launcher
         self.skipped: list[str] = []
-        self.partition = (f.partition_at_s, f.partition_at_s + f.partition_s) \
-            if f.partition_s > 0 else None
+        self.partition = (f.partition_at_s, f.partition_at_s + f.partition_s) if f.partition_s > 0 else None
         self.loss = f.nft_loss
         dep = launcher.deployment
         host = dep.host_of("robots") if dep is not None else None
@@ -74,8 +71,10 @@ class NetworkFaults:
         self.dev = host.link if host is not None else None
         wanted = self.partition is not None or self.loss > 0
         if wanted and (self.ns is None or self.dev is None):
-            self.skipped.append("partitions and nft loss need a network-namespace deployment "
-                                "whose robots' host names its link (forage up --deploy)")
+            self.skipped.append(
+                "partitions and nft loss need a network-namespace deployment "
+                "whose robots' host names its link (forage up --deploy)"
+            )
             self.partition, self.loss = None, 0.0
         elif self.loss > 0 and shutil.which("nft") is None:
             self.skipped.append("nft loss needs nftables (apt-get install nftables)")
@@ -83,8 +82,7 @@ class NetworkFaults:
         self.installed = False
 
     def _run(self, *cmd: str) -> bool:
-        done = subprocess.run(["ip", "netns", "exec", self.ns, *cmd], capture_output=True,
-                              text=True, timeout=10)
+        done = subprocess.run(["ip", "netns", "exec", self.ns, *cmd], capture_output=True, text=True, timeout=10)
         if done.returncode != 0:
             self.skipped.append(f"{' '.join(cmd)}: {done.stderr.strip()}")
         return done.returncode == 0
@@ -94,10 +92,31 @@ class NetworkFaults:
             per_mille = round(self.loss * 1000)
             self.installed = (
                 self._run("nft", "add", "table", "inet", self.TABLE)
-                and self._run("nft", "add", "chain", "inet", self.TABLE, "in",
-                              "{ type filter hook input priority 0; policy accept; }")
-                and self._run("nft", "add", "rule", "inet", self.TABLE, "in", "numgen", "random",
-                              "mod", "1000", "<", str(per_mille), "drop"))
+                and self._run(
+                    "nft",
+                    "add",
+                    "chain",
+                    "inet",
+                    self.TABLE,
+                    "in",
+                    "{ type filter hook input priority 0; policy accept; }",
+                )
+                and self._run(
+                    "nft",
+                    "add",
+                    "rule",
+                    "inet",
+                    self.TABLE,
+                    "in",
+                    "numgen",
+                    "random",
+                    "mod",
+                    "1000",
+                    "<",
+                    str(per_mille),
+                    "drop",
+                )
+            )
 
     def step(self, sim_time: float) -> None:
         if self.partition is None:

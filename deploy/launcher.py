@@ -51,8 +51,7 @@ UNIX_SOCKETS = os.name == "posix" and os.environ.get("FORAGE_UNIX_SOCKETS", "1")
 # the newest RUNS_KEPT stay, older ones go when a run starts (tests and benchmarks made
 # hundreds), but never one touched within RUNS_IDLE_S: a live run rewrites its progress file.
 # One per user: a shared temp dir would let one user's runs block (or prune) another's
-RUNS_DIR = Path(tempfile.gettempdir()) / (f"forage-runs-{os.getuid()}" if hasattr(os, "getuid")
-                                          else "forage-runs")
+RUNS_DIR = Path(tempfile.gettempdir()) / (f"forage-runs-{os.getuid()}" if hasattr(os, "getuid") else "forage-runs")
 RUNS_KEPT = 20
 RUNS_IDLE_S = 3600.0
 
@@ -73,8 +72,7 @@ class Child:
         return self.proc.pid if self.proc else None
 
 
-def new_run_dir(base: Path = RUNS_DIR, kept: int = RUNS_KEPT,
-                idle_s: float = RUNS_IDLE_S) -> Path:
+def new_run_dir(base: Path = RUNS_DIR, kept: int = RUNS_KEPT, idle_s: float = RUNS_IDLE_S) -> Path:
     """A fresh run directory under ``base``, after removing the old ones beyond the newest
     ``kept`` (this one included) that have been idle for ``idle_s``."""
     base.mkdir(mode=0o700, parents=True, exist_ok=True)
@@ -86,7 +84,7 @@ def new_run_dir(base: Path = RUNS_DIR, kept: int = RUNS_KEPT,
             pass
     runs.sort(reverse=True)
     now = time.time()
-    for mtime, path in runs[max(kept - 1, 0):]:
+    for mtime, path in runs[max(kept - 1, 0) :]:
         if now - mtime > idle_s and path.is_dir():
             shutil.rmtree(path, ignore_errors=True)
     return Path(tempfile.mkdtemp(prefix="run-", dir=base))
@@ -105,12 +103,23 @@ def _wait_port(port: int, timeout: float, proc: subprocess.Popen) -> None:
 
 
 class Launcher:
-    def __init__(self, scenario: Scenario, clock: str = "lockstep", speed: float = 1.0,
-                 restart: bool = False, restart_delay_s: float = 1.0, run_dir: str | None = None,
-                 mem_mib: int | None = None, deadline_s: float = 2.0,
-                 extra_world_args: list[str] | None = None, deployment=None,
-                 lease_ms: int | None = None, robot_nice: int = ROBOT_NICE,
-                 starting_max: int = STARTING_MAX, insecure: bool = False):
+    def __init__(
+        self,
+        scenario: Scenario,
+        clock: str = "lockstep",
+        speed: float = 1.0,
+        restart: bool = False,
+        restart_delay_s: float = 1.0,
+        run_dir: str | None = None,
+        mem_mib: int | None = None,
+        deadline_s: float = 2.0,
+        extra_world_args: list[str] | None = None,
+        deployment=None,
+        lease_ms: int | None = None,
+        robot_nice: int = ROBOT_NICE,
+        starting_max: int = STARTING_MAX,
+        insecure: bool = False,
+    ):
         self.scenario = scenario
         self.clock = clock
         self.speed = speed
@@ -149,8 +158,7 @@ class Launcher:
         if not insecure:
             self.credentials = security.new_credentials(security.identities(scenario.robots))
             security.write_dictionary(self.users_file, self.credentials)
-            security.write_private(self.observer_file,
-                                   self.credentials[security.OBSERVER].line() + "\n")
+            security.write_private(self.observer_file, self.credentials[security.OBSERVER].line() + "\n")
         # how an outside client finds this run (no secret in it: a path to one)
         self.connect_file = self.dir / "connect.json"
         self.connect_file.write_text(json.dumps(self.connect_info(), indent=1) + "\n")
@@ -169,9 +177,12 @@ class Launcher:
         self.monitor_failures: list[str] = []  # the monitor's errors (the run went on without it)
 
     def connect_info(self) -> dict[str, Any]:
-        return {"run": self.run, "endpoint": self.endpoint,
-                "credentials": None if self.insecure else str(self.observer_file),
-                "insecure": self.insecure}
+        return {
+            "run": self.run,
+            "endpoint": self.endpoint,
+            "credentials": None if self.insecure else str(self.observer_file),
+            "insecure": self.insecure,
+        }
 
     def own_credentials(self, identity: str) -> security.Credentials | None:
         """An identity's credentials (None when the run is --insecure)."""
@@ -197,14 +208,27 @@ class Launcher:
             role = "robots" if child.name.startswith("robot") else child.name
             argv = self.deployment.prefix(role) + argv
         log = open(self.dir / f"{child.name}.log", "ab")
-        child.proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=log,
-                                      stderr=log, env=env, start_new_session=True)
+        child.proc = subprocess.Popen(
+            argv, stdin=subprocess.DEVNULL, stdout=log, stderr=log, env=env, start_new_session=True
+        )
         log.close()
 
     def robot_argv(self, rid: int, restarts: int) -> list[str]:
-        argv = [sys.executable, "-m", "robot_agent", "--id", str(rid), *self._common(),
-                *self._connect("robots"), "--restarts", str(restarts), "--clock", self.clock,
-                "--result", str(self.dir / f"robot-{rid}.json")]
+        argv = [
+            sys.executable,
+            "-m",
+            "robot_agent",
+            "--id",
+            str(rid),
+            *self._common(),
+            *self._connect("robots"),
+            "--restarts",
+            str(restarts),
+            "--clock",
+            self.clock,
+            "--result",
+            str(self.dir / f"robot-{rid}.json"),
+        ]
         if self.mem_mib is not None:
             argv += ["--mem-mib", str(self.mem_mib)]
         if self.robot_nice:
@@ -212,20 +236,46 @@ class Launcher:
         return argv
 
     def server_argv(self) -> list[str]:
-        return [sys.executable, "-m", "central_server", *self._common(),
-                *self._connect("server"), "--db", str(self.dir / "server.sqlite"), "--clock", self.clock,
-                "--result", str(self.dir / "server.json")]
+        return [
+            sys.executable,
+            "-m",
+            "central_server",
+            *self._common(),
+            *self._connect("server"),
+            "--db",
+            str(self.dir / "server.sqlite"),
+            "--clock",
+            self.clock,
+            "--result",
+            str(self.dir / "server.json"),
+        ]
 
     def start(self) -> None:
         # a --run-dir used before keeps the last run's progress: not this world's count or time
         (self.dir / "progress.json").unlink(missing_ok=True)
-        world_argv = [sys.executable, "-m", "world", *self._common(), "--mode", "router",
-                      *[a for e in self.listen for a in ("--listen", e)], "--clock", self.clock, "--speed",
-                      str(self.speed), "--deadline", str(self.deadline_s), "--result",
-                      str(self.dir / "world.json"), "--progress", str(self.dir / "progress.json"),
-                      "--startup", str(30 + self.scenario.robots),
-                      *([] if self.insecure else ["--users", str(self.users_file)]),
-                      *self.extra_world_args]
+        world_argv = [
+            sys.executable,
+            "-m",
+            "world",
+            *self._common(),
+            "--mode",
+            "router",
+            *[a for e in self.listen for a in ("--listen", e)],
+            "--clock",
+            self.clock,
+            "--speed",
+            str(self.speed),
+            "--deadline",
+            str(self.deadline_s),
+            "--result",
+            str(self.dir / "world.json"),
+            "--progress",
+            str(self.dir / "progress.json"),
+            "--startup",
+            str(30 + self.scenario.robots),
+            *([] if self.insecure else ["--users", str(self.users_file)]),
+            *self.extra_world_args,
+        ]
         self.world = Child("world", world_argv)
         self._spawn(self.world)
         if self.deployment is None:  # in a namespace the clients' retries cover the wait
@@ -298,8 +348,13 @@ class Launcher:
             if self.supervise_server:
                 self.server.restart_at = now + self.restart_delay_s
             self.events.append((now, "server exited"))
-        if self.server and self.server.proc is None and self.server.restart_at is not None \
-                and now >= self.server.restart_at and self.world.proc.poll() is None:
+        if (
+            self.server
+            and self.server.proc is None
+            and self.server.restart_at is not None
+            and now >= self.server.restart_at
+            and self.world.proc.poll() is None
+        ):
             self.server.restarts += 1
             self.server.restart_at = None
             self._spawn(self.server)
@@ -318,10 +373,10 @@ class Launcher:
             picked, uss = live, live
         else:
             start = self.sample_next % max(1, len(live))
-            picked = (live[start:] + live[:start])[:-(-len(live) // SLICES)]
+            picked = (live[start:] + live[:start])[: -(-len(live) // SLICES)]
             self.sample_next = start + len(picked)
             self.uss_next %= max(1, len(live))
-            uss = live[self.uss_next:self.uss_next + 1]
+            uss = live[self.uss_next : self.uss_next + 1]
             self.uss_next += 1
         alive = {c.name for c in live}
         self.rss = {name: v for name, v in self.rss.items() if name in alive}
@@ -333,8 +388,7 @@ class Launcher:
             child.peak_rss = max(child.peak_rss, rss, _high_water_rss(child.proc.pid))
         for child in uss:
             try:
-                child.peak_uss = max(child.peak_uss,
-                                     psutil.Process(child.proc.pid).memory_full_info().uss)
+                child.peak_uss = max(child.peak_uss, psutil.Process(child.proc.pid).memory_full_info().uss)
             except (psutil.Error, OSError):
                 pass
 
@@ -418,17 +472,25 @@ class Launcher:
         world["server"] = server
         world["store"] = self.stored()
         world["run"] = self.run
-        world["security"] = {"authentication": not self.insecure,
-                             "access_control": not self.insecure}
+        world["security"] = {"authentication": not self.insecure, "access_control": not self.insecure}
         robots = [json.loads(p.read_text()) for p in sorted(self.dir.glob("robot-*.json"))]
-        world["robot_counters"] = {k: sum(r.get(k, 0) for r in robots)
-                                   for k in ("wakes", "reply_wakes", "rejected", "requests",
-                                             "server_lost",
-                                             "acked_batches", "acked_visits", "pending_visits",
-                                             "memory_errors",
-                                             "uploads.lost", "uploads.late")}
+        world["robot_counters"] = {
+            k: sum(r.get(k, 0) for r in robots)
+            for k in (
+                "wakes",
+                "reply_wakes",
+                "rejected",
+                "requests",
+                "server_lost",
+                "acked_batches",
+                "acked_visits",
+                "pending_visits",
+                "memory_errors",
+                "uploads.lost",
+                "uploads.late",
+            )
+        }
         return world
-
 
     def _audit(self, bound_boots: list[list[int]], server: dict[str, Any]) -> dict[str, Any]:
         """What tampering breaks: the grid holds exactly the acknowledged visits and
@@ -439,8 +501,12 @@ class Launcher:
         unbound = sum(n for (r, b, _), n in log.items() if (r, b) not in bound)
         twice = sum(n - 1 for n in log.values() if n > 1)
         grid = bool(server.get("audit", False))
-        return {"grid": grid, "unbound_uploads": unbound, "duplicate_uploads": twice,
-                "ok": grid and unbound == 0 and twice == 0}
+        return {
+            "grid": grid,
+            "unbound_uploads": unbound,
+            "duplicate_uploads": twice,
+            "ok": grid and unbound == 0 and twice == 0,
+        }
 
 
 def _upload_log(path: Path) -> dict[tuple[int, int, int], int]:
@@ -451,8 +517,9 @@ def _upload_log(path: Path) -> dict[tuple[int, int, int], int]:
         return {}
     db = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
     try:
-        rows = db.execute("SELECT robot_id, boot_id, trip, COUNT(*) FROM upload_log "
-                          "GROUP BY robot_id, boot_id, trip").fetchall()
+        rows = db.execute(
+            "SELECT robot_id, boot_id, trip, COUNT(*) FROM upload_log GROUP BY robot_id, boot_id, trip"
+        ).fetchall()
         return {(r, b, t): n for r, b, t, n in rows}
     except sqlite3.Error:
         return {}
@@ -489,9 +556,11 @@ def _stored_totals(path: Path) -> dict[str, int] | None:
         db.close()
 
 
-def run_deployment(launcher: Launcher, on_tick: Callable[[Launcher], None] | None = None,
-                   poll_s: float = 0.1) -> dict[str, Any]:
+def run_deployment(
+    launcher: Launcher, on_tick: Callable[[Launcher], None] | None = None, poll_s: float = 0.1
+) -> dict[str, Any]:
     """Start, supervise until the world finishes, stop everything, return the record."""
+
     def terminate(signum, frame):
         raise KeyboardInterrupt
 
@@ -527,8 +596,7 @@ def run_deployment(launcher: Launcher, on_tick: Callable[[Launcher], None] | Non
         signal.signal(signal.SIGINT, old_int)
     record = launcher.record()
     record["processes"]["orphans"] = len(orphans(launcher.run))
-    record["faults"] = {"log": [what for _, what in faults.log],
-                        "skipped": faults.network.skipped}
+    record["faults"] = {"log": [what for _, what in faults.log], "skipped": faults.network.skipped}
     return record
 
 

@@ -41,8 +41,7 @@ class Monitor:
         if not self.dash:
             yield self
             return
-        with self.keyboard.active(), Live(console=self.view.console, screen=True,
-                                          auto_refresh=False) as live:
+        with self.keyboard.active(), Live(console=self.view.console, screen=True, auto_refresh=False) as live:
             self.live = live
             try:
                 yield self
@@ -68,17 +67,21 @@ class Monitor:
             self.last_line = now
             t = self.state.telemetry
             alive = sum(1 for r in self.state.robots() if r["alive"])
-            print(f"t = {t['time_s']:7.0f} s  delivered {t['delivered']:3d}/{t['total']}  "
-                  f"robots alive {alive}/{len(t['robots'])}  "
-                  f"{t['time_s'] / max(t['wall_s'], 1e-9):6.0f}x real time", file=sys.stderr)
+            print(
+                f"t = {t['time_s']:7.0f} s  delivered {t['delivered']:3d}/{t['total']}  "
+                f"robots alive {alive}/{len(t['robots'])}  "
+                f"{t['time_s'] / max(t['wall_s'], 1e-9):6.0f}x real time",
+                file=sys.stderr,
+            )
 
     def _attach(self) -> None:
         import zenoh
 
         from protocol.session import config
 
-        self.session = zenoh.open(config("client", connect=[self.launcher.endpoint],
-                                         auth=self.launcher.own_credentials(LAUNCHER)))
+        self.session = zenoh.open(
+            config("client", connect=[self.launcher.endpoint], auth=self.launcher.own_credentials(LAUNCHER))
+        )
         keys = Keys(self.launcher.run)
         self.feed = Feed(self.session, keys, self.trace)
         self.procs_pub = self.session.declare_publisher(keys.procs)
@@ -90,14 +93,12 @@ class Monitor:
         for rid, child in enumerate(self.launcher.robots):
             rss = mem.get(child.name, 0) / mib
             robots[str(rid)] = [child.pid, round(rss, 1)]
-        events = [what for _, what in self.launcher.events[self.events_seen:]]
+        events = [what for _, what in self.launcher.events[self.events_seen :]]
         self.events_seen = len(self.launcher.events)
-        self.procs_pub.put(codec.encode("procs", {"procs": {"robots": robots,
-                                                            "events": events}}))
+        self.procs_pub.put(codec.encode("procs", {"procs": {"robots": robots, "events": events}}))
 
     def close(self) -> None:
         if self.feed is not None:
             self.feed.close()
         if self.session is not None:
             self.session.close()
-

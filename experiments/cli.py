@@ -33,16 +33,28 @@ def add_scenario_options(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--seed", type=int)
     g.add_argument("--cell", type=float, metavar="M", help="visitation grid cell side")
     g.add_argument("--time-limit", type=float, metavar="S", help="simulated seconds")
-    g.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                   help="override one parameter, e.g. search.arrival_m=0.05 (repeatable)")
+    g.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="override one parameter, e.g. search.arrival_m=0.05 (repeatable)",
+    )
 
 
 def scenario_from_args(args: argparse.Namespace) -> Scenario:
     base = load_scenario(args.scenario) if args.scenario else Scenario()
-    fields = {"algorithm": args.algorithm, "preset": args.preset, "robots": args.robots,
-              "arena_m": args.arena, "resources": args.resources,
-              "distribution": args.distribution, "seed": args.seed, "cell_m": args.cell,
-              "time_limit_s": args.time_limit}
+    fields = {
+        "algorithm": args.algorithm,
+        "preset": args.preset,
+        "robots": args.robots,
+        "arena_m": args.arena,
+        "resources": args.resources,
+        "distribution": args.distribution,
+        "seed": args.seed,
+        "cell_m": args.cell,
+        "time_limit_s": args.time_limit,
+    }
     changes = {k: v for k, v in fields.items() if v is not None}
     overrides = dict(base.overrides)
     overrides.update(parse_assignment(a) for a in args.set)
@@ -59,17 +71,20 @@ def summary_lines(record: dict[str, Any]) -> list[tuple[str, str]]:
 
     done = record["completion_time_s"]
     rows = [
-        ("scenario", f"{record['algorithm']} ({record['preset']}), {record['robots']} robots, "
-                     f"{record['arena_m']:g} m, {record['resources']} {record['distribution']}, "
-                     f"seed {record['seed']}"),
+        (
+            "scenario",
+            f"{record['algorithm']} ({record['preset']}), {record['robots']} robots, "
+            f"{record['arena_m']:g} m, {record['resources']} {record['distribution']}, "
+            f"seed {record['seed']}",
+        ),
         ("collected", f"{record['collected']} / {record['resources']}"),
-        ("completion", fmt(done) if done is not None
-         else f"censored at {record['time_limit_s']:,.0f} s"),
-        ("each 10 %", "  ".join("-" if t is None else f"{t:.0f}"
-                                for t in record["fraction_times_s"])),
+        ("completion", fmt(done) if done is not None else f"censored at {record['time_limit_s']:,.0f} s"),
+        ("each 10 %", "  ".join("-" if t is None else f"{t:.0f}" for t in record["fraction_times_s"])),
         ("distance", f"{record['distance_m']:,.1f} m"),
-        ("speed", f"{record['sim_time_s'] / max(record['wall_s'], 1e-9):,.0f} x real time "
-                  f"({record['wall_s']:.2f} s wall)"),
+        (
+            "speed",
+            f"{record['sim_time_s'] / max(record['wall_s'], 1e-9):,.0f} x real time ({record['wall_s']:.2f} s wall)",
+        ),
     ]
     return rows
 
@@ -95,10 +110,14 @@ def cmd_sim(args: argparse.Namespace) -> int:
         return 0
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
-    with Progress(TextColumn("[bold]{task.description}"), BarColumn(),
-                  TextColumn("{task.completed}/{task.total} delivered"),
-                  TextColumn("t = {task.fields[sim]:,.0f} s"), TimeElapsedColumn(),
-                  transient=True) as bar:
+    with Progress(
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        TextColumn("{task.completed}/{task.total} delivered"),
+        TextColumn("t = {task.fields[sim]:,.0f} s"),
+        TimeElapsedColumn(),
+        transient=True,
+    ) as bar:
         task = bar.add_task(scenario.algorithm, total=scenario.resources, sim=0.0)
         dt = scenario.params.world.tick_s
 
@@ -137,15 +156,23 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     sweep = load_sweep(args.file)
     out = args.out or str(Path(args.file).with_suffix(".parquet"))
-    with Progress("[bold]{task.description}", BarColumn(), MofNCompleteColumn(),
-                  TimeElapsedColumn(), "ETA", TimeRemainingColumn()) as bar:
+    with Progress(
+        "[bold]{task.description}", BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), "ETA", TimeRemainingColumn()
+    ) as bar:
         task = bar.add_task(sweep.name, total=None)
 
         def progress(done: int, total: int) -> None:
             bar.update(task, completed=done, total=total)
 
-        frame = run_sweep(sweep, out, workers=args.workers, harness=args.harness,
-                          dask=args.dask, progress=progress, flush_s=args.flush_s)
+        frame = run_sweep(
+            sweep,
+            out,
+            workers=args.workers,
+            harness=args.harness,
+            dask=args.dask,
+            progress=progress,
+            flush_s=args.flush_s,
+        )
     print(f"{len(frame)} rows in {out}")
     return 0
 
@@ -176,8 +203,7 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     sweep.add_argument("--harness", choices=("inprocess", "distributed"), default="inprocess")
     sweep.add_argument("--dask", metavar="tcp://HOST:PORT", help="run on a Dask cluster")
-    sweep.add_argument("--flush-s", type=float, default=5.0,
-                       help="write finished rows at least this often")
+    sweep.add_argument("--flush-s", type=float, default=5.0, help="write finished rows at least this often")
     sweep.set_defaults(func=cmd_sweep)
     rep = sub.add_parser("report", help="statistics, tables and plots of a results file")
     rep.add_argument("results")

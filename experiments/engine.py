@@ -38,8 +38,7 @@ class Trial:
         self.links = LinkLayer(faults, scenario.seed, scenario.robots, self.dt)
         self.world = World(scenario, rngs[LAYOUT], rngs[WORLD], self.links)
         self.server = CentralServer(scenario, rngs[SERVER])
-        self.brains = [make_brain(scenario, i, rngs[FIRST_ROBOT + i])
-                       for i in range(scenario.robots)]
+        self.brains = [make_brain(scenario, i, rngs[FIRST_ROBOT + i]) for i in range(scenario.robots)]
         self.max_ticks = round(scenario.time_limit_s / self.dt)
         self.schedule = FaultSchedule(scenario)
         self.replies: dict[int, tuple[int, Any]] = {}  # robot -> (deliver tick, reply | LOST)
@@ -80,8 +79,7 @@ class Trial:
             in_nest = self.world.counts_as_nest(req.robot_id)
             reply = self.server.handle(req, in_nest and self.world.alive[req.robot_id], now)
             delay = self.links.decide("assignments", req.robot_id)
-            self.replies[req.robot_id] = (tick + 1 + (delay or 0),
-                                          LOST if delay is LOST else reply)
+            self.replies[req.robot_id] = (tick + 1 + (delay or 0), LOST if delay is LOST else reply)
 
     def crash(self, rid: int) -> None:
         self.world.kill(rid)
@@ -96,12 +94,18 @@ class Trial:
 
     def record(self, wall_s: float) -> dict[str, Any]:
         w = self.world
-        counters = {"wakes": w.tally.wakes, **self.server.counters, **self.links.counters,
-                    **self.schedule.counters}
-        return build_record(self.scenario, delivery_ticks=w.tally.delivery_ticks,
-                            pickup_ticks=w.tally.pickup_ticks, distance_m=float(w.distance.sum()),
-                            sim_steps=w.tick, wall_s=wall_s, counters=counters,
-                            harness="inprocess", oracle_s=w.oracle_s())
+        counters = {"wakes": w.tally.wakes, **self.server.counters, **self.links.counters, **self.schedule.counters}
+        return build_record(
+            self.scenario,
+            delivery_ticks=w.tally.delivery_ticks,
+            pickup_ticks=w.tally.pickup_ticks,
+            distance_m=float(w.distance.sum()),
+            sim_steps=w.tick,
+            wall_s=wall_s,
+            counters=counters,
+            harness="inprocess",
+            oracle_s=w.oracle_s(),
+        )
 
 
 class FaultSchedule:
@@ -112,10 +116,14 @@ class FaultSchedule:
         dt = scenario.params.world.tick_s
         self.crashed = crash_set(scenario)
         self.crash_tick = round(f.crash_at_s / dt) if self.crashed else None
-        self.restart_tick = (self.crash_tick + round(f.crash_restart_s / dt)
-                             if self.crashed and f.crash_restart_s >= 0 else None)
-        self.down = ((round(f.server_down_at_s / dt), round((f.server_down_at_s + f.server_down_s)
-                                                            / dt)) if f.server_down_s > 0 else None)
+        self.restart_tick = (
+            self.crash_tick + round(f.crash_restart_s / dt) if self.crashed and f.crash_restart_s >= 0 else None
+        )
+        self.down = (
+            (round(f.server_down_at_s / dt), round((f.server_down_at_s + f.server_down_s) / dt))
+            if f.server_down_s > 0
+            else None
+        )
         self.counters: dict[str, int] = {}
 
     def server_down(self, tick: int) -> bool:
@@ -142,8 +150,7 @@ def crash_set(scenario: Scenario) -> list[int]:
     return sorted(int(i) for i in rng.choice(scenario.robots, size=k, replace=False))
 
 
-def run_trial(scenario: Scenario, progress: Progress | None = None,
-              progress_every: int = 1600) -> dict[str, Any]:
+def run_trial(scenario: Scenario, progress: Progress | None = None, progress_every: int = 1600) -> dict[str, Any]:
     """Run one trial to completion (or the time limit) and return its record."""
     t0 = time.perf_counter()
     trial = Trial(scenario)

@@ -12,8 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 
-def oracle_lower_bound(resources: np.ndarray, robots: int, speed: float, nest_radius: float,
-                       reach: float) -> float:
+def oracle_lower_bound(resources: np.ndarray, robots: int, speed: float, nest_radius: float, reach: float) -> float:
     """Seconds; ``resources`` are complex positions (x + iy) around the nest at 0."""
     one_way = np.maximum(np.abs(resources) - nest_radius - reach, 0.0)
     trips = 2.0 * one_way / speed

@@ -16,13 +16,21 @@ def tenth_thresholds(total: int) -> list[int]:
 
 
 def fraction_times(delivery_times: list[float], total: int) -> list[float | None]:
-    return [delivery_times[n - 1] if n <= len(delivery_times) else None
-            for n in tenth_thresholds(total)]
+    return [delivery_times[n - 1] if n <= len(delivery_times) else None for n in tenth_thresholds(total)]
 
 
-def build_record(scenario: Scenario, *, delivery_ticks: list[int], pickup_ticks: list[int],
-                 distance_m: float, sim_steps: int, wall_s: float,
-                 counters: dict[str, int], harness: str, oracle_s: float) -> dict[str, Any]:
+def build_record(
+    scenario: Scenario,
+    *,
+    delivery_ticks: list[int],
+    pickup_ticks: list[int],
+    distance_m: float,
+    sim_steps: int,
+    wall_s: float,
+    counters: dict[str, int],
+    harness: str,
+    oracle_s: float,
+) -> dict[str, Any]:
     dt = scenario.params.world.tick_s
     times = [t * dt for t in delivery_ticks]
     total = scenario.resources

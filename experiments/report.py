@@ -35,8 +35,7 @@ def load(path: str | Path) -> pd.DataFrame:
 
 
 def config_columns(frame: pd.DataFrame) -> list[str]:
-    return [c for c in frame.columns if c.startswith("axis.")
-            and c not in ("axis.algorithm", "axis.variant")]
+    return [c for c in frame.columns if c.startswith("axis.") and c not in ("axis.algorithm", "axis.variant")]
 
 
 def algorithms(frame: pd.DataFrame) -> list[str]:
@@ -49,8 +48,7 @@ def algorithms(frame: pd.DataFrame) -> list[str]:
 
 def intervals(frame: pd.DataFrame) -> np.ndarray:
     """Per row, the ten 10 % interval durations (NaN where not reached)."""
-    times = np.array([[np.nan if t is None else t for t in row]
-                      for row in frame["fraction_times_s"]], dtype=float)
+    times = np.array([[np.nan if t is None else t for t in row] for row in frame["fraction_times_s"]], dtype=float)
     return np.diff(np.hstack([np.zeros((len(times), 1)), times]), axis=1)
 
 
@@ -68,14 +66,20 @@ def summarise(frame: pd.DataFrame) -> pd.DataFrame:
             a = g[g["algorithm"] == alg].set_index("seed")
             t = a["completion"].to_numpy()
             iv = intervals(a)
-            row = {**{c.removeprefix("axis."): v for c, v in conf.items()}, "algorithm": alg,
-                   "n": len(a), "censored": int(a["censored"].sum()),
-                   "median_s": float(np.median(t)), "q1_s": float(np.quantile(t, 0.25)),
-                   "q3_s": float(np.quantile(t, 0.75)), "mean_s": float(np.mean(t)),
-                   "oracle_x": float(np.median(a["completion"] / a["oracle_s"])),
-                   "i80_90_s": float(np.nanmedian(iv[:, 8])) if len(iv) else math.nan,
-                   "i90_100_s": float(np.nanmedian(iv[:, 9])) if len(iv) else math.nan,
-                   "intervals_s": [float(np.nanmedian(iv[:, k])) for k in range(10)]}
+            row = {
+                **{c.removeprefix("axis."): v for c, v in conf.items()},
+                "algorithm": alg,
+                "n": len(a),
+                "censored": int(a["censored"].sum()),
+                "median_s": float(np.median(t)),
+                "q1_s": float(np.quantile(t, 0.25)),
+                "q3_s": float(np.quantile(t, 0.75)),
+                "mean_s": float(np.mean(t)),
+                "oracle_x": float(np.median(a["completion"] / a["oracle_s"])),
+                "i80_90_s": float(np.nanmedian(iv[:, 8])) if len(iv) else math.nan,
+                "i90_100_s": float(np.nanmedian(iv[:, 9])) if len(iv) else math.nan,
+                "intervals_s": [float(np.nanmedian(iv[:, k])) for k in range(10)],
+            }
             if alg != BASELINE and len(base):
                 row.update(_paired(a, base, rng, ""))
             if alg not in (BASELINE, REFERENCE) and len(ref):
@@ -96,39 +100,73 @@ def _paired(a: pd.DataFrame, other: pd.DataFrame, rng, suffix: str) -> dict:
     x = a.loc[common, "completion"].to_numpy()
     y = other.loc[common, "completion"].to_numpy()
     ratio, lo, hi = stats.paired_ratio_ci(x, y, rng)
-    return {f"saved{suffix}_s": float(np.median(y) - np.median(x)), f"ratio{suffix}": ratio,
-            f"ratio{suffix}_lo": lo, f"ratio{suffix}_hi": hi, f"p{suffix}": stats.mann_whitney_p(x, y),
-            f"a12{suffix}": stats.vargha_delaney_a12(x, y), f"pairs{suffix}": len(common)}
+    return {
+        f"saved{suffix}_s": float(np.median(y) - np.median(x)),
+        f"ratio{suffix}": ratio,
+        f"ratio{suffix}_lo": lo,
+        f"ratio{suffix}_hi": hi,
+        f"p{suffix}": stats.mann_whitney_p(x, y),
+        f"a12{suffix}": stats.vargha_delaney_a12(x, y),
+        f"pairs{suffix}": len(common),
+    }
 
 
 def markdown(table: pd.DataFrame, title: str) -> str:
     conf = [c for c in table.columns if c not in SUMMARY_COLUMNS]
-    lines = [f"# {title}", "",
-             "Completion time in simulated seconds; censored trials count at the time limit. "
-             "Ratio = median(algorithm) / median(CPFA) with a paired bootstrap 95 % CI; "
-             "p = Mann-Whitney U, Holm-corrected across configurations; A12 < 0.5 means "
-             "faster than CPFA; oracle x = completion / oracle lower bound (median).", ""]
+    lines = [
+        f"# {title}",
+        "",
+        "Completion time in simulated seconds; censored trials count at the time limit. "
+        "Ratio = median(algorithm) / median(CPFA) with a paired bootstrap 95 % CI; "
+        "p = Mann-Whitney U, Holm-corrected across configurations; A12 < 0.5 means "
+        "faster than CPFA; oracle x = completion / oracle lower bound (median).",
+        "",
+    ]
     with_ref = "ratio_ref" in table
     if with_ref:
-        lines[-2] += (" vs GCFA: the same against the faithful GCFA (its own Holm correction).")
-    head = conf + ["algorithm", "n", "cens", "median", "IQR", "mean", "oracle x", "saved",
-                   "ratio [95% CI]", "p (Holm)", "A12"]
+        lines[-2] += " vs GCFA: the same against the faithful GCFA (its own Holm correction)."
+    head = conf + [
+        "algorithm",
+        "n",
+        "cens",
+        "median",
+        "IQR",
+        "mean",
+        "oracle x",
+        "saved",
+        "ratio [95% CI]",
+        "p (Holm)",
+        "A12",
+    ]
     head += ["vs GCFA [95% CI]", "p (Holm)", "A12"] if with_ref else []
     head += ["80-90%", "90-100%"]
     lines.append("| " + " | ".join(head) + " |")
     lines.append("|" + "---|" * len(head))
     for _, r in table.iterrows():
         cells = [str(r[c]) for c in conf] + [
-            r["algorithm"], str(r["n"]), str(r["censored"]), f"{r['median_s']:.0f}",
-            f"{r['q1_s']:.0f}-{r['q3_s']:.0f}", f"{r['mean_s']:.0f}", f"{r['oracle_x']:.1f}"]
+            r["algorithm"],
+            str(r["n"]),
+            str(r["censored"]),
+            f"{r['median_s']:.0f}",
+            f"{r['q1_s']:.0f}-{r['q3_s']:.0f}",
+            f"{r['mean_s']:.0f}",
+            f"{r['oracle_x']:.1f}",
+        ]
         if isinstance(r.get("ratio"), float) and not math.isnan(r.get("ratio")):
-            cells += [f"{r['saved_s']:.0f}", f"{r['ratio']:.2f} [{r['ratio_lo']:.2f}-"
-                      f"{r['ratio_hi']:.2f}]", f"{r['p_holm']:.2g}", f"{r['a12']:.2f}"]
+            cells += [
+                f"{r['saved_s']:.0f}",
+                f"{r['ratio']:.2f} [{r['ratio_lo']:.2f}-{r['ratio_hi']:.2f}]",
+                f"{r['p_holm']:.2g}",
+                f"{r['a12']:.2f}",
+            ]
         else:
             cells += ["", "", "", ""]
         if with_ref and isinstance(r.get("ratio_ref"), float) and not math.isnan(r["ratio_ref"]):
-            cells += [f"{r['ratio_ref']:.2f} [{r['ratio_ref_lo']:.2f}-{r['ratio_ref_hi']:.2f}]",
-                      f"{r['p_ref_holm']:.2g}", f"{r['a12_ref']:.2f}"]
+            cells += [
+                f"{r['ratio_ref']:.2f} [{r['ratio_ref_lo']:.2f}-{r['ratio_ref_hi']:.2f}]",
+                f"{r['p_ref_holm']:.2g}",
+                f"{r['a12_ref']:.2f}",
+            ]
         elif with_ref:
             cells += ["", "", ""]
         cells += [f"{r['i80_90_s']:.0f}", f"{r['i90_100_s']:.0f}"]
@@ -136,11 +174,35 @@ def markdown(table: pd.DataFrame, title: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-SUMMARY_COLUMNS = {"algorithm", "n", "censored", "median_s", "q1_s", "q3_s", "mean_s",
-                   "oracle_x", "i80_90_s", "i90_100_s", "intervals_s", "saved_s", "ratio",
-                   "ratio_lo", "ratio_hi", "p", "a12", "pairs", "p_holm", "ratio_ref",
-                   "ratio_ref_lo", "ratio_ref_hi", "p_ref", "a12_ref", "p_ref_holm",
-                   "saved_ref_s", "pairs_ref"}
+SUMMARY_COLUMNS = {
+    "algorithm",
+    "n",
+    "censored",
+    "median_s",
+    "q1_s",
+    "q3_s",
+    "mean_s",
+    "oracle_x",
+    "i80_90_s",
+    "i90_100_s",
+    "intervals_s",
+    "saved_s",
+    "ratio",
+    "ratio_lo",
+    "ratio_hi",
+    "p",
+    "a12",
+    "pairs",
+    "p_holm",
+    "ratio_ref",
+    "ratio_ref_lo",
+    "ratio_ref_hi",
+    "p_ref",
+    "a12_ref",
+    "p_ref_holm",
+    "saved_ref_s",
+    "pairs_ref",
+}
 
 
 def rich_table(table: pd.DataFrame, title: str):
@@ -148,17 +210,23 @@ def rich_table(table: pd.DataFrame, title: str):
 
     conf = [c for c in table.columns if c not in SUMMARY_COLUMNS]
     t = Table(title=title)
-    for c in conf + ["alg", "n", "cens", "median", "IQR", "oracle x", "ratio [CI]", "p Holm",
-                     "A12", "90-100%"]:
+    for c in conf + ["alg", "n", "cens", "median", "IQR", "oracle x", "ratio [CI]", "p Holm", "A12", "90-100%"]:
         t.add_column(c, justify="right")
     for _, r in table.iterrows():
         has = isinstance(r.get("ratio"), float) and not math.isnan(r.get("ratio"))
-        t.add_row(*[str(r[c]) for c in conf], r["algorithm"], str(r["n"]), str(r["censored"]),
-                  f"{r['median_s']:.0f}", f"{r['q1_s']:.0f}-{r['q3_s']:.0f}",
-                  f"{r['oracle_x']:.1f}",
-                  f"{r['ratio']:.2f} [{r['ratio_lo']:.2f}-{r['ratio_hi']:.2f}]" if has else "",
-                  f"{r['p_holm']:.2g}" if has else "", f"{r['a12']:.2f}" if has else "",
-                  f"{r['i90_100_s']:.0f}")
+        t.add_row(
+            *[str(r[c]) for c in conf],
+            r["algorithm"],
+            str(r["n"]),
+            str(r["censored"]),
+            f"{r['median_s']:.0f}",
+            f"{r['q1_s']:.0f}-{r['q3_s']:.0f}",
+            f"{r['oracle_x']:.1f}",
+            f"{r['ratio']:.2f} [{r['ratio_lo']:.2f}-{r['ratio_hi']:.2f}]" if has else "",
+            f"{r['p_holm']:.2g}" if has else "",
+            f"{r['a12']:.2f}" if has else "",
+            f"{r['i90_100_s']:.0f}",
+        )
     return t
 
 
@@ -177,27 +245,31 @@ def plots(frame: pd.DataFrame, out_dir: Path) -> list[Path]:
         for j, alg in enumerate(algs):
             data = [g[g["algorithm"] == alg]["completion"].to_numpy() for g in groups]
             pos = np.arange(len(groups)) + (j - (len(algs) - 1) / 2) * width
-            bp = ax.boxplot(data, positions=pos, widths=width * 0.9, patch_artist=True,
-                            showfliers=True)
+            bp = ax.boxplot(data, positions=pos, widths=width * 0.9, patch_artist=True, showfliers=True)
             for patch in bp["boxes"]:
                 patch.set_facecolor(colours.get(alg, "#7f7f7f"))
                 patch.set_alpha(0.6)
-            ax.plot([], [], color=colours.get(alg, "#7f7f7f"), lw=6, alpha=0.6,
-                    label=alg.upper())
+            ax.plot([], [], color=colours.get(alg, "#7f7f7f"), lw=6, alpha=0.6, label=alg.upper())
         ax.set_xticks(np.arange(len(groups)), labels)
         ax.set_ylabel("time to collect all resources (s)")
         ax.legend()
 
     labels = {"axis.resources": "number of resources", "axis.arena_m": "arena side (m)"}
-    numeric = [c for c in config_columns(frame) if c != "axis.distribution"
-               and pd.api.types.is_numeric_dtype(frame[c]) and frame[c].nunique() > 1]
+    numeric = [
+        c
+        for c in config_columns(frame)
+        if c != "axis.distribution" and pd.api.types.is_numeric_dtype(frame[c]) and frame[c].nunique() > 1
+    ]
     for axis in numeric:
         label = labels.get(axis, axis.removeprefix("axis."))
         others = [c for c in numeric if c != axis]
         if others:  # several numeric axes: one figure per value of the others is too many
             continue
-        splits = frame.groupby("axis.distribution") if "axis.distribution" in frame \
+        splits = (
+            frame.groupby("axis.distribution")
+            if "axis.distribution" in frame
             else [(frame["distribution"].iloc[0], frame)]
+        )
         for dist, sub in splits:
             values = sorted(sub[axis].unique())
             fig, ax = plt.subplots(figsize=(7, 4))
@@ -214,9 +286,11 @@ def plots(frame: pd.DataFrame, out_dir: Path) -> list[Path]:
         fig, ax = plt.subplots(figsize=(max(7, 1.2 * len(algs) * len(dists)), 4))
         boxes(ax, [frame[frame["axis.distribution"] == d] for d in dists], dists)
         first = frame.iloc[0]
-        what = ", ".join(f"{label}{first[c]:g}{unit}" for c, label, unit in
-                         (("arena_m", "", " m"), ("resources", "N=", ""), ("robots", "", " robots"))
-                         if c in frame)
+        what = ", ".join(
+            f"{label}{first[c]:g}{unit}"
+            for c, label, unit in (("arena_m", "", " m"), ("resources", "N=", ""), ("robots", "", " robots"))
+            if c in frame
+        )
         ax.set_title(f"completion time by distribution ({what})")
         path = out_dir / "completion_by_distribution.png"
         fig.tight_layout()
@@ -239,12 +313,13 @@ def plots(frame: pd.DataFrame, out_dir: Path) -> list[Path]:
             for patch in bp["boxes"]:
                 patch.set_facecolor(colours.get(alg, "#7f7f7f"))
                 patch.set_alpha(0.6)
-            ax.plot([], [], color=colours.get(alg, "#7f7f7f"), lw=6, alpha=0.6,
-                    label=alg.upper())
+            ax.plot([], [], color=colours.get(alg, "#7f7f7f"), lw=6, alpha=0.6, label=alg.upper())
         ax.set_xticks(range(10), [f"{10 * k}-{10 * k + 10}%" for k in range(10)], fontsize=7)
         ax.set_ylabel("time for the interval (s)")
-        ax.set_title(f"time per 10 % interval: {what} ({first['distribution']}, "
-                     f"N={first['resources']}, {first['arena_m']:g} m)", fontsize=9)
+        ax.set_title(
+            f"time per 10 % interval: {what} ({first['distribution']}, N={first['resources']}, {first['arena_m']:g} m)",
+            fontsize=9,
+        )
         ax.legend()
         path = out_dir / f"intervals_{tag}.png"
         fig.tight_layout()
@@ -259,8 +334,14 @@ def plots(frame: pd.DataFrame, out_dir: Path) -> list[Path]:
                 n = int(round(math.sqrt(stack.shape[1])))
                 mean = stack.mean(axis=0).reshape(n, n).T  # [iy, ix]: north up
                 if not mean.any():  # CPFA uploads no visits: there is no grid to show
-                    ax.text(0.5, 0.5, f"{alg.upper()} keeps no\nvisitation grid",
-                            ha="center", va="center", transform=ax.transAxes)
+                    ax.text(
+                        0.5,
+                        0.5,
+                        f"{alg.upper()} keeps no\nvisitation grid",
+                        ha="center",
+                        va="center",
+                        transform=ax.transAxes,
+                    )
                     ax.set_axis_off()
                     continue
                 im = ax.imshow(mean, origin="lower", cmap="Reds")
@@ -284,4 +365,3 @@ def report(path: str | Path, out_dir: str | Path | None = None, make_plots: bool
     table.to_json(out / "summary.json", orient="records", indent=1)
     made = plots(frame, out) if make_plots else []
     return table, out, made
-

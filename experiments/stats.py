@@ -20,8 +20,7 @@ def paired_ratio_ci(a, b, rng: np.random.Generator, n_boot: int = 5000, level: f
     idx = rng.integers(0, len(a), size=(n_boot, len(a)))
     ratios = np.median(a[idx], axis=1) / np.median(b[idx], axis=1)
     q = (1 - level) / 2
-    return float(np.median(a) / np.median(b)), float(np.quantile(ratios, q)), \
-        float(np.quantile(ratios, 1 - q))
+    return float(np.median(a) / np.median(b)), float(np.quantile(ratios, q)), float(np.quantile(ratios, 1 - q))
 
 
 def mann_whitney_p(a, b) -> float:

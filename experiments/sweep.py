@@ -69,11 +69,9 @@ class Sweep:
                 coords = tuple(zip(names, values))
                 seed = derive_seed(self.base_seed, coords, index, self.paired + ("variant",))
                 scenario = apply_coords(self.base, self.expand(coords), seed)
-                rank = dict(self.axes)["variant"].index(dict(coords)["variant"]) \
-                    if "variant" in names else 0
+                rank = dict(self.axes)["variant"].index(dict(coords)["variant"]) if "variant" in names else 0
                 out.append(Trial(coords, index, scenario, rank))
         return out
-
 
     def expand(self, coords):
         """The coordinates with a variant replaced by what it names."""
@@ -97,8 +95,7 @@ def apply_coords(base: Scenario, coords, seed: int) -> Scenario:
     params = {k: v for k, v in coords if k not in SCENARIO_FIELDS}
     if "arena_m" in fields:
         fields["arena_m"] = float(fields["arena_m"])
-    return base.replace(**fields, seed=seed,
-                        overrides=tuple({**dict(base.overrides), **params}.items()))
+    return base.replace(**fields, seed=seed, overrides=tuple({**dict(base.overrides), **params}.items()))
 
 
 def load_sweep(path: str | Path) -> Sweep:
@@ -124,9 +121,15 @@ def load_sweep(path: str | Path) -> Sweep:
     for v in dict(axes).get("variant", ()):
         if v not in dict(variants):
             raise ScenarioError(f"axes.variant: {v!r} is not defined under [variants]")
-    sweep = Sweep(name=str(data.get("name", Path(path).stem)), base=base, axes=tuple(axes),
-                  seeds=seeds, base_seed=int(data.get("base_seed", 0)), paired=paired,
-                  variants=tuple(variants))
+    sweep = Sweep(
+        name=str(data.get("name", Path(path).stem)),
+        base=base,
+        axes=tuple(axes),
+        seeds=seeds,
+        base_seed=int(data.get("base_seed", 0)),
+        paired=paired,
+        variants=tuple(variants),
+    )
     for values in itertools.product(*(v for _, v in sweep.axes)):
         apply_coords(base, sweep.expand(tuple(zip([a for a, _ in sweep.axes], values))), 0)
     return sweep
@@ -154,8 +157,9 @@ def run_one(scenario: Scenario, harness: str = "inprocess") -> dict[str, Any]:
 
 
 def flat_row(trial: Trial, record: dict[str, Any], sweep: str) -> dict[str, Any]:
-    row = {k: v for k, v in record.items() if k not in ("overrides", "counters", "server",
-                                                          "processes", "robot_counters")}
+    row = {
+        k: v for k, v in record.items() if k not in ("overrides", "counters", "server", "processes", "robot_counters")
+    }
     row["overrides"] = json.dumps(record.get("overrides", {}), sort_keys=True)
     row["counters"] = json.dumps(record.get("counters", {}), sort_keys=True)
     row["sweep"] = sweep
@@ -193,9 +197,15 @@ def _stored(frame: pd.DataFrame, axes: list[str]) -> set[tuple[str, ...]]:
     return {_identity(key, values) for key, *values in zip(frame["trial_key"], *cols)}
 
 
-def run_sweep(sweep: Sweep, out: str | Path, workers: int = 2, harness: str = "inprocess",
-              dask: str | None = None, progress: Callable[[int, int], None] | None = None,
-              flush_s: float = FLUSH_S) -> pd.DataFrame:
+def run_sweep(
+    sweep: Sweep,
+    out: str | Path,
+    workers: int = 2,
+    harness: str = "inprocess",
+    dask: str | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    flush_s: float = FLUSH_S,
+) -> pd.DataFrame:
     """Run the trials not yet in ``out``; return all rows."""
     out = Path(out)
     done = read_rows(out)
@@ -231,8 +241,7 @@ def _execute(todo: list[Trial], workers: int, harness: str, dask: str | None):
         try:
             from dask.distributed import Client, as_completed
         except ImportError:
-            raise ScenarioError("--dask: install the extra first: pip install 'swarm-forage[dask]'"
-                                ) from None
+            raise ScenarioError("--dask: install the extra first: pip install 'swarm-forage[dask]'") from None
         with Client(dask) as client:
             futures = {client.submit(run_one, t.scenario, harness, pure=False): t for t in todo}
             for fut in as_completed(futures):

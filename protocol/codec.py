@@ -19,9 +19,17 @@ from protocol.messages import Command
 
 PROTOCOL_VERSION = 4
 MAX_BYTES = {  # size caps per kind; larger payloads are rejected before decoding
-    "wake": 1024, "cmd": 1024, "request": 8192, "reply": 1024, "tick_end": 65536,
-    "tick_done": 1024, "truth_query": 16384, "truth": 196608, "telemetry": 1 << 20,
-    "grid": 1 << 20, "procs": 1 << 18,
+    "wake": 1024,
+    "cmd": 1024,
+    "request": 8192,
+    "reply": 1024,
+    "tick_end": 65536,
+    "tick_done": 1024,
+    "truth_query": 16384,
+    "truth": 196608,
+    "telemetry": 1 << 20,
+    "grid": 1 << 20,
+    "procs": 1 << 18,
 }
 MAX_ROBOTS = 4096
 MAX_COORD = 1e4
@@ -50,6 +58,7 @@ def _int(lo: int, hi: int) -> Check:
         if not lo <= v <= hi:
             raise ProtocolError("out-of-range", f"{name}={v} outside [{lo}, {hi}]")
         return v
+
     return check
 
 
@@ -62,9 +71,9 @@ def _float(lim: float = MAX_COORD, lo: float | None = None) -> Check:
             raise ProtocolError("wrong-type", f"{name} must be a number, got {type(v).__name__}")
         v = float(v)
         if not math.isfinite(v) or not low <= v <= lim:
-            raise ProtocolError("out-of-range", f"{name}={v} is not a finite number within "
-                                                f"[{low:g}, {lim:g}]")
+            raise ProtocolError("out-of-range", f"{name}={v} is not a finite number within [{low:g}, {lim:g}]")
         return v
+
     return check
 
 
@@ -79,12 +88,14 @@ def _str(maxlen: int) -> Check:
         if not isinstance(v, str) or len(v) > maxlen:
             raise ProtocolError("wrong-type", f"{name} must be text of at most {maxlen} chars")
         return v
+
     return check
 
 
 def _optional(inner: Check) -> Check:
     def check(name, v):
         return None if v is None else inner(name, v)
+
     return check
 
 
@@ -93,6 +104,7 @@ def _pair(item: Check) -> Check:
         if not isinstance(v, (list, tuple)) or len(v) != 2:
             raise ProtocolError("wrong-type", f"{name} must be a pair")
         return (item(f"{name}[0]", v[0]), item(f"{name}[1]", v[1]))
+
     return check
 
 
@@ -101,6 +113,7 @@ def _row(*items: Check) -> Check:
         if not isinstance(v, (list, tuple)) or len(v) != len(items):
             raise ProtocolError("wrong-type", f"{name} must be a list of {len(items)}")
         return tuple(c(f"{name}[{i}]", x) for i, (c, x) in enumerate(zip(items, v)))
+
     return check
 
 
@@ -111,6 +124,7 @@ def _list(item: Check, maxlen: int, too_long: str = "wrong-type") -> Check:
         if len(v) > maxlen:
             raise ProtocolError(too_long, f"{name} has {len(v)} items, at most {maxlen}")
         return tuple(item(f"{name}[{i}]", x) for i, x in enumerate(v))
+
     return check
 
 
@@ -119,6 +133,7 @@ def _one_of(choices: tuple[str, ...]) -> Check:
         if v not in choices:
             raise ProtocolError("out-of-range", f"{name} must be one of {', '.join(choices)}")
         return v
+
     return check
 
 
@@ -135,11 +150,13 @@ def _map(key: Check, value: Check, maxlen: int) -> Check:
         if not isinstance(v, dict) or len(v) > maxlen:
             raise ProtocolError("wrong-type", f"{name} must be a map of at most {maxlen}")
         return {key(f"{name} key", k): value(f"{name}[{k!r}]", x) for k, x in v.items()}
+
     return check
 
 
 def _fields(*fields: tuple[str, Check]) -> Check:
     """A map with exactly these fields (for nested messages)."""
+
     def check(name, v):
         if not isinstance(v, dict):
             raise ProtocolError("wrong-type", f"{name} must be a map")
@@ -147,6 +164,7 @@ def _fields(*fields: tuple[str, Check]) -> Check:
         if missing:
             raise ProtocolError("missing-field", f"{name} lacks {missing[0]}")
         return {f: c(f"{name}.{f}", v[f]) for f, c in fields}
+
     return check
 
 
@@ -166,50 +184,93 @@ POINT = _pair(_float())
 COUNT = _int(0, 2**31)
 SECONDS = _float(1e9, lo=0.0)
 COUNTERS = _map(_str(64), _number, MAX_COUNTERS)
-ROBOT_ROW = _row(_float(), _float(), _float(10.0), _str(32), _bool, _bool, U32,
-                 _int(0, MAX_BATCH), SECONDS)  # x, y, heading, state, carrying, alive,
+ROBOT_ROW = _row(
+    _float(), _float(), _float(10.0), _str(32), _bool, _bool, U32, _int(0, MAX_BATCH), SECONDS
+)  # x, y, heading, state, carrying, alive,
 # trips, queue_fill, heard_s_ago
 
 
-
 SCHEMAS: dict[str, tuple[tuple[str, Check], ...]] = {
-    "wake": (("robot_id", ROBOT), ("tick", TICK), ("x", _float()), ("y", _float()),
-             ("heading", _float(10.0)), ("in_nest", _bool), ("carrying", _bool),
-             ("arrived", _bool), ("picked_up", _bool), ("density", _int(0, 100_000)),
-             ("delivered", _bool), ("sent_tick", TICK)),
-    "cmd": (("robot_id", ROBOT), ("boot_id", BOOT), ("tick", TICK),
-            ("target", _optional(POINT)), ("wake_tick", TICK),
-            ("tolerance_m", _float(100.0, lo=0.0)),
-            ("sense", _bool), ("state", _str(32)), ("request_tick", _int(-1, 2**62)),
-            ("trips", U32), ("queue_fill", _int(0, MAX_BATCH)), ("self_woken", _bool)),
-    "request": (("robot_id", ROBOT), ("boot_id", BOOT), ("trip", U32), ("tick", TICK),
-                ("batch", _list(POINT, MAX_BATCH, "batch-too-long")),
-                ("lay_at", _optional(POINT)),
-                ("want_waypoint", _bool), ("want_block", _bool)),
-    "reply": (("robot_id", ROBOT), ("trip", U32), ("acked", _bool),
-              ("waypoint", _optional(POINT)), ("block", _optional(_pair(_int(0, 100_000)))),
-              ("error", _optional(_str(200))), ("deliver_tick", TICK)),
-    "tick_end": (("tick", TICK), ("time_s", SECONDS),
-                 ("requests", _list(_row(ROBOT, _bool, BOUND_BOOT), MAX_ROBOTS))),
+    "wake": (
+        ("robot_id", ROBOT),
+        ("tick", TICK),
+        ("x", _float()),
+        ("y", _float()),
+        ("heading", _float(10.0)),
+        ("in_nest", _bool),
+        ("carrying", _bool),
+        ("arrived", _bool),
+        ("picked_up", _bool),
+        ("density", _int(0, 100_000)),
+        ("delivered", _bool),
+        ("sent_tick", TICK),
+    ),
+    "cmd": (
+        ("robot_id", ROBOT),
+        ("boot_id", BOOT),
+        ("tick", TICK),
+        ("target", _optional(POINT)),
+        ("wake_tick", TICK),
+        ("tolerance_m", _float(100.0, lo=0.0)),
+        ("sense", _bool),
+        ("state", _str(32)),
+        ("request_tick", _int(-1, 2**62)),
+        ("trips", U32),
+        ("queue_fill", _int(0, MAX_BATCH)),
+        ("self_woken", _bool),
+    ),
+    "request": (
+        ("robot_id", ROBOT),
+        ("boot_id", BOOT),
+        ("trip", U32),
+        ("tick", TICK),
+        ("batch", _list(POINT, MAX_BATCH, "batch-too-long")),
+        ("lay_at", _optional(POINT)),
+        ("want_waypoint", _bool),
+        ("want_block", _bool),
+    ),
+    "reply": (
+        ("robot_id", ROBOT),
+        ("trip", U32),
+        ("acked", _bool),
+        ("waypoint", _optional(POINT)),
+        ("block", _optional(_pair(_int(0, 100_000)))),
+        ("error", _optional(_str(200))),
+        ("deliver_tick", TICK),
+    ),
+    "tick_end": (("tick", TICK), ("time_s", SECONDS), ("requests", _list(_row(ROBOT, _bool, BOUND_BOOT), MAX_ROBOTS))),
     "tick_done": (("tick", TICK), ("handled", COUNT)),
     "truth_query": (("robot_ids", _list(ROBOT, MAX_ROBOTS)),),
-    "truth": (("tick", TICK),
-              ("robots", _list(_row(ROBOT, _float(), _float(), _bool, _bool, BOUND_BOOT),
-                               MAX_ROBOTS))),
-    "telemetry": (("tick", TICK), ("time_s", SECONDS), ("delivered", COUNT),
-                  ("total", COUNT), ("robots", _list(ROBOT_ROW, MAX_ROBOTS)),
-                  ("resources", _list(POINT, MAX_RESOURCES)),
-                  ("events", _list(_row(TICK, _one_of(EVENTS), _int(-1, MAX_ROBOTS - 1)),
-                                   MAX_EVENTS)),
-                  ("counters", COUNTERS), ("done", _bool), ("wall_s", SECONDS)),
-    "grid": (("n", _int(1, 2000)), ("cell_m", _float(lo=1e-3)),
-             ("visits", _list(COUNT, 2000 * 2000)), ("reservations", _list(COUNT, 2000 * 2000)),
-             ("waypoints", _list(_row(_float(), _float(), SECONDS), 4096)),
-             ("counters", COUNTERS)),
-    "procs": (("procs", _fields(
-        ("robots", _map(_digits, _row(_optional(_int(0, 2**31)), _float(1e6, lo=0.0)),
-                        MAX_ROBOTS)),
-        ("events", _list(_str(200), 256)))),),
+    "truth": (("tick", TICK), ("robots", _list(_row(ROBOT, _float(), _float(), _bool, _bool, BOUND_BOOT), MAX_ROBOTS))),
+    "telemetry": (
+        ("tick", TICK),
+        ("time_s", SECONDS),
+        ("delivered", COUNT),
+        ("total", COUNT),
+        ("robots", _list(ROBOT_ROW, MAX_ROBOTS)),
+        ("resources", _list(POINT, MAX_RESOURCES)),
+        ("events", _list(_row(TICK, _one_of(EVENTS), _int(-1, MAX_ROBOTS - 1)), MAX_EVENTS)),
+        ("counters", COUNTERS),
+        ("done", _bool),
+        ("wall_s", SECONDS),
+    ),
+    "grid": (
+        ("n", _int(1, 2000)),
+        ("cell_m", _float(lo=1e-3)),
+        ("visits", _list(COUNT, 2000 * 2000)),
+        ("reservations", _list(COUNT, 2000 * 2000)),
+        ("waypoints", _list(_row(_float(), _float(), SECONDS), 4096)),
+        ("counters", COUNTERS),
+    ),
+    "procs": (
+        (
+            "procs",
+            _fields(
+                ("robots", _map(_digits, _row(_optional(_int(0, 2**31)), _float(1e6, lo=0.0)), MAX_ROBOTS)),
+                ("events", _list(_str(200), 256)),
+            ),
+        ),
+    ),
 }
 
 
@@ -217,8 +278,7 @@ def _grid_shape(msg: dict[str, Any]) -> None:
     cells = msg["n"] * msg["n"]
     for name in ("visits", "reservations"):
         if len(msg[name]) != cells:
-            raise ProtocolError("wrong-type", f"grid {name} must have n*n = {cells} counts, "
-                                              f"got {len(msg[name])}")
+            raise ProtocolError("wrong-type", f"grid {name} must have n*n = {cells} counts, got {len(msg[name])}")
 
 
 WHOLE_CHECKS: dict[str, Callable[[dict[str, Any]], None]] = {"grid": _grid_shape}
@@ -233,8 +293,7 @@ def encode(kind: str, message: Any, **extra: Any) -> bytes:
         body[name] = fields[name]
     data = msgpack.packb(body, use_bin_type=True)
     if len(data) > MAX_BYTES[kind]:
-        raise ProtocolError("oversized", f"{kind} message of {len(data)} bytes exceeds "
-                                         f"{MAX_BYTES[kind]}")
+        raise ProtocolError("oversized", f"{kind} message of {len(data)} bytes exceeds {MAX_BYTES[kind]}")
     return data
 
 
@@ -246,17 +305,22 @@ def decode(kind: str, payload: bytes | bytearray | memoryview) -> dict[str, Any]
         raise ProtocolError("oversized", f"{kind} message of {len(data)} bytes exceeds {limit}")
     try:
         # every item takes a byte at least: no length bound beyond the payload's own
-        body = msgpack.unpackb(data, raw=False, strict_map_key=True, max_str_len=limit,
-                               max_bin_len=limit, max_ext_len=0,
-                               max_array_len=limit, max_map_len=min(limit, MAX_ROBOTS))
+        body = msgpack.unpackb(
+            data,
+            raw=False,
+            strict_map_key=True,
+            max_str_len=limit,
+            max_bin_len=limit,
+            max_ext_len=0,
+            max_array_len=limit,
+            max_map_len=min(limit, MAX_ROBOTS),
+        )
     except Exception as exc:  # msgpack raises many types on garbage and truncation
-        raise ProtocolError("malformed", f"{kind} payload is not valid msgpack "
-                                         f"({type(exc).__name__})") from None
+        raise ProtocolError("malformed", f"{kind} payload is not valid msgpack ({type(exc).__name__})") from None
     if not isinstance(body, dict):
         raise ProtocolError("malformed", f"{kind} payload must be a map")
     if body.get("v") != PROTOCOL_VERSION:
-        raise ProtocolError("version", f"protocol version {body.get('v')!r}, this node speaks "
-                                       f"{PROTOCOL_VERSION}")
+        raise ProtocolError("version", f"protocol version {body.get('v')!r}, this node speaks {PROTOCOL_VERSION}")
     if body.get("k") != kind:
         raise ProtocolError("wrong-kind", f"expected a {kind} message, got {body.get('k')!r}")
     out = {}
@@ -276,6 +340,10 @@ def as_message(cls, fields: dict[str, Any]):
 
 
 def command_from(fields: dict[str, Any]) -> Command:
-    return Command(target=fields["target"], wake_tick=fields["wake_tick"],
-                   tolerance_m=fields["tolerance_m"], sense=fields["sense"],
-                   state=fields["state"])
+    return Command(
+        target=fields["target"],
+        wake_tick=fields["wake_tick"],
+        tolerance_m=fields["tolerance_m"],
+        sense=fields["sense"],
+        state=fields["state"],
+    )

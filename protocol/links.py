@@ -18,8 +18,9 @@ LOST = None  # decide() returns this for a lost message
 
 
 class LinkLayer:
-    def __init__(self, faults: FaultParams, seed: int, robots: int, tick_s: float,
-                 families: tuple[str, ...] = FAMILIES):
+    def __init__(
+        self, faults: FaultParams, seed: int, robots: int, tick_s: float, families: tuple[str, ...] = FAMILIES
+    ):
         self.tick_s = tick_s
         self.links = {}
         root = np.random.SeedSequence([seed, 0x11AC5])  # apart from the trial's own streams
@@ -29,11 +30,13 @@ class LinkLayer:
             latency = getattr(faults, f"{family}_latency_s")
             jitter = getattr(faults, f"{family}_jitter_s")
             if family in families and (loss or latency or jitter):
-                self.links[family] = (loss, latency, jitter,
-                                      [np.random.default_rng(children[f * robots + i])
-                                       for i in range(robots)])
-        self.counters = {f"{family}.{what}": 0 for family in self.links
-                         for what in ("lost", "late")}
+                self.links[family] = (
+                    loss,
+                    latency,
+                    jitter,
+                    [np.random.default_rng(children[f * robots + i]) for i in range(robots)],
+                )
+        self.counters = {f"{family}.{what}": 0 for family in self.links for what in ("lost", "late")}
 
     def active(self, family: str) -> bool:
         return family in self.links

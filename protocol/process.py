@@ -33,8 +33,7 @@ def machine_busy_s() -> float:
     import psutil  # here, not at the top: every robot imports this module, none needs it
 
     t = psutil.cpu_times()
-    idle = t.idle + getattr(t, "iowait", 0.0) + getattr(t, "guest", 0.0) + \
-        getattr(t, "guest_nice", 0.0)
+    idle = t.idle + getattr(t, "iowait", 0.0) + getattr(t, "guest", 0.0) + getattr(t, "guest_nice", 0.0)
     return sum(t) - idle
 
 
@@ -66,9 +65,12 @@ class MachineLoad:
     def summary(self) -> dict[str, float]:
         end = (time.perf_counter(), machine_busy_s())
         whole = self._pct(self.start, end)
-        return {"machine_cores": self.cores, "machine_busy_pct": whole,
-                # (a run shorter than one window: its whole)
-                "machine_busy_peak_pct": self.peak if self.last != self.start else whole}
+        return {
+            "machine_cores": self.cores,
+            "machine_busy_pct": whole,
+            # (a run shorter than one window: its whole)
+            "machine_busy_peak_pct": self.peak if self.last != self.start else whole,
+        }
 
 
 def lower_priority(steps: int) -> None:

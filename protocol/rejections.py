@@ -11,8 +11,7 @@ SAMPLES_PER_S = 3
 
 
 class Rejections:
-    def __init__(self, log: logging.Logger, per_s: int = SAMPLES_PER_S,
-                 clock=time.monotonic):
+    def __init__(self, log: logging.Logger, per_s: int = SAMPLES_PER_S, clock=time.monotonic):
         self.log = log
         self.per_s = per_s
         self.clock = clock

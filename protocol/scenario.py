@@ -51,9 +51,7 @@ class SensingParams:
     reach_m: float = _p(0.13, "pick-up reach, resource centre to robot centre (canonical)", 0.01, 1.0)
     density_radius_m: float = _p(0.283, "radius of the density count at a find (canonical)", 0.0, 5.0)
     proximity_m: float = _p(0.1, "obstacle sensing range beyond the body (decided)", 0.0, 1.0)
-    detect_while_travelling: bool = _p(
-        False, "sense resources while departing too (CPFA senses only while searching)"
-    )
+    detect_while_travelling: bool = _p(False, "sense resources while departing too (CPFA senses only while searching)")
 
 
 @dataclass(frozen=True)
@@ -61,11 +59,16 @@ class SearchParams:
     step_m: float = _p(0.08, "correlated random walk step (canonical)", 0.005, 1.0)
     gate_s: float = _p(0.5, "decisions while searching every this many seconds", 1 / 16, 10.0)
     arrival_m: float = _p(
-        0.224, "a step or spiral point counts as reached within this (reference: d^2 < 0.05)",
-        1e-3, 1.0,
+        0.224,
+        "a step or spiral point counts as reached within this (reference: d^2 < 0.05)",
+        1e-3,
+        1.0,
     )
-    gate_phase: str = _p("global", "global: every brain's gates on the same ticks (reference); "
-                         "spread: robot i's i ticks later", choices=("global", "spread"))
+    gate_phase: str = _p(
+        "global",
+        "global: every brain's gates on the same ticks (reference); spread: robot i's i ticks later",
+        choices=("global", "spread"),
+    )
 
 
 @dataclass(frozen=True)
@@ -80,7 +83,8 @@ class CpfaParams:
     lay_pheromone_rate: float = _p(14.44, "lambda_lp: pheromone laying rate", 0, 100)
     pheromone_decay: float = _p(0.3375, "lambda_pd: pheromone decay per second", 0, 10)
     informed_turn: str = _p(
-        "looping", "informed turn formula: looping (paper code base) | spread (canonical)",
+        "looping",
+        "informed turn formula: looping (paper code base) | spread (canonical)",
         choices=("looping", "spread"),
     )
 
@@ -101,10 +105,8 @@ class PheromoneParams:
 @dataclass(frozen=True)
 class GcfaParams:
     queue_max: int = _p(20, "Q_max: visit queue capacity (paper)", 1, 1000)
-    log_interval_s: float = _p(25.0, "log the position every this many seconds searching (paper)",
-                               0.5, 1000)
-    block_cells: int = _p(3, "side of the assigned block in cells (paper: 3 x 3)", 1, 9,
-                          choices=(1, 3, 5, 7, 9))
+    log_interval_s: float = _p(25.0, "log the position every this many seconds searching (paper)", 0.5, 1000)
+    block_cells: int = _p(3, "side of the assigned block in cells (paper: 3 x 3)", 1, 9, choices=(1, 3, 5, 7, 9))
     spiral_radius_m: float = _p(0.5, "the 8 spiral points lie this far around a cell point", 0, 5)
     spiral_give_up: bool = _p(True, "Pr applies inside the spiral (reference code, Fig. 3b)")
     reserve_block: bool = _p(True, "the chosen block's centre cell gets +1 at once (reference)")
@@ -115,23 +117,27 @@ class PlusParams:
     """GCFA+ (docs/gcfa_plus.md): GCFA's mechanisms one switch each, read only when the
     algorithm is ``gcfa_plus``; the defaults are the measured best combination."""
 
-    sweep: bool = _p(True, "sweep each cell in lanes at most 2 x reach apart (the 0.5 m spiral "
-                           "leaves most of a 1 m cell unseen)")
-    lane_fraction: float = _p(0.8, "lane spacing as a fraction of 2 x reach (< 1: lanes overlap, "
-                                   "for sensing every 0.5 s and bodies off the line)", 0.1, 1.0)
+    sweep: bool = _p(
+        True, "sweep each cell in lanes at most 2 x reach apart (the 0.5 m spiral leaves most of a 1 m cell unseen)"
+    )
+    lane_fraction: float = _p(
+        0.8,
+        "lane spacing as a fraction of 2 x reach (< 1: lanes overlap, for sensing every 0.5 s and bodies off the line)",
+        0.1,
+        1.0,
+    )
     no_give_up: bool = _p(True, "Pr does not apply inside the block (a cut sweep wastes the trip)")
     sense_travel: bool = _p(True, "sense while travelling to and between cells (it is search too)")
-    log_cells: bool = _p(True, "log each swept cell, not a position every 25 s (the server learns "
-                               "what was covered)")
+    log_cells: bool = _p(True, "log each swept cell, not a position every 25 s (the server learns what was covered)")
     resume: bool = _p(True, "after a delivery, finish the unfinished block before a new one")
-    sweep_over_fidelity: bool = _p(True, "a find in the block is followed up by the resumed sweep, "
-                                         "not CPFA's site fidelity (with resume)")
-    return_when_done: bool = _p(True, "a finished block sends the robot home for a new one, not "
-                                      "into the random walk")
-    reserve_all: bool = _p(True, "reserve all the block's cells, not only its centre (blocks "
-                                 "handed out together do not overlap)")
-    near_first: bool = _p(True, "among the least-visited blocks, the nearest to the nest (less "
-                                "blind travel)")
+    sweep_over_fidelity: bool = _p(
+        True, "a find in the block is followed up by the resumed sweep, not CPFA's site fidelity (with resume)"
+    )
+    return_when_done: bool = _p(True, "a finished block sends the robot home for a new one, not into the random walk")
+    reserve_all: bool = _p(
+        True, "reserve all the block's cells, not only its centre (blocks handed out together do not overlap)"
+    )
+    near_first: bool = _p(True, "among the least-visited blocks, the nearest to the nest (less blind travel)")
 
 
 @dataclass(frozen=True)
@@ -157,14 +163,12 @@ class FaultParams:
     assignments_jitter_s: float = _p(0.0, "uniform extra latency 0..this", 0, 600)
     crash_robots: int = _p(0, "this many robots (drawn by seed) crash at crash_at_s", 0, 1024)
     crash_at_s: float = _p(0.0, "simulated time of the robot crashes", 0, 1e7)
-    crash_restart_s: float = _p(-1.0, "a crashed robot restarts this long after (-1: never)",
-                                -1, 1e7)
+    crash_restart_s: float = _p(-1.0, "a crashed robot restarts this long after (-1: never)", -1, 1e7)
     server_down_at_s: float = _p(0.0, "simulated time the server goes down", 0, 1e7)
     server_down_s: float = _p(0.0, "how long the server stays down (0: never down)", 0, 1e7)
     partition_at_s: float = _p(0.0, "netns deployments: the robots' link goes down then", 0, 1e7)
     partition_s: float = _p(0.0, "... for this long (0: no partition)", 0, 1e7)
-    nft_loss: float = _p(0.0, "netns deployments: real packet loss on the robots' link (nft)",
-                         0, 1)
+    nft_loss: float = _p(0.0, "netns deployments: real packet loss on the robots' link (nft)", 0, 1)
 
     @property
     def any(self) -> bool:
@@ -282,8 +286,7 @@ def _parse_text(name: str, text: str, kind: type) -> Any:
     try:
         return int(t) if kind is int else float(t)
     except ValueError:
-        raise ScenarioError(f"{name}: expected a {'whole ' if kind is int else ''}number, "
-                            f"got {text!r}") from None
+        raise ScenarioError(f"{name}: expected a {'whole ' if kind is int else ''}number, got {text!r}") from None
 
 
 def resolve_params(preset: str, overrides: dict[str, Any]) -> Params:
@@ -320,8 +323,7 @@ class Scenario:
         _check_number("cell_m", self.cell_m, 0.1, 50.0)
         _check_number("time_limit_s", self.time_limit_s, 1.0, 1e7)
         if self.distribution not in DISTRIBUTIONS:
-            raise ScenarioError(f"distribution: {self.distribution!r} is not one of "
-                                f"{', '.join(DISTRIBUTIONS)}")
+            raise ScenarioError(f"distribution: {self.distribution!r} is not one of {', '.join(DISTRIBUTIONS)}")
         if self.preset not in PRESETS:
             raise ScenarioError(f"preset: {self.preset!r} is not one of {', '.join(PRESETS)}")
         if not isinstance(self.algorithm, str) or not self.algorithm:
@@ -331,8 +333,9 @@ class Scenario:
         object.__setattr__(self, "_params", resolve_params(self.preset, dict(self.overrides)))
         lattice = math.ceil(math.sqrt(self.robots)) * self.params.robot.start_spacing_m
         if lattice > self.arena_m - 1.0:
-            raise ScenarioError(f"robots: {self.robots} robots do not fit the start lattice in a "
-                                f"{self.arena_m} m arena")
+            raise ScenarioError(
+                f"robots: {self.robots} robots do not fit the start lattice in a {self.arena_m} m arena"
+            )
 
     @property
     def params(self) -> Params:
@@ -349,8 +352,7 @@ class Scenario:
         i mod start_ticks): 1 with global gates, one search gate with spread gates. Within
         them the robots wait on the start lattice, which counts as the nest."""
         p = self.params
-        return max(1, round(p.search.gate_s / p.world.tick_s)) \
-            if p.search.gate_phase == "spread" else 1
+        return max(1, round(p.search.gate_s / p.world.tick_s)) if p.search.gate_phase == "spread" else 1
 
     @property
     def grid_n(self) -> int:
@@ -406,8 +408,9 @@ def scenario_from_mapping(data: dict[str, Any], base: Scenario | None = None) ->
     overrides.update(flat)
     unknown = set(data) - set(SCENARIO_FIELDS)
     if unknown:
-        raise ScenarioError(f"{sorted(unknown)[0]}: unknown scenario field "
-                            f"(known: {', '.join(SCENARIO_FIELDS)}, params)")
+        raise ScenarioError(
+            f"{sorted(unknown)[0]}: unknown scenario field (known: {', '.join(SCENARIO_FIELDS)}, params)"
+        )
     if isinstance(data.get("arena_m"), int):
         data["arena_m"] = float(data["arena_m"])
     return (base or Scenario()).replace(**data, overrides=tuple(overrides.items()))

@@ -57,8 +57,7 @@ RIGHTS: dict[str, tuple[Right, ...]] = {
         (INGRESS, ("query",), ("server/tick",)),
         (INGRESS, ("declare_queryable", "reply"), ("world/truth",)),
         (INGRESS, ("liveliness_token",), ("alive/world",)),
-        (INGRESS, ("declare_liveliness_subscriber", "liveliness_query"),
-         ("alive/robot/*/*", "alive/server")),
+        (INGRESS, ("declare_liveliness_subscriber", "liveliness_query"), ("alive/robot/*/*", "alive/server")),
         (EGRESS, ("put",), ("robot/*/cmd",)),
         (EGRESS, ("query",), ("world/truth",)),
         (EGRESS, ("reply",), ("server/tick",)),
@@ -97,8 +96,9 @@ def _role(identity: str) -> tuple[str, int | None]:
 def rights_of(identity: str, prefix: str) -> list[Right]:
     """The identity's rights with its keys spelt out under ``prefix`` (swarm/<run>)."""
     role, rid = _role(identity)
-    return [(flow, messages, tuple(f"{prefix}/{k.format(r=rid)}" for k in keys))
-            for flow, messages, keys in RIGHTS[role]]
+    return [
+        (flow, messages, tuple(f"{prefix}/{k.format(r=rid)}" for k in keys)) for flow, messages, keys in RIGHTS[role]
+    ]
 
 
 def access_control(prefix: str, robots: int, subject_field: str = "usernames") -> dict:
@@ -117,9 +117,10 @@ def access_control(prefix: str, robots: int, subject_field: str = "usernames") -
     return {
         "enabled": True,
         "default_permission": "deny",
-        "rules": [{"id": rid, "messages": list(messages), "flows": [flow],
-                   "permission": "allow", "key_exprs": list(keys)}
-                  for (flow, messages, keys), rid in rules.items()],
+        "rules": [
+            {"id": rid, "messages": list(messages), "flows": [flow], "permission": "allow", "key_exprs": list(keys)}
+            for (flow, messages, keys), rid in rules.items()
+        ],
         "subjects": subjects,
         "policies": policies,
     }
@@ -146,9 +147,16 @@ MAX_MESSAGE_BYTES = max(MAX_BYTES.values()) + (1 << 18)
 
 
 def size_filters(prefix: str) -> list[dict]:
-    return [{"id": f"cap-{i}", "flows": [INGRESS, EGRESS], "messages": list(messages),
-             "key_exprs": [f"{prefix}/{key}"], "size_limit": MAX_BYTES[kind] + FRAMING_BYTES}
-            for i, (key, messages, kind) in enumerate(SIZE_CAPS)]
+    return [
+        {
+            "id": f"cap-{i}",
+            "flows": [INGRESS, EGRESS],
+            "messages": list(messages),
+            "key_exprs": [f"{prefix}/{key}"],
+            "size_limit": MAX_BYTES[kind] + FRAMING_BYTES,
+        }
+        for i, (key, messages, kind) in enumerate(SIZE_CAPS)
+    ]
 
 
 @dataclass(frozen=True)
@@ -212,13 +220,22 @@ def own_credentials() -> Credentials | None:
 def rights_markdown() -> str:
     """The rules as the table in docs/protocol.md (a test keeps the two the same)."""
     lines = ["| identity | may send (ingress) | may be handed (egress) |", "|---|---|---|"]
-    names = {"robot": "`robot-<r>`", WORLD: "`world`", SERVER: "`server`",
-             LAUNCHER: "`launcher`", OBSERVER: "`observer`"}
+    names = {
+        "robot": "`robot-<r>`",
+        WORLD: "`world`",
+        SERVER: "`server`",
+        LAUNCHER: "`launcher`",
+        OBSERVER: "`observer`",
+    }
     for role, rights in RIGHTS.items():
         cells = []
         for flow in (INGRESS, EGRESS):
-            cells.append("<br>".join(
-                f"{', '.join(messages)}: {', '.join(f'`{k}`' for k in keys)}"
-                for f, messages, keys in rights if f == flow))
+            cells.append(
+                "<br>".join(
+                    f"{', '.join(messages)}: {', '.join(f'`{k}`' for k in keys)}"
+                    for f, messages, keys in rights
+                    if f == flow
+                )
+            )
         lines.append(f"| {names[role]} | {cells[0]} | {cells[1]} |")
     return "\n".join(lines) + "\n"

@@ -28,9 +28,15 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def config(mode: str, listen: list[str] | None = None, connect: list[str] | None = None,
-           lease_ms: int = LEASE_MS, auth: Credentials | None = None,
-           users_file: str | None = None, acl: dict | None = None) -> zenoh.Config:
+def config(
+    mode: str,
+    listen: list[str] | None = None,
+    connect: list[str] | None = None,
+    lease_ms: int = LEASE_MS,
+    auth: Credentials | None = None,
+    users_file: str | None = None,
+    acl: dict | None = None,
+) -> zenoh.Config:
     """A session's configuration. ``auth``: this process's identity; ``users_file`` (a
     router): the dictionary every client's credentials are checked against; ``acl``:
     the router's access rules (protocol.security.access_control)."""
@@ -63,24 +69,34 @@ def config(mode: str, listen: list[str] | None = None, connect: list[str] | None
 def add_session_options(parser: argparse.ArgumentParser) -> None:
     g = parser.add_argument_group("zenoh")
     g.add_argument("--mode", choices=("client", "peer", "router"), default="client")
-    g.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
-                   help="e.g. tcp/127.0.0.1:7447 (repeatable)")
+    g.add_argument(
+        "--connect", action="append", default=[], metavar="ENDPOINT", help="e.g. tcp/127.0.0.1:7447 (repeatable)"
+    )
     g.add_argument("--listen", action="append", default=[], metavar="ENDPOINT")
     g.add_argument("--lease-ms", type=int, default=LEASE_MS)
-    g.add_argument("--users", metavar="FILE",
-                   help="router: the run's credentials dictionary (clients must log in); "
-                        "a process's own credentials come from $FORAGE_AUTH, never argv")
+    g.add_argument(
+        "--users",
+        metavar="FILE",
+        help="router: the run's credentials dictionary (clients must log in); "
+        "a process's own credentials come from $FORAGE_AUTH, never argv",
+    )
 
 
-def open_session(args: argparse.Namespace, retry_s: float = 120.0,
-                 acl: dict | None = None) -> zenoh.Session:
+def open_session(args: argparse.Namespace, retry_s: float = 120.0, acl: dict | None = None) -> zenoh.Session:
     """Open a session as this process's identity ($FORAGE_AUTH); a client retries while
     its router is not up yet, or too busy to answer: 258 processes starting at once on
     two cores kept one out for over 10 s."""
     zenoh.init_log_from_env_or("error")
     deadline = time.monotonic() + retry_s
-    cfg = config(args.mode, args.listen, args.connect, args.lease_ms, auth=own_credentials(),
-                 users_file=getattr(args, "users", None), acl=acl)
+    cfg = config(
+        args.mode,
+        args.listen,
+        args.connect,
+        args.lease_ms,
+        auth=own_credentials(),
+        users_file=getattr(args, "users", None),
+        acl=acl,
+    )
     while True:
         try:
             return zenoh.open(cfg)

@@ -36,14 +36,19 @@ def main(argv=None) -> int:
     ap.add_argument("--scenario-json", required=True, metavar="FILE")
     ap.add_argument("--restarts", type=int, default=0, help="how often this body was rebooted")
     ap.add_argument("--server-timeout", type=float, default=2.0)
-    ap.add_argument("--clock", choices=("lockstep", "paced"), default="lockstep",
-                    help="the world's clock (paced: never wait on the server at a wake)")
-    ap.add_argument("--mem-mib", type=int, default=DEFAULT_CAP_MIB,
-                    help="RLIMIT_DATA cap in MiB (0: none)")
-    ap.add_argument("--nice", type=int, default=0,
-                    help="lower this process's CPU priority by N (the launcher's --robot-nice)")
-    ap.add_argument("--fault-alloc-mib", type=int, default=0,
-                    help="fault injection: try to allocate this much at the first wake")
+    ap.add_argument(
+        "--clock",
+        choices=("lockstep", "paced"),
+        default="lockstep",
+        help="the world's clock (paced: never wait on the server at a wake)",
+    )
+    ap.add_argument("--mem-mib", type=int, default=DEFAULT_CAP_MIB, help="RLIMIT_DATA cap in MiB (0: none)")
+    ap.add_argument(
+        "--nice", type=int, default=0, help="lower this process's CPU priority by N (the launcher's --robot-nice)"
+    )
+    ap.add_argument(
+        "--fault-alloc-mib", type=int, default=0, help="fault injection: try to allocate this much at the first wake"
+    )
     ap.add_argument("--result", metavar="FILE", help="write the robot's counters here at exit")
     ap.add_argument("--mode", default="client")
     ap.add_argument("--connect", action="append", default=[])
@@ -69,13 +74,17 @@ def main(argv=None) -> int:
             scenario = scenario_from_mapping(json.load(f))
         watch_parent()
         session = open_session(args)
-        node = RobotNode(session, Keys(args.run), scenario, args.robot_id, args.restarts,
-                         args.server_timeout, clock=args.clock)
+        node = RobotNode(
+            session, Keys(args.run), scenario, args.robot_id, args.restarts, args.server_timeout, clock=args.clock
+        )
         node.run(fault_alloc_mib=args.fault_alloc_mib)
         return 0
     except MemoryError:
-        print(f"robot {args.robot_id}: memory cap of {args.mem_mib} MiB (RLIMIT_DATA) exceeded",
-              file=sys.stderr, flush=True)
+        print(
+            f"robot {args.robot_id}: memory cap of {args.mem_mib} MiB (RLIMIT_DATA) exceeded",
+            file=sys.stderr,
+            flush=True,
+        )
         return MEMORY_EXIT
     finally:
         if node is not None:

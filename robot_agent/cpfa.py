@@ -16,8 +16,7 @@ from protocol.messages import Command, Observation, ServerReply, ServerRequest
 from protocol.scenario import Scenario
 from robot_agent import motion
 
-DEPARTING, SEARCHING, SURVEYING, RETURNING, NEST = (
-    "departing", "searching", "surveying", "returning", "nest")
+DEPARTING, SEARCHING, SURVEYING, RETURNING, NEST = ("departing", "searching", "surveying", "returning", "nest")
 NEVER = 2**62
 
 
@@ -26,8 +25,7 @@ class CpfaBrain:
 
     uses_grid = False
 
-    def __init__(self, robot_id: int, scenario: Scenario, rng: np.random.Generator,
-                 boot_id: int = 0):
+    def __init__(self, robot_id: int, scenario: Scenario, rng: np.random.Generator, boot_id: int = 0):
         self.robot_id = robot_id
         self.boot_id = boot_id
         self.rng = rng
@@ -112,8 +110,7 @@ class CpfaBrain:
 
     def _searching(self, obs: Observation) -> Command:
         if not self.at_gate(obs.tick, self.search_gate):  # reached the step early: wait for the gate
-            return self._command(obs, self.state_name(), None,
-                                 self.next_gate(obs.tick, self.search_gate), 0.0, True)
+            return self._command(obs, self.state_name(), None, self.next_gate(obs.tick, self.search_gate), 0.0, True)
         self.on_search_gate(obs)
         if self._gives_up(obs):
             self.gave_up = True
@@ -127,19 +124,18 @@ class CpfaBrain:
         """One step of the correlated random walk, from the walk's own heading."""
         c = self.p.cpfa
         if self.informed:
-            turn = motion.informed_turn(c.informed_turn, self.sigma, c.informed_decay,
-                                        self.informed_steps, self.rng)
+            turn = motion.informed_turn(c.informed_turn, self.sigma, c.informed_decay, self.informed_steps, self.rng)
             self.informed_steps += 1
         else:
             turn = motion.uninformed_turn(self.sigma, self.rng)
         self.target, self.walk_heading = motion.step_target(
-            obs.x, obs.y, self.walk_heading + turn, self.p.search.step_m, self.half)
+            obs.x, obs.y, self.walk_heading + turn, self.p.search.step_m, self.half
+        )
         return self._search_command(obs, tolerance=0.0)
 
     def _search_command(self, obs: Observation, tolerance: float | None = None) -> Command:
         tol = self.p.search.arrival_m if tolerance is None else tolerance
-        return self._command(obs, self.state_name(), self.target,
-                             self.next_gate(obs.tick, self.search_gate), tol, True)
+        return self._command(obs, self.state_name(), self.target, self.next_gate(obs.tick, self.search_gate), tol, True)
 
     def state_name(self) -> str:
         return SEARCHING
@@ -175,19 +171,22 @@ class CpfaBrain:
             if self.rng.random() < motion.poisson_cdf(self.site_density, c.lay_pheromone_rate):
                 lay_at = self.site
             self.follow_site = self.keeps_site(
-                self.rng.random() < motion.poisson_cdf(self.site_density, c.site_fidelity_rate))
+                self.rng.random() < motion.poisson_cdf(self.site_density, c.site_fidelity_rate)
+            )
         want_waypoint = not self.follow_site and not self.gave_up
         request = self.make_request(lay_at, want_waypoint)
-        return Command(target=None, wake_tick=obs.tick + 1, tolerance_m=self.p.robot.arrival_m,
-                       state=NEST, request=request)
+        return Command(
+            target=None, wake_tick=obs.tick + 1, tolerance_m=self.p.robot.arrival_m, state=NEST, request=request
+        )
 
     def keeps_site(self, drawn: bool) -> bool:
         """Hook: whether the site fidelity the draw chose is followed."""
         return drawn
 
     def make_request(self, lay_at, want_waypoint: bool) -> ServerRequest:
-        return ServerRequest(robot_id=self.robot_id, boot_id=self.boot_id, trip=self.trip,
-                             lay_at=lay_at, want_waypoint=want_waypoint)
+        return ServerRequest(
+            robot_id=self.robot_id, boot_id=self.boot_id, trip=self.trip, lay_at=lay_at, want_waypoint=want_waypoint
+        )
 
     def _leave_nest(self, obs: Observation, reply: ServerReply | None) -> Command:
         self.on_reply(reply)
@@ -224,9 +223,7 @@ class CpfaBrain:
         return motion.next_multiple(tick - self.phase, period) + self.phase
 
     def _hold(self, obs: Observation, state: str, wake: int | None = None) -> Command:
-        return Command(target=None, wake_tick=obs.tick + 1 if wake is None else wake,
-                       state=state)
+        return Command(target=None, wake_tick=obs.tick + 1 if wake is None else wake, state=state)
 
     def _command(self, obs, state, target, wake, tolerance, sense=False) -> Command:
-        return Command(target=target, wake_tick=wake, tolerance_m=tolerance, sense=sense,
-                       state=state)
+        return Command(target=target, wake_tick=wake, tolerance_m=tolerance, sense=sense, state=state)

@@ -22,8 +22,7 @@ SPIRAL = "spiral"
 class GcfaBrain(CpfaBrain):
     uses_grid = True
 
-    def __init__(self, robot_id: int, scenario: Scenario, rng: np.random.Generator,
-                 boot_id: int = 0):
+    def __init__(self, robot_id: int, scenario: Scenario, rng: np.random.Generator, boot_id: int = 0):
         super().__init__(robot_id, scenario, rng, boot_id)
         g = self.p.gcfa
         self.queue = VisitQueue(g.queue_max)
@@ -54,9 +53,15 @@ class GcfaBrain(CpfaBrain):
         if self.pending is None and len(self.queue):
             self.pending = (self.trip, self.queue.freeze())
         trip, batch = self.pending if self.pending else (self.trip, ())
-        return ServerRequest(robot_id=self.robot_id, boot_id=self.boot_id, trip=trip,
-                             batch=batch, lay_at=lay_at, want_waypoint=want_waypoint,
-                             want_block=not self.follow_site)
+        return ServerRequest(
+            robot_id=self.robot_id,
+            boot_id=self.boot_id,
+            trip=trip,
+            batch=batch,
+            lay_at=lay_at,
+            want_waypoint=want_waypoint,
+            want_block=not self.follow_site,
+        )
 
     def on_reply(self, reply: ServerReply | None) -> None:
         if reply is not None and reply.acked and self.pending and reply.trip == self.pending[0]:
@@ -76,8 +81,7 @@ class GcfaBrain(CpfaBrain):
     def _next_cell(self) -> bool:
         while self.cells:
             ix, iy = self.cells.pop(0)
-            x0, y0, x1, y1 = motion.cell_bounds(ix, iy, self.scenario.arena_m,
-                                                self.scenario.cell_m, self.half)
+            x0, y0, x1, y1 = motion.cell_bounds(ix, iy, self.scenario.arena_m, self.scenario.cell_m, self.half)
             if x1 <= x0 or y1 <= y0:
                 continue
             cx, cy = float(self.rng.uniform(x0, x1)), float(self.rng.uniform(y0, y1))

@@ -32,8 +32,7 @@ SHIFT = 0.15  # each sweep shifts its lanes by up to this many spacings, drawn a
 
 
 class GcfaPlusBrain(GcfaBrain):
-    def __init__(self, robot_id: int, scenario: Scenario, rng: np.random.Generator,
-                 boot_id: int = 0):
+    def __init__(self, robot_id: int, scenario: Scenario, rng: np.random.Generator, boot_id: int = 0):
         super().__init__(robot_id, scenario, rng, boot_id)
         self.m = scenario.params.plus
         reach = self.p.sensing.reach_m
@@ -81,8 +80,7 @@ class GcfaPlusBrain(GcfaBrain):
     # -- the nest ------------------------------------------------------------------
     def keeps_site(self, drawn: bool) -> bool:
         # a find in the block is followed up by the sweep, resumed from the find
-        return drawn and not (self.m.resume and self.m.sweep_over_fidelity
-                              and self.resume_at is not None)
+        return drawn and not (self.m.resume and self.m.sweep_over_fidelity and self.resume_at is not None)
 
     def make_request(self, lay_at, want_waypoint: bool) -> ServerRequest:
         req = super().make_request(lay_at, want_waypoint)
@@ -91,8 +89,7 @@ class GcfaPlusBrain(GcfaBrain):
         return req
 
     def _leave_nest(self, obs: Observation, reply: ServerReply | None) -> Command:
-        if (self.m.resume and self.in_block() and not self.follow_site
-                and (reply is None or reply.waypoint is None)):
+        if self.m.resume and self.in_block() and not self.follow_site and (reply is None or reply.waypoint is None):
             self.on_reply(reply)
             self.found = self.gave_up = False
             return self._resume(obs)
@@ -189,8 +186,7 @@ class GcfaPlusBrain(GcfaBrain):
             return (u1 if self._wall_high() else u0), (v1 if self.flip[1] else v0)
         if self.corner and w == 2 * self.lanes:  # along the wall back to the first lane's end
             w = 0 if bool(self.flip[0]) == self._wall_high() else 1
-        u, v = motion.sweep_point(self.bounds, self.lanes, *self.flip, w, self.inset,
-                                  self.shift)
+        u, v = motion.sweep_point(self.bounds, self.lanes, *self.flip, w, self.inset, self.shift)
         x, y = (v, u) if self.along_y else (u, v)
         lim = self.limit
         return min(max(x, -lim), lim), min(max(y, -lim), lim)

@@ -26,8 +26,7 @@ def uninformed_turn(sigma: float, rng: np.random.Generator) -> float:
     return float(rng.normal(0.0, sigma))
 
 
-def informed_turn(kind: str, sigma: float, decay: float, steps: int,
-                  rng: np.random.Generator) -> float:
+def informed_turn(kind: str, sigma: float, decay: float, steps: int, rng: np.random.Generator) -> float:
     """Turn of the informed walk after ``steps`` informed steps (ALGORITHMS.md).
 
     looping (paper code base): w ~ N(0, sigma), turn = wrap(w + (2pi - w) e^(-decay t));
@@ -62,8 +61,7 @@ def cell_bounds(ix: int, iy: int, arena: float, cell: float, half: float):
 def block_cells(centre: tuple[int, int], n: int) -> list[tuple[int, int]]:
     """The block's cells in the fixed counter-clockwise order, those inside the grid."""
     cx, cy = centre
-    return [(cx + dx, cy + dy) for dx, dy in BLOCK_ORDER
-            if 0 <= cx + dx < n and 0 <= cy + dy < n]
+    return [(cx + dx, cy + dy) for dx, dy in BLOCK_ORDER if 0 <= cx + dx < n and 0 <= cy + dy < n]
 
 
 def block_order(centre: tuple[int, int], side: int, n: int) -> list[tuple[int, int]]:
@@ -74,8 +72,7 @@ def block_order(centre: tuple[int, int], side: int, n: int) -> list[tuple[int, i
     cx, cy = centre
     order = [(0, 0)]
     for r in range(1, side // 2 + 1):
-        ring = [(dx, dy) for dx in range(-r, r + 1) for dy in range(-r, r + 1)
-                if max(abs(dx), abs(dy)) == r]
+        ring = [(dx, dy) for dx in range(-r, r + 1) for dy in range(-r, r + 1) if max(abs(dx), abs(dy)) == r]
         ring.sort(key=lambda d: math.atan2(d[1], d[0]) % TWO_PI)
         order += ring
     return [(cx + dx, cy + dy) for dx, dy in order if 0 <= cx + dx < n and 0 <= cy + dy < n]
@@ -112,8 +109,7 @@ def lane_count(y0: float, y1: float, spacing: float) -> int:
     return max(1, math.ceil((y1 - y0) / spacing - 1e-9))
 
 
-def sweep_point(bounds, lanes: int, flip_x: bool, flip_y: bool, w: int, inset: float,
-                phase: float = 0.0):
+def sweep_point(bounds, lanes: int, flip_x: bool, flip_y: bool, w: int, inset: float, phase: float = 0.0):
     """Waypoint ``w`` (0 .. 2 * lanes - 1) of a boustrophedon over the rectangle ``bounds``:
     lanes along x, entered from the corner given by the flips, shifted across by ``phase``
     lane spacings, each lane end ``inset`` inside the rectangle's x range (< 0: beyond)."""

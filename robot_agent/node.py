@@ -52,9 +52,17 @@ TIMEOUT = "Timeout"  # zenoh's error reply when a query's timeout ran out: no an
 
 
 class RobotNode:
-    def __init__(self, session: zenoh.Session, keys: Keys, scenario: Scenario, robot_id: int,
-                 restarts: int = 0, server_timeout_s: float = 2.0, startup_s: float = 30.0,
-                 clock: str = "lockstep"):
+    def __init__(
+        self,
+        session: zenoh.Session,
+        keys: Keys,
+        scenario: Scenario,
+        robot_id: int,
+        restarts: int = 0,
+        server_timeout_s: float = 2.0,
+        startup_s: float = 30.0,
+        clock: str = "lockstep",
+    ):
         self.session = session
         # lockstep: a due reply is waited for (the server answered at the tick's end, so it
         # is on its way); paced: a robot never stalls its wake on the server, and a reply
@@ -63,20 +71,29 @@ class RobotNode:
         self.keys = keys
         self.robot_id = robot_id
         self.boot_id = secrets.randbits(31)  # new at every process start
-        self.brain = make_brain(scenario, robot_id,
-                                robot_rng(scenario.seed, scenario.robots, robot_id, restarts),
-                                self.boot_id)
+        self.brain = make_brain(
+            scenario, robot_id, robot_rng(scenario.seed, scenario.robots, robot_id, restarts), self.boot_id
+        )
         self.server_timeout_s = server_timeout_s
-        self.links = LinkLayer(scenario.params.faults, scenario.seed, scenario.robots,
-                               scenario.params.world.tick_s, ("uploads",))
+        self.links = LinkLayer(
+            scenario.params.faults, scenario.seed, scenario.robots, scenario.params.world.tick_s, ("uploads",)
+        )
         self.stash: tuple[int, ServerReply | None] | None = None  # a reply not due yet
         self.inbox: queue.Queue = queue.Queue()
         self.pending = None  # the reply handler of an outstanding server request
         self.pending_trip = 0
         self.request_tick = 0  # the tick the outstanding request reaches the server
-        self.counters = {"wakes": 0, "dropped_wakes": 0, "rejected": 0, "requests": 0,
-                         "server_lost": 0, "acked_batches": 0, "acked_visits": 0,
-                         "reply_wakes": 0, "memory_errors": 0}
+        self.counters = {
+            "wakes": 0,
+            "dropped_wakes": 0,
+            "rejected": 0,
+            "requests": 0,
+            "server_lost": 0,
+            "acked_batches": 0,
+            "acked_visits": 0,
+            "reply_wakes": 0,
+            "memory_errors": 0,
+        }
         self.rejections = Rejections(log)
         self.fault_alloc_mib = 0
         self.hog = None
@@ -92,14 +109,18 @@ class RobotNode:
         self.reply_wait_ticks = 2 * round(server_timeout_s / scenario.params.world.tick_s) + 1
         s = session
         self.pub = s.declare_publisher(keys.cmd(robot_id), express=True)  # as the wakes
-        self.world_sub = s.liveliness().declare_subscriber(
-            keys.alive_world, self._world_liveliness, history=True)
+        self.world_sub = s.liveliness().declare_subscriber(keys.alive_world, self._world_liveliness, history=True)
         self.querier = s.declare_querier(keys.upload(robot_id), timeout=server_timeout_s)
         self._wait_for_server(startup_s)
         # once all it answers with exists (paced, a wake is answered as it arrives)
-        self.sub = s.declare_subscriber(keys.wake(robot_id), direct(self._counting_memory(
-            (lambda sm: self.inbox.put(sm.payload.to_bytes())) if self.wait_for_replies
-            else self._on_wake)))
+        self.sub = s.declare_subscriber(
+            keys.wake(robot_id),
+            direct(
+                self._counting_memory(
+                    (lambda sm: self.inbox.put(sm.payload.to_bytes())) if self.wait_for_replies else self._on_wake
+                )
+            ),
+        )
         # declared last: the world starts the run once every robot is alive, so by then
         # every robot can reach the server's queryable
         self.token = s.liveliness().declare_token(keys.alive_robot(robot_id, self.boot_id))
@@ -137,11 +158,13 @@ class RobotNode:
     def _counting_memory(self, fn):
         """A callback whose MemoryError (a payload too big to copy, say) is counted and
         dropped, not raised into Zenoh's thread."""
+
         def callback(sample) -> None:
             try:
                 fn(sample)
             except MemoryError:
                 self.counters["memory_errors"] += 1
+
         return callback
 
     def _next_wake(self) -> dict | object:
@@ -150,8 +173,7 @@ class RobotNode:
         Paced, wakes are answered as they come and this returns only WORLD_GONE."""
         newest, gone_since = None, None
         while True:
-            timeout = None if gone_since is None else \
-                max(0.0, gone_since + WORLD_GRACE_S - time.monotonic())
+            timeout = None if gone_since is None else max(0.0, gone_since + WORLD_GRACE_S - time.monotonic())
             try:
                 got = self.inbox.get(timeout=timeout) if newest is None else self.inbox.get_nowait()
             except queue.Empty:
@@ -196,9 +218,12 @@ class RobotNode:
         """Paced: send a request whose reply (or its absence) wakes the brain here."""
         token = object()
         self.pending = token  # before ``get``: its end may be called inside it
-        self.querier.get(direct(lambda reply: self._guarded(self._took, token, reply),
-                                lambda: self._guarded(self._took, token, None)),
-                         payload=request)
+        self.querier.get(
+            direct(
+                lambda reply: self._guarded(self._took, token, reply), lambda: self._guarded(self._took, token, None)
+            ),
+            payload=request,
+        )
 
     def _took(self, token, reply) -> None:
         """A reply (None: the query ended) to request ``token``; the first valid one, or
@@ -216,8 +241,7 @@ class RobotNode:
     def _server_answer(self, obs: Observation, now_tick: int) -> Observation:
         """Attach the server's reply (or its absence) once it is due at this wake."""
         # (paced, a sent request's reply is taken by ``_took``, not looked for here)
-        sent = self.wait_for_replies and self.pending is not None and \
-            self.pending is not NOTHING_SENT
+        sent = self.wait_for_replies and self.pending is not None and self.pending is not NOTHING_SENT
         if self.pending is NOTHING_SENT or (sent and now_tick > self.request_tick):
             if not sent:  # a lost message's absence is noticed when its reply would be due
                 got = (self.request_tick + 1, None)
@@ -259,9 +283,13 @@ class RobotNode:
 
     def report(self) -> dict:
         pending = getattr(self.brain, "pending", None)
-        return {"robot_id": self.robot_id, "boot_id": self.boot_id, **self.counters,
-                **self.links.counters,
-                "pending_visits": len(pending[1]) if pending else 0}
+        return {
+            "robot_id": self.robot_id,
+            "boot_id": self.boot_id,
+            **self.counters,
+            **self.links.counters,
+            "pending_visits": len(pending[1]) if pending else 0,
+        }
 
     def run(self, fault_alloc_mib: int = 0) -> None:
         """Answer wakes until the world is gone for good."""
@@ -285,9 +313,18 @@ class RobotNode:
                 self.counters["reply_wakes"] += 1
                 tick = max(self.last_wake["tick"], self.stash[0])
                 # the last observation at the reply's due tick, its one-off events taken
-                self._answer_one({**self.last_wake, "tick": tick, "sent_tick": tick,
-                                  "arrived": False, "picked_up": False, "density": 0,
-                                  "delivered": False}, self_woken=True)
+                self._answer_one(
+                    {
+                        **self.last_wake,
+                        "tick": tick,
+                        "sent_tick": tick,
+                        "arrived": False,
+                        "picked_up": False,
+                        "density": 0,
+                        "delivered": False,
+                    },
+                    self_woken=True,
+                )
         finally:
             self.answering = False
 
@@ -324,10 +361,19 @@ class RobotNode:
             # the reply wakes the brain: the world need not look in every tick meanwhile
             cmd = cmd._replace(wake_tick=max(cmd.wake_tick, obs.tick + self.reply_wait_ticks))
         queue_ = getattr(self.brain, "queue", ())
-        self.pub.put(codec.encode("cmd", cmd, robot_id=self.robot_id, boot_id=self.boot_id,
-                                  tick=obs.tick, request_tick=request_tick,
-                                  trips=getattr(self.brain, "trip", 0),
-                                  queue_fill=len(queue_), self_woken=self_woken))
+        self.pub.put(
+            codec.encode(
+                "cmd",
+                cmd,
+                robot_id=self.robot_id,
+                boot_id=self.boot_id,
+                tick=obs.tick,
+                request_tick=request_tick,
+                trips=getattr(self.brain, "trip", 0),
+                queue_fill=len(queue_),
+                self_woken=self_woken,
+            )
+        )
         if request is not None and not self.wait_for_replies:
             self._request(request)  # last: its end may wake the brain inside this call
 

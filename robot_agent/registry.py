@@ -38,10 +38,8 @@ def controller(name: str) -> type:
     try:
         return _CONTROLLERS[name]
     except KeyError:
-        raise ScenarioError(f"algorithm: unknown {name!r}; choose from {', '.join(names())}") \
-            from None
+        raise ScenarioError(f"algorithm: unknown {name!r}; choose from {', '.join(names())}") from None
 
 
-def make_brain(scenario: Scenario, robot_id: int, rng: np.random.Generator,
-               boot_id: int = 0) -> Brain:
+def make_brain(scenario: Scenario, robot_id: int, rng: np.random.Generator, boot_id: int = 0) -> Brain:
     return controller(scenario.algorithm)(robot_id, scenario, rng, boot_id)

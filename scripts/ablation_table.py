@@ -38,13 +38,11 @@ def main() -> int:
         sub = frame[frame["axis.distribution"] == d]
         complete = sub.groupby("seed")["algorithm"].nunique()
         seeds = complete[complete == len(order)].index
-        t = {v: sub[sub["algorithm"] == v].set_index("seed").loc[seeds, "completion"]
-             for v in order}
+        t = {v: sub[sub["algorithm"] == v].set_index("seed").loc[seeds, "completion"] for v in order}
         for k, v in enumerate(order):
             x = t[v].to_numpy()
             ratio, lo, hi = stats.paired_ratio_ci(x, t["cpfa"].to_numpy(), rng)
-            ref = "all" if v.startswith("-") else order[k - 1] if v.startswith("+") or v == "all" \
-                else None
+            ref = "all" if v.startswith("-") else order[k - 1] if v.startswith("+") or v == "all" else None
             step = None
             if ref is not None and ref in t and v not in ("cpfa", "gcfa"):
                 y = t[ref].to_numpy()
@@ -57,8 +55,7 @@ def main() -> int:
     for s, h in zip(tests, holm):
         s.append(h)
     n = {d: cells[("cpfa", d)][5] for d in dists}
-    print("| variant | " + " | ".join(f"{d} (n={n[d]}): median, / CPFA, step [95 % CI] p Â12"
-                                      for d in dists) + " |")
+    print("| variant | " + " | ".join(f"{d} (n={n[d]}): median, / CPFA, step [95 % CI] p Â12" for d in dists) + " |")
     print("|---|" + "---|" * len(dists))
     for v in order:
         row = []

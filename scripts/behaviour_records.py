@@ -24,12 +24,15 @@ BASE = Scenario(robots=8, arena_m=10.0, resources=24)
 
 
 def scenarios() -> list[Scenario]:
-    out = [BASE.replace(algorithm=a, distribution=d, seed=seed)
-           for a in ("cpfa", "gcfa", "gcfa_plus")
-           for d in ("random", "clustered", "powerlaw")
-           for seed in (1, 2)]
-    chaos = load_fault_plan(os.path.join(ROOT, "deploy", "faults", "chaos.toml"),
-                            BASE.replace(algorithm="gcfa", seed=3))
+    out = [
+        BASE.replace(algorithm=a, distribution=d, seed=seed)
+        for a in ("cpfa", "gcfa", "gcfa_plus")
+        for d in ("random", "clustered", "powerlaw")
+        for seed in (1, 2)
+    ]
+    chaos = load_fault_plan(
+        os.path.join(ROOT, "deploy", "faults", "chaos.toml"), BASE.replace(algorithm="gcfa", seed=3)
+    )
     return out + [chaos]
 
 
@@ -43,8 +46,10 @@ def main() -> int:
     args = ap.parse_args()
     recs = records()
     for r in recs:
-        print(f"{r['algorithm']:9s} {r['distribution']:9s} seed {r['seed']}: collected "
-              f"{r['collected']}/{r['resources']}, completion {r['completion_time_s']}")
+        print(
+            f"{r['algorithm']:9s} {r['distribution']:9s} seed {r['seed']}: collected "
+            f"{r['collected']}/{r['resources']}, completion {r['completion_time_s']}"
+        )
     if args.write:
         os.makedirs(os.path.dirname(DATA), exist_ok=True)
         with open(DATA, "w") as f:

@@ -1,7 +1,7 @@
 """Render a recorded trace's frame into docs/: an SVG (rich's export) and plain text.
 
-    forage up --no-dash --trace run.trace
-    python scripts/dashboard_screenshot.py run.trace --at 0.6 --width 120 --height 36
+forage up --no-dash --trace run.trace
+python scripts/dashboard_screenshot.py run.trace --at 0.6 --width 120 --height 36
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ def main() -> int:
     args = ap.parse_args()
     state = DashState()
     items = list(frames(args.trace))
-    for _, kind, payload in items[:int(len(items) * args.at)]:
+    for _, kind, payload in items[: int(len(items) * args.at)]:
         apply_message(state, kind, payload)
     console = Console(record=True, width=args.width, height=args.height)
     console.print(render_dashboard(state, args.width, args.height))

@@ -32,12 +32,22 @@ from protocol.scenario import Scenario  # noqa: E402
 CONFIGS = {
     "faithful": {},
     # the point-robot model's three switches; search.arrival_m = 0.224 is already our default
-    "switches": {"gcfa.spiral_give_up": False, "sensing.detect_while_travelling": True,
-                 "search.arrival_m": 0.224},
+    "switches": {"gcfa.spiral_give_up": False, "sensing.detect_while_travelling": True, "search.arrival_m": 0.224},
     "arrival_0.05": {"search.arrival_m": 0.05},
 }
-FIELDS = ["config", "distribution", "algorithm", "seed", "completion_time_s", "censored",
-          "t90_s", "t80_s", "t100_s", "collected", "wall_s"]
+FIELDS = [
+    "config",
+    "distribution",
+    "algorithm",
+    "seed",
+    "completion_time_s",
+    "censored",
+    "t90_s",
+    "t80_s",
+    "t100_s",
+    "collected",
+    "wall_s",
+]
 
 
 def one(job):
@@ -46,10 +56,19 @@ def one(job):
     r = run_trial(sc)
     ft = r["fraction_times_s"]
     done = r["completion_time_s"]
-    return {"config": config, "distribution": dist, "algorithm": alg, "seed": seed,
-            "completion_time_s": done if done is not None else sc.time_limit_s,
-            "censored": r["censored"], "t80_s": ft[7], "t90_s": ft[8], "t100_s": ft[9],
-            "collected": r["collected"], "wall_s": round(r["wall_s"], 3)}
+    return {
+        "config": config,
+        "distribution": dist,
+        "algorithm": alg,
+        "seed": seed,
+        "completion_time_s": done if done is not None else sc.time_limit_s,
+        "censored": r["censored"],
+        "t80_s": ft[7],
+        "t90_s": ft[8],
+        "t100_s": ft[9],
+        "collected": r["collected"],
+        "wall_s": round(r["wall_s"], 3),
+    }
 
 
 def load(path):
@@ -71,8 +90,14 @@ def main() -> int:
     configs = args.configs.split(",")
     dists = args.distributions.split(",")
     done = {(r["config"], r["distribution"], r["algorithm"], int(r["seed"])) for r in load(args.out)}
-    jobs = [(c, d, a, s) for c in configs for d in dists for s in range(args.seeds)
-            for a in ("cpfa", "gcfa") if (c, d, a, s) not in done]
+    jobs = [
+        (c, d, a, s)
+        for c in configs
+        for d in dists
+        for s in range(args.seeds)
+        for a in ("cpfa", "gcfa")
+        if (c, d, a, s) not in done
+    ]
     t0 = time.time()
     new = not os.path.exists(args.out)
     with open(args.out, "a", newline="") as f, mp.Pool(args.workers) as pool:
@@ -94,33 +119,59 @@ def _f(v):
 
 def report(rows, configs, dists, seeds) -> None:
     rng = np.random.default_rng(12345)  # the bootstrap's own stream, fixed for a stable print
-    print(f"{'config':10} {'dist':9} {'CPFA med [95% CI]':>26} {'GCFA med [95% CI]':>26} "
-          f"{'GCFA/CPFA [95% CI]':>22} {'90-100% CPFA':>12} {'GCFA':>7} {'p (MWU)':>9} "
-          f"{'A12':>5} {'cens':>5}")
+    print(
+        f"{'config':10} {'dist':9} {'CPFA med [95% CI]':>26} {'GCFA med [95% CI]':>26} "
+        f"{'GCFA/CPFA [95% CI]':>22} {'90-100% CPFA':>12} {'GCFA':>7} {'p (MWU)':>9} "
+        f"{'A12':>5} {'cens':>5}"
+    )
     out = []
     for c in configs:
         for d in dists:
-            by = {a: {int(r["seed"]): r for r in rows if r["config"] == c
-                      and r["distribution"] == d and r["algorithm"] == a} for a in ("cpfa", "gcfa")}
+            by = {
+                a: {
+                    int(r["seed"]): r
+                    for r in rows
+                    if r["config"] == c and r["distribution"] == d and r["algorithm"] == a
+                }
+                for a in ("cpfa", "gcfa")
+            }
             common = sorted(set(by["cpfa"]) & set(by["gcfa"]))[:seeds]
             if not common:
                 continue
-            t = {a: np.array([float(by[a][s]["completion_time_s"]) for s in common])
-                 for a in by}
-            last = {a: np.array([_f(by[a][s]["t100_s"]) - _f(by[a][s]["t90_s"]) for s in common
-                                 if _f(by[a][s]["t100_s"]) is not None]) for a in by}
+            t = {a: np.array([float(by[a][s]["completion_time_s"]) for s in common]) for a in by}
+            last = {
+                a: np.array(
+                    [
+                        _f(by[a][s]["t100_s"]) - _f(by[a][s]["t90_s"])
+                        for s in common
+                        if _f(by[a][s]["t100_s"]) is not None
+                    ]
+                )
+                for a in by
+            }
             cens = {a: sum(by[a][s]["censored"] == "True" for s in common) for a in by}
             ci = {a: stats.bootstrap_median_ci(t[a], rng) for a in t}
             ratio, lo, hi = stats.paired_ratio_ci(t["gcfa"], t["cpfa"], rng)
             p = stats.mann_whitney_p(t["gcfa"], t["cpfa"])
             a12 = stats.vargha_delaney_a12(t["gcfa"], t["cpfa"])
-            print(f"{c:10} {d:9} {np.median(t['cpfa']):7.0f} [{ci['cpfa'][0]:5.0f}-{ci['cpfa'][1]:5.0f}]"
-                  f"{'':5} {np.median(t['gcfa']):7.0f} [{ci['gcfa'][0]:5.0f}-{ci['gcfa'][1]:5.0f}]"
-                  f"{'':5} {ratio:6.3f} [{lo:.3f}-{hi:.3f}] {np.median(last['cpfa']):12.0f}"
-                  f" {np.median(last['gcfa']):7.0f} {p:9.2g} {a12:5.2f} "
-                  f"{cens['cpfa']}/{cens['gcfa']}  (n={len(common)})")
-            out.append({"config": c, "distribution": d, "n": len(common), "ratio": ratio,
-                        "ratio_ci": [lo, hi], "p": p, "a12": a12})
+            print(
+                f"{c:10} {d:9} {np.median(t['cpfa']):7.0f} [{ci['cpfa'][0]:5.0f}-{ci['cpfa'][1]:5.0f}]"
+                f"{'':5} {np.median(t['gcfa']):7.0f} [{ci['gcfa'][0]:5.0f}-{ci['gcfa'][1]:5.0f}]"
+                f"{'':5} {ratio:6.3f} [{lo:.3f}-{hi:.3f}] {np.median(last['cpfa']):12.0f}"
+                f" {np.median(last['gcfa']):7.0f} {p:9.2g} {a12:5.2f} "
+                f"{cens['cpfa']}/{cens['gcfa']}  (n={len(common)})"
+            )
+            out.append(
+                {
+                    "config": c,
+                    "distribution": d,
+                    "n": len(common),
+                    "ratio": ratio,
+                    "ratio_ci": [lo, hi],
+                    "p": p,
+                    "a12": a12,
+                }
+            )
     print(json.dumps(out))
 
 

@@ -9,13 +9,11 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 DATA = ROOT / "tests" / "data" / "behaviour_records.json"
-UNCOMPARED = ("wall_s", "version", "git_commit", "git_dirty", "zenoh_version",
-              "pymunk_version", "numpy_version")
+UNCOMPARED = ("wall_s", "version", "git_commit", "git_dirty", "zenoh_version", "pymunk_version", "numpy_version")
 
 
 def _script():
-    spec = importlib.util.spec_from_file_location("behaviour_records",
-                                                  ROOT / "scripts" / "behaviour_records.py")
+    spec = importlib.util.spec_from_file_location("behaviour_records", ROOT / "scripts" / "behaviour_records.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module

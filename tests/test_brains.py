@@ -20,8 +20,16 @@ def brain(alg="cpfa", **overrides):
 def obs(tick, x=0.0, y=0.0, in_nest=None, **kw):
     if in_nest is None:
         in_nest = math.hypot(x, y) <= 0.25
-    return Observation(robot_id=0, tick=tick, x=x, y=y, heading=kw.pop("heading", 0.0),
-                       in_nest=in_nest, carrying=kw.pop("carrying", False), **kw)
+    return Observation(
+        robot_id=0,
+        tick=tick,
+        x=x,
+        y=y,
+        heading=kw.pop("heading", 0.0),
+        in_nest=in_nest,
+        carrying=kw.pop("carrying", False),
+        **kw,
+    )
 
 
 def reply(trip, **kw):
@@ -133,6 +141,7 @@ def test_informed_walk_counts_its_steps():
 
 # -- GCFA -----------------------------------------------------------------------------------
 
+
 def test_gcfa_departs_to_the_block_and_spirals_through_its_nine_cells():
     b = brain("gcfa", **{"gcfa.spiral_give_up": False})
     _, c = leave_nest(b, block=(4, 4))
@@ -182,8 +191,7 @@ def test_frozen_batch_is_resent_unchanged_until_acknowledged():
 
 
 def test_spread_gate_phase_offsets_a_robots_gates_by_its_id():
-    sc = Scenario(algorithm="cpfa", robots=8, arena_m=8.0).with_overrides(
-        **{"search.gate_phase": "spread"})
+    sc = Scenario(algorithm="cpfa", robots=8, arena_m=8.0).with_overrides(**{"search.gate_phase": "spread"})
     b = make_brain(sc, 3, np.random.default_rng(0))
     b.step(Observation(3, 0, 0.0, 0.0, 0.0, True, False))
     c = b.step(Observation(3, 1, 0.0, 0.0, 0.0, True, False, reply=ServerReply(3, 1, True)))
@@ -192,8 +200,7 @@ def test_spread_gate_phase_offsets_a_robots_gates_by_its_id():
 
 
 def test_spread_gates_spread_the_time_zero_decisions_over_one_search_gate():
-    sc = Scenario(algorithm="gcfa", robots=12, arena_m=8.0).with_overrides(
-        **{"search.gate_phase": "spread"})
+    sc = Scenario(algorithm="gcfa", robots=12, arena_m=8.0).with_overrides(**{"search.gate_phase": "spread"})
     assert sc.start_ticks == 8 and Scenario().start_ticks == 1
     for rid in (0, 5, 11):
         b = make_brain(sc, rid, np.random.default_rng(0))

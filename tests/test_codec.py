@@ -8,25 +8,45 @@ from protocol.messages import Command, Observation, ServerReply, ServerRequest
 
 GOOD = {
     "wake": (Observation(3, 10, 1.5, -2.0, 0.5, True, False), {"sent_tick": 10}),
-    "cmd": (Command((1.0, 2.0), 20, 0.1, True, "search"),
-            {"robot_id": 3, "boot_id": 7, "tick": 10, "request_tick": -1, "trips": 2,
-             "queue_fill": 4, "self_woken": True}),
-    "request": (ServerRequest(3, 7, 2, ((1.0, 1.0), (2.0, 2.0)), None, False, True),
-                {"tick": 10}),
+    "cmd": (
+        Command((1.0, 2.0), 20, 0.1, True, "search"),
+        {"robot_id": 3, "boot_id": 7, "tick": 10, "request_tick": -1, "trips": 2, "queue_fill": 4, "self_woken": True},
+    ),
+    "request": (ServerRequest(3, 7, 2, ((1.0, 1.0), (2.0, 2.0)), None, False, True), {"tick": 10}),
     "reply": (ServerReply(3, 2, True, None, (4, 5)), {"deliver_tick": 11}),
     "tick_end": ({"tick": 10, "time_s": 0.625, "requests": [[3, True, 7], [5, False, -1]]}, {}),
     "truth_query": ({"robot_ids": [0, 3, 4095]}, {}),
-    "truth": ({"tick": 10, "robots": [[0, 0.1, -0.2, True, True, 77],
-                                      [3, 5.0, 5.0, False, True, -1]]}, {}),
-    "telemetry": ({"tick": 16, "time_s": 1.0, "delivered": 1, "total": 2,
-                   "robots": [[0.5, -0.5, 1.0, "searching", False, True, 1, 3, 0.25]],
-                   "resources": [[1.0, 2.0]], "events": [[3, "stall", 0], [4, "server-up", -1]],
-                   "counters": {"wakes": 5, "latency_p99_ms": 1.5}, "done": False,
-                   "wall_s": 0.5}, {}),
-    "grid": ({"n": 2, "cell_m": 1.0, "visits": [0, 1, 2, 3], "reservations": [0, 0, 1, 0],
-              "waypoints": [[0.5, 0.5, 10.0]], "counters": {"visits": 6}}, {}),
-    "procs": ({"procs": {"robots": {"0": [123, 20.5], "1": [None, 0.0]},
-                         "events": ["robot 1 exited with code 9"]}}, {}),
+    "truth": ({"tick": 10, "robots": [[0, 0.1, -0.2, True, True, 77], [3, 5.0, 5.0, False, True, -1]]}, {}),
+    "telemetry": (
+        {
+            "tick": 16,
+            "time_s": 1.0,
+            "delivered": 1,
+            "total": 2,
+            "robots": [[0.5, -0.5, 1.0, "searching", False, True, 1, 3, 0.25]],
+            "resources": [[1.0, 2.0]],
+            "events": [[3, "stall", 0], [4, "server-up", -1]],
+            "counters": {"wakes": 5, "latency_p99_ms": 1.5},
+            "done": False,
+            "wall_s": 0.5,
+        },
+        {},
+    ),
+    "grid": (
+        {
+            "n": 2,
+            "cell_m": 1.0,
+            "visits": [0, 1, 2, 3],
+            "reservations": [0, 0, 1, 0],
+            "waypoints": [[0.5, 0.5, 10.0]],
+            "counters": {"visits": 6},
+        },
+        {},
+    ),
+    "procs": (
+        {"procs": {"robots": {"0": [123, 20.5], "1": [None, 0.0]}, "events": ["robot 1 exited with code 9"]}},
+        {},
+    ),
 }
 
 
@@ -62,31 +82,47 @@ BAD = [
     ("truth_query", _raw("truth_query"), "missing-field"),
     ("truth_query", _raw("truth_query", robot_ids=[0, "one"]), "wrong-type"),
     ("truth_query", _raw("truth_query", robot_ids=[-1]), "out-of-range"),
-    ("truth_query", _raw("truth_query", robot_ids=list(range(codec.MAX_ROBOTS + 1))),
-     "wrong-type"),
+    ("truth_query", _raw("truth_query", robot_ids=list(range(codec.MAX_ROBOTS + 1))), "wrong-type"),
     ("truth_query", b"\x00" * 20_000, "oversized"),
     ("truth", _raw("truth", tick=1, robots=[[0, 0.0, 0.0, True, True]]), "wrong-type"),
-    ("truth", _raw("truth", tick=1, robots=[[0, float("nan"), 0.0, True, True, 1]]),
-     "out-of-range"),
+    ("truth", _raw("truth", tick=1, robots=[[0, float("nan"), 0.0, True, True, 1]]), "out-of-range"),
     ("truth", _raw("truth", tick=1, robots=[[0, 0.0, 0.0, 1, True, 1]]), "wrong-type"),
     ("tick_end", _raw("tick_end", tick=1, time_s=0.0, requests=[[0, True]]), "wrong-type"),
     ("tick_end", _raw("tick_end", tick=1, time_s=-1.0, requests=[]), "out-of-range"),
-    ("tick_end", _raw("tick_end", tick=1, time_s=0.0, requests=[[0, True, 2**31]]),
-     "out-of-range"),
+    ("tick_end", _raw("tick_end", tick=1, time_s=0.0, requests=[[0, True, 2**31]]), "out-of-range"),
     ("cmd", _raw("cmd", robot_id=True), "wrong-type"),
 ]
 
 
 def _cmd(**changes):
-    fields = {"robot_id": 3, "boot_id": 7, "tick": 10, "target": [1.0, 2.0], "wake_tick": 20,
-              "tolerance_m": 0.1, "sense": True, "state": "search", "request_tick": -1,
-              "trips": 2, "queue_fill": 4, "self_woken": False}
+    fields = {
+        "robot_id": 3,
+        "boot_id": 7,
+        "tick": 10,
+        "target": [1.0, 2.0],
+        "wake_tick": 20,
+        "tolerance_m": 0.1,
+        "sense": True,
+        "state": "search",
+        "request_tick": -1,
+        "trips": 2,
+        "queue_fill": 4,
+        "self_woken": False,
+    }
     return _raw("cmd", **{**fields, **changes})
 
 
 def _request(**changes):
-    fields = {"robot_id": 3, "boot_id": 7, "trip": 1, "tick": 10, "batch": [],
-              "lay_at": None, "want_waypoint": False, "want_block": True}
+    fields = {
+        "robot_id": 3,
+        "boot_id": 7,
+        "trip": 1,
+        "tick": 10,
+        "batch": [],
+        "lay_at": None,
+        "want_waypoint": False,
+        "want_block": True,
+    }
     return _raw("request", **{**fields, **changes})
 
 
@@ -111,8 +147,7 @@ BAD += [
     ("telemetry", _telemetry(counters=[1]), "wrong-type"),
     ("telemetry", _telemetry(counters={"wakes": "many"}), "wrong-type"),
     ("telemetry", _telemetry(robots=[[0.0, 0.0, 0.0, "s", False, True, 1]]), "wrong-type"),
-    ("telemetry", _telemetry(robots=[[0.0, 0.0, 0.0, "s" * 33, False, True, 1, 0, 0.0]]),
-     "wrong-type"),
+    ("telemetry", _telemetry(robots=[[0.0, 0.0, 0.0, "s" * 33, False, True, 1, 0, 0.0]]), "wrong-type"),
     ("telemetry", _telemetry(resources=[[1.0]]), "wrong-type"),
     ("grid", _grid(visits=[1, 2, 3]), "wrong-type"),
     ("grid", _grid(visits=[0, 0, -1, 0]), "out-of-range"),
@@ -126,8 +161,7 @@ BAD += [
 
 def test_a_full_batch_of_float_points_fits_the_request_cap():
     batch = tuple((1234.5678 + i / 7, -4321.125 - i / 3) for i in range(codec.MAX_BATCH))
-    payload = codec.encode("request", ServerRequest(3, 2**31 - 1, 2**32 - 1, batch,
-                                                    (1.5, 2.5), True, True), tick=2**40)
+    payload = codec.encode("request", ServerRequest(3, 2**31 - 1, 2**32 - 1, batch, (1.5, 2.5), True, True), tick=2**40)
     assert len(codec.decode("request", payload)["batch"]) == codec.MAX_BATCH
 
 
@@ -142,6 +176,5 @@ def test_a_message_over_its_cap_is_not_encoded():
     rows = [[i, 1.0, 1.0, True, True, 2**31 - 1] for i in range(codec.MAX_ROBOTS)]
     codec.encode("truth", {"tick": 1, "robots": rows})  # the largest run fits
     with pytest.raises(codec.ProtocolError) as exc:
-        codec.encode("request", ServerRequest(0, 0, 0, tuple((1.0, 1.0)
-                                                             for _ in range(4000))), tick=1)
+        codec.encode("request", ServerRequest(0, 0, 0, tuple((1.0, 1.0) for _ in range(4000))), tick=1)
     assert exc.value.reason == "oversized"

@@ -44,7 +44,7 @@ def recorded(tmp_path_factory):
 def replayed(trace, fraction=1.0):
     state = DashState()
     items = list(frames(trace))
-    for _, kind, payload in items[:max(1, int(len(items) * fraction))]:
+    for _, kind, payload in items[: max(1, int(len(items) * fraction))]:
         apply_message(state, kind, payload)
     return state
 
@@ -84,9 +84,13 @@ def test_robot_table_lists_every_robot_with_state(recorded, width, height):
 
 def test_robot_table_truncates_sensibly_for_many_robots():
     state = DashState()
-    state.telemetry = {"robots": [[0, 0, 0, "searching", False, i != 40, 1, 3, 0.1 * i]
-                                  for i in range(64)], "time_s": 1.0, "wall_s": 1.0,
-                       "delivered": 0, "total": 48}
+    state.telemetry = {
+        "robots": [[0, 0, 0, "searching", False, i != 40, 1, 3, 0.1 * i] for i in range(64)],
+        "time_s": 1.0,
+        "wall_s": 1.0,
+        "delivered": 0,
+        "total": 48,
+    }
     text = text_of(render_robots(state, 8, 60), 60)
     assert "robots (64), 56 more not shown" in text
     assert "dead" in text  # the dead one comes first
@@ -132,18 +136,28 @@ def test_summary_is_the_record_in_human_form(recorded):
     assert "collected" in text and "10 / 10" in text and "run summary" in text
     assert "behind" not in text and "busy" not in text  # lockstep keeps no schedule
     rec = recorded[1]
-    paced = {**rec, "counters": {**rec["counters"], "tick_lag_max_ms": 61.3,
-                                 "tick_lag_p99_ms": 14.5, "machine_cores": 2,
-                                 "machine_busy_pct": 31.4, "machine_busy_peak_pct": 93.6}}
+    paced = {
+        **rec,
+        "counters": {
+            **rec["counters"],
+            "tick_lag_max_ms": 61.3,
+            "tick_lag_p99_ms": 14.5,
+            "machine_cores": 2,
+            "machine_busy_pct": 31.4,
+            "machine_busy_peak_pct": 93.6,
+        },
+    }
     text = text_of(render_summary(paced), 100)
     assert "ticks up to 61.3 ms behind schedule (p99 14.5 ms)" in text
     assert "2 cores: 94 % busy at the busiest 0.25 s, 31 % over the run" in text
     assert "access rules on" in text_of(render_summary(rec), 100)  # the default
     assert "store and grid agree" in text_of(render_summary(rec), 100)
-    exposed = {**rec, "security": {"authentication": False, "access_control": False},
-               "audit": {"ok": False, "grid": True, "unbound_uploads": 3,
-                         "duplicate_uploads": 0},
-               "processes": {**rec["processes"], "monitor_failures": ["KeyError: [x]"]}}
+    exposed = {
+        **rec,
+        "security": {"authentication": False, "access_control": False},
+        "audit": {"ok": False, "grid": True, "unbound_uploads": 3, "duplicate_uploads": 0},
+        "processes": {**rec["processes"], "monitor_failures": ["KeyError: [x]"]},
+    }
     text = text_of(render_summary(exposed), 100)
     assert "OFF (--insecure)" in text and "3 uploads of unbound boots" in text
     assert "failed, the run went on: KeyError: [x]" in text
@@ -152,14 +166,14 @@ def test_summary_is_the_record_in_human_form(recorded):
 @pytest.mark.skipif(shutil.which("tmux") is None, reason="tmux is not installed")
 def test_forage_up_in_tmux_shows_map_progress_and_robots_and_ends_clean(root):
     session = f"forage-test-{time.monotonic_ns()}"
-    cmd = (f"cd {root} && {root}/.venv/bin/python -m experiments.cli up --robots 6 --arena 8 "
-           f"--resources 14 --seed 2; sleep 30")
-    subprocess.run(["tmux", "new-session", "-d", "-s", session, "-x", "100", "-y", "30", cmd],
-                   check=True)
+    cmd = (
+        f"cd {root} && {root}/.venv/bin/python -m experiments.cli up --robots 6 --arena 8 "
+        f"--resources 14 --seed 2; sleep 30"
+    )
+    subprocess.run(["tmux", "new-session", "-d", "-s", session, "-x", "100", "-y", "30", cmd], check=True)
 
     def pane() -> str:
-        return subprocess.run(["tmux", "capture-pane", "-p", "-t", session],
-                              capture_output=True, text=True).stdout
+        return subprocess.run(["tmux", "capture-pane", "-p", "-t", session], capture_output=True, text=True).stdout
 
     try:
         shots = []

@@ -41,10 +41,28 @@ def deploy(scenario, on_tick=None, **kw):
 
 
 def test_forage_up_runs_one_process_per_robot_and_leaves_nothing(root):
-    out = subprocess.run([sys.executable, "-m", "experiments.cli", "up", "--robots", "8",
-                          "--arena", "8", "--resources", "12", "--clock", "lockstep",
-                          "--no-dash", "--json"], cwd=root, capture_output=True, text=True,
-                         timeout=600)
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "experiments.cli",
+            "up",
+            "--robots",
+            "8",
+            "--arena",
+            "8",
+            "--resources",
+            "12",
+            "--clock",
+            "lockstep",
+            "--no-dash",
+            "--json",
+        ],
+        cwd=root,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert out.returncode == 0, out.stderr[-2000:]
     record = json.loads(out.stdout)
     assert record["collected"] == 12 and not record["censored"]
@@ -58,9 +76,13 @@ def test_forage_up_runs_one_process_per_robot_and_leaves_nothing(root):
 
 
 CASES = [(a, d, 1, "global") for a in ("cpfa", "gcfa") for d in ("random", "clustered", "powerlaw")]
-CASES += [("gcfa", "random", 2, "global"), ("cpfa", "random", 3, "global"),
-          ("gcfa", "random", 4, "spread"), ("gcfa_plus", "random", 1, "global"),
-          ("gcfa_plus", "clustered", 2, "spread")]
+CASES += [
+    ("gcfa", "random", 2, "global"),
+    ("cpfa", "random", 3, "global"),
+    ("gcfa", "random", 4, "spread"),
+    ("gcfa_plus", "random", 1, "global"),
+    ("gcfa_plus", "clustered", 2, "spread"),
+]
 
 
 @pytest.mark.parametrize("algorithm, distribution, seed, phase", CASES)
@@ -84,6 +106,7 @@ def _later(sim_s, action):
         if not state["done"] and t is not None and t >= sim_s:
             state["done"] = True
             action(launcher)
+
     return on_tick
 
 
@@ -108,8 +131,11 @@ def test_killed_and_frozen_robots_do_not_stop_the_run():
 
     def strike(launcher):
         world, robot = (psutil.Process(c.pid) for c in (launcher.world, launcher.robots[0]))
-        niceness.update(world=world.nice(), robot=robot.nice(),
-                        groups=[_autogroup(c.pid) for c in (launcher.world, launcher.robots[0])])
+        niceness.update(
+            world=world.nice(),
+            robot=robot.nice(),
+            groups=[_autogroup(c.pid) for c in (launcher.world, launcher.robots[0])],
+        )
         threads.extend(_thread_names(robot.pid))
         launcher.kill_robot(1, signal.SIGKILL)
         launcher.kill_robot(2, signal.SIGSTOP)
@@ -153,9 +179,9 @@ def _thread_names(pid: int) -> list[str]:
 def test_a_killed_robot_is_restarted_in_place():
     # long enough (~2,000 simulated s) that a restarted process is up before the end
     sc = Scenario(robots=4, arena_m=8.0, resources=16, seed=6)
-    _, record = deploy(sc, on_tick=_later(150.0, lambda launcher: launcher.kill_robot(0)),
-                       restart=True,
-                       restart_delay_s=0.5)
+    _, record = deploy(
+        sc, on_tick=_later(150.0, lambda launcher: launcher.kill_robot(0)), restart=True, restart_delay_s=0.5
+    )
     _check_no_loss(record)
     assert record["processes"]["robot_restarts"] == 1
     assert record["counters"]["revives"] == 1
@@ -164,8 +190,9 @@ def test_a_killed_robot_is_restarted_in_place():
 @pytest.mark.parametrize("clock", ["lockstep", "paced"])
 def test_server_killed_and_restarted_loses_nothing_acknowledged(clock):
     sc = Scenario(robots=6, arena_m=7.0, resources=12, seed=2)
-    launcher, record = deploy(sc, on_tick=_later(100.0, lambda launcher: launcher.kill_server()),
-                              restart_delay_s=1.0, clock=clock, speed=80.0)
+    launcher, record = deploy(
+        sc, on_tick=_later(100.0, lambda launcher: launcher.kill_server()), restart_delay_s=1.0, clock=clock, speed=80.0
+    )
     stored = _check_no_loss(record)
     assert record["processes"]["server_restarts"] == 1
     robots = record["robot_counters"]
@@ -234,10 +261,11 @@ def test_the_world_shows_the_arena_before_its_first_wake():
 
     def watch(launcher):  # attached as soon as the world listens, long before the swarm is up
         if not opened:
-            s = zenoh.open(config("client", connect=[launcher.endpoint],
-                                  auth=launcher.own_credentials(OBSERVER)))
-            sub = s.declare_subscriber(Keys(launcher.run).telemetry, lambda sample: seen.append(
-                codec.decode("telemetry", sample.payload.to_bytes())))
+            s = zenoh.open(config("client", connect=[launcher.endpoint], auth=launcher.own_credentials(OBSERVER)))
+            sub = s.declare_subscriber(
+                Keys(launcher.run).telemetry,
+                lambda sample: seen.append(codec.decode("telemetry", sample.payload.to_bytes())),
+            )
             opened.append((s, sub))
 
     try:
@@ -253,11 +281,29 @@ def test_the_world_shows_the_arena_before_its_first_wake():
 
 # -- hostile input ----------------------------------------------------------------------------
 
-GARBAGE = [b"", b"\xc1", b"\x93\x01\x02", msgpack.packb({"v": codec.PROTOCOL_VERSION, "k": "cmd"}),
-           msgpack.packb({"v": 99, "k": "wake"}), b"\x00" * 70_000,
-           msgpack.packb({"v": codec.PROTOCOL_VERSION, "k": "cmd", "robot_id": "zero", "boot_id": 1, "tick": 0,
-                          "target": [1, 2], "wake_tick": 1, "tolerance_m": 0.1, "sense": True,
-                          "state": "x", "request_tick": -1})]
+GARBAGE = [
+    b"",
+    b"\xc1",
+    b"\x93\x01\x02",
+    msgpack.packb({"v": codec.PROTOCOL_VERSION, "k": "cmd"}),
+    msgpack.packb({"v": 99, "k": "wake"}),
+    b"\x00" * 70_000,
+    msgpack.packb(
+        {
+            "v": codec.PROTOCOL_VERSION,
+            "k": "cmd",
+            "robot_id": "zero",
+            "boot_id": 1,
+            "tick": 0,
+            "target": [1, 2],
+            "wake_tick": 1,
+            "tolerance_m": 0.1,
+            "sense": True,
+            "state": "x",
+            "request_tick": -1,
+        }
+    ),
+]
 
 
 def _attack(launcher, errors):
@@ -271,12 +317,23 @@ def _attack(launcher, errors):
                     errors.append(r.err.payload.to_bytes().decode() if r.err else "ok?")
         # a robot's own boot, but an answer to no wake with a far-future tick: lockstep
         # refuses it, paced holds it until that robot's next answer replaces it
-        boot = int(str(next(iter(s.liveliness().get(keys.alive_robot(0, "*"), timeout=2.0)))
-                       .ok.key_expr).rsplit("/", 1)[1])
-        s.put(keys.cmd(0), codec.encode("cmd", Command((2.0, 2.0), 1, 0.1, False, "x"),
-                                        robot_id=0, boot_id=boot, tick=10**9,
-                                        request_tick=-1, trips=0, queue_fill=0,
-                                        self_woken=True))
+        boot = int(
+            str(next(iter(s.liveliness().get(keys.alive_robot(0, "*"), timeout=2.0))).ok.key_expr).rsplit("/", 1)[1]
+        )
+        s.put(
+            keys.cmd(0),
+            codec.encode(
+                "cmd",
+                Command((2.0, 2.0), 1, 0.1, False, "x"),
+                robot_id=0,
+                boot_id=boot,
+                tick=10**9,
+                request_tick=-1,
+                trips=0,
+                queue_fill=0,
+                self_woken=True,
+            ),
+        )
         # well-formed but hostile: an unknown robot, a robot outside the nest
         for rid in (3, 40):
             req = codec.encode("request", ServerRequest(rid, 1, 1, ((1.0, 1.0),)), tick=1)
@@ -297,10 +354,18 @@ def test_a_robot_whose_link_drops_before_the_clock_starts_is_waited_for_not_kill
 
     keys, endpoint = Keys("run-drop"), f"tcp/127.0.0.1:{free_port()}"
     progress = tmp_path / "progress.json"
-    with zenoh.open(config("router", listen=[endpoint])) as router, \
-            zenoh.open(config("client", connect=[endpoint])) as client:
-        node = WorldNode(router, keys, Scenario(robots=2, arena_m=6.0, resources=4), "lockstep",
-                         startup_s=20.0, progress_path=str(progress))
+    with (
+        zenoh.open(config("router", listen=[endpoint])) as router,
+        zenoh.open(config("client", connect=[endpoint])) as client,
+    ):
+        node = WorldNode(
+            router,
+            keys,
+            Scenario(robots=2, arena_m=6.0, resources=4),
+            "lockstep",
+            startup_s=20.0,
+            progress_path=str(progress),
+        )
         try:
             live = client.liveliness()
             server = live.declare_token(keys.alive_server)
@@ -335,8 +400,9 @@ def test_malformed_and_hostile_messages_are_rejected_and_the_run_carries_on(cloc
     sc = Scenario(robots=4, arena_m=6.0, resources=6, seed=3)
     errors: list[str] = []
     # --insecure: no router rules, so this tests the nodes' own checks
-    _, record = deploy(sc, on_tick=_later(20.0, lambda launcher: _attack(launcher, errors)),
-                       clock=clock, speed=20.0, insecure=True)
+    _, record = deploy(
+        sc, on_tick=_later(20.0, lambda launcher: _attack(launcher, errors)), clock=clock, speed=20.0, insecure=True
+    )
     assert record["collected"] == 6
     reach = len(GARBAGE) - 1  # the 70 kB one is dropped below Python (the key's size cap)
     assert record["counters"]["rejected.cmd"] >= reach
@@ -376,10 +442,10 @@ def test_a_robot_over_its_memory_cap_fails_cleanly_and_is_reported(tmp_path, clo
 def test_a_reused_run_dir_starts_from_this_run_s_progress(tmp_path):
     """A run directory used before keeps the last run's progress file; the launcher reads
     its robots-up count to start more robots, and its time for a fault schedule."""
-    (tmp_path / "progress.json").write_text(json.dumps(
-        {"robots_up": 99, "server_up": True, "tick": 10**6, "time_s": 1e6}))
-    launcher = Launcher(Scenario(robots=3, arena_m=6.0, resources=3, seed=1),
-                        run_dir=str(tmp_path), starting_max=1)
+    (tmp_path / "progress.json").write_text(
+        json.dumps({"robots_up": 99, "server_up": True, "tick": 10**6, "time_s": 1e6})
+    )
+    launcher = Launcher(Scenario(robots=3, arena_m=6.0, resources=3, seed=1), run_dir=str(tmp_path), starting_max=1)
     record = run_deployment(launcher)
     assert record["processes"]["robot_starts_held"] == 2  # each waited for the one before
     assert record["collected"] == 3 and leftovers(launcher.run) == []
@@ -387,9 +453,13 @@ def test_a_reused_run_dir_starts_from_this_run_s_progress(tmp_path):
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT, signal.SIGKILL])  # KILL: on their own
 def test_forage_up_stopped_by_a_signal_leaves_no_process(root, sig):
-    proc = subprocess.Popen([sys.executable, "-m", "experiments.cli", "up", "--robots", "6",
-                             "--no-dash", "--json"], cwd=root, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "experiments.cli", "up", "--robots", "6", "--no-dash", "--json"],
+        cwd=root,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     me = psutil.Process(proc.pid)
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:  # wait until the swarm is up

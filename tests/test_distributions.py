@@ -30,7 +30,7 @@ def test_small_arena_too():
 def test_clustered_48_is_four_4x3_lattices():
     pts = D.place("clustered", 48, HALF, np.random.default_rng(0))
     for c in range(4):
-        cl = pts[c * 12:(c + 1) * 12]
+        cl = pts[c * 12 : (c + 1) * 12]
         xs = np.unique(np.round(cl[:, 0] - cl[:, 0].min(), 6))
         ys = np.unique(np.round(cl[:, 1] - cl[:, 1].min(), 6))
         assert len(xs) == 4 and len(ys) == 3

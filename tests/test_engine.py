@@ -9,10 +9,27 @@ from experiments.engine import Trial, run_trial
 from experiments.record import behaviour, tenth_thresholds
 from protocol.scenario import Scenario
 
-RECORD_FIELDS = {"algorithm", "preset", "seed", "robots", "arena_m", "resources", "distribution",
-                 "collected", "completion_time_s", "fraction_times_s", "distance_m", "sim_steps",
-                 "wall_s", "version", "git_commit", "git_dirty", "zenoh_version", "pymunk_version",
-                 "numpy_version"}
+RECORD_FIELDS = {
+    "algorithm",
+    "preset",
+    "seed",
+    "robots",
+    "arena_m",
+    "resources",
+    "distribution",
+    "collected",
+    "completion_time_s",
+    "fraction_times_s",
+    "distance_m",
+    "sim_steps",
+    "wall_s",
+    "version",
+    "git_commit",
+    "git_dirty",
+    "zenoh_version",
+    "pymunk_version",
+    "numpy_version",
+}
 
 
 @pytest.mark.parametrize("distribution", ["random", "clustered", "powerlaw"])
@@ -60,10 +77,31 @@ def test_a_short_time_limit_censors_the_trial():
 
 
 def test_forage_sim_json_prints_one_record(root):
-    out = subprocess.run([sys.executable, "-m", "experiments.cli", "sim", "--json",
-                          "--robots", "4", "--arena", "6", "--resources", "6", "--seed", "2",
-                          "--algorithm", "cpfa", "--set", "search.arrival_m=0.1"],
-                         cwd=root, capture_output=True, text=True, timeout=300)
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "experiments.cli",
+            "sim",
+            "--json",
+            "--robots",
+            "4",
+            "--arena",
+            "6",
+            "--resources",
+            "6",
+            "--seed",
+            "2",
+            "--algorithm",
+            "cpfa",
+            "--set",
+            "search.arrival_m=0.1",
+        ],
+        cwd=root,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert out.returncode == 0, out.stderr
     record = json.loads(out.stdout)
     assert RECORD_FIELDS <= set(record)
@@ -72,17 +110,23 @@ def test_forage_sim_json_prints_one_record(root):
 
 
 def test_forage_sim_bad_value_is_a_clear_error(root):
-    out = subprocess.run([sys.executable, "-m", "experiments.cli", "sim", "--robots", "-2"],
-                         cwd=root, capture_output=True, text=True, timeout=60)
+    out = subprocess.run(
+        [sys.executable, "-m", "experiments.cli", "sim", "--robots", "-2"],
+        cwd=root,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert out.returncode == 2 and "robots" in out.stderr and not out.stdout
 
 
 def test_an_inprocess_trial_never_imports_zenoh(root):
-    code = ("import sys; from experiments.engine import run_trial; from protocol.scenario "
-            "import Scenario; run_trial(Scenario(robots=4, arena_m=6.0, resources=4)); "
-            "print('zenoh' in sys.modules)")
-    out = subprocess.run([sys.executable, "-c", code], cwd=root, capture_output=True, text=True,
-                         timeout=120)
+    code = (
+        "import sys; from experiments.engine import run_trial; from protocol.scenario "
+        "import Scenario; run_trial(Scenario(robots=4, arena_m=6.0, resources=4)); "
+        "print('zenoh' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], cwd=root, capture_output=True, text=True, timeout=120)
     assert out.stdout.strip() == "False", out.stderr
 
 
@@ -95,8 +139,7 @@ def test_layering_rule_holds(root):
 
 
 def test_spread_gates_wake_each_robot_first_at_its_own_start_tick():
-    sc = Scenario(robots=12, arena_m=8.0, resources=6).with_overrides(
-        **{"search.gate_phase": "spread"})
+    sc = Scenario(robots=12, arena_m=8.0, resources=6).with_overrides(**{"search.gate_phase": "spread"})
     trial = Trial(sc)
     first: dict[int, int] = {}
     for _ in range(12):

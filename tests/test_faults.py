@@ -8,10 +8,16 @@ from experiments.record import behaviour
 from protocol.links import LinkLayer
 from protocol.scenario import FaultParams, Scenario, ScenarioError, load_fault_plan
 
-LINKS = {"faults.uploads_loss": 0.2, "faults.uploads_latency_s": 0.5,
-         "faults.assignments_loss": 0.2, "faults.assignments_jitter_s": 1.0,
-         "faults.observations_loss": 0.1, "faults.observations_latency_s": 0.25,
-         "faults.commands_loss": 0.05, "faults.commands_jitter_s": 0.5}
+LINKS = {
+    "faults.uploads_loss": 0.2,
+    "faults.uploads_latency_s": 0.5,
+    "faults.assignments_loss": 0.2,
+    "faults.assignments_jitter_s": 1.0,
+    "faults.observations_loss": 0.1,
+    "faults.observations_latency_s": 0.25,
+    "faults.commands_loss": 0.05,
+    "faults.commands_jitter_s": 0.5,
+}
 
 
 def test_link_layer_is_seeded_and_per_robot():
@@ -29,15 +35,23 @@ def test_link_layer_is_seeded_and_per_robot():
 def test_no_faults_is_the_fault_free_record():
     sc = Scenario(robots=6, arena_m=7.0, resources=8, seed=3)
     zero = sc.with_overrides(**{"faults.uploads_loss": 0.0})
-    assert behaviour(run_trial(sc)) | {"overrides": {}, "scenario_hash": ""} == \
-        behaviour(run_trial(zero)) | {"overrides": {}, "scenario_hash": ""}
+    assert behaviour(run_trial(sc)) | {"overrides": {}, "scenario_hash": ""} == behaviour(run_trial(zero)) | {
+        "overrides": {},
+        "scenario_hash": "",
+    }
 
 
 def test_inprocess_faults_keep_every_invariant():
     sc = Scenario(robots=8, arena_m=8.0, resources=12, seed=2).with_overrides(
-        **LINKS, **{"faults.crash_robots": 2, "faults.crash_at_s": 150.0,
-                    "faults.crash_restart_s": 60.0, "faults.server_down_at_s": 300.0,
-                    "faults.server_down_s": 200.0})
+        **LINKS,
+        **{
+            "faults.crash_robots": 2,
+            "faults.crash_at_s": 150.0,
+            "faults.crash_restart_s": 60.0,
+            "faults.server_down_at_s": 300.0,
+            "faults.server_down_s": 200.0,
+        },
+    )
     t = Trial(sc)
     while not t.finished:
         t.tick()
@@ -69,12 +83,14 @@ def test_fault_plan_files(tmp_path, root):
 
 def test_chaos_upload_loss_a_crash_and_a_server_restart_keep_every_invariant(root):
     """The CI chaos test: a small distributed run through the chaos plan."""
-    sc = load_fault_plan(root / "deploy" / "faults" / "chaos.toml",
-                         Scenario(robots=6, arena_m=7.0, resources=12, seed=4))
+    sc = load_fault_plan(
+        root / "deploy" / "faults" / "chaos.toml", Scenario(robots=6, arena_m=7.0, resources=12, seed=4)
+    )
     launcher = Launcher(sc)
     record = run_deployment(launcher)
-    assert record["collected"] == 12, {k: record[k] for k in (
-        "censored", "sim_time_s", "counters", "faults", "processes", "collection_times_s")}
+    assert record["collected"] == 12, {
+        k: record[k] for k in ("censored", "sim_time_s", "counters", "faults", "processes", "collection_times_s")
+    }
     c, p, server = record["counters"], record["processes"], record["server"]
     assert c["conserved"] and c.get("conservation_violations", 0) == 0
     assert c["deaths"] >= 1 and c.get("revives", 0) >= 1, (c, record["faults"])
@@ -84,5 +100,9 @@ def test_chaos_upload_loss_a_crash_and_a_server_restart_keep_every_invariant(roo
     assert record["robot_counters"]["acked_visits"] <= server["stored"][0]
     assert record["robot_counters"]["uploads.lost"] > 0
     crashed = crash_set(sc)
-    assert record["faults"]["log"] == [f"killed robots {crashed}", f"restarted robots {crashed}",
-                                       "killed the server", "restarted the server"]
+    assert record["faults"]["log"] == [
+        f"killed robots {crashed}",
+        f"restarted robots {crashed}",
+        "killed the server",
+        "restarted the server",
+    ]

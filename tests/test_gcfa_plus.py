@@ -63,9 +63,16 @@ def sensed_points(waypoints, arrival, step):
     return np.array(out)
 
 
-@pytest.mark.parametrize("bounds", [(0.0, 0.0, 1.0, 1.0), (-6.915, -6.915, -6.0, -6.0),
-                                    (2.0, 3.0, 2.6, 3.35), (6.0, 1.0, 6.915, 2.0),
-                                    (-4.0, -6.915, -3.0, -6.0)])
+@pytest.mark.parametrize(
+    "bounds",
+    [
+        (0.0, 0.0, 1.0, 1.0),
+        (-6.915, -6.915, -6.0, -6.0),
+        (2.0, 3.0, 2.6, 3.35),
+        (6.0, 1.0, 6.915, 2.0),
+        (-4.0, -6.915, -3.0, -6.0),
+    ],
+)
 @pytest.mark.parametrize("flip", [(False, False), (True, True)])
 def test_sweeps_leave_no_point_unsensed_nor_face_a_wall(bounds, flip):
     sc = Scenario(algorithm="gcfa_plus")
@@ -98,8 +105,9 @@ def test_sweeps_leave_no_point_unsensed_nor_face_a_wall(bounds, flip):
         for q in pts:
             assert half - max(abs(q[0]), abs(q[1])) > p.robot.radius_m + p.sensing.proximity_m
         sensed = sensed_points(pts, gcfa_plus.ARRIVAL_M, step)
-        gap = np.min(np.abs((grid[:, None, 0] + 1j * grid[:, None, 1])
-                            - (sensed[None, :, 0] + 1j * sensed[None, :, 1])), axis=1)
+        gap = np.min(
+            np.abs((grid[:, None, 0] + 1j * grid[:, None, 1]) - (sensed[None, :, 0] + 1j * sensed[None, :, 1])), axis=1
+        )
         hit = gap <= reach
         if corner is not None:
             hit |= np.hypot(grid[:, 0] - corner[0], grid[:, 1] - corner[1]) < 0.06
@@ -109,13 +117,22 @@ def test_sweeps_leave_no_point_unsensed_nor_face_a_wall(bounds, flip):
 
 
 def obs(tick, x=0.0, y=0.0, **kw):
-    return Observation(robot_id=0, tick=tick, x=x, y=y, heading=0.0,
-                       in_nest=kw.pop("in_nest", math.hypot(x, y) <= 0.25), carrying=False, **kw)
+    return Observation(
+        robot_id=0,
+        tick=tick,
+        x=x,
+        y=y,
+        heading=0.0,
+        in_nest=kw.pop("in_nest", math.hypot(x, y) <= 0.25),
+        carrying=False,
+        **kw,
+    )
 
 
 def test_a_find_in_the_block_is_followed_by_the_resumed_sweep_not_a_new_block():
     sc = Scenario(algorithm="gcfa_plus", robots=4, arena_m=8.0).with_overrides(
-        **{"cpfa.site_fidelity_rate": 50.0})  # the draw would always choose site fidelity
+        **{"cpfa.site_fidelity_rate": 50.0}
+    )  # the draw would always choose site fidelity
     b = make_brain(sc, 0, np.random.default_rng(0))
     c = b.step(obs(0))
     assert c.request.want_block
@@ -161,5 +178,5 @@ def test_each_swept_cell_is_logged_in_its_own_cell():
         b.w = b._legs() - 1
         b.spiralling = True
         b._advance_spiral(obs(100, *b.target, arrived=True))
-        (x, y), = b.queue.freeze()
+        ((x, y),) = b.queue.freeze()
         assert grid.cell_of(x, y) == cell

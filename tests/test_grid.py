@@ -6,8 +6,9 @@ from central_server.grid import VisitationGrid, select_block
 
 def brute_block_sums(counts, side):
     n = counts.shape[0]
-    return np.array([[counts[i:i + side, j:j + side].sum() for j in range(n - side + 1)]
-                     for i in range(n - side + 1)])
+    return np.array(
+        [[counts[i : i + side, j : j + side].sum() for j in range(n - side + 1)] for i in range(n - side + 1)]
+    )
 
 
 def test_cells_cover_the_arena_edges_included():

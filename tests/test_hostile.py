@@ -36,14 +36,21 @@ def _open(endpoint: str, auth: Credentials | None):
 
 
 def _leftovers(run: str) -> list[int]:
-    return [p.pid for p in psutil.process_iter(["cmdline"])
-            if run in " ".join(p.info["cmdline"] or [])]
+    return [p.pid for p in psutil.process_iter(["cmdline"]) if run in " ".join(p.info["cmdline"] or [])]
 
 
 def _garbage_cmd(rid: int, boot: int = 1) -> bytes:
-    return codec.encode("cmd", Command((9.0, 9.0), 10**6, 0.1, False, "x"), robot_id=rid,
-                        boot_id=boot, tick=0, request_tick=-1, trips=0, queue_fill=0,
-                        self_woken=False)
+    return codec.encode(
+        "cmd",
+        Command((9.0, 9.0), 10**6, 0.1, False, "x"),
+        robot_id=rid,
+        boot_id=boot,
+        tick=0,
+        request_tick=-1,
+        trips=0,
+        queue_fill=0,
+        self_woken=False,
+    )
 
 
 def _later(sim_s, action):
@@ -54,10 +61,12 @@ def _later(sim_s, action):
         if not done and t is not None and t >= sim_s:
             done.append(True)
             action(launcher)
+
     return on_tick
 
 
 # -- authentication and access rules ---------------------------------------------------------
+
 
 def test_without_credentials_no_session_opens_and_a_robot_speaks_only_for_itself():
     seen = {}
@@ -69,11 +78,14 @@ def test_without_credentials_no_session_opens_and_a_robot_speaks_only_for_itself
             with pytest.raises(zenoh.ZError):
                 _open(ep, auth)
         bad_observer = []
-        with _open(ep, launcher.own_credentials(OBSERVER)) as obs, \
-                _open(ep, launcher.own_credentials(robot_identity(3))) as r3:
-            watch = [obs.declare_subscriber(key, lambda s, k=kind: _decodes(k, s, bad_observer))
-                     for kind, key in (("telemetry", keys.telemetry), ("grid", keys.grid),
-                                       ("procs", keys.procs))]
+        with (
+            _open(ep, launcher.own_credentials(OBSERVER)) as obs,
+            _open(ep, launcher.own_credentials(robot_identity(3))) as r3,
+        ):
+            watch = [
+                obs.declare_subscriber(key, lambda s, k=kind: _decodes(k, s, bad_observer))
+                for kind, key in (("telemetry", keys.telemetry), ("grid", keys.grid), ("procs", keys.procs))
+            ]
             served = []
             fake_truth = r3.declare_queryable(keys.truth, lambda q: served.append(q.key_expr))
             time.sleep(0.5)
@@ -83,16 +95,19 @@ def test_without_credentials_no_session_opens_and_a_robot_speaks_only_for_itself
                 r3.put(keys.telemetry, b"not telemetry")
                 r3.put(keys.grid, b"not a grid")
                 r3.put(keys.procs, b"not procs")
-            seen["tick_end"] = [r.ok is not None or r.err is not None
-                                for r in r3.get(keys.tick, payload=b"x", timeout=1.0)]
+            seen["tick_end"] = [
+                r.ok is not None or r.err is not None for r in r3.get(keys.tick, payload=b"x", timeout=1.0)
+            ]
             seen["upload4"] = list(r3.get(keys.upload(4), payload=b"x", timeout=1.0))
             tok4 = r3.liveliness().declare_token(keys.alive_robot(4, 12345))
             second = r3.liveliness().declare_token(keys.alive_robot(3, 54321))  # allowed key
             for _ in range(3):  # robot 3's own cmd key reaches the world: the rules let it
                 r3.put(keys.cmd(3), b"\xc1")
             replies = []
-            for req in (ServerRequest(4, 1, 1, ((0.0, 0.0),)),  # another robot, own key
-                        ServerRequest(3, 2**31 - 1, 1, ((0.0, 0.0),))):  # a wrong boot
+            for req in (
+                ServerRequest(4, 1, 1, ((0.0, 0.0),)),  # another robot, own key
+                ServerRequest(3, 2**31 - 1, 1, ((0.0, 0.0),)),
+            ):  # a wrong boot
                 payload = codec.encode("request", req, tick=1)
                 for r in r3.get(keys.upload(3), payload=payload, timeout=3.0):
                     replies.append(r.err.payload.to_bytes().decode() if r.err else "ok")
@@ -165,24 +180,52 @@ def test_the_credentials_stay_off_command_lines_and_other_users_cannot_read_them
             denied = subprocess.run(["cat", str(path)], user="nobody", capture_output=True)
             assert denied.returncode != 0 and denied.stdout == b""
     info = json.loads((run_dir / "connect.json").read_text())
-    assert info == {"run": launcher.run, "endpoint": launcher.endpoint,
-                    "credentials": str(run_dir / "observer.credentials"), "insecure": False}
+    assert info == {
+        "run": launcher.run,
+        "endpoint": launcher.endpoint,
+        "credentials": str(run_dir / "observer.credentials"),
+        "insecure": False,
+    }
     if os.getuid() == 0:  # the connection file holds no secret: anyone may read it
-        assert subprocess.run(["cat", str(run_dir / "connect.json")], user="nobody",
-                              capture_output=True).returncode == 0
+        assert (
+            subprocess.run(["cat", str(run_dir / "connect.json")], user="nobody", capture_output=True).returncode == 0
+        )
 
 
 # -- with --insecure: the nodes' and observers' own checks ------------------------------------
 
 HOSTILE_OBSERVED = [  # each of these once ended `forage up` in its monitor, with no record
-    ("telemetry", {"tick": 1, "time_s": 1.0, "delivered": 0, "total": 1, "robots": [],
-                   "resources": [], "events": "x", "counters": {}, "done": False,
-                   "wall_s": 1.0}),
-    ("telemetry", {"tick": 1, "time_s": 1.0, "delivered": 0, "total": 1, "robots": [],
-                   "resources": [], "events": [], "counters": [1], "done": False,
-                   "wall_s": 1.0}),
-    ("grid", {"n": 3, "cell_m": 1.0, "visits": [1], "reservations": "x", "waypoints": 1,
-              "counters": None}),
+    (
+        "telemetry",
+        {
+            "tick": 1,
+            "time_s": 1.0,
+            "delivered": 0,
+            "total": 1,
+            "robots": [],
+            "resources": [],
+            "events": "x",
+            "counters": {},
+            "done": False,
+            "wall_s": 1.0,
+        },
+    ),
+    (
+        "telemetry",
+        {
+            "tick": 1,
+            "time_s": 1.0,
+            "delivered": 0,
+            "total": 1,
+            "robots": [],
+            "resources": [],
+            "events": [],
+            "counters": [1],
+            "done": False,
+            "wall_s": 1.0,
+        },
+    ),
+    ("grid", {"n": 3, "cell_m": 1.0, "visits": [1], "reservations": "x", "waypoints": 1, "counters": None}),
     ("procs", {"procs": []}),
     ("procs", {"procs": {"robots": {"0": "x"}, "events": [None]}}),
 ]
@@ -206,17 +249,44 @@ def _rss_and_peak(pid):
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 def test_insecure_hostile_messages_neither_end_the_run_nor_the_dashboard(root, tmp_path):
     run_dir = tmp_path / "run"
-    up = subprocess.Popen([sys.executable, "-m", "experiments.cli", "up", "--insecure",
-                           "--robots", "4", "--arena", "6", "--resources", "6", "--clock",
-                           "paced", "--speed", "10", "--run-dir", str(run_dir), "--json"],
-                          cwd=root, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    up = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "experiments.cli",
+            "up",
+            "--insecure",
+            "--robots",
+            "4",
+            "--arena",
+            "6",
+            "--resources",
+            "6",
+            "--clock",
+            "paced",
+            "--speed",
+            "10",
+            "--run-dir",
+            str(run_dir),
+            "--json",
+        ],
+        cwd=root,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     dash = None
     try:
         info = _wait_for(lambda: json.loads((run_dir / "connect.json").read_text()))
         _wait_for(lambda: json.loads((run_dir / "progress.json").read_text())["time_s"] >= 0)
-        dash = subprocess.Popen([sys.executable, "-m", "experiments.cli", "dash", "--run-dir",
-                                 str(run_dir)], cwd=root, stdin=subprocess.DEVNULL,
-                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        dash = subprocess.Popen(
+            [sys.executable, "-m", "experiments.cli", "dash", "--run-dir", str(run_dir)],
+            cwd=root,
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
         keys, nodes = Keys(info["run"]), _nodes(up.pid, 6)
         with _open(info["endpoint"], None) as s:
             time.sleep(1.0)  # the dashboard's subscriptions are up
@@ -260,12 +330,16 @@ def test_insecure_hostile_messages_neither_end_the_run_nor_the_dashboard(root, t
 
 def _nodes(launcher_pid: int, count: int) -> list[int]:
     """The world, the server and the robots: the children that have opened a session."""
+
     def found():
-        kids = [p for p in psutil.Process(launcher_pid).children()
-                if any(m in " ".join(p.cmdline()) for m in ("-m world", "-m central_server",
-                                                            "-m robot_agent"))]
+        kids = [
+            p
+            for p in psutil.Process(launcher_pid).children()
+            if any(m in " ".join(p.cmdline()) for m in ("-m world", "-m central_server", "-m robot_agent"))
+        ]
         assert len(kids) == count
         return [p.pid for p in kids]
+
     return _wait_for(found)
 
 
@@ -283,10 +357,20 @@ def _wait_for(fn, timeout_s: float = 60.0):
 def test_markup_and_control_characters_from_the_wire_are_drawn_as_plain_text():
     state = DashState(run="r")
     hostile = "[blink red]PWNED[/]\x1b[2J\u202e"
-    state.on_telemetry({"tick": 16, "time_s": 1.0, "delivered": 0, "total": 1,
-                        "robots": [[0.0, 0.0, 0.0, hostile[:32], False, True, 0, 0, 0.0]],
-                        "resources": [], "events": [], "counters": {}, "done": False,
-                        "wall_s": 1.0})
+    state.on_telemetry(
+        {
+            "tick": 16,
+            "time_s": 1.0,
+            "delivered": 0,
+            "total": 1,
+            "robots": [[0.0, 0.0, 0.0, hostile[:32], False, True, 0, 0, 0.0]],
+            "resources": [],
+            "events": [],
+            "counters": {},
+            "done": False,
+            "wall_s": 1.0,
+        }
+    )
     state.on_procs({"procs": {"robots": {}, "events": ["robot 0 said \x1b[5mhi"]}})
     buf = io.StringIO()
     console = Console(file=buf, width=120, height=40, force_terminal=True, color_system="truecolor")
@@ -333,26 +417,45 @@ def test_the_router_rules_cover_every_key_and_message_the_nodes_use():
 
     keys = Keys("r")
     used = {  # role -> (message, key under swarm/r/) the nodes' code uses
-        "robot": [("put", "robot/{r}/cmd"), ("declare_subscriber", "robot/{r}/wake"),
-                  ("query", "server/upload/{r}"), ("liveliness_token", "alive/robot/{r}/*"),
-                  ("declare_liveliness_subscriber", "alive/world")],
-        "server": [("declare_queryable", "server/upload/*"), ("declare_queryable", "server/tick"),
-                   ("put", "server/grid"), ("query", "world/truth"),
-                   ("liveliness_token", "alive/server"),
-                   ("declare_liveliness_subscriber", "alive/world")],
-        "launcher": [("put", "launcher/procs"), ("declare_subscriber", "world/telemetry"),
-                     ("declare_subscriber", "server/grid")],
-        "observer": [("declare_subscriber", k) for k in ("world/telemetry", "server/grid",
-                                                         "launcher/procs")],
+        "robot": [
+            ("put", "robot/{r}/cmd"),
+            ("declare_subscriber", "robot/{r}/wake"),
+            ("query", "server/upload/{r}"),
+            ("liveliness_token", "alive/robot/{r}/*"),
+            ("declare_liveliness_subscriber", "alive/world"),
+        ],
+        "server": [
+            ("declare_queryable", "server/upload/*"),
+            ("declare_queryable", "server/tick"),
+            ("put", "server/grid"),
+            ("query", "world/truth"),
+            ("liveliness_token", "alive/server"),
+            ("declare_liveliness_subscriber", "alive/world"),
+        ],
+        "launcher": [
+            ("put", "launcher/procs"),
+            ("declare_subscriber", "world/telemetry"),
+            ("declare_subscriber", "server/grid"),
+        ],
+        "observer": [("declare_subscriber", k) for k in ("world/telemetry", "server/grid", "launcher/procs")],
     }
     for role, uses in used.items():
-        granted = {(m, k) for flow, ms, ks in RIGHTS[role] if flow == "ingress"
-                   for m in ms for k in ks}
+        granted = {(m, k) for flow, ms, ks in RIGHTS[role] if flow == "ingress" for m in ms for k in ks}
         assert set(uses) <= granted, role
     # every key the Keys class builds is in some rule
-    built = {keys.wake(0), keys.cmd(0), keys.upload(0), keys.tick, keys.grid, keys.truth,
-             keys.telemetry, keys.procs, keys.alive_robot(0, 1), keys.alive_world,
-             keys.alive_server}
+    built = {
+        keys.wake(0),
+        keys.cmd(0),
+        keys.upload(0),
+        keys.tick,
+        keys.grid,
+        keys.truth,
+        keys.telemetry,
+        keys.procs,
+        keys.alive_robot(0, 1),
+        keys.alive_world,
+        keys.alive_server,
+    }
     patterns = {k.format(r=0) for rights in RIGHTS.values() for _, _, ks in rights for k in ks}
     for key in built:
         rel = key.removeprefix(keys.prefix + "/")
@@ -376,17 +479,18 @@ def test_a_run_that_starts_with_tokens_that_are_not_its_robots_says_so():
 
     keys, endpoint = Keys("run-fake"), f"tcp/127.0.0.1:{free_port()}"
     sc = Scenario(robots=2, arena_m=6.0, resources=4, time_limit_s=30.0)
-    with zenoh.open(config("router", listen=[endpoint])) as router, \
-            zenoh.open(config("client", connect=[endpoint])) as stranger, \
-            zenoh.open(config("client", connect=[endpoint])) as robots:
+    with (
+        zenoh.open(config("router", listen=[endpoint])) as router,
+        zenoh.open(config("client", connect=[endpoint])) as stranger,
+        zenoh.open(config("client", connect=[endpoint])) as robots,
+    ):
         node = WorldNode(router, keys, sc, "lockstep", deadline_s=0.3, startup_s=20.0)
         try:
             live = stranger.liveliness()
             tokens = [live.declare_token(keys.alive_server)]
             tokens += [live.declare_token(keys.alive_robot(r, 1000 + r)) for r in range(2)]
             _wait_for(lambda: _assert(node.inbox.qsize() == 3))
-            tokens += [robots.liveliness().declare_token(keys.alive_robot(r, 7 + r))
-                       for r in range(2)]
+            tokens += [robots.liveliness().declare_token(keys.alive_robot(r, 7 + r)) for r in range(2)]
             _wait_for(lambda: _assert(node.inbox.qsize() == 5))
             record = node.run()
             assert node.boots == {0: 1000, 1: 1001}  # the first of each, never replaced

@@ -38,8 +38,16 @@ SERVER_BOUND = 32_000  # bytes, 8 m arena: two 8 x 8 grids, 16 robots' keys, <= 
 def test_brain_and_server_state_stay_bounded_in_long_trials():
     # many resources keep the swarm foraging for the whole 4,000 s: hundreds of trips
     for alg in ("gcfa", "cpfa", "gcfa_plus"):
-        t = Trial(Scenario(algorithm=alg, arena_m=8.0, resources=400, seed=1,
-                           time_limit_s=4000.0, overrides=(("cpfa.lay_pheromone_rate", 1.0),)))
+        t = Trial(
+            Scenario(
+                algorithm=alg,
+                arena_m=8.0,
+                resources=400,
+                seed=1,
+                time_limit_s=4000.0,
+                overrides=(("cpfa.lay_pheromone_rate", 1.0),),
+            )
+        )
         sizes, server = [], []
         while not t.finished:
             t.tick()

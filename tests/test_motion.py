@@ -7,8 +7,7 @@ from robot_agent import motion
 
 
 def test_the_nine_cells_go_counter_clockwise_from_the_centre():
-    assert motion.block_cells((5, 5), 14) == [
-        (5, 5), (6, 5), (6, 6), (5, 6), (4, 6), (4, 5), (4, 4), (5, 4), (6, 4)]
+    assert motion.block_cells((5, 5), 14) == [(5, 5), (6, 5), (6, 6), (5, 6), (4, 6), (4, 5), (4, 4), (5, 4), (6, 4)]
     assert motion.block_order((5, 5), 3, 14) == motion.block_cells((5, 5), 14)
 
 
@@ -35,8 +34,7 @@ def test_wall_points_lie_on_the_forage_boundary_of_all_four_walls():
     rng = np.random.default_rng(0)
     pts = [motion.wall_point(6.915, rng) for _ in range(400)]
     assert all(max(abs(x), abs(y)) == pytest.approx(6.915) for x, y in pts)
-    walls = {("E" if x == 6.915 else "W" if x == -6.915 else "N" if y == 6.915 else "S")
-             for x, y in pts}
+    walls = {("E" if x == 6.915 else "W" if x == -6.915 else "N" if y == 6.915 else "S") for x, y in pts}
     assert walls == {"E", "W", "N", "S"}
     along = [y if abs(x) == 6.915 else x for x, y in pts]
     assert min(along) < -5 and max(along) > 5  # uniform along the wall

@@ -32,15 +32,13 @@ def namespaces(root):
     try:
         ip("netns", "add", NS[1])
         steps = [
-            ("link", "add", "fa0", "netns", NS[0], "type", "veth", "peer", "name", "fs0",
-             "netns", NS[1]),
+            ("link", "add", "fa0", "netns", NS[0], "type", "veth", "peer", "name", "fs0", "netns", NS[1]),
         ]
         for step in steps:
             r = ip(*step)
             assert r.returncode == 0, r.stderr
         for ns, dev, addr in ((NS[0], "fa0", "10.213.77.1/30"), (NS[1], "fs0", "10.213.77.2/30")):
-            for step in (("addr", "add", addr, "dev", dev), ("link", "set", dev, "up"),
-                         ("link", "set", "lo", "up")):
+            for step in (("addr", "add", addr, "dev", dev), ("link", "set", dev, "up"), ("link", "set", "lo", "up")):
                 r = ip(*step, ns=ns)
                 assert r.returncode == 0, r.stderr
         yield load_deployment(root / "deploy" / "netns_two_hosts.toml")
@@ -75,8 +73,7 @@ def test_robots_and_world_in_separate_namespaces(namespaces):
     here = netns_of(os.getpid())
     assert seen["world"] == seen["server"] != here
     assert {seen[f"robot-{i}"] for i in range(3)} == {seen["robot-0"]} != {seen["world"]}
-    assert not [p for p in psutil.process_iter(["cmdline"])
-                if launcher.run in " ".join(p.info["cmdline"] or [])]
+    assert not [p for p in psutil.process_iter(["cmdline"]) if launcher.run in " ".join(p.info["cmdline"] or [])]
 
 
 def test_bad_deployment_files_are_clear_errors(tmp_path):
@@ -92,8 +89,9 @@ def test_bad_deployment_files_are_clear_errors(tmp_path):
 def test_partition_and_real_packet_loss_between_namespaces(namespaces):
     if shutil.which("nft") is None:
         pytest.skip("nftables is not installed (apt-get install nftables): no real packet loss")
-    sc = Scenario(robots=3, arena_m=6.0, resources=4, seed=3).with_overrides(**{
-        "faults.nft_loss": 0.02, "faults.partition_at_s": 100.0, "faults.partition_s": 30.0})
+    sc = Scenario(robots=3, arena_m=6.0, resources=4, seed=3).with_overrides(
+        **{"faults.nft_loss": 0.02, "faults.partition_at_s": 100.0, "faults.partition_s": 30.0}
+    )
     launcher = Launcher(sc, deployment=namespaces)
     record = run_deployment(launcher)
     assert record["collected"] == 4
@@ -102,8 +100,7 @@ def test_partition_and_real_packet_loss_between_namespaces(namespaces):
 
 
 def test_network_faults_without_namespaces_say_why_they_are_skipped():
-    sc = Scenario(robots=2, arena_m=6.0, resources=2, seed=1).with_overrides(
-        **{"faults.partition_s": 10.0})
+    sc = Scenario(robots=2, arena_m=6.0, resources=2, seed=1).with_overrides(**{"faults.partition_s": 10.0})
     record = run_deployment(Launcher(sc))
     assert record["collected"] == 2
     assert "network-namespace deployment" in record["faults"]["skipped"][0]

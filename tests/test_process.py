@@ -28,8 +28,9 @@ exit_now(main)
 
 
 def _start(root, cleanup_s: float) -> subprocess.Popen:
-    proc = subprocess.Popen([sys.executable, "-c", NODE.format(cleanup_s=cleanup_s)], cwd=root,
-                            stdout=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-c", NODE.format(cleanup_s=cleanup_s)], cwd=root, stdout=subprocess.PIPE, text=True
+    )
     assert proc.stdout.readline().strip() == "ready"
     proc.send_signal(signal.SIGTERM)
     assert proc.stdout.readline().strip() == "unwinding"

@@ -13,7 +13,13 @@ from protocol.scenario import (
 def test_default_is_the_papers_experiment_two():
     s = Scenario()
     assert (s.arena_m, s.robots, s.resources, s.distribution, s.algorithm, s.preset) == (
-        14.0, 16, 48, "random", "gcfa", "paper")
+        14.0,
+        16,
+        48,
+        "random",
+        "gcfa",
+        "paper",
+    )
     assert s.time_limit_s == 20_000
     assert s.grid_n == 14
     assert s.params.cpfa.p_switch_search == 0.765
@@ -29,28 +35,30 @@ def test_canonical_preset_swaps_the_cpfa_set_and_overrides_still_win():
 
 
 def test_the_three_switch_names_are_settable():
-    for text in ("search.arrival_m=0.05", "gcfa.spiral_give_up=false",
-                 "sensing.detect_while_travelling=true"):
+    for text in ("search.arrival_m=0.05", "gcfa.spiral_give_up=false", "sensing.detect_while_travelling=true"):
         name, value = parse_assignment(text)
         s = Scenario().with_overrides(**{name: value})
         assert s.params.get(name) in (0.05, False, True)
     assert "search.arrival_m" in parameter_names()
 
 
-@pytest.mark.parametrize("changes, field", [
-    ({"arena_m": -1.0}, "arena_m"),
-    ({"robots": 0}, "robots"),
-    ({"robots": 2.5}, "robots"),
-    ({"resources": "many"}, "resources"),
-    ({"distribution": "gaussian"}, "distribution"),
-    ({"preset": "mine"}, "preset"),
-    ({"cell_m": float("nan")}, "cell_m"),
-    ({"overrides": (("search.arrival_m", -1.0),)}, "search.arrival_m"),
-    ({"overrides": (("gcfa.spiral_give_up", "perhaps"),)}, "gcfa.spiral_give_up"),
-    ({"overrides": (("no.such", 1),)}, "no.such"),
-    ({"overrides": (("cpfa.informed_turn", "zigzag"),)}, "cpfa.informed_turn"),
-    ({"robots": 900, "arena_m": 8.0}, "robots"),
-])
+@pytest.mark.parametrize(
+    "changes, field",
+    [
+        ({"arena_m": -1.0}, "arena_m"),
+        ({"robots": 0}, "robots"),
+        ({"robots": 2.5}, "robots"),
+        ({"resources": "many"}, "resources"),
+        ({"distribution": "gaussian"}, "distribution"),
+        ({"preset": "mine"}, "preset"),
+        ({"cell_m": float("nan")}, "cell_m"),
+        ({"overrides": (("search.arrival_m", -1.0),)}, "search.arrival_m"),
+        ({"overrides": (("gcfa.spiral_give_up", "perhaps"),)}, "gcfa.spiral_give_up"),
+        ({"overrides": (("no.such", 1),)}, "no.such"),
+        ({"overrides": (("cpfa.informed_turn", "zigzag"),)}, "cpfa.informed_turn"),
+        ({"robots": 900, "arena_m": 8.0}, "robots"),
+    ],
+)
 def test_bad_values_name_the_field(changes, field):
     with pytest.raises(ScenarioError, match=field.replace(".", r"\.")):
         Scenario(**changes)
@@ -58,8 +66,10 @@ def test_bad_values_name_the_field(changes, field):
 
 def test_toml_file_with_nested_and_dotted_params(tmp_path):
     f = tmp_path / "s.toml"
-    f.write_text('arena_m = 8\nrobots = 4\nalgorithm = "cpfa"\n'
-                 '[params]\n"search.arrival_m" = 0.1\n[params.gcfa]\nqueue_max = 10\n')
+    f.write_text(
+        'arena_m = 8\nrobots = 4\nalgorithm = "cpfa"\n'
+        '[params]\n"search.arrival_m" = 0.1\n[params.gcfa]\nqueue_max = 10\n'
+    )
     s = load_scenario(f)
     assert (s.arena_m, s.robots, s.algorithm) == (8.0, 4, "cpfa")
     assert s.params.search.arrival_m == 0.1 and s.params.gcfa.queue_max == 10

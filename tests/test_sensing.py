@@ -11,8 +11,12 @@ def naive(z, heading):
     """Every body against every wall and body, every tick: what the sensor must equal."""
     found = {}
     for i, zi in enumerate(z):
-        walls = [(HALF - zi.real, HALF, zi.imag), (zi.real + HALF, -HALF, zi.imag),
-                 (HALF - zi.imag, zi.real, HALF), (zi.imag + HALF, zi.real, -HALF)]
+        walls = [
+            (HALF - zi.real, HALF, zi.imag),
+            (zi.real + HALF, -HALF, zi.imag),
+            (HALF - zi.imag, zi.real, HALF),
+            (zi.imag + HALF, zi.real, -HALF),
+        ]
         gap, ox, oy = min(walls)
         gap -= R
         others = [(abs(zj - zi) - 2 * R, j) for j, zj in enumerate(z) if j != i]

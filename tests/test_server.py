@@ -33,15 +33,18 @@ def test_a_repeated_upload_is_acknowledged_again_but_counted_once(server):
     assert server.grid.visits.sum() == 4 and server.audit()
 
 
-@pytest.mark.parametrize("req, in_nest, reason", [
-    (upload(), False, "outside-nest"),
-    (upload(robot=99), True, "unknown-robot"),
-    (upload(robot=-1), True, "unknown-robot"),
-    (upload(batch=((50.0, 0.0),)), True, "out-of-arena"),
-    (upload(batch=((float("nan"), 0.0),)), True, "out-of-arena"),
-    (upload(batch=((0.0, 0.0),) * 21), True, "batch-too-long"),
-    (upload(lay_at=(0.0, 9.0)), True, "out-of-arena"),
-])
+@pytest.mark.parametrize(
+    "req, in_nest, reason",
+    [
+        (upload(), False, "outside-nest"),
+        (upload(robot=99), True, "unknown-robot"),
+        (upload(robot=-1), True, "unknown-robot"),
+        (upload(batch=((50.0, 0.0),)), True, "out-of-arena"),
+        (upload(batch=((float("nan"), 0.0),)), True, "out-of-arena"),
+        (upload(batch=((0.0, 0.0),) * 21), True, "batch-too-long"),
+        (upload(lay_at=(0.0, 9.0)), True, "out-of-arena"),
+    ],
+)
 def test_bad_requests_get_a_clear_error_and_change_nothing(server, req, in_nest, reason):
     before = (server.grid.counts.copy(), dict(server.last_upload), len(server.pheromones.waypoints))
     reply = server.handle(req, in_nest, 5.0)
@@ -125,13 +128,13 @@ def test_a_batch_the_store_refuses_leaves_nothing_behind(tmp_path):
     assert server.handle(upload(robot=0, boot=0, trip=1, want_block=True), True, 1.0).acked
     before = (server.grid.counts.copy(), dict(server.last_upload), dict(server.counters))
     store.close()
-    replies = server.handle_all([(upload(robot=r, boot=0, trip=2, want_block=True,
-                                         lay_at=(1.0, 1.0)), True, 2.0) for r in range(3)])
+    replies = server.handle_all(
+        [(upload(robot=r, boot=0, trip=2, want_block=True, lay_at=(1.0, 1.0)), True, 2.0) for r in range(3)]
+    )
     assert all(not r.acked and r.error.startswith("store-failed") for r in replies)
     assert np.array_equal(server.grid.counts, before[0]) and server.last_upload == before[1]
     assert not server.pheromones.waypoints and server.audit()
     # nothing of the refused batch reached the file either
-    fresh = CentralServer(sc, np.random.default_rng(0), SqliteStore(tmp_path / "s.sqlite",
-                                                                     sc.hash()))
+    fresh = CentralServer(sc, np.random.default_rng(0), SqliteStore(tmp_path / "s.sqlite", sc.hash()))
     assert fresh.handle(upload(robot=1, boot=0, trip=2), True, 3.0).acked
     assert fresh.counters["uploads.duplicate"] == 0

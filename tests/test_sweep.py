@@ -70,8 +70,7 @@ def test_a_finished_sweep_does_no_work_on_rerun(tiny, tmp_path):
     assert seen == [0] and len(again) == 12
     # a changed parameter is a different trial: nothing stale is reused
     f2 = tmp_path / "tiny2.toml"
-    f2.write_text(TINY.replace("resources = 4", 'resources = 4\n[base.params]\n'
-                                                '"search.arrival_m" = 0.1'))
+    f2.write_text(TINY.replace("resources = 4", 'resources = 4\n[base.params]\n"search.arrival_m" = 0.1'))
     seen.clear()
     run_sweep(load_sweep(f2), out, workers=1, progress=lambda d, t: seen.append(t))
     assert seen[0] == 12
@@ -79,8 +78,19 @@ def test_a_finished_sweep_does_no_work_on_rerun(tiny, tmp_path):
 
 def test_killed_half_way_and_rerun_gives_every_row_once(tiny, tmp_path, root):
     out = tmp_path / "k.parquet"
-    cmd = [sys.executable, "-m", "experiments.cli", "sweep", str(tiny), "--out", str(out),
-           "--workers", "1", "--flush-s", "0"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "experiments.cli",
+        "sweep",
+        str(tiny),
+        "--out",
+        str(out),
+        "--workers",
+        "1",
+        "--flush-s",
+        "0",
+    ]
     proc = subprocess.Popen(cmd, cwd=root, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline:
@@ -105,13 +115,24 @@ def synthetic(tmp_path):
             total = scale + rng.normal(0, 20)
             censored = alg == "cpfa" and seed == 0
             times = list(np.linspace(total / 10, total, 10))
-            rows.append({"algorithm": alg, "seed": seed, "sweep": "synthetic",
-                         "axis.algorithm": alg, "axis.distribution": "random",
-                         "distribution": "random", "resources": 48, "arena_m": 14.0,
-                         "completion_time_s": None if censored else total,
-                         "time_limit_s": 20000.0, "censored": censored,
-                         "fraction_times_s": times[:9] + [None] if censored else times,
-                         "oracle_s": 100.0, "final_visits": [1] * 196})
+            rows.append(
+                {
+                    "algorithm": alg,
+                    "seed": seed,
+                    "sweep": "synthetic",
+                    "axis.algorithm": alg,
+                    "axis.distribution": "random",
+                    "distribution": "random",
+                    "resources": 48,
+                    "arena_m": 14.0,
+                    "completion_time_s": None if censored else total,
+                    "time_limit_s": 20000.0,
+                    "censored": censored,
+                    "fraction_times_s": times[:9] + [None] if censored else times,
+                    "oracle_s": 100.0,
+                    "final_visits": [1] * 196,
+                }
+            )
     path = tmp_path / "synthetic.parquet"
     pd.DataFrame(rows).to_parquet(path)
     return path
@@ -147,8 +168,7 @@ def test_ci_smoke_sweep_runs_end_to_end(root, tmp_path):
 def test_a_sweep_runs_on_a_dask_cluster_with_the_same_rows(tiny, tmp_path):
     distributed = pytest.importorskip("dask.distributed")
     local = run_sweep(load_sweep(tiny), tmp_path / "local.parquet", workers=1)
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=None) as cluster:
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
         remote = run_sweep(load_sweep(tiny), tmp_path / "dask.parquet", dask=cluster.scheduler_address)
     cols = ["trial_key", "completion_time_s", "distance_m", "collected"]
     a = local[cols].sort_values("trial_key").reset_index(drop=True)
@@ -158,8 +178,10 @@ def test_a_sweep_runs_on_a_dask_cluster_with_the_same_rows(tiny, tmp_path):
 
 def test_a_sweep_with_the_distributed_harness(tmp_path):
     f = tmp_path / "dist.toml"
-    f.write_text('name = "dist"\nseeds = 1\nbase_seed = 4\n[base]\nrobots = 3\narena_m = 6.0\n'
-                 'resources = 3\n[axes]\nalgorithm = ["cpfa", "gcfa"]\n')
+    f.write_text(
+        'name = "dist"\nseeds = 1\nbase_seed = 4\n[base]\nrobots = 3\narena_m = 6.0\n'
+        'resources = 3\n[axes]\nalgorithm = ["cpfa", "gcfa"]\n'
+    )
     rows = run_sweep(load_sweep(f), tmp_path / "d.parquet", workers=1, harness="distributed")
     assert len(rows) == 2 and set(rows["harness"]) == {"distributed-lockstep"}
     inproc = run_sweep(load_sweep(f), tmp_path / "i.parquet", workers=1)
@@ -168,8 +190,10 @@ def test_a_sweep_with_the_distributed_harness(tmp_path):
 
 def test_paired_axes_share_layouts(tmp_path):
     f = tmp_path / "p.toml"
-    f.write_text('seeds = 2\npaired = ["algorithm", "faults.uploads_loss"]\n[axes]\n'
-                 'algorithm = ["cpfa", "gcfa"]\n"faults.uploads_loss" = [0.0, 0.5]\n')
+    f.write_text(
+        'seeds = 2\npaired = ["algorithm", "faults.uploads_loss"]\n[axes]\n'
+        'algorithm = ["cpfa", "gcfa"]\n"faults.uploads_loss" = [0.0, 0.5]\n'
+    )
     trials = load_sweep(f).trials()
     assert len(trials) == 8 and len({t.scenario.seed for t in trials}) == 2
     f.write_text('seeds = 2\npaired = ["nope"]\n[axes]\nalgorithm = ["cpfa"]\n')
@@ -201,8 +225,7 @@ def test_variants_are_paired_named_coordinate_sets_and_reports_compare_them(tmp_
     sweep = load_sweep(f)
     trials = sweep.trials()
     assert len(trials) == 2 * 2 * 4
-    by = {(dict(t.coords)["variant"], dict(t.coords)["distribution"], t.index): t.scenario
-          for t in trials}
+    by = {(dict(t.coords)["variant"], dict(t.coords)["distribution"], t.index): t.scenario for t in trials}
     assert by[("plus-sweep", "random", 0)].algorithm == "gcfa_plus"
     assert dict(by[("plus-sweep", "random", 0)].overrides) == {"plus.sweep": False}
     assert len({by[(v, "random", 0)].seed for v in ("cpfa", "gcfa", "plus", "plus-sweep")}) == 1
@@ -223,9 +246,11 @@ def test_a_rerun_restores_a_variant_that_is_the_same_scenario_as_another(tmp_pat
     # an ablation's "-m" can be exactly a "+m"; a sweep stopped between the two must
     # still give each its row on the rerun
     f = tmp_path / "twins.toml"
-    f.write_text(VARIANTS.replace('"plus-sweep"]', '"twin"]').replace(
-        'plus-sweep = {algorithm = "gcfa_plus", "plus.sweep" = false}',
-        'twin = {algorithm = "gcfa"}'))
+    f.write_text(
+        VARIANTS.replace('"plus-sweep"]', '"twin"]').replace(
+            'plus-sweep = {algorithm = "gcfa_plus", "plus.sweep" = false}', 'twin = {algorithm = "gcfa"}'
+        )
+    )
     out = tmp_path / "t.parquet"
     first = run_sweep(load_sweep(f), out, workers=1)
     assert len(first) == 2 * 2 * 4

@@ -15,8 +15,7 @@ def main(argv: list[str] | None = None) -> int:
     add_node_options(ap)
     ap.add_argument("--clock", choices=("lockstep", "paced"), default="lockstep")
     ap.add_argument("--speed", type=float, default=1.0, help="paced: K x real time")
-    ap.add_argument("--deadline", type=float, default=2.0,
-                    help="lockstep: wall seconds to wait for a woken brain")
+    ap.add_argument("--deadline", type=float, default=2.0, help="lockstep: wall seconds to wait for a woken brain")
     ap.add_argument("--startup", type=float, default=60.0)
     ap.add_argument("--result", metavar="FILE", help="write the run record here")
     ap.add_argument("--progress", metavar="FILE", help="keep tick and simulated time here")
@@ -34,8 +33,9 @@ def main(argv: list[str] | None = None) -> int:
     session = open_session(args, acl=acl)
     node = None
     try:
-        node = WorldNode(session, keys, scenario, args.clock, args.speed,
-                         args.deadline, args.startup, progress_path=args.progress)
+        node = WorldNode(
+            session, keys, scenario, args.clock, args.speed, args.deadline, args.startup, progress_path=args.progress
+        )
         record = node.run()
         write_json(args.result, record)
         return 0

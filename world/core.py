@@ -40,21 +40,24 @@ def start_lattice(n: int, spacing: float) -> np.ndarray:
     """A square lattice of n points centred on the nest (row by row)."""
     cols = math.ceil(math.sqrt(n))
     rows = math.ceil(n / cols)
-    pts = [((c - (cols - 1) / 2) * spacing, (r - (rows - 1) / 2) * spacing)
-           for r in range(rows) for c in range(cols)]
+    pts = [((c - (cols - 1) / 2) * spacing, (r - (rows - 1) / 2) * spacing) for r in range(rows) for c in range(cols)]
     return np.array(pts[:n])
 
 
 class World:
-    def __init__(self, scenario: Scenario, layout_rng: np.random.Generator,
-                 world_rng: np.random.Generator, links: LinkLayer | None = None):
+    def __init__(
+        self,
+        scenario: Scenario,
+        layout_rng: np.random.Generator,
+        world_rng: np.random.Generator,
+        links: LinkLayer | None = None,
+    ):
         self.scenario = scenario
         p = self.p = scenario.params
         self.n = scenario.robots
         self.half = scenario.arena_m / 2
         self.forage_half = self.half - p.world.forage_margin_m
-        placed = distributions.place(scenario.distribution, scenario.resources,
-                                     self.forage_half, layout_rng)
+        placed = distributions.place(scenario.distribution, scenario.resources, self.forage_half, layout_rng)
         self.resources = placed[:, 0] + 1j * placed[:, 1]  # complex positions
         self._layout = self.resources.copy()  # as placed (a dead body's drop moves one)
         self.in_arena = np.ones(len(self.resources), dtype=bool)
@@ -66,8 +69,9 @@ class World:
         self.z = self.physics.read()
         self.heading = np.zeros(self.n)  # start heading 0 (ALGORITHMS.md)
         self.firmware = Firmware(self.n, p, world_rng)
-        self.proximity = sensing.ProximitySensor(p.robot.radius_m, p.sensing.proximity_m,
-                                                 self.half, p.robot.speed_mps * p.world.tick_s)
+        self.proximity = sensing.ProximitySensor(
+            p.robot.radius_m, p.sensing.proximity_m, self.half, p.robot.speed_mps * p.world.tick_s
+        )
         self.tick = 0
         self.carrying = np.full(self.n, -1, dtype=np.int64)  # resource index, -1 = none
         self.carried = np.zeros(self.n, dtype=bool)
@@ -82,8 +86,7 @@ class World:
         self.left_start = np.zeros(self.n, dtype=bool)  # has had a set-point since time 0
         self.tally = Tally()
         # the link layer's observations and commands in flight: (due tick, robot, message)
-        self.links = links if links is not None and (
-            links.active("observations") or links.active("commands")) else None
+        self.links = links if links is not None and (links.active("observations") or links.active("commands")) else None
         self.late_wakes: list[tuple[int, int, Observation]] = []
         self.late_cmds: list[tuple[int, int, Command]] = []
 
@@ -101,8 +104,7 @@ class World:
         from experiments.oracle import oracle_lower_bound
 
         p = self.p
-        return oracle_lower_bound(self._layout, self.n, p.robot.speed_mps,
-                                  p.world.nest_radius_m, p.sensing.reach_m)
+        return oracle_lower_bound(self._layout, self.n, p.robot.speed_mps, p.world.nest_radius_m, p.sensing.reach_m)
 
     def resources_conserved(self) -> bool:
         """delivered + in the arena + carried == total, at this tick."""
@@ -195,9 +197,19 @@ class World:
             picked, density = self._try_pickup(i)
         zi = complex(self.z[i])
         # in the fields' order, not by keyword: twice as fast, and this runs at every wake
-        obs = Observation(i, self.tick, zi.real, zi.imag, float(self.heading[i]),
-                          bool(self.in_nest[i]), bool(self.carried[i]), bool(self._arrived[i]),
-                          picked, density, bool(self._delivered[i]))
+        obs = Observation(
+            i,
+            self.tick,
+            zi.real,
+            zi.imag,
+            float(self.heading[i]),
+            bool(self.in_nest[i]),
+            bool(self.carried[i]),
+            bool(self._arrived[i]),
+            picked,
+            density,
+            bool(self._delivered[i]),
+        )
         self._arrived[i] = False
         self._delivered[i] = False
         self.tally.wakes += 1
@@ -213,8 +225,7 @@ class World:
         self.carrying[i] = k
         self.carried[i] = True
         self.tally.pickup_ticks.append(self.tick)
-        return True, 1 + sensing.count_within(complex(self.resources[k]), self._sensed,
-                                              s.density_radius_m)
+        return True, 1 + sensing.count_within(complex(self.resources[k]), self._sensed, s.density_radius_m)
 
     def command(self, rid: int, cmd: Command) -> None:
         """Apply a brain's answer to its body (call in robot-id order)."""

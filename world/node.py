@@ -41,9 +41,18 @@ LIVE_LATENCY_SAMPLES = 1_000
 
 
 class WorldNode:
-    def __init__(self, session: zenoh.Session, keys: Keys, scenario: Scenario, clock: str,
-                 speed: float = 1.0, deadline_s: float = 2.0, startup_s: float = 60.0,
-                 server_wait_s: float = 10.0, progress_path: str | None = None):
+    def __init__(
+        self,
+        session: zenoh.Session,
+        keys: Keys,
+        scenario: Scenario,
+        clock: str,
+        speed: float = 1.0,
+        deadline_s: float = 2.0,
+        startup_s: float = 60.0,
+        server_wait_s: float = 10.0,
+        progress_path: str | None = None,
+    ):
         self.session = session
         self.keys = keys
         self.scenario = scenario
@@ -54,8 +63,13 @@ class WorldNode:
         self.server_wait_s = server_wait_s
         self.progress_path = progress_path
         rngs = streams(scenario.seed, scenario.robots)
-        self.links = LinkLayer(scenario.params.faults, scenario.seed, scenario.robots,
-                               scenario.params.world.tick_s, ("observations", "commands"))
+        self.links = LinkLayer(
+            scenario.params.faults,
+            scenario.seed,
+            scenario.robots,
+            scenario.params.world.tick_s,
+            ("observations", "commands"),
+        )
         self.world = World(scenario, rngs[LAYOUT], rngs[WORLD], self.links)
         self.dt = scenario.params.world.tick_s
         self.max_ticks = round(scenario.time_limit_s / self.dt)
@@ -93,31 +107,40 @@ class WorldNode:
         s, k = self.session, self.keys
         self.token = s.liveliness().declare_token(k.alive_world)
         # express: a wake or an answer goes out at once, not batched with what follows it
-        self.wake_pubs = {i: s.declare_publisher(k.wake(i), express=True)
-                          for i in range(self.scenario.robots)}
+        self.wake_pubs = {i: s.declare_publisher(k.wake(i), express=True) for i in range(self.scenario.robots)}
         self.telemetry_pub = s.declare_publisher(k.telemetry)
         # an answer's latency ends when it reaches this process, not when the main thread
         # (perhaps busy stepping the world) takes it up: within the tick that makes no odds
         self.cmd_sub = s.declare_subscriber(
-            k.cmd_all, direct(self._counting_memory(lambda sample: self.inbox.put((
-                "cmd", str(sample.key_expr), (sample.payload.to_bytes(), time.perf_counter()))))))
+            k.cmd_all,
+            direct(
+                self._counting_memory(
+                    lambda sample: self.inbox.put(
+                        ("cmd", str(sample.key_expr), (sample.payload.to_bytes(), time.perf_counter()))
+                    )
+                )
+            ),
+        )
         self.alive_sub = s.liveliness().declare_subscriber(
-            k.alive_robots, lambda sample: self.inbox.put(("robot-alive", str(sample.key_expr),
-                                                           sample.kind)), history=True)
+            k.alive_robots,
+            lambda sample: self.inbox.put(("robot-alive", str(sample.key_expr), sample.kind)),
+            history=True,
+        )
         self.server_sub = s.liveliness().declare_subscriber(
-            k.alive_server, lambda sample: self.inbox.put(("server-alive", "", sample.kind)),
-            history=True)
-        self.truth_q = s.declare_queryable(k.truth, direct(self._counting_memory(
-            self._answer_truth)))
+            k.alive_server, lambda sample: self.inbox.put(("server-alive", "", sample.kind)), history=True
+        )
+        self.truth_q = s.declare_queryable(k.truth, direct(self._counting_memory(self._answer_truth)))
 
     def _counting_memory(self, fn):
         """A callback whose MemoryError (a payload too big to copy) is counted, not raised
         into Zenoh's thread."""
+
         def callback(sample) -> None:
             try:
                 fn(sample)
             except MemoryError:
                 self.counters["memory_errors"] += 1
+
         return callback
 
     def _answer_truth(self, query: zenoh.Query) -> None:
@@ -133,16 +156,22 @@ class WorldNode:
             rows = []
             for rid in rids:
                 z = complex(w.z[rid])
-                rows.append((rid, z.real, z.imag, w.counts_as_nest(rid), bool(w.alive[rid]),
-                             self.boots.get(rid, -1)))
+                rows.append((rid, z.real, z.imag, w.counts_as_nest(rid), bool(w.alive[rid]), self.boots.get(rid, -1)))
             query.reply(query.key_expr, codec.encode("truth", {"tick": w.tick, "robots": rows}))
         except codec.ProtocolError as exc:
             self.counters["rejected.truth"] += 1
             query.reply_err(str(exc).encode())
 
     def close(self) -> None:
-        for ent in (self.cmd_sub, self.alive_sub, self.server_sub, self.truth_q, self.token,
-                    self.telemetry_pub, *self.wake_pubs.values()):
+        for ent in (
+            self.cmd_sub,
+            self.alive_sub,
+            self.server_sub,
+            self.truth_q,
+            self.token,
+            self.telemetry_pub,
+            *self.wake_pubs.values(),
+        ):
             try:
                 ent.undeclare()
             except Exception:  # already gone with the session
@@ -195,22 +224,20 @@ class WorldNode:
         """What a cmd must be beyond its schema: from the robot's bound process, for a
         target inside the arena, and (unless self-woken) the first answer to a wake sent."""
         if fields["robot_id"] != rid or self.boots.get(rid) != fields["boot_id"]:
-            raise codec.ProtocolError("impostor", f"cmd of robot {fields['robot_id']} boot "
-                                                  f"{fields['boot_id']} on robot {rid}'s key")
+            raise codec.ProtocolError(
+                "impostor", f"cmd of robot {fields['robot_id']} boot {fields['boot_id']} on robot {rid}'s key"
+            )
         target, half = fields["target"], self.world.half
         if target is not None and not (abs(target[0]) <= half and abs(target[1]) <= half):
             raise codec.ProtocolError("out-of-arena", f"target {target} outside the arena")
         if fields["self_woken"]:
             if self.clock == "lockstep":
-                raise codec.ProtocolError("self-woken", "answers no wake; in lockstep a "
-                                          "reply comes with the next wake")
+                raise codec.ProtocolError("self-woken", "answers no wake; in lockstep a reply comes with the next wake")
             return
         if fields["tick"] > self.world.tick:
-            raise codec.ProtocolError("future", f"answers tick {fields['tick']}, the world is "
-                                                f"at {self.world.tick}")
+            raise codec.ProtocolError("future", f"answers tick {fields['tick']}, the world is at {self.world.tick}")
         if fields["tick"] <= self.answered.get(rid, -1):
-            raise codec.ProtocolError("duplicate", f"robot {rid} answered tick "
-                                                   f"{self.answered[rid]} already")
+            raise codec.ProtocolError("duplicate", f"robot {rid} answered tick {self.answered[rid]} already")
         self.answered[rid] = fields["tick"]
 
     def _token(self, key: str, put: bool, tick: int) -> None:
@@ -291,8 +318,7 @@ class WorldNode:
         for rid in sorted(observations):
             if rid not in self.boots:
                 continue
-            self.wake_pubs[rid].put(codec.encode("wake", observations[rid],
-                                                 sent_tick=self.world.tick))
+            self.wake_pubs[rid].put(codec.encode("wake", observations[rid], sent_tick=self.world.tick))
             self.world.wake_tick[rid] = NEVER  # until it answers
             self.expect[rid] = observations[rid].tick
             self.woken_at[rid] = now
@@ -326,15 +352,20 @@ class WorldNode:
     # -- the server's end of tick ---------------------------------------------------
     def _end_of_tick(self, tick: int, requesters: list[int]) -> None:
         w = self.world
-        payload = codec.encode("tick_end", {
-            "tick": tick, "time_s": tick * self.dt,
-            "requests": [[rid, w.counts_as_nest(rid) and bool(w.alive[rid]),
-                          self.boots.get(rid, -1)] for rid in requesters]})
+        payload = codec.encode(
+            "tick_end",
+            {
+                "tick": tick,
+                "time_s": tick * self.dt,
+                "requests": [
+                    [rid, w.counts_as_nest(rid) and bool(w.alive[rid]), self.boots.get(rid, -1)] for rid in requesters
+                ],
+            },
+        )
         give_up = time.perf_counter() + self.server_wait_s
         while True:
             # longer than the server may wait for late requests (central_server.node)
-            for reply in self.session.get(self.keys.tick, payload=payload,
-                                          timeout=self.deadline_s + 2.0):
+            for reply in self.session.get(self.keys.tick, payload=payload, timeout=self.deadline_s + 2.0):
                 if reply.ok is not None:
                     try:
                         if codec.decode("tick_done", reply.ok.payload.to_bytes())["tick"] == tick:
@@ -358,32 +389,46 @@ class WorldNode:
         poses = np.round(np.column_stack([w.z.real, w.z.imag, w.heading]), 3).tolist()
         info = self.brain_info
         robots = []
-        for i, ((x, y, h), st, c, a) in enumerate(zip(poses, w.states, w.carried.tolist(),
-                                                      w.alive.tolist())):
+        for i, ((x, y, h), st, c, a) in enumerate(zip(poses, w.states, w.carried.tolist(), w.alive.tolist())):
             trips, fill, heard = info.get(i, (0, 0, now))
             robots.append([x, y, h, st, c, a, trips, fill, round(now - heard, 2)])
         left = w.resources[w.in_arena]
         resources = np.round(np.column_stack([left.real, left.imag]), 3).tolist()
         # the live figures are of the latest answers (the record has the whole run's)
-        lat = np.fromiter(islice(reversed(self.latencies), LIVE_LATENCY_SAMPLES), float) \
-            if self.latencies else np.zeros(1)
-        counters = {**self.counters, "latency_p50_ms": round(float(np.median(lat)) * 1e3, 3),
-                    "latency_p99_ms": round(float(np.quantile(lat, 0.99)) * 1e3, 3)}
-        msg = {"tick": w.tick, "time_s": w.tick * self.dt, "delivered": w.delivered,
-               "total": len(w.resources), "robots": robots,
-               "resources": resources,
-               "events": self.events[-50:], "counters": counters, "done": done,
-               "wall_s": now - self.t0}
+        lat = (
+            np.fromiter(islice(reversed(self.latencies), LIVE_LATENCY_SAMPLES), float)
+            if self.latencies
+            else np.zeros(1)
+        )
+        counters = {
+            **self.counters,
+            "latency_p50_ms": round(float(np.median(lat)) * 1e3, 3),
+            "latency_p99_ms": round(float(np.quantile(lat, 0.99)) * 1e3, 3),
+        }
+        msg = {
+            "tick": w.tick,
+            "time_s": w.tick * self.dt,
+            "delivered": w.delivered,
+            "total": len(w.resources),
+            "robots": robots,
+            "resources": resources,
+            "events": self.events[-50:],
+            "counters": counters,
+            "done": done,
+            "wall_s": now - self.t0,
+        }
         self.events = []
         self.telemetry_pub.put(codec.encode("telemetry", msg))
-        write_json(self.progress_path, {"tick": w.tick, "time_s": w.tick * self.dt,
-                                        "delivered": w.delivered, "done": done})
+        write_json(
+            self.progress_path, {"tick": w.tick, "time_s": w.tick * self.dt, "delivered": w.delivered, "done": done}
+        )
 
     # -- the run ------------------------------------------------------------------------
     def _silent(self) -> list[int]:
         """Live robots whose bound process never answered a wake."""
-        return sorted(rid for rid, boot in self.boots.items()
-                      if (rid, boot) not in self.heard and self.world.alive[rid])
+        return sorted(
+            rid for rid, boot in self.boots.items() if (rid, boot) not in self.heard and self.world.alive[rid]
+        )
 
     def _p99_after(self, sim_s: float) -> float | None:
         first = round(sim_s / self.dt)
@@ -398,8 +443,7 @@ class WorldNode:
             return None
         window = np.array(self.latency_ticks) // round(window_s / self.dt)
         lat = np.array(self.latencies)
-        return round(max(float(np.quantile(lat[window == w], 0.99))
-                         for w in np.unique(window)) * 1e3, 3)
+        return round(max(float(np.quantile(lat[window == w], 0.99)) for w in np.unique(window)) * 1e3, 3)
 
     def _until(self, target: float, tick: int) -> None:
         """Paced: handle what arrives until the next tick is due (those answers apply at it)."""
@@ -427,9 +471,11 @@ class WorldNode:
             left = deadline - time.perf_counter()
             if left <= 0:
                 missing = sorted(set(range(self.scenario.robots)) - set(self.boots))
-                raise TimeoutError(f"only {len(self.boots)} of {self.scenario.robots} robots "
-                                   f"and server={'up' if self.server_up else 'down'} after "
-                                   f"{self.startup_s:.0f} s; missing robots: {missing[:20]}")
+                raise TimeoutError(
+                    f"only {len(self.boots)} of {self.scenario.robots} robots "
+                    f"and server={'up' if self.server_up else 'down'} after "
+                    f"{self.startup_s:.0f} s; missing robots: {missing[:20]}"
+                )
             try:
                 self._handle(self.inbox.get(timeout=left), None, 0)
             except queue.Empty:
@@ -477,37 +523,47 @@ class WorldNode:
                 self._until(self.t0 + (tick + 1) * self.dt / self.speed, tick)
             observations = w.step()
         wall = time.perf_counter() - self.t0
-        record = build_record(self.scenario, delivery_ticks=w.tally.delivery_ticks,
-                              pickup_ticks=w.tally.pickup_ticks,
-                              distance_m=float(w.distance.sum()), sim_steps=w.tick, wall_s=wall,
-                              counters=dict(self.counters), harness=f"distributed-{self.clock}",
-                              oracle_s=w.oracle_s())
+        record = build_record(
+            self.scenario,
+            delivery_ticks=w.tally.delivery_ticks,
+            pickup_ticks=w.tally.pickup_ticks,
+            distance_m=float(w.distance.sum()),
+            sim_steps=w.tick,
+            wall_s=wall,
+            counters=dict(self.counters),
+            harness=f"distributed-{self.clock}",
+            oracle_s=w.oracle_s(),
+        )
         lat = np.array(self.latencies) if self.latencies else np.zeros(1)
         record["counters"].update(self.links.counters)
-        record["counters"].update({
-            "latency_p50_ms": round(float(np.median(lat)) * 1e3, 3),
-            "latency_p99_ms": round(float(np.quantile(lat, 0.99)) * 1e3, 3),
-            # without the first 5 simulated seconds: the time-0 decisions are one burst
-            "latency_p99_after_5s_ms": self._p99_after(5.0),
-            "latency_p99_worst_5s_ms": self._worst_window_p99(5.0),
-            # wake to the main thread taking the answer up (its own delays included)
-            "latency_handled_p99_ms": round(float(np.quantile(
-                self.handled_latencies or [0.0], 0.99)) * 1e3, 3),
-            # a bound process that never answered: a swarm that was not there (a token
-            # declared by something that is not a robot, say) is no conserved run
-            "silent_robots": len(self._silent()),
-            "conserved": bool(w.resources_conserved()) and not self._silent(),
-            "drops": w.tally.drops})
+        record["counters"].update(
+            {
+                "latency_p50_ms": round(float(np.median(lat)) * 1e3, 3),
+                "latency_p99_ms": round(float(np.quantile(lat, 0.99)) * 1e3, 3),
+                # without the first 5 simulated seconds: the time-0 decisions are one burst
+                "latency_p99_after_5s_ms": self._p99_after(5.0),
+                "latency_p99_worst_5s_ms": self._worst_window_p99(5.0),
+                # wake to the main thread taking the answer up (its own delays included)
+                "latency_handled_p99_ms": round(float(np.quantile(self.handled_latencies or [0.0], 0.99)) * 1e3, 3),
+                # a bound process that never answered: a swarm that was not there (a token
+                # declared by something that is not a robot, say) is no conserved run
+                "silent_robots": len(self._silent()),
+                "conserved": bool(w.resources_conserved()) and not self._silent(),
+                "drops": w.tally.drops,
+            }
+        )
         # every (robot, boot) the world bound: the server's store may hold uploads of these
         # only (the launcher's audit checks)
         record["bound_boots"] = sorted([rid, boot] for rid, boot in self.bound)
         if not lockstep:  # a late tick is time the emulation fell behind real time
             lags = np.array(self.tick_lags) if self.tick_lags else np.zeros(1)
-            record["counters"].update({
-                "tick_lag_p99_ms": round(float(np.quantile(lags, 0.99)) * 1e3, 3),
-                "tick_lag_max_ms": round(self.tick_lag_max * 1e3, 3),
-                # and why it may have: a machine with no core to spare
-                **load.summary()})
+            record["counters"].update(
+                {
+                    "tick_lag_p99_ms": round(float(np.quantile(lags, 0.99)) * 1e3, 3),
+                    "tick_lag_max_ms": round(self.tick_lag_max * 1e3, 3),
+                    # and why it may have: a machine with no core to spare
+                    **load.summary(),
+                }
+            )
         self._telemetry(force=True, done=True)
         return record
-

@@ -96,8 +96,7 @@ class Physics:
         lib.cpSpaceEachBody(self._cp, self._get_fn, self._get)
         if self._view is None or self._view[0] != arr.arr:  # (re)allocated: a new view
             size = ffi.sizeof("cpFloat") * arr.num
-            self._view = (arr.arr, np.frombuffer(ffi.buffer(arr.arr, size), dtype=np.float64)
-                          .view(np.complex128))
+            self._view = (arr.arr, np.frombuffer(ffi.buffer(arr.arr, size), dtype=np.float64).view(np.complex128))
         z = self._view[1][self._mine]  # fancy indexing copies: the batch buffer is reused
         if not self._identity:
             z[self._idx] = z.copy()

@@ -40,7 +40,7 @@ class ProximitySensor:
         d = None
         if len(z) > 1 and tick >= self.next_screen:
             d = np.abs(z[None, :] - z[:, None])
-            d.flat[::len(z) + 1] = np.inf  # the diagonal: np.fill_diagonal, without its checks
+            d.flat[:: len(z) + 1] = np.inf  # the diagonal: np.fill_diagonal, without its checks
             js = d.argmin(axis=1)
             nearest = d[np.arange(len(z)), js]  # d.min(axis=1), at a third of its cost
             pair_near = nearest <= 2 * r + prox
@@ -62,8 +62,7 @@ class ProximitySensor:
             js, dmin = js.tolist(), nearest.tolist()
         for i in near.nonzero()[0].tolist():
             xi, yi = xs[i], ys[i]
-            gap, ox, oy = min(((h - xi, h, yi), (xi + h, -h, yi),
-                               (h - yi, xi, h), (yi + h, xi, -h)))
+            gap, ox, oy = min(((h - xi, h, yi), (xi + h, -h, yi), (h - yi, xi, h), (yi + h, xi, -h)))
             gap -= r
             if d is not None:
                 dj = dmin[i] - 2 * r
