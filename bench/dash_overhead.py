@@ -19,9 +19,10 @@ import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-from deploy.launcher import Launcher, run_deployment  # noqa: E402
+from deploy.launcher import Launcher  # noqa: E402
+from deploy.run import run_deployment  # noqa: E402
 from experiments.engine import run_trial  # noqa: E402
-from experiments.record import behaviour  # noqa: E402
+from protocol.record import behaviour  # noqa: E402
 from protocol.scenario import Scenario  # noqa: E402
 
 
@@ -35,7 +36,7 @@ def with_dash(launcher_box):
         age = now - state["t0"]
         if state["phase"] in (0, 2) and age > (1.0 if state["phase"] == 0 else 4.0):
             state["proc"] = subprocess.Popen(
-                [sys.executable, "-m", "experiments.cli", "dash", "--run-dir", str(launcher.dir)],
+                [sys.executable, "-m", "forage", "dash", "--run-dir", str(launcher.dir)],
                 stdout=subprocess.DEVNULL,
                 stderr=subprocess.DEVNULL,
                 stdin=subprocess.DEVNULL,

@@ -26,7 +26,8 @@ import psutil
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-from deploy.launcher import Launcher, run_deployment  # noqa: E402
+from deploy.launcher import Launcher  # noqa: E402
+from deploy.run import run_deployment  # noqa: E402
 from protocol.scenario import Scenario  # noqa: E402
 
 

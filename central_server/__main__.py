@@ -19,7 +19,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     scenario = start_node(args, "server")
     from central_server.node import ServerNode
-    from experiments.record import write_json
+    from protocol.record import write_json
 
     session = open_session(args)
     node = None

@@ -22,7 +22,6 @@ import zenoh
 
 from central_server.server import CentralServer
 from central_server.sqlite_store import SqliteStore
-from experiments.seeds import SERVER, streams
 from protocol import codec
 from protocol.keys import Keys
 from protocol.links import LOST, LinkLayer
@@ -30,6 +29,7 @@ from protocol.messages import ServerRequest
 from protocol.process import settle_heap
 from protocol.rejections import Rejections
 from protocol.scenario import Scenario
+from protocol.seeds import SERVER, streams
 from protocol.session import direct
 
 log = logging.getLogger("server")

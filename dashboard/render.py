@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+from typing import Any
 
 from rich.console import Group
 from rich.layout import Layout
@@ -222,8 +223,6 @@ def render_dashboard(state: DashState, width: int, height: int) -> Layout:
 
 def render_summary(record: dict) -> Table:
     """The run record in human form, for the end of a run."""
-    from experiments.cli import summary_lines
-
     table = Table(title="run summary", show_header=False)
     table.add_column(style="bold")
     table.add_column()
@@ -273,3 +272,27 @@ def render_summary(record: dict) -> Table:
             "over the run",
         )
     return table
+
+
+def summary_lines(record: dict[str, Any]) -> list[tuple[str, str]]:
+    def fmt(t):
+        return "-" if t is None else f"{t:,.1f} s"
+
+    done = record["completion_time_s"]
+    rows = [
+        (
+            "scenario",
+            f"{record['algorithm']} ({record['preset']}), {record['robots']} robots, "
+            f"{record['arena_m']:g} m, {record['resources']} {record['distribution']}, "
+            f"seed {record['seed']}",
+        ),
+        ("collected", f"{record['collected']} / {record['resources']}"),
+        ("completion", fmt(done) if done is not None else f"censored at {record['time_limit_s']:,.0f} s"),
+        ("each 10 %", "  ".join("-" if t is None else f"{t:.0f}" for t in record["fraction_times_s"])),
+        ("distance", f"{record['distance_m']:,.1f} m"),
+        (
+            "speed",
+            f"{record['sim_time_s'] / max(record['wall_s'], 1e-9):,.0f} x real time ({record['wall_s']:.2f} s wall)",
+        ),
+    ]
+    return rows

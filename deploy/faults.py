@@ -11,7 +11,7 @@ import signal
 import subprocess
 
 from deploy.launcher import Launcher
-from experiments.engine import crash_set
+from protocol.fault_schedule import crash_set
 from protocol.scenario import Scenario
 
 

@@ -18,7 +18,6 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -554,59 +553,3 @@ def _stored_totals(path: Path) -> dict[str, int] | None:
         return None
     finally:
         db.close()
-
-
-def run_deployment(
-    launcher: Launcher, on_tick: Callable[[Launcher], None] | None = None, poll_s: float = 0.1
-) -> dict[str, Any]:
-    """Start, supervise until the world finishes, stop everything, return the record."""
-
-    def terminate(signum, frame):
-        raise KeyboardInterrupt
-
-    from deploy.faults import Faults
-
-    old = signal.signal(signal.SIGTERM, terminate)
-    # also when started with SIGINT ignored (a shell's background job): Ctrl-C or kill -INT
-    # must still stop the run cleanly
-    old_int = signal.signal(signal.SIGINT, terminate)
-    faults = Faults(launcher)
-    try:
-        launcher.start()
-        while True:
-            launcher.pids_seen |= {c.pid for c in launcher.robots if c.pid}
-            faults.step()
-            rc = launcher.poll()
-            if on_tick is not None:
-                try:
-                    on_tick(launcher)
-                except Exception as exc:  # an observer never decides a run's outcome
-                    launcher.monitor_failures.append(f"{type(exc).__name__}: {exc}"[:300])
-                    on_tick = None
-            if rc is not None:
-                break
-            time.sleep(poll_s)
-        launcher.sample_memory(full=True)  # the run is over: every robot's memory, once more
-        if rc != 0:
-            raise RuntimeError(f"the world exited with code {rc}; see {launcher.dir}/world.log")
-    finally:
-        faults.stop()
-        launcher.stop()
-        signal.signal(signal.SIGTERM, old)
-        signal.signal(signal.SIGINT, old_int)
-    record = launcher.record()
-    record["processes"]["orphans"] = len(orphans(launcher.run))
-    record["faults"] = {"log": [what for _, what in faults.log], "skipped": faults.network.skipped}
-    return record
-
-
-def orphans(run: str) -> list[int]:
-    """Processes of this run still alive (there should never be any after stop())."""
-    found = []
-    for p in psutil.process_iter(["cmdline"]):
-        try:
-            if run in " ".join(p.info["cmdline"] or []):
-                found.append(p.pid)
-        except psutil.Error:
-            pass
-    return found

@@ -12,14 +12,13 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-import numpy as np
-
 from central_server.server import CentralServer
-from experiments.record import build_record
-from experiments.seeds import FIRST_ROBOT, LAYOUT, SERVER, WORLD, robot_rng, streams
+from protocol.fault_schedule import crash_set
 from protocol.links import LOST, LinkLayer
 from protocol.messages import ServerRequest
+from protocol.record import build_record
 from protocol.scenario import Scenario
+from protocol.seeds import FIRST_ROBOT, LAYOUT, SERVER, WORLD, robot_rng, streams
 from robot_agent.registry import controller, make_brain
 from world.core import World
 
@@ -139,15 +138,6 @@ class FaultSchedule:
             for rid in self.crashed:
                 trial.restart(rid)
             self.counters["restarts"] = len(self.crashed)
-
-
-def crash_set(scenario: Scenario) -> list[int]:
-    """Which robots crash: drawn from the seed alone, the same in both harnesses."""
-    k = min(scenario.params.faults.crash_robots, scenario.robots)
-    if k == 0:
-        return []
-    rng = np.random.default_rng([scenario.seed, 0xC4A5])
-    return sorted(int(i) for i in rng.choice(scenario.robots, size=k, replace=False))
 
 
 def run_trial(scenario: Scenario, progress: Progress | None = None, progress_every: int = 1600) -> dict[str, Any]:

@@ -138,7 +138,8 @@ def load_sweep(path: str | Path) -> Sweep:
 def run_one(scenario: Scenario, harness: str = "inprocess") -> dict[str, Any]:
     """One trial's row (runs in a worker process)."""
     if harness == "distributed":
-        from deploy.launcher import Launcher, run_deployment
+        from deploy.launcher import Launcher
+        from deploy.run import run_deployment
 
         record = run_deployment(Launcher(scenario))  # it runs the scenario's fault schedule
         grid = None

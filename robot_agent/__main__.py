@@ -90,7 +90,7 @@ def main(argv=None) -> int:
         if node is not None:
             node.close()
             if args.result:
-                from experiments.record import write_json
+                from protocol.record import write_json
 
                 write_json(args.result, node.report())
         if session is not None:

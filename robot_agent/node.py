@@ -32,13 +32,13 @@ import time
 
 import zenoh
 
-from experiments.seeds import robot_rng
 from protocol import codec
 from protocol.keys import Keys
 from protocol.links import LOST, LinkLayer
 from protocol.messages import Observation, ServerReply
 from protocol.rejections import Rejections
 from protocol.scenario import Scenario
+from protocol.seeds import robot_rng
 from protocol.session import direct
 from robot_agent.registry import make_brain
 

@@ -21,8 +21,9 @@ from dashboard.render import (
 )
 from dashboard.replay import frames
 from dashboard.state import DashState
-from deploy.launcher import Launcher, run_deployment
+from deploy.launcher import Launcher
 from deploy.monitor import Monitor
+from deploy.run import run_deployment
 from protocol.scenario import Scenario
 
 SIZES = [(80, 24), (160, 50)]
@@ -166,10 +167,7 @@ def test_summary_is_the_record_in_human_form(recorded):
 @pytest.mark.skipif(shutil.which("tmux") is None, reason="tmux is not installed")
 def test_forage_up_in_tmux_shows_map_progress_and_robots_and_ends_clean(root):
     session = f"forage-test-{time.monotonic_ns()}"
-    cmd = (
-        f"cd {root} && {root}/.venv/bin/python -m experiments.cli up --robots 6 --arena 8 "
-        f"--resources 14 --seed 2; sleep 30"
-    )
+    cmd = f"cd {root} && {root}/.venv/bin/python -m forage up --robots 6 --arena 8 --resources 14 --seed 2; sleep 30"
     subprocess.run(["tmux", "new-session", "-d", "-s", session, "-x", "100", "-y", "30", cmd], check=True)
 
     def pane() -> str:

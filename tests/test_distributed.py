@@ -12,12 +12,13 @@ import psutil
 import pytest
 import zenoh
 
-from deploy.launcher import Launcher, run_deployment
+from deploy.launcher import Launcher
+from deploy.run import run_deployment
 from experiments.engine import run_trial
-from experiments.record import behaviour
 from protocol import codec
 from protocol.keys import Keys
 from protocol.messages import Command, ServerRequest
+from protocol.record import behaviour
 from protocol.scenario import Scenario
 from protocol.security import OBSERVER
 from protocol.session import config
@@ -45,7 +46,7 @@ def test_forage_up_runs_one_process_per_robot_and_leaves_nothing(root):
         [
             sys.executable,
             "-m",
-            "experiments.cli",
+            "forage",
             "up",
             "--robots",
             "8",
@@ -454,7 +455,7 @@ def test_a_reused_run_dir_starts_from_this_run_s_progress(tmp_path):
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT, signal.SIGKILL])  # KILL: on their own
 def test_forage_up_stopped_by_a_signal_leaves_no_process(root, sig):
     proc = subprocess.Popen(
-        [sys.executable, "-m", "experiments.cli", "up", "--robots", "6", "--no-dash", "--json"],
+        [sys.executable, "-m", "forage", "up", "--robots", "6", "--no-dash", "--json"],
         cwd=root,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from experiments.engine import Trial, run_trial
-from experiments.record import behaviour, tenth_thresholds
+from protocol.record import behaviour, tenth_thresholds
 from protocol.scenario import Scenario
 
 RECORD_FIELDS = {
@@ -81,7 +81,7 @@ def test_forage_sim_json_prints_one_record(root):
         [
             sys.executable,
             "-m",
-            "experiments.cli",
+            "forage",
             "sim",
             "--json",
             "--robots",
@@ -111,7 +111,7 @@ def test_forage_sim_json_prints_one_record(root):
 
 def test_forage_sim_bad_value_is_a_clear_error(root):
     out = subprocess.run(
-        [sys.executable, "-m", "experiments.cli", "sim", "--robots", "-2"],
+        [sys.executable, "-m", "forage", "sim", "--robots", "-2"],
         cwd=root,
         capture_output=True,
         text=True,

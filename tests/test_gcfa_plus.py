@@ -10,8 +10,8 @@ import pytest
 from central_server.grid import block_of
 from central_server.server import CentralServer
 from experiments.engine import run_trial
-from experiments.record import behaviour
 from protocol.messages import Observation, ServerReply, ServerRequest
+from protocol.record import behaviour
 from protocol.scenario import PlusParams, Scenario
 from robot_agent import gcfa_plus
 from robot_agent.registry import make_brain

@@ -19,7 +19,8 @@ from rich.console import Console
 
 from dashboard.render import plain, render_dashboard, render_events
 from dashboard.state import DashState
-from deploy.launcher import Launcher, run_deployment
+from deploy.launcher import Launcher
+from deploy.run import run_deployment
 from protocol import codec
 from protocol.keys import Keys
 from protocol.messages import Command, ServerRequest
@@ -253,7 +254,7 @@ def test_insecure_hostile_messages_neither_end_the_run_nor_the_dashboard(root, t
         [
             sys.executable,
             "-m",
-            "experiments.cli",
+            "forage",
             "up",
             "--insecure",
             "--robots",
@@ -280,7 +281,7 @@ def test_insecure_hostile_messages_neither_end_the_run_nor_the_dashboard(root, t
         info = _wait_for(lambda: json.loads((run_dir / "connect.json").read_text()))
         _wait_for(lambda: json.loads((run_dir / "progress.json").read_text())["time_s"] >= 0)
         dash = subprocess.Popen(
-            [sys.executable, "-m", "experiments.cli", "dash", "--run-dir", str(run_dir)],
+            [sys.executable, "-m", "forage", "dash", "--run-dir", str(run_dir)],
             cwd=root,
             stdin=subprocess.DEVNULL,
             stdout=subprocess.DEVNULL,

@@ -9,7 +9,8 @@ import psutil
 import pytest
 
 from deploy.deployment import DeploymentError, load_deployment
-from deploy.launcher import Launcher, run_deployment
+from deploy.launcher import Launcher
+from deploy.run import run_deployment
 from protocol.scenario import Scenario
 
 NS = ("forage-arena", "forage-swarm")

@@ -81,7 +81,7 @@ def test_killed_half_way_and_rerun_gives_every_row_once(tiny, tmp_path, root):
     cmd = [
         sys.executable,
         "-m",
-        "experiments.cli",
+        "forage",
         "sweep",
         str(tiny),
         "--out",

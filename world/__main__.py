@@ -22,7 +22,7 @@ def main(argv: list[str] | None = None) -> int:
     add_session_options(ap)
     args = ap.parse_args(argv)
     scenario = start_node(args, "world")
-    from experiments.record import write_json
+    from protocol.record import write_json
     from protocol.security import access_control
     from world.node import WorldNode
 

@@ -100,8 +100,8 @@ class World:
         return self.delivered == len(self.resources)
 
     def oracle_s(self) -> float:
-        """The oracle lower bound for this layout (experiments.oracle)."""
-        from experiments.oracle import oracle_lower_bound
+        """The oracle lower bound for this layout (world.oracle)."""
+        from world.oracle import oracle_lower_bound
 
         p = self.p
         return oracle_lower_bound(self._layout, self.n, p.robot.speed_mps, p.world.nest_radius_m, p.sensing.reach_m)

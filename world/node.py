@@ -22,15 +22,15 @@ from typing import Any
 import numpy as np
 import zenoh
 
-from experiments.record import build_record, write_json
-from experiments.seeds import LAYOUT, WORLD, streams
 from protocol import codec
 from protocol.keys import Keys
 from protocol.links import LinkLayer
 from protocol.messages import Command
 from protocol.process import MachineLoad, settle_heap
+from protocol.record import build_record, write_json
 from protocol.rejections import Rejections
 from protocol.scenario import Scenario
+from protocol.seeds import LAYOUT, WORLD, streams
 from protocol.session import direct
 from world.core import NEVER, World
 

@@ -9,89 +9,16 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from protocol.scenario import (
-    DISTRIBUTIONS,
-    PRESETS,
-    Scenario,
-    ScenarioError,
-    load_scenario,
-    parameter_doc,
-    parameter_names,
-    parse_assignment,
-)
-
-
-def add_scenario_options(parser: argparse.ArgumentParser) -> None:
-    g = parser.add_argument_group("scenario (default: the paper's Experiment II)")
-    g.add_argument("--scenario", metavar="FILE", help="TOML scenario file (options override it)")
-    g.add_argument("--algorithm", help="cpfa | gcfa | gcfa_plus | any registered controller")
-    g.add_argument("--preset", choices=PRESETS, help="parameter preset")
-    g.add_argument("--robots", type=int)
-    g.add_argument("--arena", type=float, metavar="M", help="arena side in metres")
-    g.add_argument("--resources", type=int)
-    g.add_argument("--distribution", choices=DISTRIBUTIONS)
-    g.add_argument("--seed", type=int)
-    g.add_argument("--cell", type=float, metavar="M", help="visitation grid cell side")
-    g.add_argument("--time-limit", type=float, metavar="S", help="simulated seconds")
-    g.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="NAME=VALUE",
-        help="override one parameter, e.g. search.arrival_m=0.05 (repeatable)",
-    )
-
-
-def scenario_from_args(args: argparse.Namespace) -> Scenario:
-    base = load_scenario(args.scenario) if args.scenario else Scenario()
-    fields = {
-        "algorithm": args.algorithm,
-        "preset": args.preset,
-        "robots": args.robots,
-        "arena_m": args.arena,
-        "resources": args.resources,
-        "distribution": args.distribution,
-        "seed": args.seed,
-        "cell_m": args.cell,
-        "time_limit_s": args.time_limit,
-    }
-    changes = {k: v for k, v in fields.items() if v is not None}
-    overrides = dict(base.overrides)
-    overrides.update(parse_assignment(a) for a in args.set)
-    scenario = base.replace(**changes, overrides=tuple(overrides.items()))
-    from robot_agent.registry import controller
-
-    controller(scenario.algorithm)
-    return scenario
-
-
-def summary_lines(record: dict[str, Any]) -> list[tuple[str, str]]:
-    def fmt(t):
-        return "-" if t is None else f"{t:,.1f} s"
-
-    done = record["completion_time_s"]
-    rows = [
-        (
-            "scenario",
-            f"{record['algorithm']} ({record['preset']}), {record['robots']} robots, "
-            f"{record['arena_m']:g} m, {record['resources']} {record['distribution']}, "
-            f"seed {record['seed']}",
-        ),
-        ("collected", f"{record['collected']} / {record['resources']}"),
-        ("completion", fmt(done) if done is not None else f"censored at {record['time_limit_s']:,.0f} s"),
-        ("each 10 %", "  ".join("-" if t is None else f"{t:.0f}" for t in record["fraction_times_s"])),
-        ("distance", f"{record['distance_m']:,.1f} m"),
-        (
-            "speed",
-            f"{record['sim_time_s'] / max(record['wall_s'], 1e-9):,.0f} x real time ({record['wall_s']:.2f} s wall)",
-        ),
-    ]
-    return rows
+from forage.options import add_scenario_options, scenario_from_args
+from forage.up import add_dash_commands, add_up_command
+from protocol.scenario import ScenarioError, parameter_doc, parameter_names
 
 
 def print_summary(record: dict[str, Any]) -> None:
     from rich.console import Console
     from rich.table import Table
+
+    from dashboard.render import summary_lines
 
     table = Table(show_header=False, box=None, pad_edge=False)
     table.add_column(style="bold")
@@ -138,9 +65,8 @@ def cmd_params(args: argparse.Namespace) -> int:
 
 def cmd_demo(args: argparse.Namespace) -> int:
     """The main job: a local multi-process deployment of the default scenario."""
-    from deploy.cli import main_up
-
-    return main_up([])
+    up = build_parser().parse_args(["up"])
+    return up.func(up)
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
@@ -212,8 +138,6 @@ def build_parser() -> argparse.ArgumentParser:
     rep.set_defaults(func=cmd_report)
     demo = sub.add_parser("demo", help="the main job on built-in defaults")
     demo.set_defaults(func=cmd_demo)
-    from deploy.cli import add_dash_commands, add_up_command
-
     add_up_command(sub, add_scenario_options)
     add_dash_commands(sub)
     return parser

@@ -7,7 +7,9 @@ import json
 import sys
 from pathlib import Path
 
-from deploy.launcher import ROBOT_NICE, Launcher, run_deployment
+from deploy.launcher import ROBOT_NICE, Launcher
+from deploy.run import run_deployment
+from forage.options import scenario_from_args
 
 
 def add_up_options(up: argparse.ArgumentParser) -> None:
@@ -48,7 +50,6 @@ def add_up_command(sub, add_scenario_options) -> None:
 
 def cmd_up(args: argparse.Namespace) -> int:
     from deploy.deployment import DeploymentError, load_deployment
-    from experiments.cli import scenario_from_args
     from protocol.scenario import load_fault_plan
 
     scenario = scenario_from_args(args)
@@ -116,13 +117,6 @@ def announce(launcher: Launcher) -> None:
         file=sys.stderr,
         flush=True,
     )
-
-
-def main_up(argv: list[str]) -> int:
-    from experiments.cli import build_parser
-
-    args = build_parser().parse_args(["up", *argv])
-    return args.func(args)
 
 
 def add_dash_commands(sub) -> None:

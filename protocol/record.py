@@ -6,7 +6,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from experiments.provenance import provenance
+from protocol.provenance import provenance
 from protocol.scenario import Scenario
 
 

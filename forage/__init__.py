@@ -1,0 +1,1 @@
+"""The ``forage`` command: the top of the tree, imported by nothing."""

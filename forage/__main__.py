@@ -1,0 +1,7 @@
+"""python -m forage: the forage command."""
+
+import sys
+
+from forage.cli import main
+
+sys.exit(main())
