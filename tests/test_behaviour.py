@@ -31,6 +31,7 @@ def test_the_check_has_its_19_trials():
     assert len(EXPECTED) == len(SCRIPT.scenarios()) == 19
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("index", range(19))
 def test_a_trial_gives_its_committed_record(index):
     from experiments.engine import run_trial

@@ -26,6 +26,8 @@ from deploy.monitor import Monitor
 from deploy.run import run_deployment
 from protocol.scenario import Scenario
 
+pytestmark = pytest.mark.distributed  # real processes, real Zenoh sessions
+
 SIZES = [(80, 24), (160, 50)]
 
 

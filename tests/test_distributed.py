@@ -23,6 +23,8 @@ from protocol.scenario import Scenario
 from protocol.security import OBSERVER
 from protocol.session import config
 
+pytestmark = pytest.mark.distributed  # real processes, real Zenoh sessions
+
 SMALL = Scenario(robots=4, arena_m=6.0, resources=6)
 
 

@@ -32,6 +32,7 @@ RECORD_FIELDS = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("distribution", ["random", "clustered", "powerlaw"])
 @pytest.mark.parametrize("algorithm", ["cpfa", "gcfa"])
 def test_both_algorithms_collect_everything_on_the_default_scenario(algorithm, distribution):
@@ -128,14 +129,6 @@ def test_an_inprocess_trial_never_imports_zenoh(root):
     )
     out = subprocess.run([sys.executable, "-c", code], cwd=root, capture_output=True, text=True, timeout=120)
     assert out.stdout.strip() == "False", out.stderr
-
-
-def test_layering_rule_holds(root):
-    check = root.parent / "shared" / "checks" / "layering.py"
-    if not check.exists():
-        pytest.skip(f"{check} is not beside this checkout")
-    out = subprocess.run([sys.executable, str(check)], cwd=root, capture_output=True, text=True)
-    assert out.returncode == 0, out.stdout
 
 
 def test_spread_gates_wake_each_robot_first_at_its_own_start_tick():

@@ -43,6 +43,7 @@ def test_no_faults_is_the_fault_free_record():
     }
 
 
+@pytest.mark.slow
 def test_inprocess_faults_keep_every_invariant():
     sc = Scenario(robots=8, arena_m=8.0, resources=12, seed=2).with_overrides(
         **LINKS,
@@ -66,6 +67,7 @@ def test_inprocess_faults_keep_every_invariant():
     assert crash_set(sc) == crash_set(sc) and len(crash_set(sc)) == 2
 
 
+@pytest.mark.distributed
 def test_lockstep_with_link_faults_matches_the_engine_bit_for_bit():
     sc = Scenario(robots=4, arena_m=6.0, resources=6, seed=1).with_overrides(**LINKS)
     record = run_deployment(Launcher(sc))
@@ -83,6 +85,7 @@ def test_fault_plan_files(tmp_path, root):
         load_fault_plan(bad, Scenario())
 
 
+@pytest.mark.distributed
 def test_chaos_upload_loss_a_crash_and_a_server_restart_keep_every_invariant(root):
     """The CI chaos test: a small distributed run through the chaos plan."""
     sc = load_fault_plan(

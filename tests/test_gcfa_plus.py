@@ -21,6 +21,7 @@ ALL_OFF = {f"plus.{m}": False for m in SWITCHES}
 SMALL = Scenario(algorithm="gcfa_plus", robots=6, arena_m=8.0, resources=16)
 
 
+@pytest.mark.slow
 def test_with_every_mechanism_off_it_is_the_faithful_gcfa():
     for seed, dist in ((0, "random"), (3, "clustered")):
         faithful = run_trial(SMALL.replace(algorithm="gcfa", seed=seed, distribution=dist))
@@ -38,6 +39,7 @@ def test_every_mechanism_changes_what_the_swarm_does(mechanism):
     assert on != off, mechanism
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("distribution", ["random", "clustered", "powerlaw"])
 def test_it_collects_everything_and_is_deterministic(distribution):
     sc = Scenario(algorithm="gcfa_plus", distribution=distribution, seed=21)

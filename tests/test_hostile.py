@@ -69,6 +69,7 @@ def _later(sim_s, action):
 # -- authentication and access rules ---------------------------------------------------------
 
 
+@pytest.mark.distributed
 def test_without_credentials_no_session_opens_and_a_robot_speaks_only_for_itself():
     seen = {}
 
@@ -157,6 +158,7 @@ def open_dir():
     shutil.rmtree(path, ignore_errors=True)
 
 
+@pytest.mark.distributed
 def test_the_credentials_stay_off_command_lines_and_other_users_cannot_read_them(open_dir):
     run_dir = open_dir / "run"
     run_dir.mkdir()
@@ -247,6 +249,7 @@ def _rss_and_peak(pid):
     return int(status["VmRSS"].split()[0]) * 1024, int(status["VmHWM"].split()[0]) * 1024
 
 
+@pytest.mark.distributed
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 def test_insecure_hostile_messages_neither_end_the_run_nor_the_dashboard(root, tmp_path):
     run_dir = tmp_path / "run"
@@ -470,6 +473,7 @@ def _matches(pattern: str, key: str) -> bool:
     return len(p) == len(k) and all(a in ("*", b) for a, b in zip(p, k))
 
 
+@pytest.mark.distributed
 def test_a_run_that_starts_with_tokens_that_are_not_its_robots_says_so():
     """Tokens declared before the start by something that is not a robot once made a
     lockstep run start without its robots and still call itself conserved. The world

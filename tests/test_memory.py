@@ -3,6 +3,7 @@
 import sys
 
 import numpy as np
+import pytest
 
 from experiments.engine import Trial
 from protocol.scenario import Params, Scenario
@@ -35,6 +36,7 @@ BRAIN_BOUND = 12_000  # bytes: O(1) fields + at most 20 queued + 20 pending posi
 SERVER_BOUND = 32_000  # bytes, 8 m arena: two 8 x 8 grids, 16 robots' keys, <= 64 waypoints
 
 
+@pytest.mark.slow
 def test_brain_and_server_state_stay_bounded_in_long_trials():
     # many resources keep the swarm foraging for the whole 4,000 s: hundreds of trips
     for alg in ("gcfa", "cpfa", "gcfa_plus"):

@@ -13,6 +13,8 @@ from deploy.launcher import Launcher
 from deploy.run import run_deployment
 from protocol.scenario import Scenario
 
+pytestmark = pytest.mark.distributed  # real processes, real Zenoh sessions
+
 NS = ("forage-arena", "forage-swarm")
 
 

@@ -61,6 +61,7 @@ def test_bad_sweep_values_are_refused(tmp_path):
         load_sweep(f)
 
 
+@pytest.mark.slow
 def test_a_finished_sweep_does_no_work_on_rerun(tiny, tmp_path):
     out = tmp_path / "r.parquet"
     first = run_sweep(load_sweep(tiny), out, workers=1)
@@ -76,6 +77,7 @@ def test_a_finished_sweep_does_no_work_on_rerun(tiny, tmp_path):
     assert seen[0] == 12
 
 
+@pytest.mark.slow
 def test_killed_half_way_and_rerun_gives_every_row_once(tiny, tmp_path, root):
     out = tmp_path / "k.parquet"
     cmd = [
@@ -156,6 +158,7 @@ def test_report_on_a_synthetic_results_file(tmp_path):
     assert json.loads((out / "summary.json").read_text())
 
 
+@pytest.mark.slow
 def test_ci_smoke_sweep_runs_end_to_end(root, tmp_path):
     out = tmp_path / "smoke.parquet"
     frame = run_sweep(load_sweep(root / "experiments" / "paper" / "smoke.toml"), out, workers=2)
@@ -165,6 +168,7 @@ def test_ci_smoke_sweep_runs_end_to_end(root, tmp_path):
     assert set(table["algorithm"]) == {"cpfa", "gcfa"}
 
 
+@pytest.mark.slow
 def test_a_sweep_runs_on_a_dask_cluster_with_the_same_rows(tiny, tmp_path):
     distributed = pytest.importorskip("dask.distributed")
     local = run_sweep(load_sweep(tiny), tmp_path / "local.parquet", workers=1)
@@ -176,6 +180,7 @@ def test_a_sweep_runs_on_a_dask_cluster_with_the_same_rows(tiny, tmp_path):
     pd.testing.assert_frame_equal(a, b)  # a trial gives the same row wherever it runs
 
 
+@pytest.mark.distributed
 def test_a_sweep_with_the_distributed_harness(tmp_path):
     f = tmp_path / "dist.toml"
     f.write_text(
@@ -219,6 +224,7 @@ plus-sweep = {algorithm = "gcfa_plus", "plus.sweep" = false}
 """
 
 
+@pytest.mark.slow
 def test_variants_are_paired_named_coordinate_sets_and_reports_compare_them(tmp_path):
     f = tmp_path / "v.toml"
     f.write_text(VARIANTS)
@@ -242,6 +248,7 @@ def test_variants_are_paired_named_coordinate_sets_and_reports_compare_them(tmp_
         load_sweep(f)
 
 
+@pytest.mark.slow
 def test_a_rerun_restores_a_variant_that_is_the_same_scenario_as_another(tmp_path):
     # an ablation's "-m" can be exactly a "+m"; a sweep stopped between the two must
     # still give each its row on the rerun
