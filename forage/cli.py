@@ -150,6 +150,10 @@ def main(argv: list[str] | None = None) -> int:
     except ScenarioError as exc:
         print(f"forage: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:  # a file named on the command line that cannot be read
+        where = exc.filename or (exc.args[0] if exc.args else "")
+        print(f"forage {args.command}: {where}: {exc.strerror or 'cannot be read'}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         return 130
 

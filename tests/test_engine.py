@@ -140,3 +140,12 @@ def test_spread_gates_wake_each_robot_first_at_its_own_start_tick():
             first.setdefault(rid, obs.tick)
         trial.tick()
     assert first == {i: i % sc.start_ticks for i in range(12)}  # not all at tick 0
+
+
+@pytest.mark.parametrize("command", [["report", "/no/such/results.parquet"], ["replay", "/no/such/trace"]])
+def test_a_missing_file_is_one_line_naming_it(root, command):
+    out = subprocess.run(
+        [sys.executable, "-m", "forage", *command], cwd=root, capture_output=True, text=True, timeout=120
+    )
+    assert out.returncode == 2
+    assert out.stderr.strip().count("\n") == 0 and command[1] in out.stderr, out.stderr
