@@ -40,7 +40,7 @@ class DashState:
             self._delivered = msg["delivered"]
         for tick, what, rid in msg.get("events", []):
             who = f"robot {rid}" if rid >= 0 else "server"
-            self.events.append((tick / 16, f"{who}: {what}"))
+            self.events.append((tick * msg["tick_s"], f"{who}: {what}"))
         counters = {k: v for k, v in msg.get("counters", {}).items() if isinstance(v, int)}
         if self._last is not None and now > self._last[0]:
             dt = now - self._last[0]

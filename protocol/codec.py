@@ -244,6 +244,7 @@ SCHEMAS: dict[str, tuple[tuple[str, Check], ...]] = {
     "truth": (("tick", TICK), ("robots", _list(_row(ROBOT, _float(), _float(), _bool, _bool, BOUND_BOOT), MAX_ROBOTS))),
     "telemetry": (
         ("tick", TICK),
+        ("tick_s", _float(10.0, lo=1e-4)),  # the tick's length: simulated s = tick * tick_s
         ("time_s", SECONDS),
         ("delivered", COUNT),
         ("total", COUNT),

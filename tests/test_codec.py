@@ -20,6 +20,7 @@ GOOD = {
     "telemetry": (
         {
             "tick": 16,
+            "tick_s": 0.0625,
             "time_s": 1.0,
             "delivered": 1,
             "total": 2,

@@ -364,6 +364,7 @@ def test_markup_and_control_characters_from_the_wire_are_drawn_as_plain_text():
     state.on_telemetry(
         {
             "tick": 16,
+            "tick_s": 0.0625,
             "time_s": 1.0,
             "delivered": 0,
             "total": 1,

@@ -407,6 +407,7 @@ class WorldNode:
         }
         msg = {
             "tick": w.tick,
+            "tick_s": self.dt,
             "time_s": w.tick * self.dt,
             "delivered": w.delivered,
             "total": len(w.resources),
