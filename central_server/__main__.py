@@ -7,13 +7,14 @@ import argparse
 from protocol.keys import Keys
 from protocol.process import exit_now
 from protocol.session import add_node_options, add_session_options, open_session, start_node
+from protocol.timing import Clock
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m central_server", description=__doc__)
     add_node_options(ap)
     ap.add_argument("--db", required=True, help="SQLite file (WAL); reused after a restart")
-    ap.add_argument("--clock", choices=("lockstep", "paced"), default="lockstep")
+    ap.add_argument("--clock", type=Clock, choices=list(Clock), default=Clock.LOCKSTEP)
     ap.add_argument("--result", metavar="FILE", help="write the server's counters here at exit")
     add_session_options(ap)
     args = ap.parse_args(argv)

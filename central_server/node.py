@@ -31,12 +31,16 @@ from protocol.rejections import Rejections
 from protocol.scenario import Scenario
 from protocol.seeds import SERVER, streams
 from protocol.session import direct
+from protocol.timing import (
+    GRID_PERIOD_S,
+    PENDING_MAX_AGE_S,
+    REQUEST_WAIT_S,
+    TRUTH_TIMEOUT_S,
+    WORLD_GRACE_S,
+    Clock,
+)
 
 log = logging.getLogger("server")
-GRID_PERIOD_S = 0.5
-REQUEST_WAIT_S = 1.0  # lockstep: how long announced requests may lag the world's end of tick
-PENDING_MAX_AGE_S = 30.0  # a request the world never announces is refused after this
-WORLD_GRACE_S = 15.0  # as the robots: a partition or a missed lease is not the end of the run
 
 
 class ServerNode:
@@ -157,7 +161,7 @@ class ServerNode:
         the boot id of its live process; a robot it gave no truth for is not in the nest
         (refuse rather than trust the robot)."""
         payload = codec.encode("truth_query", {"robot_ids": robot_ids})
-        for reply in self.session.get(self.keys.truth, payload=payload, timeout=1.0):
+        for reply in self.session.get(self.keys.truth, payload=payload, timeout=TRUTH_TIMEOUT_S):
             if reply.ok is not None:
                 try:
                     truth = codec.decode("truth", reply.ok.payload.to_bytes())
@@ -244,13 +248,13 @@ class ServerNode:
         """``first`` and, paced, whatever else is queued now, the uploads as one batch.
         (Lockstep, one at a time: a tick's handling takes its requests from the inbox.)"""
         items = [first]
-        while self.clock == "paced" and len(items) < self.max_pending:
+        while self.clock == Clock.PACED and len(items) < self.max_pending:
             try:
                 items.append(self.inbox.get_nowait())
             except queue.Empty:
                 break
         uploads = [obj for kind, obj in items if kind == "upload"]
-        if self.clock == "paced" and uploads:
+        if self.clock == Clock.PACED and uploads:
             items = [it for it in items if it[0] != "upload"] + [("uploads", uploads)]
         for item in items:
             self._dispatch(item)
@@ -266,7 +270,7 @@ class ServerNode:
 
     def _route(self, item: tuple[str, Any]) -> None:
         kind, obj = item
-        if kind == "upload" and self.clock == "paced":
+        if kind == "upload" and self.clock == Clock.PACED:
             self._on_uploads_paced([obj])
         elif kind == "upload":
             self._on_upload(obj)

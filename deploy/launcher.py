@@ -27,6 +27,7 @@ import psutil
 from protocol import security
 from protocol.scenario import Scenario
 from protocol.session import free_port
+from protocol.timing import LOCKSTEP_DEADLINE_S, Clock
 from robot_agent.__main__ import MEMORY_EXIT
 
 STOP_GRACE_S = 3.0
@@ -105,13 +106,13 @@ class Launcher:
     def __init__(
         self,
         scenario: Scenario,
-        clock: str = "lockstep",
+        clock: Clock = Clock.LOCKSTEP,
         speed: float = 1.0,
         restart: bool = False,
         restart_delay_s: float = 1.0,
         run_dir: str | None = None,
         mem_mib: int | None = None,
-        deadline_s: float = 2.0,
+        deadline_s: float = LOCKSTEP_DEADLINE_S,
         extra_world_args: list[str] | None = None,
         deployment=None,
         lease_ms: int | None = None,

@@ -19,8 +19,7 @@ from deploy.launcher import Launcher
 from protocol import codec
 from protocol.keys import Keys
 from protocol.security import LAUNCHER
-
-PROCS_PERIOD_S = 1.0
+from protocol.timing import PROCS_PERIOD_S
 
 
 class Monitor:

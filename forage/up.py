@@ -10,13 +10,17 @@ from pathlib import Path
 from deploy.launcher import ROBOT_NICE, Launcher
 from deploy.run import run_deployment
 from forage.options import scenario_from_args
+from protocol.timing import LOCKSTEP_DEADLINE_S, Clock
 
 
 def add_up_options(up: argparse.ArgumentParser) -> None:
-    up.add_argument("--clock", choices=("lockstep", "paced"), default="lockstep")
+    up.add_argument("--clock", type=Clock, choices=list(Clock), default=Clock.LOCKSTEP)
     up.add_argument("--speed", type=float, default=1.0, help="paced: K x real time")
     up.add_argument(
-        "--deadline", type=float, default=2.0, help="lockstep: wall seconds a woken brain may take before it is stalled"
+        "--deadline",
+        type=float,
+        default=LOCKSTEP_DEADLINE_S,
+        help="lockstep: wall seconds a woken brain may take before it is stalled",
     )
     up.add_argument("--restart", action="store_true", help="restart crashed robots")
     up.add_argument("--mem-mib", type=int, default=None, help="each robot's RLIMIT_DATA cap")

@@ -17,8 +17,7 @@ import time
 import zenoh
 
 from protocol.security import MAX_MESSAGE_BYTES, Credentials, own_credentials, size_filters
-
-LEASE_MS = 1000  # ZENOH_NOTES.md: with a 1 s lease a frozen peer is seen dead in ~0.75 s
+from protocol.timing import LEASE_MS
 
 
 def free_port() -> int:

@@ -14,6 +14,7 @@ import resource
 import sys
 
 from protocol.process import exit_on_sigterm, lower_priority  # (imports no zenoh)
+from protocol.timing import LEASE_MS, SERVER_TIMEOUT_S, Clock  # (nor this)
 
 MEMORY_EXIT = 86
 # RLIMIT_DATA counts reserved private address space, thread stacks included: a robot
@@ -35,11 +36,12 @@ def main(argv=None) -> int:
     ap.add_argument("--run", required=True)
     ap.add_argument("--scenario-json", required=True, metavar="FILE")
     ap.add_argument("--restarts", type=int, default=0, help="how often this body was rebooted")
-    ap.add_argument("--server-timeout", type=float, default=2.0)
+    ap.add_argument("--server-timeout", type=float, default=SERVER_TIMEOUT_S)
     ap.add_argument(
         "--clock",
-        choices=("lockstep", "paced"),
-        default="lockstep",
+        type=Clock,
+        choices=list(Clock),
+        default=Clock.LOCKSTEP,
         help="the world's clock (paced: never wait on the server at a wake)",
     )
     ap.add_argument("--mem-mib", type=int, default=DEFAULT_CAP_MIB, help="RLIMIT_DATA cap in MiB (0: none)")
@@ -53,7 +55,7 @@ def main(argv=None) -> int:
     ap.add_argument("--mode", default="client")
     ap.add_argument("--connect", action="append", default=[])
     ap.add_argument("--listen", action="append", default=[])
-    ap.add_argument("--lease-ms", type=int, default=1000)
+    ap.add_argument("--lease-ms", type=int, default=LEASE_MS)
     args = ap.parse_args(argv)
     if args.mem_mib:
         _cap(args.mem_mib)

@@ -40,12 +40,12 @@ from protocol.rejections import Rejections
 from protocol.scenario import Scenario
 from protocol.seeds import robot_rng
 from protocol.session import direct
+from protocol.timing import ROBOT_STARTUP_S, SERVER_TIMEOUT_S, WORLD_GRACE_S, Clock
 from robot_agent.registry import make_brain
 
 log = logging.getLogger("robot")
 WORLD_GONE = object()
 WORLD_BACK = object()
-WORLD_GRACE_S = 15.0  # the world may vanish briefly (a partition, a lease missed under load)
 NOTHING_SENT = object()  # the link layer lost the request: no answer will come
 FAILED = object()  # answering a wake raised on the Zenoh thread: the main thread re-raises
 TIMEOUT = "Timeout"  # zenoh's error reply when a query's timeout ran out: no answer
@@ -59,15 +59,15 @@ class RobotNode:
         scenario: Scenario,
         robot_id: int,
         restarts: int = 0,
-        server_timeout_s: float = 2.0,
-        startup_s: float = 30.0,
-        clock: str = "lockstep",
+        server_timeout_s: float = SERVER_TIMEOUT_S,
+        startup_s: float = ROBOT_STARTUP_S,
+        clock: Clock = Clock.LOCKSTEP,
     ):
         self.session = session
         # lockstep: a due reply is waited for (the server answered at the tick's end, so it
         # is on its way); paced: a robot never stalls its wake on the server, and a reply
         # not in yet is attached to a later wake (the brain holds in the nest meanwhile)
-        self.wait_for_replies = clock == "lockstep"
+        self.wait_for_replies = clock == Clock.LOCKSTEP
         self.keys = keys
         self.robot_id = robot_id
         self.boot_id = secrets.randbits(31)  # new at every process start

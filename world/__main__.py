@@ -8,15 +8,18 @@ import sys
 from protocol.keys import Keys
 from protocol.process import exit_now
 from protocol.session import add_node_options, add_session_options, open_session, start_node
+from protocol.timing import LOCKSTEP_DEADLINE_S, WORLD_STARTUP_S, Clock
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m world", description=__doc__)
     add_node_options(ap)
-    ap.add_argument("--clock", choices=("lockstep", "paced"), default="lockstep")
+    ap.add_argument("--clock", type=Clock, choices=list(Clock), default=Clock.LOCKSTEP)
     ap.add_argument("--speed", type=float, default=1.0, help="paced: K x real time")
-    ap.add_argument("--deadline", type=float, default=2.0, help="lockstep: wall seconds to wait for a woken brain")
-    ap.add_argument("--startup", type=float, default=60.0)
+    ap.add_argument(
+        "--deadline", type=float, default=LOCKSTEP_DEADLINE_S, help="lockstep: wall seconds to wait for a woken brain"
+    )
+    ap.add_argument("--startup", type=float, default=WORLD_STARTUP_S)
     ap.add_argument("--result", metavar="FILE", help="write the run record here")
     ap.add_argument("--progress", metavar="FILE", help="keep tick and simulated time here")
     add_session_options(ap)

@@ -32,10 +32,16 @@ from protocol.rejections import Rejections
 from protocol.scenario import Scenario
 from protocol.seeds import LAYOUT, WORLD, streams
 from protocol.session import direct
+from protocol.timing import (
+    LOCKSTEP_DEADLINE_S,
+    SERVER_WAIT_S,
+    TELEMETRY_PERIOD_S,
+    WORLD_STARTUP_S,
+    Clock,
+)
 from world.core import NEVER, World
 
 log = logging.getLogger("world")
-TELEMETRY_PERIOD_S = 0.1
 LATENCY_SAMPLES = 100_000  # a bounded reservoir of wake-to-answer latencies
 LIVE_LATENCY_SAMPLES = 1_000
 
@@ -48,9 +54,9 @@ class WorldNode:
         scenario: Scenario,
         clock: str,
         speed: float = 1.0,
-        deadline_s: float = 2.0,
-        startup_s: float = 60.0,
-        server_wait_s: float = 10.0,
+        deadline_s: float = LOCKSTEP_DEADLINE_S,
+        startup_s: float = WORLD_STARTUP_S,
+        server_wait_s: float = SERVER_WAIT_S,
         progress_path: str | None = None,
     ):
         self.session = session
@@ -206,7 +212,7 @@ class WorldNode:
                 self.handled_latencies.append(time.perf_counter() - sent)
                 self.latency_ticks.append(self.world.tick)
             cmd = codec.command_from(fields)
-            if fields["request_tick"] >= 0 and self.clock == "lockstep":  # for its tick end
+            if fields["request_tick"] >= 0 and self.clock == Clock.LOCKSTEP:  # for its tick end
                 self.announced.setdefault(fields["request_tick"], set()).add(rid)
             if answers is not None and self.expect.get(rid) == fields["tick"]:
                 answers[rid] = cmd
@@ -231,7 +237,7 @@ class WorldNode:
         if target is not None and not (abs(target[0]) <= half and abs(target[1]) <= half):
             raise codec.ProtocolError("out-of-arena", f"target {target} outside the arena")
         if fields["self_woken"]:
-            if self.clock == "lockstep":
+            if self.clock == Clock.LOCKSTEP:
                 raise codec.ProtocolError("self-woken", "answers no wake; in lockstep a reply comes with the next wake")
             return
         if fields["tick"] > self.world.tick:
@@ -496,7 +502,7 @@ class WorldNode:
         load = MachineLoad()
         w = self.world
         observations = w.observe_all()
-        lockstep = self.clock == "lockstep"
+        lockstep = self.clock == Clock.LOCKSTEP
         while True:
             tick = w.tick
             if lockstep:
