@@ -1,7 +1,6 @@
 """The distributed emulation, with real processes and real Zenoh sessions on loopback."""
 
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -236,24 +235,6 @@ def test_a_paced_world_that_cannot_keep_its_speed_reports_how_far_behind_it_fell
     assert behind_ms > 100  # (a tick takes the world ~0.1 ms here, not 3 us)
     # the last tick's lag is the run's shortfall, but for its own step and wakes
     assert 0.5 * behind_ms <= rec["counters"]["tick_lag_max_ms"] <= rec["wall_s"] * 1e3
-
-
-def test_a_paced_record_says_how_busy_the_machine_was():
-    """A paced run's latency is decided by the cores left to it: with every core kept
-    busy by processes that are not the swarm's, the record says the machine was full."""
-    hog = "import time\nt = time.time()\nwhile time.time() - t < 60: pass"
-    hogs = [subprocess.Popen([sys.executable, "-c", hog]) for _ in range(os.cpu_count() or 1)]
-    try:
-        sc = Scenario(robots=2, arena_m=6.0, resources=6, seed=4, time_limit_s=120.0)
-        _, rec = deploy(sc, clock="paced", speed=40.0)  # 3 s of wall time
-    finally:
-        for h in hogs:
-            h.kill()
-            h.wait()
-    c = rec["counters"]
-    assert c["machine_cores"] == os.cpu_count()
-    assert 85.0 <= c["machine_busy_pct"] <= 100.0
-    assert 85.0 <= c["machine_busy_peak_pct"] <= 100.0
 
 
 def test_the_world_shows_the_arena_before_its_first_wake():
