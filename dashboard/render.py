@@ -53,20 +53,7 @@ def render_map(state: DashState, width: int, height: int) -> Panel:
         r = int((half - y) / (2 * half) * rows)
         return min(max(r, 0), rows - 1), min(max(c, 0), cols - 1)
 
-    bg = [[None] * cols for _ in range(rows)]
-    g = state.grid
-    if state.show_grid and g is not None:
-        n = g["n"]
-        counts = [v + r for v, r in zip(g["visits"], g["reservations"])]
-        top = max(counts) or 1
-        for r in range(rows):
-            for c in range(cols):
-                x = -half + (c + 0.5) / cols * 2 * half
-                y = half - (r + 0.5) / rows * 2 * half
-                ix = min(int((x + half) / g["cell_m"]), n - 1)
-                iy = min(int((y + half) / g["cell_m"]), n - 1)
-                level = counts[ix * n + iy] * (len(HEAT) - 1) // top
-                bg[r][c] = HEAT[level]
+    bg = _heat_map(state.grid, rows, cols, half) if state.show_grid and state.grid is not None else None
     nr, nc = at(0.0, 0.0)
     cells[nr][nc] = ("N", "bold white")
     for x, y in t.get("resources", []):
@@ -78,18 +65,37 @@ def render_map(state: DashState, width: int, height: int) -> Panel:
             glyph = glyph.upper()
         r, c = at(robot["x"], robot["y"])
         cells[r][c] = (glyph, f"bold {colour}")
-    text = Text()
-    for r in range(rows):
-        for c in range(cols):
-            ch, style = cells[r][c]
-            if bg[r][c]:
-                style = f"{style} on {bg[r][c]}".strip()
-            text.append(ch, style=style or None)
-        if r < rows - 1:
-            text.append("\n")
     legend = " ".join(f"{v[0]}={k}" for k, v in GLYPHS.items() if k and k != "rebooting")
     title = f"arena {2 * half:.0f} m" + ("  [g] grid on" if state.show_grid else "  [g] grid off")
-    return Panel(text, title=title, subtitle=legend if width > 70 else None, height=height)
+    return Panel(_drawn(cells, bg), title=title, subtitle=legend if width > 70 else None, height=height)
+
+
+def _heat_map(g: dict, rows: int, cols: int, half: float) -> list[list[str]]:
+    """The background colour of each character cell: its grid cell's visits and reservations."""
+    n = g["n"]
+    counts = [v + r for v, r in zip(g["visits"], g["reservations"])]
+    top = max(counts) or 1
+    bg = [[""] * cols for _ in range(rows)]
+    for r in range(rows):
+        for c in range(cols):
+            x = -half + (c + 0.5) / cols * 2 * half
+            y = half - (r + 0.5) / rows * 2 * half
+            ix = min(int((x + half) / g["cell_m"]), n - 1)
+            iy = min(int((y + half) / g["cell_m"]), n - 1)
+            bg[r][c] = HEAT[counts[ix * n + iy] * (len(HEAT) - 1) // top]
+    return bg
+
+
+def _drawn(cells: list[list[tuple[str, str]]], bg: list[list[str]] | None) -> Text:
+    text = Text()
+    for r, row in enumerate(cells):
+        for c, (ch, style) in enumerate(row):
+            if bg is not None:
+                style = f"{style} on {bg[r][c]}".strip()
+            text.append(ch, style=style or None)
+        if r < len(cells) - 1:
+            text.append("\n")
+    return text
 
 
 def _arena_half(state: DashState) -> float:

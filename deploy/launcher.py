@@ -323,46 +323,52 @@ class Launcher:
         """One supervision step; the world's exit code once it has finished."""
         now = time.monotonic()
         for rid, child in enumerate(self.robots):
-            if child.proc is None:
-                if child.restart_at is not None and now >= child.restart_at:
-                    child.restarts += 1
-                    child.argv = self.robot_argv(rid, child.restarts)
-                    child.restart_at = None
-                    self._spawn(child)
-                    self.events.append((now, f"restarted robot {rid}"))
-                continue
-            rc = child.proc.poll()
-            if rc is not None:
-                child.exits.append(rc)
-                child.proc = None
-                if rc == MEMORY_EXIT:
-                    self.memory_errors.append(rid)
-                    self.events.append((now, f"robot {rid} exceeded its memory cap"))
-                else:
-                    self.events.append((now, f"robot {rid} exited with code {rc}"))
-                if self.restart and rid not in self.robots_injected:
-                    child.restart_at = now + self.restart_delay_s
-        if self.server and self.server.proc is not None and self.server.proc.poll() is not None:
-            self.server.exits.append(self.server.proc.returncode)
-            self.server.proc = None
-            if self.supervise_server:
-                self.server.restart_at = now + self.restart_delay_s
-            self.events.append((now, "server exited"))
-        if (
-            self.server
-            and self.server.proc is None
-            and self.server.restart_at is not None
-            and now >= self.server.restart_at
-            and self.world.proc.poll() is None
-        ):
-            self.server.restarts += 1
-            self.server.restart_at = None
-            self._spawn(self.server)
-            self.events.append((now, "restarted server"))
+            self._supervise_robot(rid, child, now)
+        self._supervise_server(now)
         if now - self.last_sample >= SAMPLE_PERIOD_S / SLICES:
             self.sample_memory()
             self.last_sample = now
         return self.world.proc.poll()
+
+    def _supervise_robot(self, rid: int, child: Child, now: float) -> None:
+        """Restart a robot whose time has come; note one that exited (and when to restart)."""
+        if child.proc is None:
+            if child.restart_at is not None and now >= child.restart_at:
+                child.restarts += 1
+                child.argv = self.robot_argv(rid, child.restarts)
+                child.restart_at = None
+                self._spawn(child)
+                self.events.append((now, f"restarted robot {rid}"))
+            return
+        rc = child.proc.poll()
+        if rc is None:
+            return
+        child.exits.append(rc)
+        child.proc = None
+        if rc == MEMORY_EXIT:
+            self.memory_errors.append(rid)
+            self.events.append((now, f"robot {rid} exceeded its memory cap"))
+        else:
+            self.events.append((now, f"robot {rid} exited with code {rc}"))
+        if self.restart and rid not in self.robots_injected:
+            child.restart_at = now + self.restart_delay_s
+
+    def _supervise_server(self, now: float) -> None:
+        server = self.server
+        if server is None:
+            return
+        if server.proc is not None and server.proc.poll() is not None:
+            server.exits.append(server.proc.returncode)
+            server.proc = None
+            if self.supervise_server:
+                server.restart_at = now + self.restart_delay_s
+            self.events.append((now, "server exited"))
+        due = server.restart_at is not None and now >= server.restart_at
+        if server.proc is None and due and self.world.proc.poll() is None:
+            server.restarts += 1
+            server.restart_at = None
+            self._spawn(server)
+            self.events.append((now, "restarted server"))
 
     def sample_memory(self, full: bool = False) -> None:
         """The next slice of the live children (all with ``full``): each one's resident

@@ -236,22 +236,31 @@ def run_sweep(
 
 
 def _execute(todo: list[Trial], workers: int, harness: str, dask: str | None):
+    """(trial, record) as each finishes: on a Dask cluster, in local worker processes, or here."""
     if not todo:
         return
     if dask:
-        try:
-            from dask.distributed import Client, as_completed
-        except ImportError:
-            raise ScenarioError("--dask: install the extra first: pip install 'swarm-forage[dask]'") from None
-        with Client(dask) as client:
-            futures = {client.submit(run_one, t.scenario, harness, pure=False): t for t in todo}
-            for fut in as_completed(futures):
-                yield futures[fut], fut.result()
-        return
-    if workers <= 1:
+        yield from _on_dask(todo, harness, dask)
+    elif workers <= 1:
         for t in todo:
             yield t, run_one(t.scenario, harness)
-        return
+    else:
+        yield from _in_workers(todo, workers, harness)
+
+
+def _on_dask(todo: list[Trial], harness: str, dask: str):
+    try:
+        from dask.distributed import Client, as_completed
+    except ImportError:
+        raise ScenarioError("--dask: install the extra first: pip install 'swarm-forage[dask]'") from None
+    with Client(dask) as client:
+        futures = {client.submit(run_one, t.scenario, harness, pure=False): t for t in todo}
+        for fut in as_completed(futures):
+            yield futures[fut], fut.result()
+
+
+def _in_workers(todo: list[Trial], workers: int, harness: str):
+    """At most two trials a worker in flight, so a killed sweep has little to redo."""
     with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
         pending = {}
         it = iter(todo)

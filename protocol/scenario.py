@@ -250,28 +250,35 @@ def coerce_param(name: str, value: Any) -> Any:
     kind = type(f.default)
     if isinstance(value, str) and kind is not str:
         value = _parse_text(name, value, kind)
-    if kind is bool:
-        if not isinstance(value, bool):
-            raise ScenarioError(f"{name}: expected true or false, got {value!r}")
-    elif kind is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            if isinstance(value, float) and value.is_integer():
-                value = int(value)
-            else:
-                raise ScenarioError(f"{name}: expected a whole number, got {value!r}")
-    elif kind is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ScenarioError(f"{name}: expected a number, got {value!r}")
-        value = float(value)
-        if not math.isfinite(value):
-            raise ScenarioError(f"{name}: expected a finite number, got {value!r}")
-    elif not isinstance(value, str):
-        raise ScenarioError(f"{name}: expected text, got {value!r}")
+    value = _of_kind(name, value, kind)
     md = f.metadata
     if md["choices"] and value not in md["choices"]:
         raise ScenarioError(f"{name}: {value!r} is not one of {', '.join(map(str, md['choices']))}")
     if md["lo"] is not None and kind in (int, float) and not md["lo"] <= value <= md["hi"]:
         raise ScenarioError(f"{name}: {value} is outside [{md['lo']}, {md['hi']}]")
+    return value
+
+
+def _of_kind(name: str, value: Any, kind: type) -> Any:
+    """``value`` as a ``kind`` (a whole float counts as an int), or a ScenarioError."""
+    if kind is bool:
+        if not isinstance(value, bool):
+            raise ScenarioError(f"{name}: expected true or false, got {value!r}")
+        return value
+    if kind is int:
+        if isinstance(value, float) and value.is_integer():
+            return int(value)
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ScenarioError(f"{name}: expected a whole number, got {value!r}")
+        return value
+    if kind is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ScenarioError(f"{name}: expected a number, got {value!r}")
+        if not math.isfinite(value):
+            raise ScenarioError(f"{name}: expected a finite number, got {value!r}")
+        return float(value)
+    if not isinstance(value, str):
+        raise ScenarioError(f"{name}: expected text, got {value!r}")
     return value
 
 

@@ -59,15 +59,7 @@ class CpfaBrain:
     # -- the decision loop ---------------------------------------------------
     def step(self, obs: Observation) -> Command:
         if self.state == NEST:
-            if obs.reply is not None or obs.server_lost:
-                return self._leave_nest(obs, obs.reply)
-            if self.trip == 0:  # a fresh brain: at time 0, or rebooted in place
-                if obs.tick < self.start_tick:
-                    return self._hold(obs, NEST, self.start_tick)
-                if obs.tick == self.start_tick or obs.in_nest:
-                    return self._nest_decision(obs)
-                return self._start_search(obs, informed=False)
-            return self._hold(obs, NEST)
+            return self._waiting_in_nest(obs)
         if obs.picked_up:
             return self._survey(obs)
         if self.state == DEPARTING:
@@ -75,14 +67,28 @@ class CpfaBrain:
         if self.state == SEARCHING:
             return self._searching(obs)
         if self.state == SURVEYING:
-            if obs.tick >= self.survey_end:
-                return self._return(obs)
-            return self._hold(obs, SURVEYING, self.survey_end)
+            return self._surveying(obs)
         if obs.in_nest:  # RETURNING
             return self._nest_decision(obs)
         return self._command(obs, RETURNING, (0.0, 0.0), NEVER, self.p.robot.arrival_m)
 
     # -- states ------------------------------------------------------------
+    def _waiting_in_nest(self, obs: Observation) -> Command:
+        if obs.reply is not None or obs.server_lost:
+            return self._leave_nest(obs, obs.reply)
+        if self.trip == 0:  # a fresh brain: at time 0, or rebooted in place
+            if obs.tick < self.start_tick:
+                return self._hold(obs, NEST, self.start_tick)
+            if obs.tick == self.start_tick or obs.in_nest:
+                return self._nest_decision(obs)
+            return self._start_search(obs, informed=False)
+        return self._hold(obs, NEST)
+
+    def _surveying(self, obs: Observation) -> Command:
+        if obs.tick >= self.survey_end:
+            return self._return(obs)
+        return self._hold(obs, SURVEYING, self.survey_end)
+
     def _departing(self, obs: Observation) -> Command:
         if self.informed:
             if obs.arrived:
