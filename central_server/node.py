@@ -23,6 +23,7 @@ import zenoh
 from central_server.server import CentralServer
 from central_server.sqlite_store import SqliteStore
 from protocol import codec
+from protocol.exchange import in_robot_order, reply_due_tick
 from protocol.keys import Keys
 from protocol.links import LOST, LinkLayer
 from protocol.messages import ServerRequest
@@ -180,7 +181,7 @@ class ServerNode:
             if delay is LOST:  # emulated loss: the robot treats this as no answer at all
                 query.reply_err(b"link-loss: the reply was lost on the way (fault injection)")
                 continue
-            query.reply(query.key_expr, codec.encode("reply", reply, deliver_tick=tick + 1 + delay))
+            query.reply(query.key_expr, codec.encode("reply", reply, deliver_tick=reply_due_tick(tick, delay)))
 
     def _on_tick(self, query: zenoh.Query) -> None:
         try:
@@ -197,7 +198,7 @@ class ServerNode:
             except queue.Empty:
                 break
         asked = []
-        for key in sorted(wanted):  # robot-id order
+        for key in in_robot_order(wanted):  # (robot, boot, tick) keys
             item = self.pending.pop(key, None)
             if item is None:
                 self.core.counters["missing"] += 1

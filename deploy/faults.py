@@ -11,18 +11,21 @@ import signal
 import subprocess
 
 from deploy.launcher import Launcher
-from protocol.fault_schedule import crash_set
+from protocol.exchange import FaultSchedule
 from protocol.scenario import Scenario
 
 
 class FaultInjector:
+    """The fault plan's crashes, restarts and server outage (protocol.exchange's schedule),
+    as real SIGKILLs and restarts once the world's clock has reached their ticks."""
+
     def __init__(self, launcher: Launcher, scenario: Scenario):
-        f = scenario.params.faults
         self.launcher = launcher
-        self.crashed = crash_set(scenario)
-        self.crash_at = f.crash_at_s if self.crashed else None
-        self.restart_at = f.crash_at_s + f.crash_restart_s if self.crashed and f.crash_restart_s >= 0 else None
-        self.down = (f.server_down_at_s, f.server_down_at_s + f.server_down_s) if f.server_down_s > 0 else None
+        self.dt = scenario.params.world.tick_s
+        s = self.schedule = FaultSchedule.of(scenario)
+        self.crashed = list(s.crashed)
+        self.crash_at, self.restart_at = s.crash_tick, s.restart_tick
+        self.down = (s.down_from, s.down_until) if s.down_from is not None else None
         if self.down is not None:
             launcher.supervise_server = False  # the schedule brings it back, not the supervisor
         for rid in self.crashed:
@@ -30,27 +33,34 @@ class FaultInjector:
         self.log: list[tuple[float, str]] = []
 
     def step(self, sim_time: float) -> None:
+        tick = sim_time / self.dt
+        self._crashes(sim_time, tick)
+        if self.down is not None:
+            self._outage(sim_time, tick)
+
+    def _crashes(self, sim_time: float, tick: float) -> None:
         la = self.launcher
-        if self.crash_at is not None and sim_time >= self.crash_at:
+        if self.crash_at is not None and tick >= self.crash_at:
             for rid in self.crashed:
                 la.kill_robot(rid, signal.SIGKILL)
             self.log.append((sim_time, f"killed robots {self.crashed}"))
             self.crash_at = None
-        if self.restart_at is not None and self.crash_at is None and sim_time >= self.restart_at:
+        if self.restart_at is not None and self.crash_at is None and tick >= self.restart_at:
             for rid in self.crashed:
                 la.respawn_robot(rid)
             self.log.append((sim_time, f"restarted robots {self.crashed}"))
             self.restart_at = None
-        if self.down is not None:
-            start, end = self.down
-            if start is not None and sim_time >= start:
-                la.kill_server(signal.SIGKILL)
-                self.log.append((sim_time, "killed the server"))
-                self.down = (None, end)
-            elif start is None and sim_time >= end:
-                la.respawn_server()
-                self.log.append((sim_time, "restarted the server"))
-                self.down = None
+
+    def _outage(self, sim_time: float, tick: float) -> None:
+        start, end = self.down
+        if start is not None and tick >= start:
+            self.launcher.kill_server(signal.SIGKILL)
+            self.log.append((sim_time, "killed the server"))
+            self.down = (None, end)
+        elif start is None and tick >= end:
+            self.launcher.respawn_server()
+            self.log.append((sim_time, "restarted the server"))
+            self.down = None
 
 
 class NetworkFaults:

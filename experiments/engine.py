@@ -13,7 +13,7 @@ from collections.abc import Callable
 from typing import Any
 
 from central_server.server import CentralServer
-from protocol.fault_schedule import crash_set
+from protocol.exchange import FaultSchedule, arrival_tick, in_robot_order, lost_reply_tick, reply_due_tick
 from protocol.links import LOST, LinkLayer
 from protocol.messages import ServerRequest
 from protocol.record import build_record
@@ -39,7 +39,8 @@ class Trial:
         self.server = CentralServer(scenario, rngs[SERVER])
         self.brains = [make_brain(scenario, i, rngs[FIRST_ROBOT + i]) for i in range(scenario.robots)]
         self.max_ticks = round(scenario.time_limit_s / self.dt)
-        self.schedule = FaultSchedule(scenario)
+        self.schedule = FaultSchedule.of(scenario)
+        self.fault_counters: dict[str, int] = {}
         self.replies: dict[int, tuple[int, Any]] = {}  # robot -> (deliver tick, reply | LOST)
         self.requests: list[tuple[int, ServerRequest]] = []  # (tick it reaches the server, ..)
         self.observations = self.world.observe_all()
@@ -60,25 +61,39 @@ class Trial:
             world.command(rid, cmd)
             if cmd.request is not None:
                 delay = links.decide("uploads", rid)
-                if delay is LOST or self.schedule.server_down(tick + (delay or 0)):
-                    replies[rid] = (tick + 1, LOST)
+                if delay is LOST or self.schedule.server_down(arrival_tick(tick, delay)):
+                    replies[rid] = (lost_reply_tick(tick), LOST)
                 else:
-                    self.requests.append((tick + delay, cmd.request))
+                    self.requests.append((arrival_tick(tick, delay), cmd.request))
         if self.requests:
             self._serve(tick)
-        self.schedule.apply(self)
+        self._apply_faults()
         self.observations = {} if self.finished else world.step()
 
     def _serve(self, tick: int) -> None:
         """The requests reaching the server this tick, in robot-id order, at the tick's end."""
         now = tick * self.dt
-        ready = sorted((r for r in self.requests if r[0] <= tick), key=lambda r: r[1].robot_id)
+        ready = in_robot_order((r for r in self.requests if r[0] <= tick), lambda r: r[1].robot_id)
         self.requests = [r for r in self.requests if r[0] > tick]
         for _, req in ready:
-            in_nest = self.world.counts_as_nest(req.robot_id)
-            reply = self.server.handle(req, in_nest and self.world.alive[req.robot_id], now)
+            reply = self.server.handle(req, self.world.can_upload(req.robot_id), now)
             delay = self.links.decide("assignments", req.robot_id)
-            self.replies[req.robot_id] = (tick + 1 + (delay or 0), LOST if delay is LOST else reply)
+            if delay is LOST:
+                self.replies[req.robot_id] = (lost_reply_tick(tick), LOST)
+            else:
+                self.replies[req.robot_id] = (reply_due_tick(tick, delay), reply)
+
+    def _apply_faults(self) -> None:
+        """The fault plan's crashes and restarts at their ticks (the outage is in tick())."""
+        s, tick = self.schedule, self.world.tick
+        if tick == s.crash_tick:
+            for rid in s.crashed:
+                self.crash(rid)
+            self.fault_counters["crashes"] = len(s.crashed)
+        if tick == s.restart_tick:
+            for rid in s.crashed:
+                self.restart(rid)
+            self.fault_counters["restarts"] = len(s.crashed)
 
     def crash(self, rid: int) -> None:
         self.world.kill(rid)
@@ -93,7 +108,7 @@ class Trial:
 
     def record(self, wall_s: float) -> dict[str, Any]:
         w = self.world
-        counters = {"wakes": w.tally.wakes, **self.server.counters, **self.links.counters, **self.schedule.counters}
+        counters = {"wakes": w.tally.wakes, **self.server.counters, **self.links.counters, **self.fault_counters}
         return build_record(
             self.scenario,
             delivery_ticks=w.tally.delivery_ticks,
@@ -105,39 +120,6 @@ class Trial:
             harness="inprocess",
             oracle_s=w.oracle_s(),
         )
-
-
-class FaultSchedule:
-    """Robot crashes (with or without restart) and a server outage, in simulated time."""
-
-    def __init__(self, scenario: Scenario):
-        f = scenario.params.faults
-        dt = scenario.params.world.tick_s
-        self.crashed = crash_set(scenario)
-        self.crash_tick = round(f.crash_at_s / dt) if self.crashed else None
-        self.restart_tick = (
-            self.crash_tick + round(f.crash_restart_s / dt) if self.crashed and f.crash_restart_s >= 0 else None
-        )
-        self.down = (
-            (round(f.server_down_at_s / dt), round((f.server_down_at_s + f.server_down_s) / dt))
-            if f.server_down_s > 0
-            else None
-        )
-        self.counters: dict[str, int] = {}
-
-    def server_down(self, tick: int) -> bool:
-        return self.down is not None and self.down[0] <= tick < self.down[1]
-
-    def apply(self, trial: Trial) -> None:
-        tick = trial.world.tick
-        if tick == self.crash_tick:
-            for rid in self.crashed:
-                trial.crash(rid)
-            self.counters["crashes"] = len(self.crashed)
-        if tick == self.restart_tick:
-            for rid in self.crashed:
-                trial.restart(rid)
-            self.counters["restarts"] = len(self.crashed)
 
 
 def run_trial(scenario: Scenario, progress: Progress | None = None, progress_every: int = 1600) -> dict[str, Any]:

@@ -33,6 +33,7 @@ import time
 import zenoh
 
 from protocol import codec
+from protocol.exchange import arrival_tick, lost_reply_tick
 from protocol.keys import Keys
 from protocol.links import LOST, LinkLayer
 from protocol.messages import Observation, ServerReply
@@ -230,7 +231,7 @@ class RobotNode:
         the end without one (no answer), wakes the brain."""
         if self.pending is not token:
             return  # answered already: this is the query's end, or a second reply
-        got = (self.request_tick + 1, None) if reply is None else self._interpret(reply)
+        got = (lost_reply_tick(self.request_tick), None) if reply is None else self._interpret(reply)
         if got is None:
             return  # malformed (counted): wait for another reply or the end
         self.pending, self.stash = None, got
@@ -244,7 +245,7 @@ class RobotNode:
         sent = self.wait_for_replies and self.pending is not None and self.pending is not NOTHING_SENT
         if self.pending is NOTHING_SENT or (sent and now_tick > self.request_tick):
             if not sent:  # a lost message's absence is noticed when its reply would be due
-                got = (self.request_tick + 1, None)
+                got = (lost_reply_tick(self.request_tick), None)
             else:
                 got = self._receive(self.pending)
             if got is not None:
@@ -278,7 +279,7 @@ class RobotNode:
             return fields["deliver_tick"], codec.as_message(ServerReply, fields)
         text = reply.err.payload.to_bytes().decode(errors="replace")
         if text.startswith("link-loss") or text == TIMEOUT:
-            return self.request_tick + 1, None
+            return lost_reply_tick(self.request_tick), None
         return 0, ServerReply(self.robot_id, self.pending_trip, False, error=text[:200])
 
     def report(self) -> dict:
@@ -350,7 +351,7 @@ class RobotNode:
             else:
                 # when it reaches the server: the world's tick now (a late wake's own tick
                 # is older), plus the link's delay; the in-process engine does the same
-                request_tick = fields["sent_tick"] + delay
+                request_tick = arrival_tick(fields["sent_tick"], delay)
                 self.request_tick = request_tick
                 request = codec.encode("request", cmd.request, tick=request_tick)
         # lockstep: the request first, so it is at the server when the tick ends; paced:

@@ -5,7 +5,7 @@ import pytest
 from deploy.launcher import Launcher
 from deploy.run import run_deployment
 from experiments.engine import Trial, run_trial
-from protocol.fault_schedule import crash_set
+from protocol.exchange import crash_set
 from protocol.links import LinkLayer
 from protocol.record import behaviour
 from protocol.scenario import FaultParams, Scenario, ScenarioError, load_fault_plan

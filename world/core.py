@@ -119,6 +119,10 @@ class World:
         makes its first nest decision where it starts, ALGORITHMS.md)."""
         return bool(self.in_nest[rid]) or not self.left_start[rid]
 
+    def can_upload(self, rid: int) -> bool:
+        """The server serves a robot that counts as in the nest and is alive."""
+        return self.counts_as_nest(rid) and bool(self.alive[rid])
+
     # -- the tick -----------------------------------------------------------
     def observe_all(self) -> dict[int, Observation]:
         """Time 0: wake the live brains whose first nest decision is now; the others at

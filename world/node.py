@@ -23,6 +23,7 @@ import numpy as np
 import zenoh
 
 from protocol import codec
+from protocol.exchange import in_robot_order
 from protocol.keys import Keys
 from protocol.links import LinkLayer
 from protocol.messages import Command
@@ -363,9 +364,7 @@ class WorldNode:
             {
                 "tick": tick,
                 "time_s": tick * self.dt,
-                "requests": [
-                    [rid, w.counts_as_nest(rid) and bool(w.alive[rid]), self.boots.get(rid, -1)] for rid in requesters
-                ],
+                "requests": [[rid, w.can_upload(rid), self.boots.get(rid, -1)] for rid in requesters],
             },
         )
         give_up = time.perf_counter() + self.server_wait_s
@@ -509,9 +508,9 @@ class WorldNode:
                 self._drain(None, tick)  # liveliness and late answers, at the tick boundary
                 woken = self._wake(observations)
                 answers = self._collect(woken, tick)
-                for rid in sorted(answers):
+                for rid in in_robot_order(answers):
                     w.command(rid, answers[rid])
-                requesters = sorted(self.announced.pop(tick, ()))
+                requesters = in_robot_order(self.announced.pop(tick, ()))
                 if requesters and self.server_up:  # a down server: the requests are lost
                     self._end_of_tick(tick, requesters)
             else:
