@@ -150,6 +150,19 @@ def direct(fn, drop=None):
     return zenoh.handlers.Callback(fn, drop, indirect=False)
 
 
+def counting_memory_errors(counters, fn):
+    """A callback whose MemoryError (a payload too big to copy, say) is counted in
+    ``counters["memory_errors"]`` and dropped, not raised into Zenoh's thread."""
+
+    def callback(sample) -> None:
+        try:
+            fn(sample)
+        except MemoryError:
+            counters["memory_errors"] = counters.get("memory_errors", 0) + 1
+
+    return callback
+
+
 def add_node_options(parser: argparse.ArgumentParser) -> None:
     """The options every node takes: its run and its scenario."""
     parser.add_argument("--run", required=True)

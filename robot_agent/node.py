@@ -40,7 +40,7 @@ from protocol.messages import Observation, ServerReply
 from protocol.rejections import Rejections
 from protocol.scenario import Scenario
 from protocol.seeds import robot_rng
-from protocol.session import direct
+from protocol.session import counting_memory_errors, direct
 from protocol.timing import ROBOT_STARTUP_S, SERVER_TIMEOUT_S, WORLD_GRACE_S, Clock
 from robot_agent.registry import make_brain
 
@@ -117,8 +117,9 @@ class RobotNode:
         self.sub = s.declare_subscriber(
             keys.wake(robot_id),
             direct(
-                self._counting_memory(
-                    (lambda sm: self.inbox.put(sm.payload.to_bytes())) if self.wait_for_replies else self._on_wake
+                counting_memory_errors(
+                    self.counters,
+                    (lambda sm: self.inbox.put(sm.payload.to_bytes())) if self.wait_for_replies else self._on_wake,
                 )
             ),
         )
@@ -155,18 +156,6 @@ class RobotNode:
             self.rejections.note(exc.reason, f"wake: {exc}")
             return None
         return fields
-
-    def _counting_memory(self, fn):
-        """A callback whose MemoryError (a payload too big to copy, say) is counted and
-        dropped, not raised into Zenoh's thread."""
-
-        def callback(sample) -> None:
-            try:
-                fn(sample)
-            except MemoryError:
-                self.counters["memory_errors"] += 1
-
-        return callback
 
     def _next_wake(self) -> dict | object:
         """The newest valid wake's fields (older ones are stale; every malformed one is

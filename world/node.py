@@ -32,7 +32,7 @@ from protocol.record import build_record, write_json
 from protocol.rejections import Rejections
 from protocol.scenario import Scenario
 from protocol.seeds import LAYOUT, WORLD, streams
-from protocol.session import direct
+from protocol.session import counting_memory_errors, direct
 from protocol.timing import (
     LOCKSTEP_DEADLINE_S,
     SERVER_WAIT_S,
@@ -121,10 +121,11 @@ class WorldNode:
         self.cmd_sub = s.declare_subscriber(
             k.cmd_all,
             direct(
-                self._counting_memory(
+                counting_memory_errors(
+                    self.counters,
                     lambda sample: self.inbox.put(
                         ("cmd", str(sample.key_expr), (sample.payload.to_bytes(), time.perf_counter()))
-                    )
+                    ),
                 )
             ),
         )
@@ -136,19 +137,7 @@ class WorldNode:
         self.server_sub = s.liveliness().declare_subscriber(
             k.alive_server, lambda sample: self.inbox.put(("server-alive", "", sample.kind)), history=True
         )
-        self.truth_q = s.declare_queryable(k.truth, direct(self._counting_memory(self._answer_truth)))
-
-    def _counting_memory(self, fn):
-        """A callback whose MemoryError (a payload too big to copy) is counted, not raised
-        into Zenoh's thread."""
-
-        def callback(sample) -> None:
-            try:
-                fn(sample)
-            except MemoryError:
-                self.counters["memory_errors"] += 1
-
-        return callback
+        self.truth_q = s.declare_queryable(k.truth, direct(counting_memory_errors(self.counters, self._answer_truth)))
 
     def _answer_truth(self, query: zenoh.Query) -> None:
         """Ground truth for the server, at any time (also while the main loop waits): one
