@@ -361,9 +361,9 @@ def test_a_robot_whose_link_drops_before_the_clock_starts_is_waited_for_not_kill
             _until(lambda: node.inbox.qsize() == 4)
             other = live.declare_token(keys.alive_robot(1, 22))
             node.wait_for_swarm()
-            assert node.boots == {0: 11, 1: 22}
+            assert node.machine.boots == {0: 11, 1: 22}
             assert node.world.alive.all() and node.counters["deaths"] == 0
-            assert node.counters["startup_drops"] == 1 and node.events == [[0, "server-up", -1]]
+            assert node.counters["startup_drops"] == 1 and node.machine.events == [[0, "server-up", -1]]
             # what the launcher reads to start more robots: the count before the last came up
             assert json.loads(progress.read_text()) == {"robots_up": 1, "server_up": True}
             for token in (server, again, other):

@@ -499,7 +499,7 @@ def test_a_run_that_starts_with_tokens_that_are_not_its_robots_says_so():
             tokens += [robots.liveliness().declare_token(keys.alive_robot(r, 7 + r)) for r in range(2)]
             _wait_for(lambda: _assert(node.inbox.qsize() == 5))
             record = node.run()
-            assert node.boots == {0: 1000, 1: 1001}  # the first of each, never replaced
+            assert node.machine.boots == {0: 1000, 1: 1001}  # the first of each, never replaced
             for token in tokens:
                 token.undeclare()
         finally:

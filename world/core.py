@@ -287,7 +287,13 @@ class World:
         self.sense[rid] = False
         self.states[rid] = "rebooting"
 
+    def await_answer(self, rid: int) -> None:
+        """A brain was woken over a network: not woken again until it answers."""
+        self.wake_tick[rid] = NEVER
+
     def stall(self, rid: int) -> None:
-        """A brain that did not answer in time: its body coasts to a stop."""
+        """A brain that did not answer in time: its body coasts to a stop, senses nothing
+        and is not woken again until it answers."""
         self.firmware.halt(rid)
-        self.wake_tick[rid] = self.tick + 1
+        self.sense[rid] = False
+        self.wake_tick[rid] = NEVER

@@ -1,0 +1,31 @@
+"""What a node's state machine asks its shell to do: the machines stay free of I/O.
+
+A machine takes decoded events and returns these; the node's Zenoh shell carries
+them out (put on a key, answer a query) and owns nothing but sessions and time.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Publish:
+    """Put ``payload`` on ``key``."""
+
+    key: str
+    payload: bytes
+
+
+@dataclass(frozen=True)
+class Reply:
+    """Answer the query at hand with ``payload``."""
+
+    payload: bytes
+
+
+@dataclass(frozen=True)
+class ReplyError:
+    """Refuse the query at hand, saying why."""
+
+    text: str

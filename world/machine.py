@@ -1,0 +1,445 @@
+"""The world node's rules as a state machine: decoded events in, actions out.
+
+It holds the world core and everything the node knows of the swarm: which
+process is bound to each robot id (one liveliness token at a time), which wake
+each robot must answer, the answers that wait for their tick, what the server
+was told, the latencies and the events for telemetry. It never touches the
+network or the clock: the shell (``world.node``) passes in what arrived and
+when, and carries out the ``Publish`` actions it returns. Lockstep and paced
+differ only in which answers a tick waits for, which the shell decides.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections import Counter, deque
+from dataclasses import dataclass
+from itertools import islice
+from typing import Any
+
+import numpy as np
+
+from protocol import codec
+from protocol.actions import Publish
+from protocol.exchange import in_robot_order
+from protocol.keys import Keys
+from protocol.links import LinkLayer
+from protocol.messages import Command, Observation
+from protocol.record import build_record
+from protocol.rejections import Rejections
+from protocol.scenario import Scenario
+from protocol.seeds import LAYOUT, WORLD, streams
+from protocol.timing import Clock
+from world.core import World
+
+log = logging.getLogger("world")
+LATENCY_SAMPLES = 100_000  # a bounded reservoir of wake-to-answer latencies
+LIVE_LATENCY_SAMPLES = 1_000
+MAX_WAITING_TOKENS = 4  # per robot id, whatever is declared
+EVENTS_PER_TELEMETRY = 50
+
+
+@dataclass(frozen=True)
+class CmdArrived:
+    """A robot's answer on ``key``, received at ``arrived`` (perf_counter seconds)."""
+
+    key: str
+    payload: bytes
+    arrived: float
+
+
+@dataclass(frozen=True)
+class RobotToken:
+    """A robot's liveliness token (``.../alive/robot/<id>/<boot>``) came or went."""
+
+    key: str
+    present: bool
+
+
+@dataclass(frozen=True)
+class ServerToken:
+    present: bool
+
+
+Event = CmdArrived | RobotToken | ServerToken
+
+
+class Latencies:
+    """Wake-to-answer latencies, bounded: the whole run's reservoir and the latest."""
+
+    def __init__(self, dt: float):
+        self.dt = dt
+        self.sent: dict[int, float] = {}  # robot -> when its pending wake went out
+        self.values: deque[float] = deque(maxlen=LATENCY_SAMPLES)
+        self.ticks: deque[int] = deque(maxlen=LATENCY_SAMPLES)  # the tick of each
+        self.handled: deque[float] = deque(maxlen=LATENCY_SAMPLES)  # to taken up
+
+    def answered(self, rid: int, arrived: float, now: float, tick: int) -> None:
+        sent = self.sent.pop(rid, None)
+        if sent is not None:
+            self.values.append(arrived - sent)
+            self.handled.append(now - sent)
+            self.ticks.append(tick)
+
+    def live(self) -> dict[str, float]:
+        """p50 and p99 of the latest answers, in ms."""
+        lat = np.fromiter(islice(reversed(self.values), LIVE_LATENCY_SAMPLES), float) if self.values else np.zeros(1)
+        return _percentiles_ms(lat)
+
+    def summary(self) -> dict[str, Any]:
+        """The whole run's figures for the record."""
+        return {
+            **_percentiles_ms(np.array(self.values) if self.values else np.zeros(1)),
+            # without the first 5 simulated seconds: the time-0 decisions are one burst
+            "latency_p99_after_5s_ms": self.p99_after(5.0),
+            "latency_p99_worst_5s_ms": self.worst_window_p99(5.0),
+            # wake to the main thread taking the answer up (its own delays included)
+            "latency_handled_p99_ms": round(float(np.quantile(self.handled or [0.0], 0.99)) * 1e3, 3),
+        }
+
+    def p99_after(self, sim_s: float) -> float | None:
+        first = round(sim_s / self.dt)
+        lat = [v for v, t in zip(self.values, self.ticks) if t >= first]
+        return round(float(np.quantile(lat, 0.99)) * 1e3, 3) if lat else None
+
+    def worst_window_p99(self, window_s: float) -> float | None:
+        """The highest p99 over consecutive ``window_s`` windows of simulated time (from
+        the run's start; the last may be partial), by the tick an answer was taken up:
+        whether the p99 stays low, not just on average over the run."""
+        if not self.values:
+            return None
+        window = np.array(self.ticks) // round(window_s / self.dt)
+        lat = np.array(self.values)
+        return round(max(float(np.quantile(lat[window == w], 0.99)) for w in np.unique(window)) * 1e3, 3)
+
+
+def _percentiles_ms(lat: np.ndarray) -> dict[str, float]:
+    return {
+        "latency_p50_ms": round(float(np.median(lat)) * 1e3, 3),
+        "latency_p99_ms": round(float(np.quantile(lat, 0.99)) * 1e3, 3),
+    }
+
+
+class WorldMachine:
+    def __init__(self, scenario: Scenario, keys: Keys, clock: Clock):
+        self.scenario = scenario
+        self.keys = keys
+        self.clock = clock
+        self.dt = scenario.params.world.tick_s
+        rngs = streams(scenario.seed, scenario.robots)
+        self.links = LinkLayer(
+            scenario.params.faults, scenario.seed, scenario.robots, self.dt, ("observations", "commands")
+        )
+        self.world = World(scenario, rngs[LAYOUT], rngs[WORLD], self.links)
+        self.max_ticks = round(scenario.time_limit_s / self.dt)
+        self.counters: Counter[str] = Counter()
+        self.rejections = Rejections(log)
+        self.boots: dict[int, int] = {}  # robot -> boot id of its live process (its one token)
+        # robot -> boots whose tokens came while another was bound: one is taken up only
+        # once the bound token has gone (a reboot whose old lease had not run out yet)
+        self.waiting: dict[int, list[int]] = {}
+        self.bound: set[tuple[int, int]] = set()  # every (robot, boot) this run bound
+        self.answered: dict[int, int] = {}  # robot -> tick of its newest answer to a wake
+        self.heard: set[tuple[int, int]] = set()  # (robot, boot) that answered at least once
+        self.started = False  # the clock has started
+        self.server_up = False
+        self.latencies = Latencies(self.dt)
+        self.events: list[list[Any]] = []  # for the next telemetry
+        self.expect: dict[int, int] = {}  # robot -> tick of the wake it must answer
+        self.announced: dict[int, set[int]] = {}  # tick -> robots whose request reaches then
+        self.parked: dict[int, tuple[int, Command]] = {}  # robot -> a self-woken answer's tick
+        self.brain_info: dict[int, tuple[int, int, float]] = {}  # trips, queue fill, last heard
+
+    # -- the swarm ------------------------------------------------------------------
+    @property
+    def swarm_up(self) -> bool:
+        return len(self.boots) == self.scenario.robots and self.server_up
+
+    def missing(self) -> list[int]:
+        return sorted(set(range(self.scenario.robots)) - set(self.boots))
+
+    def silent(self) -> list[int]:
+        """Live robots whose bound process never answered a wake."""
+        return sorted(
+            rid for rid, boot in self.boots.items() if (rid, boot) not in self.heard and self.world.alive[rid]
+        )
+
+    # -- events ---------------------------------------------------------------------
+    def handle(self, event: Event, now: float, answers: dict[int, Command] | None = None) -> None:
+        """Take one event up at ``now``. ``answers`` collects the answers a lockstep tick
+        waits for; without it (paced, or between ticks) an answer applies at once."""
+        if isinstance(event, CmdArrived):
+            self._on_cmd(event, now, answers)
+        elif isinstance(event, RobotToken):
+            self._on_token(event.key, event.present)
+        else:
+            self.server_up = event.present
+            self.events.append([self.world.tick, "server-up" if self.server_up else "server-down", -1])
+
+    def _on_cmd(self, event: CmdArrived, now: float, answers: dict[int, Command] | None) -> None:
+        try:
+            rid = self.keys.robot_of(event.key)
+            fields = codec.decode("cmd", event.payload)
+            self._check_answer(rid, fields)
+        except (codec.ProtocolError, ValueError) as exc:
+            reason = getattr(exc, "reason", "key")
+            self.counters["rejected.cmd"] += 1
+            self.counters[f"rejected.cmd.{reason}"] += 1
+            self.rejections.note(reason, f"cmd on {event.key}: {exc}")
+            return
+        self.counters["cmds"] += 1
+        self.heard.add((rid, fields["boot_id"]))
+        self.brain_info[rid] = (fields["trips"], fields["queue_fill"], now)
+        cmd = codec.command_from(fields)
+        if fields["self_woken"]:  # paced: woken by the server's reply, not by a wake
+            self.counters["cmds_self_woken"] += 1
+            self._park_or_apply(fields["tick"], rid, cmd)
+            return
+        self.parked.pop(rid, None)  # a robot's answers arrive in order: this one is newer
+        self.latencies.answered(rid, event.arrived, now, self.world.tick)
+        if fields["request_tick"] >= 0 and self.clock == Clock.LOCKSTEP:  # for its tick end
+            self.announced.setdefault(fields["request_tick"], set()).add(rid)
+        if answers is not None and self.expect.get(rid) == fields["tick"]:
+            answers[rid] = cmd
+            del self.expect[rid]
+        else:  # a late answer (paced, or after a stall): it applies now
+            self.counters["late"] += answers is not None
+            self.world.command(rid, cmd)
+
+    def _check_answer(self, rid: int, fields: dict) -> None:
+        """What a cmd must be beyond its schema: from the robot's bound process, for a
+        target inside the arena, and (unless self-woken) the first answer to a wake sent."""
+        if fields["robot_id"] != rid or self.boots.get(rid) != fields["boot_id"]:
+            raise codec.ProtocolError(
+                "impostor", f"cmd of robot {fields['robot_id']} boot {fields['boot_id']} on robot {rid}'s key"
+            )
+        target, half = fields["target"], self.world.half
+        if target is not None and not (abs(target[0]) <= half and abs(target[1]) <= half):
+            raise codec.ProtocolError("out-of-arena", f"target {target} outside the arena")
+        if fields["self_woken"]:
+            if self.clock == Clock.LOCKSTEP:
+                raise codec.ProtocolError("self-woken", "answers no wake; in lockstep a reply comes with the next wake")
+            return
+        if fields["tick"] > self.world.tick:
+            raise codec.ProtocolError("future", f"answers tick {fields['tick']}, the world is at {self.world.tick}")
+        if fields["tick"] <= self.answered.get(rid, -1):
+            raise codec.ProtocolError("duplicate", f"robot {rid} answered tick {self.answered[rid]} already")
+        self.answered[rid] = fields["tick"]
+
+    def _on_token(self, key: str, present: bool) -> None:
+        """A robot id is bound to one token at a time: a second one is refused (counted,
+        kept waiting) and changes nothing; only the bound token's going is a death
+        (before the clock: that robot is not up yet), after which a waiting token is
+        taken up as the reboot."""
+        parsed = _robot_token(key, self.world.n)
+        if parsed is None:
+            self.counters["rejected.alive"] += 1
+            return
+        rid, boot = parsed
+        waiting = self.waiting.setdefault(rid, [])
+        bound = self.boots.get(rid)
+        if present and bound is None:
+            self._bind(rid, boot)
+        elif present and bound != boot:
+            self.counters["rejected.alive.duplicate"] += 1
+            if boot not in waiting and len(waiting) < MAX_WAITING_TOKENS:
+                waiting.append(boot)
+        elif not present and bound == boot:
+            self._unbind(rid)
+            if waiting:
+                self._bind(rid, waiting.pop(0))
+        elif not present and boot in waiting:
+            waiting.remove(boot)
+
+    def _bind(self, rid: int, boot: int) -> None:
+        if self.started and not self.world.alive[rid]:  # a body that was killed: its reboot
+            self.world.revive(rid)
+            self.counters["revives"] += 1
+            self.events.append([self.world.tick, "revive", rid])
+        self.boots[rid] = boot
+        self.bound.add((rid, boot))
+        self.answered.pop(rid, None)
+
+    def _unbind(self, rid: int) -> None:
+        if self.started:
+            self.kill(rid, "died")
+        else:  # a link lost before the clock: that robot is not up yet
+            del self.boots[rid]
+            self.counters["startup_drops"] += 1
+
+    def kill(self, rid: int, why: str) -> None:
+        """Mark a robot dead: its body stops and drops what it carries."""
+        self.parked.pop(rid, None)
+        self.boots.pop(rid, None)
+        self.world.kill(rid)
+        self.latencies.sent.pop(rid, None)
+        self.counters["deaths"] += 1
+        self.events.append([self.world.tick, why, rid])
+
+    def _park_or_apply(self, tick: int, rid: int, cmd: Command) -> None:
+        """A self-woken answer applies at its tick (the reply's due tick), not before; a
+        robot has at most one waiting (a newer answer replaces it)."""
+        if tick > self.world.tick:
+            self.parked[rid] = (tick, cmd)
+        else:
+            self.parked.pop(rid, None)
+            self.world.command(rid, cmd)
+
+    def apply_parked(self) -> None:
+        for rid in sorted(r for r, (tick, _) in self.parked.items() if tick <= self.world.tick):
+            self.world.command(rid, self.parked.pop(rid)[1])
+
+    # -- the server's questions ---------------------------------------------------------
+    def truth(self, payload: bytes) -> bytes:
+        """Ground truth for every robot a query names (raises ProtocolError, counted).
+        Read-only: the shell may call it from another thread while the world steps."""
+        try:
+            rids = codec.decode("truth_query", payload)["robot_ids"]
+            w = self.world
+            unknown = [rid for rid in rids if rid >= w.n]
+            if unknown:
+                raise codec.ProtocolError("unknown-robot", f"no robot {unknown[0]} in this run")
+        except codec.ProtocolError:
+            self.counters["rejected.truth"] += 1
+            raise
+        rows = []
+        for rid in rids:
+            z = complex(w.z[rid])
+            rows.append((rid, z.real, z.imag, w.counts_as_nest(rid), bool(w.alive[rid]), self.boots.get(rid, -1)))
+        return codec.encode("truth", {"tick": w.tick, "robots": rows})
+
+    def end_of_tick(self, tick: int, requesters: list[int]) -> bytes:
+        """The lockstep end of ``tick`` for the server: who asked, and may upload."""
+        w = self.world
+        return codec.encode(
+            "tick_end",
+            {
+                "tick": tick,
+                "time_s": tick * self.dt,
+                "requests": [[rid, w.can_upload(rid), self.boots.get(rid, -1)] for rid in requesters],
+            },
+        )
+
+    def tick_done(self, payload: bytes, tick: int) -> bool:
+        """Whether the server's reply says ``tick`` is handled (a bad one is counted)."""
+        try:
+            return codec.decode("tick_done", payload)["tick"] == tick
+        except codec.ProtocolError:
+            self.counters["rejected.tick_done"] += 1
+            return False
+
+    # -- ticks --------------------------------------------------------------------------
+    def start(self) -> dict[int, Observation]:
+        """Start the clock: the first wakes."""
+        self.started = True
+        return self.world.observe_all()
+
+    def wake(self, observations: dict[int, Observation], now: float) -> dict[int, Publish]:
+        """The wakes to send to the live bound brains, in robot-id order."""
+        out = {}
+        for rid in sorted(observations):
+            if rid not in self.boots:
+                continue
+            out[rid] = Publish(self.keys.wake(rid), codec.encode("wake", observations[rid], sent_tick=self.world.tick))
+            self.world.await_answer(rid)
+            self.expect[rid] = observations[rid].tick
+            self.latencies.sent[rid] = now
+        self.counters["wakes"] += len(out)
+        return out
+
+    def waiting_for(self, woken: set[int], answers: dict[int, Command]) -> set[int]:
+        """Which of the woken robots a lockstep tick still waits for."""
+        return {r for r in woken if r not in answers and r in self.boots}
+
+    def stall(self, rids: set[int]) -> None:
+        """Brains that did not answer in time: their bodies coast to a stop."""
+        for rid in sorted(rids):
+            self.expect.pop(rid, None)
+            self.world.stall(rid)
+            self.counters["stalls"] += 1
+            self.events.append([self.world.tick, "stall", rid])
+
+    def requesters(self, tick: int) -> list[int]:
+        """The robots whose requests the server must handle at the end of ``tick``."""
+        return in_robot_order(self.announced.pop(tick, ()))
+
+    def check_conservation(self) -> None:
+        if not self.world.resources_conserved():
+            self.counters["conservation_violations"] += 1
+
+    @property
+    def finished(self) -> bool:
+        return self.world.done or self.world.tick >= self.max_ticks
+
+    # -- what observers see -------------------------------------------------------------
+    def telemetry(self, now: float, wall_s: float, done: bool = False) -> Publish:
+        w = self.world
+        # whole columns at once: this runs on the world's main thread ten times a second
+        poses = np.round(np.column_stack([w.z.real, w.z.imag, w.heading]), 3).tolist()
+        robots = []
+        for i, ((x, y, h), st, c, a) in enumerate(zip(poses, w.states, w.carried.tolist(), w.alive.tolist())):
+            trips, fill, heard = self.brain_info.get(i, (0, 0, now))
+            robots.append([x, y, h, st, c, a, trips, fill, round(now - heard, 2)])
+        left = w.resources[w.in_arena]
+        msg = {
+            "tick": w.tick,
+            "tick_s": self.dt,
+            "time_s": w.tick * self.dt,
+            "delivered": w.delivered,
+            "total": len(w.resources),
+            "robots": robots,
+            "resources": np.round(np.column_stack([left.real, left.imag]), 3).tolist(),
+            "events": self.events[-EVENTS_PER_TELEMETRY:],
+            # the live figures are of the latest answers (the record has the whole run's)
+            "counters": {**self.counters, **self.latencies.live()},
+            "done": done,
+            "wall_s": wall_s,
+        }
+        self.events = []
+        return Publish(self.keys.telemetry, codec.encode("telemetry", msg))
+
+    def progress(self, done: bool = False) -> dict[str, Any]:
+        w = self.world
+        return {"tick": w.tick, "time_s": w.tick * self.dt, "delivered": w.delivered, "done": done}
+
+    def record(self, wall_s: float, paced_figures: dict[str, Any] | None = None) -> dict[str, Any]:
+        w = self.world
+        record = build_record(
+            self.scenario,
+            delivery_ticks=w.tally.delivery_ticks,
+            pickup_ticks=w.tally.pickup_ticks,
+            distance_m=float(w.distance.sum()),
+            sim_steps=w.tick,
+            wall_s=wall_s,
+            counters=dict(self.counters),
+            harness=f"distributed-{self.clock}",
+            oracle_s=w.oracle_s(),
+        )
+        record["counters"].update(self.links.counters)
+        record["counters"].update(
+            {
+                **self.latencies.summary(),
+                # a bound process that never answered: a swarm that was not there (a token
+                # declared by something that is not a robot, say) is no conserved run
+                "silent_robots": len(self.silent()),
+                "conserved": bool(w.resources_conserved()) and not self.silent(),
+                "drops": w.tally.drops,
+                **(paced_figures or {}),
+            }
+        )
+        # every (robot, boot) the world bound: the server's store may hold uploads of these
+        # only (the launcher's audit checks)
+        record["bound_boots"] = sorted([rid, boot] for rid, boot in self.bound)
+        return record
+
+
+def _robot_token(key: str, robots: int) -> tuple[int, int] | None:
+    """(robot, boot) of a token key, or None for one that names no robot of this run."""
+    parts = key.split("/")
+    try:
+        rid, boot = int(parts[-2]), int(parts[-1])
+    except (ValueError, IndexError):
+        return None
+    if not 0 <= rid < robots or not 0 <= boot < 2**31:
+        return None
+    return rid, boot
