@@ -7,6 +7,7 @@ them out (put on a key, answer a query) and owns nothing but sessions and time.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 
 @dataclass(frozen=True)
@@ -19,13 +20,18 @@ class Publish:
 
 @dataclass(frozen=True)
 class Reply:
-    """Answer the query at hand with ``payload``."""
+    """Answer the query ``to`` (the shell's handle of it) with ``payload``."""
 
+    to: Any
     payload: bytes
 
 
 @dataclass(frozen=True)
 class ReplyError:
-    """Refuse the query at hand, saying why."""
+    """Refuse the query ``to``, saying why."""
 
+    to: Any
     text: str
+
+
+Action = Publish | Reply | ReplyError

@@ -1,0 +1,148 @@
+"""The server node's state machine, without a network: requests in, replies out."""
+
+import numpy as np
+import pytest
+
+from central_server.machine import Asked, ServerMachine, Upload
+from central_server.server import CentralServer
+from protocol import codec
+from protocol.actions import Publish, Reply, ReplyError
+from protocol.keys import Keys
+from protocol.messages import ServerRequest
+from protocol.scenario import Scenario
+
+KEYS = Keys("t")
+SC = Scenario(robots=4, seed=2)
+
+
+def machine() -> ServerMachine:
+    return ServerMachine(CentralServer(SC, np.random.default_rng(0)), KEYS, SC)
+
+
+def upload(rid, tick, boot=7, trip=1, key_robot=None, query=None) -> Upload:
+    req = ServerRequest(robot_id=rid, boot_id=boot, trip=trip, batch=((0.5, 0.5),), want_block=True)
+    key = KEYS.upload(rid if key_robot is None else key_robot)
+    return Upload(query or f"q{rid}.{tick}", key, codec.encode("request", req, tick=tick))
+
+
+def tick_end(tick, rows):
+    return codec.encode("tick_end", {"tick": tick, "time_s": tick / 16, "requests": rows})
+
+
+def replies(actions, kind=Reply):
+    return {a.to: a for a in actions if isinstance(a, kind)}
+
+
+def test_lockstep_requests_wait_for_their_tick_end_and_are_answered_in_robot_order():
+    m = machine()
+    for rid in (3, 0, 2):
+        assert m.keep(upload(rid, 5), now=0.0) == []
+    end = m.tick_end("tq", tick_end(5, [[3, True, 7], [0, True, 7], [2, False, 7]]))
+    assert m.has_all(end)
+    out = m.finish_tick("tq", end)
+    answered = [a.to for a in out if isinstance(a, Reply)]
+    assert answered == ["q0.5", "q2.5", "q3.5", "tq"]  # robot-id order, then the tick's end
+    got = {q: codec.decode("reply", a.payload) for q, a in replies(out).items() if q != "tq"}
+    assert got["q0.5"]["acked"] and not got["q2.5"]["acked"]  # robot 2 is not in the nest
+    assert all(r["deliver_tick"] == 6 for r in got.values())
+    assert codec.decode("tick_done", replies(out)["tq"].payload) == {"tick": 5, "handled": 3}
+
+
+def test_a_request_for_a_tick_already_over_is_stale():
+    m = machine()
+    m.finish_tick("tq", m.tick_end("tq", tick_end(5, [])))
+    [err] = m.keep(upload(0, 5), now=0.0)
+    assert isinstance(err, ReplyError) and err.text.startswith("stale") and m.core.counters["rejected.stale"] == 1
+
+
+def test_a_newer_request_of_the_same_robot_boot_and_tick_supersedes_the_older():
+    m = machine()
+    m.keep(upload(1, 3, query="old"), now=0.0)
+    [err] = m.keep(upload(1, 3, query="new"), now=0.0)
+    assert err.to == "old" and err.text.startswith("superseded")
+
+
+def test_the_waiting_requests_are_bounded():
+    m = machine()
+    for i in range(m.max_pending):
+        m.keep(upload(0, 10 + i), now=0.0)
+    [err] = m.keep(upload(0, 10_000), now=0.0)
+    assert err.text.startswith("overloaded") and len(m.pending) == m.max_pending
+
+
+def test_unannounced_and_wrong_boot_requests_are_refused_at_the_tick_end():
+    m = machine()
+    m.keep(upload(0, 4), now=0.0)
+    m.keep(upload(1, 4, boot=8), now=0.0)  # robot 1 runs boot 7, says the world
+    m.keep(upload(2, 9), now=0.0)  # a later tick: still waits
+    out = m.finish_tick("tq", m.tick_end("tq", tick_end(4, [[1, True, 7]])))
+    errors = replies(out, ReplyError)
+    assert errors["q1.4"].text.startswith("wrong-boot") and errors["q0.4"].text.startswith("unannounced")
+    assert m.core.counters["missing"] == 1 and list(m.pending) == [(2, 7, 9)]
+    [old] = m.expire(now=1e9)
+    assert old.to == "q2.9" and m.pending == {}
+
+
+@pytest.mark.parametrize(
+    "bad, reason",
+    [
+        (upload(1, 0, key_robot=2), "impostor"),
+        (Upload("q", "swarm/t/server/upload/x", b""), "malformed"),
+        (Upload("q", KEYS.upload(0), b"\x00" * 20), "malformed"),
+    ],
+)
+def test_a_bad_request_gets_a_clear_error_and_changes_nothing(bad, reason):
+    m = machine()
+    got = m.check(bad)
+    assert isinstance(got, ReplyError) and m.core.counters["rejected"] == 1
+    assert reason in got.text or m.core.counters[f"rejected.{reason}"] == 1
+    assert m.pending == {} and not m.core.grid.visits.any()
+
+
+def test_a_bad_tick_end_is_refused():
+    m = machine()
+    err = m.tick_end("tq", b"nope")
+    assert isinstance(err, ReplyError) and err.to == "tq"
+
+
+def test_paced_requests_share_one_truth_query_and_the_boot_is_checked_against_it():
+    m = machine()
+    asked, errors = m.check_all([upload(2, 1), upload(0, 1, boot=9), upload(1, 1, key_robot=3)])
+    assert len(asked) == 2 and len(errors) == 1
+    assert codec.decode("truth_query", m.truth_query(asked)) == {"robot_ids": (0, 2)}
+    truth = codec.encode("truth", {"tick": 1, "robots": [(0, 0.0, 0.0, True, True, 7), (2, 0.0, 0.0, True, True, 7)]})
+    out = m.answer_paced(asked, m.truth(truth))
+    assert replies(out, ReplyError)["q0.1"].text.startswith("wrong-boot")
+    assert codec.decode("reply", replies(out)["q2.1"].payload)["acked"]
+
+
+def test_paced_without_truth_a_robot_is_not_in_the_nest():
+    m = machine()
+    asked, _ = m.check_all([upload(0, 1)])
+    [reply] = m.answer_paced(asked, m.truth(None))
+    assert not codec.decode("reply", reply.payload)["acked"]
+    with pytest.raises(codec.ProtocolError):
+        m.truth(b"junk")
+
+
+def test_the_world_is_gone_only_after_its_grace_period():
+    m = machine()
+    m.world_seen(False, now=10.0)
+    assert not m.world_gone(10.5)
+    m.world_seen(False, now=11.0)  # still the first going that counts
+    m.world_seen(True, now=12.0)
+    assert not m.world_gone(1e6)
+    m.world_seen(False, now=20.0)
+    assert m.world_gone(1e6)
+
+
+def test_the_grid_is_published_for_observers():
+    m = machine()
+    m.answer([(Asked("q", codec.as_message(ServerRequest, _fields(0)), 0), True)])
+    g = m.grid()
+    assert isinstance(g, Publish) and g.key == KEYS.grid
+    assert sum(codec.decode("grid", g.payload)["visits"]) == 1
+
+
+def _fields(rid):
+    return codec.decode("request", upload(rid, 0).payload)
