@@ -19,6 +19,14 @@ class Publish:
 
 
 @dataclass(frozen=True)
+class Query:
+    """Ask the queryable on ``key`` with ``payload``; its replies come back as events."""
+
+    key: str
+    payload: bytes
+
+
+@dataclass(frozen=True)
 class Reply:
     """Answer the query ``to`` (the shell's handle of it) with ``payload``."""
 
@@ -34,4 +42,4 @@ class ReplyError:
     text: str
 
 
-Action = Publish | Reply | ReplyError
+Action = Publish | Query | Reply | ReplyError

@@ -48,3 +48,22 @@ def test_an_upward_import_breaks_the_build(tmp_path):
     assert out.returncode != 0
     assert "world.core -> experiments.engine" in out.stdout
     assert "robot_agent.cpfa -> zenoh" in out.stdout
+
+
+BLOCK_ZENOH = """
+import sys
+sys.modules["zenoh"] = None  # any import of zenoh now raises ImportError
+try:
+    import zenoh
+    sys.exit(3)
+except ImportError:
+    pass
+import pytest
+sys.exit(pytest.main(["-o", "addopts=", "-q", "-p", "no:cacheprovider", "tests/machines"]))
+"""
+
+
+def test_the_node_state_machines_run_their_tests_without_zenoh():
+    out = subprocess.run([sys.executable, "-c", BLOCK_ZENOH], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-2000:]
+    assert " passed" in out.stdout and "failed" not in out.stdout and "error" not in out.stdout
