@@ -11,24 +11,24 @@ from __future__ import annotations
 import json
 import os
 import secrets
-import shutil
 import signal
 import socket
 import subprocess
 import sys
-import tempfile
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import psutil
 
+from deploy.run_dirs import new_run_dir
+from deploy.store_audit import audit, stored_totals
+from deploy.supervisor import SERVER, StartGate, Supervisor, robot_name, robot_of
 from protocol import security
 from protocol.scenario import Scenario
 from protocol.session import free_port
 from protocol.timing import LOCKSTEP_DEADLINE_S, Clock
-from robot_agent.__main__ import MEMORY_EXIT
 
 STOP_GRACE_S = 3.0
 SAMPLE_PERIOD_S = 1.0  # every child's resident memory once a period, in SLICES turns
@@ -37,23 +37,15 @@ SAMPLE_PERIOD_S = 1.0  # every child's resident memory once a period, in SLICES 
 # (all 256 every second took 150-200 ms), so one child's is sampled a slice, in turn, and
 # every one's once more when the run has finished
 SLICES = 10
-# how many nice levels the robots run below the world and the server (--robot-nice). 0:
-# the 5 of earlier versions never took effect under Linux's autogroup, and once it did it
-# made no measurable difference to a paced start (docs/measurements.md)
+# how many nice levels the robots run below the world and the server (--robot-nice); 0,
+# since a lower priority makes no measurable difference to a paced start
 ROBOT_NICE = 0
-# robots starting at once: the next one is started when fewer than this many are not up
-# yet (the world's progress file counts them). All 256 of a large run at once starved the
-# world, the router of every link, and links lost their lease before the clock started
+# robots starting at once (deploy.supervisor.StartGate): the next one is started when
+# fewer than this many are not up yet (the world's progress file counts them)
 STARTING_MAX = 16
 STARTING_STALL_S = 30.0  # with no robot coming up for this long, start the rest anyway
+START_POLL_S = 0.02
 UNIX_SOCKETS = os.name == "posix" and os.environ.get("FORAGE_UNIX_SOCKETS", "1") != "0"
-# a run without --run-dir keeps its logs, store and record for inspection under RUNS_DIR;
-# the newest RUNS_KEPT stay, older ones go when a run starts (tests and benchmarks made
-# hundreds), but never one touched within RUNS_IDLE_S: a live run rewrites its progress file.
-# One per user: a shared temp dir would let one user's runs block (or prune) another's
-RUNS_DIR = Path(tempfile.gettempdir()) / (f"forage-runs-{os.getuid()}" if hasattr(os, "getuid") else "forage-runs")
-RUNS_KEPT = 20
-RUNS_IDLE_S = 3600.0
 
 
 @dataclass(eq=False)  # a process: equal only to itself
@@ -61,33 +53,12 @@ class Child:
     name: str
     argv: list[str]
     proc: subprocess.Popen | None = None
-    restarts: int = 0
     peak_uss: int = 0
     peak_rss: int = 0
-    exits: list[int] = field(default_factory=list)
-    restart_at: float | None = None
 
     @property
     def pid(self) -> int | None:
         return self.proc.pid if self.proc else None
-
-
-def new_run_dir(base: Path = RUNS_DIR, kept: int = RUNS_KEPT, idle_s: float = RUNS_IDLE_S) -> Path:
-    """A fresh run directory under ``base``, after removing the old ones beyond the newest
-    ``kept`` (this one included) that have been idle for ``idle_s``."""
-    base.mkdir(mode=0o700, parents=True, exist_ok=True)
-    runs = []
-    for path in base.glob("run-*"):
-        try:
-            runs.append((path.stat().st_mtime, path))
-        except OSError:  # another launcher removed it just now
-            pass
-    runs.sort(reverse=True)
-    now = time.time()
-    for mtime, path in runs[max(kept - 1, 0) :]:
-        if now - mtime > idle_s and path.is_dir():
-            shutil.rmtree(path, ignore_errors=True)
-    return Path(tempfile.mkdtemp(prefix="run-", dir=base))
 
 
 def _wait_port(port: int, timeout: float, proc: subprocess.Popen) -> None:
@@ -123,8 +94,6 @@ class Launcher:
         self.scenario = scenario
         self.clock = clock
         self.speed = speed
-        self.restart = restart
-        self.restart_delay_s = restart_delay_s
         self.run = f"run-{os.getpid()}-{secrets.token_hex(3)}"
         self.dir = Path(run_dir) if run_dir else new_run_dir()
         self.dir.mkdir(parents=True, exist_ok=True)
@@ -147,7 +116,6 @@ class Launcher:
         self.mem_mib = mem_mib
         self.robot_nice = robot_nice
         self.starting_max = starting_max
-        self.starts_held = self.starts_stalled = 0  # robots started late, or without room
         self.deadline_s = deadline_s
         self.extra_world_args = extra_world_args or []
         (self.dir / "scenario.json").write_text(json.dumps(scenario.to_dict()))
@@ -169,11 +137,9 @@ class Launcher:
         self.sample_next = 0  # the first child of the next slice sampled
         self.uss_next = 0  # the next child whose private memory is sampled
         self.rss: dict[str, int] = {}  # each live child's resident memory when last sampled
-        self.memory_errors: list[int] = []
         self.pids_seen: set[int] = set()  # every robot process this run has had
-        self.supervise_server = True  # restart a crashed server (off under a fault schedule)
-        self.robots_injected: set[int] = set()  # killed by the fault schedule: not restarted here
-        self.events: list[tuple[float, str]] = []
+        self.supervisor = Supervisor(restart, restart_delay_s)
+        self.gate = StartGate(starting_max, STARTING_STALL_S, time.monotonic())
         self.monitor_failures: list[str] = []  # the monitor's errors (the run went on without it)
 
     def connect_info(self) -> dict[str, Any]:
@@ -280,21 +246,32 @@ class Launcher:
         self._spawn(self.world)
         if self.deployment is None:  # in a namespace the clients' retries cover the wait
             _wait_port(self.port, 30.0, self.world.proc)
-        self.server = Child("server", self.server_argv())
+        self.server = Child(SERVER, self.server_argv())
         self._spawn(self.server)
-        up, since = 0, time.monotonic()
+        self.gate = StartGate(self.starting_max, STARTING_STALL_S, time.monotonic())
         for rid in range(self.scenario.robots):
-            self.starts_held += rid - up >= self.starting_max
-            while rid - up >= self.starting_max and self.world.proc.poll() is None:
-                if time.monotonic() - since > STARTING_STALL_S:
-                    self.starts_stalled += 1
-                    break
-                time.sleep(0.02)
-                if (now_up := self.robots_up()) > up:
-                    up, since = now_up, time.monotonic()
-            child = Child(f"robot-{rid}", self.robot_argv(rid, 0))
+            if self.gate.must_wait(rid):
+                while self.world.proc.poll() is None and not self.gate.ready(rid, self.robots_up(), time.monotonic()):
+                    time.sleep(START_POLL_S)
+            child = Child(robot_name(rid), self.robot_argv(rid, 0))
             self._spawn(child)
             self.robots.append(child)
+
+    @property
+    def events(self) -> list[tuple[float, str]]:
+        return self.supervisor.events
+
+    @property
+    def supervise_server(self) -> bool:
+        return self.supervisor.supervise_server
+
+    @supervise_server.setter
+    def supervise_server(self, on: bool) -> None:
+        self.supervisor.supervise_server = on
+
+    @property
+    def robots_injected(self) -> set[int]:
+        return self.supervisor.robots_injected
 
     def _progress(self, field: str) -> float | None:
         """One field of the world's progress file (None while it is not there)."""
@@ -313,7 +290,7 @@ class Launcher:
 
     def stored(self) -> dict[str, int] | None:
         """What the server's SQLite file holds, read here after the run (the source of truth)."""
-        return _stored_totals(self.dir / "server.sqlite")
+        return stored_totals(self.dir / "server.sqlite")
 
     def children(self) -> list[Child]:
         return [c for c in (self.world, self.server, *self.robots) if c is not None]
@@ -322,53 +299,34 @@ class Launcher:
     def poll(self) -> int | None:
         """One supervision step; the world's exit code once it has finished."""
         now = time.monotonic()
-        for rid, child in enumerate(self.robots):
-            self._supervise_robot(rid, child, now)
-        self._supervise_server(now)
+        for child in (*self.robots, self.server):
+            if child is not None and child.proc is not None and (rc := child.proc.poll()) is not None:
+                child.proc = None
+                self.supervisor.exited(child.name, rc, now)
+        for spawn in self.supervisor.due(now, self.world.proc.poll() is None):
+            self._restart(self._child(spawn.name), now)
         if now - self.last_sample >= SAMPLE_PERIOD_S / SLICES:
             self.sample_memory()
             self.last_sample = now
         return self.world.proc.poll()
 
-    def _supervise_robot(self, rid: int, child: Child, now: float) -> None:
-        """Restart a robot whose time has come; note one that exited (and when to restart)."""
-        if child.proc is None:
-            if child.restart_at is not None and now >= child.restart_at:
-                child.restarts += 1
-                child.argv = self.robot_argv(rid, child.restarts)
-                child.restart_at = None
-                self._spawn(child)
-                self.events.append((now, f"restarted robot {rid}"))
-            return
-        rc = child.proc.poll()
-        if rc is None:
-            return
-        child.exits.append(rc)
-        child.proc = None
-        if rc == MEMORY_EXIT:
-            self.memory_errors.append(rid)
-            self.events.append((now, f"robot {rid} exceeded its memory cap"))
-        else:
-            self.events.append((now, f"robot {rid} exited with code {rc}"))
-        if self.restart and rid not in self.robots_injected:
-            child.restart_at = now + self.restart_delay_s
+    def _child(self, name: str) -> Child:
+        rid = robot_of(name)
+        return self.server if rid is None else self.robots[rid]
 
-    def _supervise_server(self, now: float) -> None:
-        server = self.server
-        if server is None:
-            return
-        if server.proc is not None and server.proc.poll() is not None:
-            server.exits.append(server.proc.returncode)
-            server.proc = None
-            if self.supervise_server:
-                server.restart_at = now + self.restart_delay_s
-            self.events.append((now, "server exited"))
-        due = server.restart_at is not None and now >= server.restart_at
-        if server.proc is None and due and self.world.proc.poll() is None:
-            server.restarts += 1
-            server.restart_at = None
-            self._spawn(server)
-            self.events.append((now, "restarted server"))
+    def _restart(self, child: Child, now: float) -> None:
+        restarts = self.supervisor.spawned(child.name, now)
+        rid = robot_of(child.name)
+        if rid is not None:
+            child.argv = self.robot_argv(rid, restarts)
+        self._spawn(child)
+
+    def _reap(self, child: Child) -> bool:
+        """Note the exit of a child that has ended; whether it is gone."""
+        if child.proc is not None and child.proc.poll() is not None:  # not reaped by poll() yet
+            self.supervisor.exits.setdefault(child.name, []).append(child.proc.returncode)
+            child.proc = None
+        return child.proc is None
 
     def sample_memory(self, full: bool = False) -> None:
         """The next slice of the live children (all with ``full``): each one's resident
@@ -407,26 +365,12 @@ class Launcher:
 
     def respawn_robot(self, rid: int) -> None:
         """A new process for robot ``rid`` (its body is taken over, with a new boot id)."""
-        child = self.robots[rid]
-        if child.proc is not None:  # killed, but perhaps not reaped by poll() yet
-            if child.proc.poll() is None:
-                return  # still alive: nothing to restart
-            child.exits.append(child.proc.returncode)
-            child.proc = None
-        child.restarts += 1
-        child.argv = self.robot_argv(rid, child.restarts)
-        self._spawn(child)
-        self.events.append((time.monotonic(), f"restarted robot {rid}"))
+        if self._reap(self.robots[rid]):  # else still alive: nothing to restart
+            self._restart(self.robots[rid], time.monotonic())
 
     def respawn_server(self) -> None:
-        proc = self.server.proc
-        if proc is not None and proc.poll() is not None:  # killed, not reaped by poll() yet
-            self.server.exits.append(proc.returncode)
-            self.server.proc = None
-        if self.server.proc is None:
-            self.server.restarts += 1
-            self._spawn(self.server)
-            self.events.append((time.monotonic(), "restarted server"))
+        if self._reap(self.server):
+            self._restart(self.server, time.monotonic())
 
     def kill_server(self, sig: int = signal.SIGKILL) -> None:
         if self.server and self.server.proc is not None:
@@ -463,17 +407,17 @@ class Launcher:
         world["processes"] = {
             "robots": len(self.robots),
             "robot_pids_seen": sorted({c.pid for c in self.robots if c.pid} | self.pids_seen),
-            "robot_restarts": sum(c.restarts for c in self.robots),
-            "server_restarts": self.server.restarts if self.server else 0,
-            "robot_starts_held": self.starts_held,  # until fewer than starting_max were coming up
-            "robot_starts_stalled": self.starts_stalled,  # started after STARTING_STALL_S anyway
-            "memory_errors": self.memory_errors,
+            "robot_restarts": sum(n for name, n in self.supervisor.restarts.items() if name != SERVER),
+            "server_restarts": self.supervisor.restarts[SERVER],
+            "robot_starts_held": self.gate.held,  # until fewer than starting_max were coming up
+            "robot_starts_stalled": self.gate.stalled,  # started after STARTING_STALL_S anyway
+            "memory_errors": self.supervisor.memory_errors,
             "robot_peak_uss_mib": [round(c.peak_uss / mib, 2) for c in self.robots],
             "robot_peak_rss_mib": [round(c.peak_rss / mib, 2) for c in self.robots],
             "world_peak_rss_mib": round(self.world.peak_rss / mib, 2) if self.world else None,
             "monitor_failures": self.monitor_failures,
         }
-        world["audit"] = self._audit(world.pop("bound_boots", []), server)
+        world["audit"] = audit(self.dir / "server.sqlite", world.pop("bound_boots", []), server)
         server["audit"] = world["audit"]["ok"]
         world["server"] = server
         world["store"] = self.stored()
@@ -498,40 +442,6 @@ class Launcher:
         }
         return world
 
-    def _audit(self, bound_boots: list[list[int]], server: dict[str, Any]) -> dict[str, Any]:
-        """What tampering breaks: the grid holds exactly the acknowledged visits and
-        reservations (the server's own audit), and every stored upload is of a (robot,
-        boot) the world bound, none twice."""
-        bound = {(r, b) for r, b in bound_boots}
-        log = _upload_log(self.dir / "server.sqlite")
-        unbound = sum(n for (r, b, _), n in log.items() if (r, b) not in bound)
-        twice = sum(n - 1 for n in log.values() if n > 1)
-        grid = bool(server.get("audit", False))
-        return {
-            "grid": grid,
-            "unbound_uploads": unbound,
-            "duplicate_uploads": twice,
-            "ok": grid and unbound == 0 and twice == 0,
-        }
-
-
-def _upload_log(path: Path) -> dict[tuple[int, int, int], int]:
-    """How often the store holds each (robot, boot, trip)."""
-    import sqlite3
-
-    if not path.exists():
-        return {}
-    db = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
-    try:
-        rows = db.execute(
-            "SELECT robot_id, boot_id, trip, COUNT(*) FROM upload_log GROUP BY robot_id, boot_id, trip"
-        ).fetchall()
-        return {(r, b, t): n for r, b, t, n in rows}
-    except sqlite3.Error:
-        return {}
-    finally:
-        db.close()
-
 
 def _high_water_rss(pid: int) -> int:
     """The kernel's peak resident set of a process (VmHWM), so a peak between samples counts;
@@ -544,19 +454,3 @@ def _high_water_rss(pid: int) -> int:
     except (OSError, ValueError):
         pass
     return 0
-
-
-def _stored_totals(path: Path) -> dict[str, int] | None:
-    import sqlite3
-
-    if not path.exists():
-        return None
-    db = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
-    try:
-        visits = db.execute("SELECT COALESCE(SUM(count), 0) FROM visits").fetchone()[0]
-        reservations = db.execute("SELECT COALESCE(SUM(count), 0) FROM reservations").fetchone()[0]
-        return {"visits": int(visits), "reservations": int(reservations)}
-    except sqlite3.Error:
-        return None
-    finally:
-        db.close()

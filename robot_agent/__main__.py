@@ -13,10 +13,9 @@ import os
 import resource
 import sys
 
-from protocol.process import exit_on_sigterm, lower_priority  # (imports no zenoh)
+from protocol.process import MEMORY_EXIT, exit_on_sigterm, lower_priority  # (imports no zenoh)
 from protocol.timing import LEASE_MS, SERVER_TIMEOUT_S, Clock  # (nor this)
 
-MEMORY_EXIT = 86
 # RLIMIT_DATA counts reserved private address space, thread stacks included: a robot
 # reserves ~110-120 MiB (7 threads) of which ~20 MiB is really used (docs/robot_memory.md)
 DEFAULT_CAP_MIB = 192

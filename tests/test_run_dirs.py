@@ -3,7 +3,7 @@
 import os
 import time
 
-from deploy.launcher import new_run_dir
+from deploy.run_dirs import new_run_dir
 
 
 def _run(base, name, age_s):
