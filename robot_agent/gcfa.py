@@ -34,12 +34,12 @@ class GcfaBrain(CpfaBrain):
         self.cells: list[tuple[int, int]] = []  # the block's cells still to visit (<= 9)
         self.points: list[tuple[float, float]] = []  # this cell's spiral points still to visit
         self.to_block = False
-        self.spiralling = False
+        self.searching_block = False
 
     # -- the visit queue ---------------------------------------------------------
     def _start_search(self, obs: Observation, informed: bool) -> Command:
         self.last_search_tick = obs.tick
-        self.spiralling = False
+        self.searching_block = False
         return super()._start_search(obs, informed)
 
     def on_search_gate(self, obs: Observation) -> None:
@@ -67,7 +67,7 @@ class GcfaBrain(CpfaBrain):
         if reply is not None and reply.acked and self.pending and reply.trip == self.pending[0]:
             self.pending = None
         self.to_block = False
-        self.spiralling = False
+        self.searching_block = False
 
     # -- the grid-guided search -------------------------------------------------
     def depart_to_block(self, obs: Observation, block) -> Command:
@@ -101,34 +101,34 @@ class GcfaBrain(CpfaBrain):
         if obs.arrived:  # at the first spiral point: the spiral is searching
             self.to_block = False
             self.state = SEARCHING
-            self.spiralling = True
+            self.searching_block = True
             self.last_search_tick = obs.tick
             self.walk_heading = obs.heading
-            return self._advance_spiral(obs)
+            return self._next_in_block(obs)
         return self._block_travel(obs)
 
     def _searching(self, obs: Observation) -> Command:
-        if not self.spiralling:
+        if not self.searching_block:
             return super()._searching(obs)
         if self.at_gate(obs.tick, self.search_gate):
             self.on_search_gate(obs)
             if self.p.gcfa.spiral_give_up and self._gives_up(obs):
                 self.gave_up = True
-                self.spiralling = False
+                self.searching_block = False
                 return self._return(obs)
         if obs.arrived:
-            return self._advance_spiral(obs)
+            return self._next_in_block(obs)
         return self._search_command(obs)
 
-    def _advance_spiral(self, obs: Observation) -> Command:
+    def _next_in_block(self, obs: Observation) -> Command:
         if self.points:
             self.target = self.points.pop(0)
         elif not self._next_cell():  # after the 81st point: the uninformed walk
-            self.spiralling = False
+            self.searching_block = False
             self.informed = False
             self.walk_heading = obs.heading
             return self._walk(obs)
         return self._search_command(obs)
 
     def state_name(self) -> str:
-        return SPIRAL if self.spiralling else SEARCHING
+        return SPIRAL if self.searching_block else SEARCHING

@@ -22,6 +22,7 @@ from protocol.scenario import Scenario
 from robot_agent import motion
 from robot_agent.cpfa import DEPARTING, NEVER, SEARCHING
 from robot_agent.gcfa import GcfaBrain
+from robot_agent.lane_sweep import LaneSweep
 
 SWEEP = "sweep"
 SLACK_S = 10.0  # a leg not done in 3 x its travel time + this is blocked: go on to the next
@@ -37,12 +38,9 @@ class GcfaPlusBrain(GcfaBrain):
         self.m = scenario.params.plus
         reach = self.p.sensing.reach_m
         self.spacing = self.m.lane_fraction * 2 * reach
-        # Lanes run past the cell's edge (the arrival tolerance stops a body short of its
-        # target), and every sweep shifts them by a fresh random fraction of a spacing: a
-        # point that one sweep passed just out of reach (sensing happens every 0.5 s, bodies
-        # drift off the line) is not missed again by the next sweep of that cell.
+        # Lanes run past the cell's edge: the arrival tolerance stops a body short of its
+        # target (robot_agent/lane_sweep.py)
         self.inset = -(ARRIVAL_M + OVERSHOOT_M)
-        self.shift = 0.0
         # Waypoints stay where the wall ahead is out of the proximity range: a lane end
         # closer to a wall sets off the avoidance reflex again and again (the body is
         # turned away, drives, turns back) and drags the robot along the wall. Lanes and the
@@ -51,15 +49,9 @@ class GcfaPlusBrain(GcfaBrain):
         # itself, as in CPFA, brings the body within reach).
         r = self.p.robot.radius_m + self.p.sensing.proximity_m + WALL_CLEARANCE_M
         self.limit = scenario.arena_m / 2 - r
-        # the block in hand, O(1): the cells still to visit are self.cells (<= 9); the cell
-        # being swept, its lane count, entry corner and next waypoint; where a find cut it
-        self.cell: tuple[int, int] | None = None
-        self.bounds: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)  # (u0, v0, u1, v1)
-        self.lanes = 0
-        self.flip = (False, False)
-        self.along_y = False  # lanes run along y (the cell's one wall is east or west)
-        self.corner = False  # a corner cell: a leg along the wall and a probe finish it
-        self.w = 0
+        # the block in hand, O(1): the cells still to visit are self.cells (<= 9); the
+        # sweep of the cell in hand; where a find cut it
+        self.sweep: LaneSweep | None = None
         self.resume_at: tuple[float, float] | None = None
         self.pos = (0.0, 0.0)
         self.aimed: tuple[float, float] | None = None
@@ -67,15 +59,15 @@ class GcfaPlusBrain(GcfaBrain):
 
     def step(self, obs: Observation) -> Command:
         self.pos = (obs.x, obs.y)
-        if obs.picked_up and (self.spiralling or self.to_block):
+        if obs.picked_up and (self.searching_block or self.to_block):
             self.resume_at = self.pos  # a resumed block goes on from the find
         return super().step(obs)
 
     def in_block(self) -> bool:
-        return self.cell is not None or bool(self.cells) or bool(self.points)
+        return self.sweep is not None or bool(self.cells) or bool(self.points)
 
     def _drop_block(self) -> None:
-        self.cell, self.cells, self.points, self.resume_at = None, [], [], None
+        self.sweep, self.cells, self.points, self.resume_at = None, [], [], None
 
     # -- the nest ------------------------------------------------------------------
     def keeps_site(self, drawn: bool) -> bool:
@@ -107,8 +99,8 @@ class GcfaPlusBrain(GcfaBrain):
         self.to_block = True
         if self.resume_at is not None:
             self.target = self.resume_at
-        elif self.m.sweep and self.cell is not None:
-            self.target = self._waypoint()
+        elif self.m.sweep and self.sweep is not None:
+            self.target = self.sweep.waypoint()
         elif self.points:
             self.target = self.points.pop(0)
         elif not self._next_cell():
@@ -133,12 +125,12 @@ class GcfaPlusBrain(GcfaBrain):
             return super()._departing(obs._replace(arrived=True))
         self.to_block = False
         self.state = SEARCHING
-        self.spiralling = True
+        self.searching_block = True
         self.last_search_tick = obs.tick
-        if self.target != self._waypoint():  # at the point of the last find: go on from there
-            self.target = self._waypoint()
+        if self.target != self.sweep.waypoint():  # at the point of the last find: go on from there
+            self.target = self.sweep.waypoint()
             return self._search_command(obs)
-        return self._advance_spiral(obs)
+        return self._next_in_block(obs)
 
     # -- the sweep -----------------------------------------------------------------
     def _next_cell(self) -> bool:
@@ -149,60 +141,20 @@ class GcfaPlusBrain(GcfaBrain):
             b = motion.cell_bounds(ix, iy, self.scenario.arena_m, self.scenario.cell_m, self.half)
             if b[2] <= b[0] or b[3] <= b[1]:
                 continue
-            self.cell, self.w = (ix, iy), 0
-            self._plan(b)
-            self.target = self._waypoint()
+            shift = float(self.rng.uniform(-SHIFT, SHIFT))
+            self.sweep = LaneSweep.plan(b, self.half, self.spacing, self.pos, shift, self.inset, self.limit)
+            self.target = self.sweep.waypoint()
             return True
-        self.cell = None
+        self.sweep = None
         return False
 
-    def _plan(self, b) -> None:
-        """Lane direction and entry corner for the cell ``b``. Lanes run parallel to a
-        cell's one wall, so their ends face open ground; a corner cell's lanes end on one
-        wall's side, where a last leg along that wall and the probe finish it."""
-        h = self.half
-        east, west, north, south = b[2] >= h, b[0] <= -h, b[3] >= h, b[1] <= -h
-        self.along_y = (east or west) and not (north or south)
-        self.bounds = (b[1], b[0], b[3], b[2]) if self.along_y else b  # (u0, v0, u1, v1)
-        u0, v0, u1, v1 = self.bounds
-        self.lanes = motion.lane_count(v0, v1, self.spacing)
-        self.shift = float(self.rng.uniform(-SHIFT, SHIFT))
-        self.corner = (east or west) and (north or south)
-        if self.corner:  # first lane on the corner's wall, the last lane's end on the other
-            flip_v = north
-            flip_u = east ^ 1 ^ ((self.lanes - 1) % 2)
-            self.flip = (bool(flip_u), bool(flip_v))
-            return
-        pu, pv = (self.pos[1], self.pos[0]) if self.along_y else self.pos
-        self.flip = (pu > (u0 + u1) / 2, pv > (v0 + v1) / 2)  # enter at the nearest corner
-
-    def _legs(self) -> int:
-        return 2 * self.lanes + (2 if self.corner else 0)
-
-    def _waypoint(self) -> tuple[float, float]:
-        w = self.w
-        if self.corner and w == 2 * self.lanes + 1:  # the probe: the forage corner itself
-            u0, v0, u1, v1 = self.bounds
-            return (u1 if self._wall_high() else u0), (v1 if self.flip[1] else v0)
-        if self.corner and w == 2 * self.lanes:  # along the wall back to the first lane's end
-            w = 0 if bool(self.flip[0]) == self._wall_high() else 1
-        u, v = motion.sweep_point(self.bounds, self.lanes, *self.flip, w, self.inset, self.shift)
-        x, y = (v, u) if self.along_y else (u, v)
-        lim = self.limit
-        return min(max(x, -lim), lim), min(max(y, -lim), lim)
-
-    def _wall_high(self) -> bool:
-        """A corner cell's wall side across its lanes: the side where the last lane ends
-        (the first lane starts on the high side when flip[0])."""
-        return bool(1 ^ ((self.lanes - 1) % 2) ^ self.flip[0])
-
     def _searching(self, obs: Observation) -> Command:
-        if not self.spiralling:
+        if not self.searching_block:
             return super()._searching(obs)
         if not self.m.sweep:
             if self.m.no_give_up and self.at_gate(obs.tick, self.search_gate):
                 self.on_search_gate(obs)
-                return self._advance_spiral(obs) if obs.arrived else self._search_command(obs)
+                return self._next_in_block(obs) if obs.arrived else self._search_command(obs)
             return super()._searching(obs)
         if self.at_gate(obs.tick, self.search_gate):
             if self.m.log_cells:
@@ -211,31 +163,29 @@ class GcfaPlusBrain(GcfaBrain):
                 self.on_search_gate(obs)
             if not self.m.no_give_up and self._gives_up(obs):
                 self.gave_up = True
-                self.spiralling = False
+                self.searching_block = False
                 self._drop_block()
                 return self._return(obs)
         if obs.arrived or self._blocked(obs):
-            return self._advance_spiral(obs)
+            return self._next_in_block(obs)
         return self._search_command(obs)
 
-    def _advance_spiral(self, obs: Observation) -> Command:
+    def _next_in_block(self, obs: Observation) -> Command:
         if not self.m.sweep:
             if self.points or self.cells or not self.m.return_when_done:
-                return super()._advance_spiral(obs)
+                return super()._next_in_block(obs)
             return self._block_done(obs)
-        self.w += 1
-        if self.w < self._legs():
-            self.target = self._waypoint()
+        if self.sweep.advance():
+            self.target = self.sweep.waypoint()
             return self._search_command(obs)
         if self.m.log_cells:  # the cell is swept: its centre tells the server so
-            u, v = (self.bounds[0] + self.bounds[2]) / 2, (self.bounds[1] + self.bounds[3]) / 2
-            self.queue.append(*((v, u) if self.along_y else (u, v)))  # bounds are (u, v)
+            self.queue.append(*self.sweep.centre())
         if self._next_cell():
             return self._search_command(obs)
         return self._block_done(obs)
 
     def _block_done(self, obs: Observation) -> Command:
-        self.spiralling = False
+        self.searching_block = False
         self._drop_block()
         if self.m.return_when_done:
             return self._return(obs)
@@ -244,7 +194,7 @@ class GcfaPlusBrain(GcfaBrain):
         return self._walk(obs)
 
     def _search_command(self, obs: Observation, tolerance: float | None = None) -> Command:
-        if self.spiralling and self.m.sweep:  # lanes end where they should: no cut corners
+        if self.searching_block and self.m.sweep:  # lanes end where they should: no cut corners
             return self._aim(obs, self.state_name(), ARRIVAL_M, True)
         return super()._search_command(obs, tolerance)
 
@@ -264,6 +214,6 @@ class GcfaPlusBrain(GcfaBrain):
         return self.aimed == self.target and obs.tick >= self.deadline
 
     def state_name(self) -> str:
-        if self.spiralling and self.m.sweep:
+        if self.searching_block and self.m.sweep:
             return SWEEP
         return super().state_name()

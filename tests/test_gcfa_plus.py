@@ -14,6 +14,7 @@ from protocol.messages import Observation, ServerReply, ServerRequest
 from protocol.record import behaviour
 from protocol.scenario import PlusParams, Scenario
 from robot_agent import gcfa_plus
+from robot_agent.lane_sweep import LaneSweep
 from robot_agent.registry import make_brain
 
 SWITCHES = [f.name for f in dataclasses.fields(PlusParams) if isinstance(f.default, bool)]
@@ -82,7 +83,8 @@ def test_sweeps_leave_no_point_unsensed_nor_face_a_wall(bounds, flip):
     reach, half = p.sensing.reach_m, sc.arena_m / 2
     step = p.robot.speed_mps * p.search.gate_s
     b = make_brain(sc, 0, np.random.default_rng(0))
-    b.pos = (bounds[2], bounds[3]) if flip[0] else (bounds[0], bounds[1])  # where it comes from
+    pos = (bounds[2], bounds[3]) if flip[0] else (bounds[0], bounds[1])  # where it comes from
+    rng = np.random.default_rng(0)
     xs = np.linspace(bounds[0], bounds[2], 23)
     ys = np.linspace(bounds[1], bounds[3], 23)
     grid = np.array([(x, y) for x in xs for y in ys])
@@ -95,13 +97,14 @@ def test_sweeps_leave_no_point_unsensed_nor_face_a_wall(bounds, flip):
                 shared |= np.abs(grid[:, axis] - e) < 0.07
     ever = np.zeros(len(grid), dtype=bool)
     for sweep in range(6):  # each sweep of the cell draws its own lane shift
-        b._plan(bounds)
-        pts = []
-        for w in range(b._legs()):
-            b.w = w
-            pts.append(b._waypoint())
+        shift = float(rng.uniform(-gcfa_plus.SHIFT, gcfa_plus.SHIFT))
+        plan = LaneSweep.plan(bounds, b.half, b.spacing, pos, shift, b.inset, b.limit)
+        pts = [plan.waypoint()]
+        while plan.advance():
+            pts.append(plan.waypoint())
+        assert len(pts) == plan.legs
         corner = None
-        if b.corner:  # the last leg probes the forage corner; the lanes stay clear of walls
+        if plan.corner:  # the last leg probes the forage corner; the lanes stay clear of walls
             corner = pts.pop()
             assert corner == (-forage, -forage) and bounds[0] == -6.915
         for q in pts:
@@ -177,8 +180,8 @@ def test_each_swept_cell_is_logged_in_its_own_cell():
     for cell in ((0, 5), (13, 7), (6, 0), (4, 13), (0, 0), (13, 13), (4, 8)):
         b.cells, b.pos = [cell], (0.0, 0.0)
         assert b._next_cell()
-        b.w = b._legs() - 1
-        b.spiralling = True
-        b._advance_spiral(obs(100, *b.target, arrived=True))
+        b.sweep.leg = b.sweep.legs - 1
+        b.searching_block = True
+        b._next_in_block(obs(100, *b.target, arrived=True))
         ((x, y),) = b.queue.freeze()
         assert grid.cell_of(x, y) == cell
