@@ -30,6 +30,7 @@ import sys
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
+from bench.reference import line as reference  # noqa: E402
 from deploy.launcher import Launcher  # noqa: E402
 from deploy.run import run_deployment  # noqa: E402
 from protocol.scenario import Scenario  # noqa: E402
@@ -115,6 +116,7 @@ def main() -> int:
         "--paced-algorithms", default="gcfa,cpfa", help="gcfa: the start-up burst; cpfa: the steady search load"
     )
     args = ap.parse_args()
+    print(reference(), flush=True)
     if not args.skip_lockstep:
         lockstep(args.runs, args.time_limit)
     for algorithm in [a for a in args.paced_algorithms.split(",") if a]:
@@ -125,6 +127,7 @@ def main() -> int:
             args.paced_runs,
             algorithm,
         )
+    print(reference(), flush=True)  # and after: the machine may have drifted meanwhile
     return 0
 
 
