@@ -1,4 +1,5 @@
-"""The server node: the server core behind a Zenoh queryable.
+"""The server node: the server's state machine (``central_server.machine``) behind a
+Zenoh queryable.
 
 Robots query ``server/upload``; a reply is sent only after the request was
 stored in SQLite. In ``lockstep`` requests wait for the world's end of tick
@@ -6,8 +7,9 @@ stored in SQLite. In ``lockstep`` requests wait for the world's end of tick
 truth it carries; in ``paced`` each request is handled as it comes, after
 asking the world (``world/truth``) whether the robot stands in the nest. The
 requests at hand are handled together: one round trip to the world for all
-their truths, one SQLite commit (group commit) before any reply. Zenoh
-callbacks only queue; the core runs on the main thread.
+their truths, one SQLite commit (group commit) before any reply. The machine
+decides what each reply is; this shell holds the session and the inbox. Zenoh
+callbacks only queue; the machine runs on the main thread.
 """
 
 from __future__ import annotations

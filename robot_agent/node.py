@@ -1,4 +1,5 @@
-"""The robot node: one brain in its own OS process, carried over Zenoh.
+"""The robot node: one brain in its own OS process, its state machine
+(``robot_agent.machine``) carried over Zenoh.
 
 It hears only its own wake key from the world, answers on its cmd key, and
 talks to the server only for a request the brain made in the nest. A request
@@ -19,7 +20,8 @@ the reply's due tick, and the answer goes to the world marked ``self_woken``.
 Meanwhile the world is not asked to wake the brain every tick to find the
 reply still out (the brain asks for a wake only after twice the timeout, a
 safety net). Lockstep keeps the in-process engine's order: the reply comes
-with the next wake.
+with the next wake. The machine decides what to send; this shell owns the
+threads, the lock and the session.
 """
 
 from __future__ import annotations

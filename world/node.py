@@ -1,13 +1,14 @@
-"""The world node: the world core carried over Zenoh.
+"""The world node: the world's state machine (``world.machine``) carried over Zenoh.
 
-It owns the clock, ground truth and the bodies; wakes each brain with an
-observation (``robot/<id>/wake``) and applies the set-points it answers with
-(``robot/<id>/cmd``). In ``lockstep`` each tick waits for every brain it woke
-(a silent one is stalled and its body coasts to a stop) and, when requests
+The process owns the clock, ground truth and the bodies; it wakes each brain
+with an observation (``robot/<id>/wake``) and applies the set-points it answers
+with (``robot/<id>/cmd``). In ``lockstep`` each tick waits for every brain it
+woke (a silent one is stalled and its body coasts to a stop) and, when requests
 were made, for the server's end of tick; in ``paced`` the clock runs at K x
-real time and late answers apply on the next tick. Zenoh callbacks only queue
-what they receive: the world is touched by the main thread alone, except for
-the read-only ground-truth queryable.
+real time and late answers apply on the next tick. This shell holds the
+session, the inbox and the clock; the machine decides. Zenoh callbacks only
+queue what they receive: the machine is touched by the main thread alone,
+except for the read-only ground-truth queryable.
 """
 
 from __future__ import annotations
