@@ -109,17 +109,7 @@ class Trial:
     def record(self, wall_s: float) -> dict[str, Any]:
         w = self.world
         counters = {"wakes": w.tally.wakes, **self.server.counters, **self.links.counters, **self.fault_counters}
-        return build_record(
-            self.scenario,
-            delivery_ticks=w.tally.delivery_ticks,
-            pickup_ticks=w.tally.pickup_ticks,
-            distance_m=float(w.distance.sum()),
-            sim_steps=w.tick,
-            wall_s=wall_s,
-            counters=counters,
-            harness="inprocess",
-            oracle_s=w.oracle_s(),
-        )
+        return build_record(self.scenario, **w.outcome(), wall_s=wall_s, counters=counters, harness="inprocess")
 
 
 def run_trial(scenario: Scenario, progress: Progress | None = None, progress_every: int = 1600) -> dict[str, Any]:

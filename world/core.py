@@ -106,6 +106,16 @@ class World:
         p = self.p
         return oracle_lower_bound(self._layout, self.n, p.robot.speed_mps, p.world.nest_radius_m, p.sensing.reach_m)
 
+    def outcome(self) -> dict:
+        """What a run record takes from the world (protocol.record.build_record)."""
+        return {
+            "delivery_ticks": self.tally.delivery_ticks,
+            "pickup_ticks": self.tally.pickup_ticks,
+            "distance_m": float(self.distance.sum()),
+            "sim_steps": self.tick,
+            "oracle_s": self.oracle_s(),
+        }
+
     def resources_conserved(self) -> bool:
         """delivered + in the arena + carried == total, at this tick."""
         carried = int(np.count_nonzero(self.carried))

@@ -404,17 +404,8 @@ class WorldMachine:
 
     def record(self, wall_s: float, paced_figures: dict[str, Any] | None = None) -> dict[str, Any]:
         w = self.world
-        record = build_record(
-            self.scenario,
-            delivery_ticks=w.tally.delivery_ticks,
-            pickup_ticks=w.tally.pickup_ticks,
-            distance_m=float(w.distance.sum()),
-            sim_steps=w.tick,
-            wall_s=wall_s,
-            counters=dict(self.counters),
-            harness=f"distributed-{self.clock}",
-            oracle_s=w.oracle_s(),
-        )
+        counters, harness = dict(self.counters), f"distributed-{self.clock}"
+        record = build_record(self.scenario, **w.outcome(), wall_s=wall_s, counters=counters, harness=harness)
         record["counters"].update(self.links.counters)
         record["counters"].update(
             {
