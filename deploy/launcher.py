@@ -322,9 +322,8 @@ class Launcher:
         self._spawn(child)
 
     def _reap(self, child: Child) -> bool:
-        """Note the exit of a child that has ended; whether it is gone."""
-        if child.proc is not None and child.proc.poll() is not None:  # not reaped by poll() yet
-            self.supervisor.exits.setdefault(child.name, []).append(child.proc.returncode)
+        """Whether a child is gone (one that has ended but not been polled yet is, now)."""
+        if child.proc is not None and child.proc.poll() is not None:
             child.proc = None
         return child.proc is None
 

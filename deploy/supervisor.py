@@ -72,14 +72,12 @@ class Supervisor:
         self.delay_s = delay_s
         self.restart_at: dict[str, float] = {}
         self.restarts: Counter[str] = Counter()
-        self.exits: dict[str, list[int]] = {}
         self.memory_errors: list[int] = []  # robots that ran over their memory cap
         self.events: list[tuple[float, str]] = []
         self.supervise_server = True  # off under a fault schedule
         self.robots_injected: set[int] = set()  # killed by the fault schedule: not restarted
 
     def exited(self, name: str, code: int, now: float) -> None:
-        self.exits.setdefault(name, []).append(code)
         rid = robot_of(name)
         if rid is None:
             self.events.append((now, "server exited"))

@@ -70,7 +70,6 @@ class RobotNode:
             server_timeout_s,
             clock,  # a new boot each start
         )
-        self.wait_for_replies = self.machine.wait_for_replies
         self.inbox: queue.Queue = queue.Queue()
         self.reply_handle = None  # lockstep: the replies to the request out
         self.fault_alloc_mib = 0
@@ -104,6 +103,10 @@ class RobotNode:
     @property
     def counters(self) -> dict:
         return self.machine.counters
+
+    @property
+    def wait_for_replies(self) -> bool:
+        return self.machine.wait_for_replies
 
     def _wait_for_server(self, timeout_s: float) -> None:
         """A get with no matching queryable returns at once, empty: wait until routes exist."""

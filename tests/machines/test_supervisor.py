@@ -16,7 +16,7 @@ def test_a_robot_that_exits_is_restarted_after_the_delay_only_when_asked():
     assert s.spawned("robot-2", 11.0) == 1 and s.events[-1] == (11.0, "restarted robot 2")
     off = Supervisor(restart=False, delay_s=0.0)
     off.exited("robot-2", 1, now=0.0)
-    assert off.due(1e9, world_running=True) == [] and off.exits == {"robot-2": [1]}
+    assert off.due(1e9, world_running=True) == [] and off.events == [(0.0, "robot 2 exited with code 1")]
 
 
 def test_a_robot_over_its_memory_cap_is_reported():
