@@ -41,7 +41,7 @@ class Feed:
         self.t0 = time.monotonic()
         self.subs = [
             session.declare_subscriber(key, self._on(kind))
-            for kind, key in (("telemetry", keys.telemetry), ("grid", keys.grid), ("procs", keys.procs))
+            for kind, key in (("telemetry", keys.telemetry), ("grid", keys.grid), ("procs", keys.procs_all))
         ]
 
     def _on(self, kind: str):

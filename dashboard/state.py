@@ -60,7 +60,9 @@ class DashState:
         msg = msg.get("procs", msg)
         for note in msg.get("events", []):
             self.events.append((self.sim_time, note))
-        self.procs = msg
+        # each host reports its own robots: the table is their union
+        robots = {**self.procs.get("robots", {}), **msg.get("robots", {})}
+        self.procs = {**msg, "robots": robots}
 
     @property
     def sim_time(self) -> float:

@@ -1,9 +1,12 @@
-"""Deployment files: which host runs which processes, and their Zenoh endpoints.
+"""Deployment files: the run every host shares, which host runs which processes, and
+how the hosts' routers reach each other.
 
-A host is a machine, or a Linux network namespace standing in for one. Roles
-are ``world``, ``server`` and ``robots``; the world is the router and listens
-on its host's ``listen`` endpoints; the others connect to its ``connect`` list.
-See deploy/netns_two_hosts.toml.
+A host is a machine, or a Linux network namespace standing in for one. It runs the
+``world`` and the ``server`` (``runs``) and the robots of its id ranges (``robots =
+"0-63"``). Every host has its own Zenoh router: the world is the router of its host
+and ``listen``s for the others; the router of every other host ``connect``s to it. A
+host's own processes reach their router over a Unix socket. See
+deploy/three_hosts.toml and docs/deploy.md.
 """
 
 from __future__ import annotations
@@ -11,9 +14,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from protocol.scenario import read_toml
+from protocol.scenario import Scenario, load_fault_plan, load_scenario, read_toml
+from protocol.timing import Clock
 
 ROLES = ("world", "server", "robots")
+TOPOLOGIES = ("router", "direct")  # a router per host; or every client straight to the world's
 
 
 class DeploymentError(ValueError):
@@ -23,20 +28,98 @@ class DeploymentError(ValueError):
 @dataclass(frozen=True)
 class Host:
     name: str
-    runs: tuple[str, ...]
+    runs: tuple[str, ...] = ()  # world and/or server
+    robots: str = ""  # id ranges: "0-3,8", "4-" (to the last robot)
     netns: str | None = None
     listen: tuple[str, ...] = ()
     connect: tuple[str, ...] = ()
     link: str | None = None  # the host's network device (partitions and packet loss act on it)
+    names: tuple[str, ...] = ()  # DNS names and addresses for its certificate
+
+    def robot_ids(self, count: int) -> list[int]:
+        return parse_ranges(self.robots, count, self.name)
+
+    def address_names(self) -> list[str]:
+        """Every name the host's certificate must carry: its own, and its endpoints' hosts."""
+        found = list(self.names)
+        for ep in (*self.listen,):
+            hostpart = ep.split("/", 1)[1].rsplit(":", 1)[0].strip("[]")
+            found.append(hostpart)
+        return list(dict.fromkeys(found))
+
+
+def parse_ranges(text: str, count: int, where: str) -> list[int]:
+    """Robot ids from ``"0-3,8,10-"`` (an open end runs to robot ``count - 1``)."""
+    ids: list[int] = []
+    for part in filter(None, (p.strip() for p in text.split(","))):
+        lo, dash, hi = part.partition("-")
+        try:
+            a = int(lo)
+            b = (int(hi) if hi else count - 1) if dash else a
+        except ValueError:
+            raise DeploymentError(f"{where}.robots: {part!r} is not a range like 0-63") from None
+        if a < 0 or b < a:
+            raise DeploymentError(f"{where}.robots: {part!r} is an empty or negative range")
+        ids.extend(range(a, b + 1))
+    return ids
 
 
 @dataclass(frozen=True)
 class Deployment:
     hosts: tuple[Host, ...] = field(default_factory=tuple)
+    run: str = "forage"
+    scenario_file: Path | None = None
+    faults_file: Path | None = None
+    clock: Clock = Clock.LOCKSTEP
+    speed: float = 1.0
+    certs: Path | None = None  # forage certs writes here: the CA, each host's certificate
+    topology: str = "router"
+    insecure: bool = False
+    world_grace_s: float = 60.0  # how long robots and the server outlive an unreachable world
+    run_root: Path | None = None  # each host's run directory is <run_root>/<run>
+
+    def host(self, name: str) -> Host:
+        for h in self.hosts:
+            if h.name == name:
+                return h
+        raise DeploymentError(f"no host {name!r} in the deployment (hosts: {', '.join(h.name for h in self.hosts)})")
 
     def host_of(self, role: str) -> Host:
-        return next(h for h in self.hosts if role in h.runs)
+        return next(h for h in self.hosts if role in h.runs or (role == "robots" and h.robots))
 
+    @property
+    def hub(self) -> Host:
+        """The world's host, whose router every other host's connects to."""
+        return self.host_of("world")
+
+    def scenario(self) -> Scenario:
+        sc = load_scenario(self.scenario_file) if self.scenario_file else Scenario()
+        if self.faults_file:
+            sc = load_fault_plan(self.faults_file, sc)
+        return sc
+
+    def robot_hosts(self, count: int) -> dict[int, str]:
+        """Each robot's host; every robot on exactly one."""
+        owner: dict[int, str] = {}
+        for h in self.hosts:
+            for rid in h.robot_ids(count):
+                if rid >= count:
+                    raise DeploymentError(f"{h.name}.robots: robot {rid}, but the scenario has {count}")
+                if rid in owner:
+                    raise DeploymentError(f"robot {rid} is on two hosts: {owner[rid]} and {h.name}")
+                owner[rid] = h.name
+        missing = [r for r in range(count) if r not in owner]
+        if missing:
+            raise DeploymentError(f"robots {_ranges(missing)} are on no host")
+        return owner
+
+    def identities_of(self, host: Host, count: int) -> list[str]:
+        """The identities of the processes a host runs (protocol.security)."""
+        from protocol.security import identities
+
+        return identities(host.robot_ids(count), tuple(r for r in ("world", "server") if r in host.runs))
+
+    # -- the direct topology: one launcher starts every process -----------------------------
     def prefix(self, role: str) -> list[str]:
         """What the command of a process of ``role`` runs under (its namespace)."""
         ns = self.host_of(role).netns
@@ -47,36 +130,93 @@ class Deployment:
         return list(host.listen), list(host.connect)
 
 
+def _ranges(ids: list[int]) -> str:
+    out, start = [], ids[0]
+    for a, b in zip(ids, ids[1:] + [None]):
+        if b != a + 1:
+            out.append(f"{start}-{a}" if a != start else str(a))
+            start = b
+    return ",".join(out)
+
+
+def _strings(h: dict, key: str, name: str) -> tuple[str, ...]:
+    value = h.get(key, [])
+    if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+        raise DeploymentError(f"{name}.{key}: expected a list of strings")
+    return tuple(value)
+
+
+def _host(i: int, h: dict) -> Host:
+    name = h.get("name", f"hosts[{i}]")
+    if not isinstance(name, str) or not name.replace("-", "").replace("_", "").isalnum():
+        raise DeploymentError(f"hosts[{i}].name: letters, digits, '-' and '_' only")
+    runs = _strings(h, "runs", name)
+    robots = h.get("robots", "")
+    if "robots" in runs:  # the robots role: every robot no other host takes
+        runs, robots = tuple(r for r in runs if r != "robots"), robots or "0-"
+    bad = [r for r in runs if r not in ROLES]
+    if bad or not isinstance(robots, str) or not (runs or robots):
+        raise DeploymentError(f'{name}.runs: expected some of world, server (and robots = "0-3"), got {runs}')
+    for key in ("listen", "connect"):
+        if not all("/" in e for e in _strings(h, key, name)):
+            raise DeploymentError(f"{name}.{key}: endpoints look like tls/10.0.0.1:7447")
+    return Host(
+        name=name,
+        runs=runs,
+        robots=robots,
+        netns=h.get("netns"),
+        link=h.get("link"),
+        listen=_strings(h, "listen", name),
+        connect=_strings(h, "connect", name),
+        names=_strings(h, "names", name),
+    )
+
+
 def load_deployment(path: str | Path) -> Deployment:
+    path = Path(path)
     data = read_toml(path, "deployment file", DeploymentError)
-    hosts = []
-    for i, h in enumerate(data.get("hosts", [])):
-        name = h.get("name", f"hosts[{i}]")
-        runs = tuple(h.get("runs", ()))
-        bad = [r for r in runs if r not in ROLES]
-        if not runs or bad:
-            raise DeploymentError(f"{name}.runs: expected some of {', '.join(ROLES)}, got {runs}")
-        for key in ("listen", "connect"):
-            if not all(isinstance(e, str) and "/" in e for e in h.get(key, ())):
-                raise DeploymentError(f"{name}.{key}: endpoints look like tcp/10.0.0.1:7447")
-        hosts.append(
-            Host(
-                name=name,
-                runs=runs,
-                netns=h.get("netns"),
-                link=h.get("link"),
-                listen=tuple(h.get("listen", ())),
-                connect=tuple(h.get("connect", ())),
-            )
-        )
-    for role in ROLES:
+    hosts = tuple(_host(i, h) for i, h in enumerate(data.get("hosts", [])))
+    if len({h.name for h in hosts}) != len(hosts):
+        raise DeploymentError("hosts: two hosts have the same name")
+    for role in ("world", "server"):
         owners = [h.name for h in hosts if role in h.runs]
         if len(owners) != 1:
             raise DeploymentError(f"{role}: must run on exactly one host, found {owners or 'none'}")
-    dep = Deployment(tuple(hosts))
-    if not dep.host_of("world").listen:
-        raise DeploymentError(f"{dep.host_of('world').name}.listen: the world's router needs an endpoint to listen on")
-    for role in ("server", "robots"):
-        if not dep.host_of(role).connect and dep.host_of(role) is not dep.host_of("world"):
-            raise DeploymentError(f"{dep.host_of(role).name}.connect: needs the router's endpoint")
+    run = data.get("run", {})
+    here = path.parent
+
+    def file(key: str) -> Path | None:
+        return here / run[key] if run.get(key) else None
+
+    topology = run.get("topology", "router")
+    if topology not in TOPOLOGIES:
+        raise DeploymentError(f"run.topology: one of {', '.join(TOPOLOGIES)}, got {topology!r}")
+    try:
+        clock = Clock(run.get("clock", "lockstep"))
+    except ValueError:
+        raise DeploymentError(f"run.clock: lockstep or paced, got {run.get('clock')!r}") from None
+    dep = Deployment(
+        hosts=hosts,
+        run=str(run.get("name", "forage")),
+        scenario_file=file("scenario"),
+        faults_file=file("faults"),
+        clock=clock,
+        speed=float(run.get("speed", 1.0)),
+        certs=file("certs") or here / "certs",
+        topology=topology,
+        insecure=bool(run.get("insecure", False)),
+        world_grace_s=float(run.get("world_grace_s", 60.0)),
+        run_root=Path(run["run_root"]) if run.get("run_root") else None,
+    )
+    _check(dep)
     return dep
+
+
+def _check(dep: Deployment) -> None:
+    if not dep.run.replace("-", "").replace("_", "").isalnum():
+        raise DeploymentError("run.name: letters, digits, '-' and '_' only")
+    if not dep.hub.listen:
+        raise DeploymentError(f"{dep.hub.name}.listen: the world's router needs an endpoint to listen on")
+    for h in dep.hosts:
+        if h is not dep.hub and not h.connect:
+            raise DeploymentError(f"{h.name}.connect: needs the world's router's endpoint")

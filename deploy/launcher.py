@@ -1,5 +1,6 @@
-"""The local launcher: starts the world, the server and one OS process per robot,
-supervises them, and shuts everything down on completion, Ctrl-C or SIGTERM.
+"""The launcher: starts the world, the server and one OS process per robot (or, on one
+host of several, what that host runs, with its own router), supervises them, and
+shuts everything down on completion, Ctrl-C or SIGTERM.
 
 Children are started with ``subprocess`` (no ``preexec_fn``: ZENOH_NOTES.md),
 each in its own process group so one signal reaches all its threads, and each
@@ -22,9 +23,10 @@ from typing import Any
 
 import psutil
 
+from deploy.host_plan import HostPlan
 from deploy.run_dirs import new_run_dir
 from deploy.store_audit import audit, stored_totals
-from deploy.supervisor import SERVER, StartGate, Supervisor, robot_name, robot_of
+from deploy.supervisor import ROUTER, SERVER, StartGate, Supervisor, robot_name, robot_of
 from protocol import security
 from protocol.scenario import Scenario
 from protocol.session import free_port
@@ -90,11 +92,17 @@ class Launcher:
         robot_nice: int = ROBOT_NICE,
         starting_max: int = STARTING_MAX,
         insecure: bool = False,
+        host: HostPlan | None = None,
+        run: str | None = None,
     ):
         self.scenario = scenario
+        self.plan = host  # one host of several (deploy.host_agent); None: this machine runs it all
+        self.host_name = host.name if host else security.LOCAL_HOST
+        self.roles = host.roles if host else (security.WORLD, SERVER)
+        self.robot_ids = list(host.robot_ids if host else range(scenario.robots))
         self.clock = clock
         self.speed = speed
-        self.run = f"run-{os.getpid()}-{secrets.token_hex(3)}"
+        self.run = run or f"run-{os.getpid()}-{secrets.token_hex(3)}"
         self.dir = Path(run_dir) if run_dir else new_run_dir()
         self.dir.mkdir(parents=True, exist_ok=True)
         self.deployment = deployment
@@ -107,12 +115,15 @@ class Launcher:
             self.endpoint = self.local_endpoint = self.listen[0]
         else:
             self.listen = [self.endpoint]
-            sock = self.dir / "world.sock"
+            sock = self.dir / "router.sock"
             # a Unix socket beside the TCP port (which the dashboard and other machines use):
             # no TCP stack per message, a sixth less of a robot's CPU per wake
             if UNIX_SOCKETS and len(str(sock)) < 100:  # (the kernel's limit is 108 bytes)
                 self.local_endpoint = f"unixsock-stream/{sock}"
                 self.listen.append(self.local_endpoint)
+            if host is not None:  # the host's router: local clients here, other hosts below
+                self.endpoint = self.local_endpoint
+                self.listen = [self.local_endpoint, *host.listen] if host.hub else [self.local_endpoint]
         self.mem_mib = mem_mib
         self.robot_nice = robot_nice
         self.starting_max = starting_max
@@ -124,15 +135,23 @@ class Launcher:
         self.users_file = self.dir / "users.txt"  # the router's dictionary
         self.observer_file = self.dir / "observer.credentials"  # for forage dash and others
         if not insecure:
-            self.credentials = security.new_credentials(security.identities(scenario.robots))
-            security.write_dictionary(self.users_file, self.credentials)
+            roles = tuple(r for r in self.roles if r != security.WORLD) if host else self.roles
+            self.credentials = security.new_credentials(security.identities(self.robot_ids, roles))
+            routers = host.files.routers.read_text() if host and host.hub and host.files else ""
+            security.write_dictionary(self.users_file, self.credentials, routers)
             security.write_private(self.observer_file, self.credentials[security.OBSERVER].line() + "\n")
+        if host is not None:
+            self._write_router_config(host)
         # how an outside client finds this run (no secret in it: a path to one)
         self.connect_file = self.dir / "connect.json"
         self.connect_file.write_text(json.dumps(self.connect_info(), indent=1) + "\n")
         self.world: Child | None = None
         self.server: Child | None = None
-        self.robots: list[Child] = []
+        self.router: Child | None = None  # the host's own router, where the world is not
+        self.robots: dict[int, Child] = {}
+        self.world_done = False  # a host without the world: its agent saw the run end
+        self.count_up = None  # a host without the world: how many of its robots are up
+        self.on_router_up = None  # called once the host's router (or the world) is started
         self.last_sample = 0.0
         self.sample_next = 0  # the first child of the next slice sampled
         self.uss_next = 0  # the next child whose private memory is sampled
@@ -150,6 +169,25 @@ class Launcher:
             "insecure": self.insecure,
         }
 
+    def _write_router_config(self, host: HostPlan) -> None:
+        """The host's router's access rules and TLS section, as files its command names."""
+        prefix = f"swarm/{self.run}"
+        self.acl_file = self.tls_file = None
+        if not self.insecure:
+            acl = security.access_control(prefix, list(self.credentials), host.name, host.remote)
+            self.acl_file = self.dir / "acl.json"
+            self.acl_file.write_text(json.dumps(acl))
+        if host.files is not None:
+            self.tls_file = self.dir / "tls.json"
+            self.tls_file.write_text(json.dumps(host.files.tls(listen=host.hub)))
+
+    def _router_options(self) -> list[str]:
+        opts = [] if self.insecure else ["--users", str(self.users_file)]
+        if self.plan is not None:
+            opts += ["--acl", str(self.acl_file)] if self.acl_file else []
+            opts += ["--tls", str(self.tls_file)] if self.tls_file else []
+        return opts
+
     def own_credentials(self, identity: str) -> security.Credentials | None:
         """An identity's credentials (None when the run is --insecure)."""
         return self.credentials.get(identity)
@@ -160,7 +198,7 @@ class Launcher:
         return ["--run", self.run, "--scenario-json", str(self.dir / "scenario.json"), *lease]
 
     def _connect(self, role: str) -> list[str]:
-        if self.deployment is None:
+        if self.deployment is None:  # this machine, or one host's own router
             return ["--connect", self.local_endpoint]
         return [a for e in self.deployment.endpoints(role)[1] for a in ("--connect", e)]
 
@@ -169,6 +207,8 @@ class Launcher:
         env.pop(security.ENV, None)
         if child.name in self.credentials:  # its own identity, by environment, not argv
             env[security.ENV] = self.credentials[child.name].line()
+        elif child.name == ROUTER and self.plan.files is not None:  # its login at the world's
+            env[security.ENV] = self.plan.files.router_login().line()
         argv = child.argv
         if self.deployment is not None:  # e.g. `ip netns exec NS` for a namespace host
             role = "robots" if child.name.startswith("robot") else child.name
@@ -219,6 +259,45 @@ class Launcher:
     def start(self) -> None:
         # a --run-dir used before keeps the last run's progress: not this world's count or time
         (self.dir / "progress.json").unlink(missing_ok=True)
+        if security.WORLD in self.roles:
+            self._start_world()
+        else:
+            self.router = Child(ROUTER, self.router_argv())
+            self._spawn(self.router)
+        if self.on_router_up is not None:  # (a host's agent attaches to its router here)
+            self.on_router_up(self)
+        if SERVER in self.roles:
+            self.server = Child(SERVER, self.server_argv())
+            self._spawn(self.server)
+        self.gate = StartGate(self.starting_max, STARTING_STALL_S, time.monotonic())
+        for i, rid in enumerate(self.robot_ids):
+            if self.gate.must_wait(i):
+                while self._starting() and not self.gate.ready(i, self.robots_up(), time.monotonic()):
+                    time.sleep(START_POLL_S)
+            child = Child(robot_name(rid), self.robot_argv(rid, 0))
+            self._spawn(child)
+            self.robots[rid] = child
+
+    def _starting(self) -> bool:
+        """Whether the robots may still be waited for (the world, or the router, still runs)."""
+        anchor = self.world or self.router
+        return anchor.proc is not None and anchor.proc.poll() is None
+
+    def router_argv(self) -> list[str]:
+        plan = self.plan
+        return [
+            sys.executable,
+            "-m",
+            "deploy.router",
+            "--run",
+            self.run,
+            *[a for e in self.listen for a in ("--listen", e)],
+            *[a for e in plan.connect for a in ("--connect", e)],
+            *(["--lease-ms", str(self.lease_ms)] if self.lease_ms else []),
+            *self._router_options(),
+        ]
+
+    def _start_world(self) -> None:
         world_argv = [
             sys.executable,
             "-m",
@@ -239,23 +318,13 @@ class Launcher:
             str(self.dir / "progress.json"),
             "--startup",
             str(30 + self.scenario.robots),
-            *([] if self.insecure else ["--users", str(self.users_file)]),
+            *self._router_options(),
             *self.extra_world_args,
         ]
         self.world = Child("world", world_argv)
         self._spawn(self.world)
-        if self.deployment is None:  # in a namespace the clients' retries cover the wait
+        if self.deployment is None and self.plan is None:  # else the clients' retries cover it
             _wait_port(self.port, 30.0, self.world.proc)
-        self.server = Child(SERVER, self.server_argv())
-        self._spawn(self.server)
-        self.gate = StartGate(self.starting_max, STARTING_STALL_S, time.monotonic())
-        for rid in range(self.scenario.robots):
-            if self.gate.must_wait(rid):
-                while self.world.proc.poll() is None and not self.gate.ready(rid, self.robots_up(), time.monotonic()):
-                    time.sleep(START_POLL_S)
-            child = Child(robot_name(rid), self.robot_argv(rid, 0))
-            self._spawn(child)
-            self.robots.append(child)
 
     @property
     def events(self) -> list[tuple[float, str]]:
@@ -281,7 +350,10 @@ class Launcher:
             return None
 
     def robots_up(self) -> int:
-        """How many robots the world has seen come up before its clock started."""
+        """How many robots the world has seen come up before its clock started (on a host
+        without the world, how many of its own its agent has seen)."""
+        if self.world is None:
+            return self.count_up() if self.count_up else 0
         return int(self._progress("robots_up") or 0)
 
     def sim_time(self) -> float | None:
@@ -293,24 +365,36 @@ class Launcher:
         return stored_totals(self.dir / "server.sqlite")
 
     def children(self) -> list[Child]:
-        return [c for c in (self.world, self.server, *self.robots) if c is not None]
+        return [c for c in (self.world, self.router, self.server, *self.robots.values()) if c is not None]
 
     # -- supervision --------------------------------------------------------------
     def poll(self) -> int | None:
         """One supervision step; the world's exit code once it has finished."""
         now = time.monotonic()
-        for child in (*self.robots, self.server):
+        for child in (*self.robots.values(), self.server, self.router):
             if child is not None and child.proc is not None and (rc := child.proc.poll()) is not None:
                 child.proc = None
                 self.supervisor.exited(child.name, rc, now)
-        for spawn in self.supervisor.due(now, self.world.proc.poll() is None):
+        world_running = self.world.proc.poll() is None if self.world else not self.world_done
+        for spawn in self.supervisor.due(now, world_running):
             self._restart(self._child(spawn.name), now)
         if now - self.last_sample >= SAMPLE_PERIOD_S / SLICES:
             self.sample_memory()
             self.last_sample = now
-        return self.world.proc.poll()
+        if self.world is not None:
+            return self.world.proc.poll()
+        return 0 if self.world_done or self._robots_finished() else None
+
+    def _robots_finished(self) -> bool:
+        """A host without the world: its robots have all ended by themselves (the world
+        gone for good) and none is to come back."""
+        return all(c.proc is None for c in self.robots.values()) and not any(
+            robot_of(n) is not None for n in self.supervisor.restart_at
+        )
 
     def _child(self, name: str) -> Child:
+        if name == ROUTER:
+            return self.router
         rid = robot_of(name)
         return self.server if rid is None else self.robots[rid]
 
@@ -398,24 +482,36 @@ class Launcher:
                     pass
                 proc.wait()
 
+    def processes(self) -> dict[str, Any]:
+        """This launcher's processes: robots, pids, restarts, start gate, memory."""
+        mib = 1024 * 1024
+        robots = list(self.robots.values())
+        return {
+            "host": self.host_name,
+            "robots": len(robots),
+            "robot_ids": list(self.robots),
+            "robot_pids_seen": sorted({c.pid for c in robots if c.pid} | self.pids_seen),
+            "robot_restarts": sum(n for name, n in self.supervisor.restarts.items() if robot_of(name) is not None),
+            "server_restarts": self.supervisor.restarts[SERVER],
+            "router_restarts": self.supervisor.restarts[ROUTER],
+            "robot_starts_held": self.gate.held,  # until fewer than starting_max were coming up
+            "robot_starts_stalled": self.gate.stalled,  # started after STARTING_STALL_S anyway
+            "memory_errors": self.supervisor.memory_errors,
+            "robot_peak_uss_mib": [round(c.peak_uss / mib, 2) for c in robots],
+            "robot_peak_rss_mib": [round(c.peak_rss / mib, 2) for c in robots],
+            "world_peak_rss_mib": round(self.world.peak_rss / mib, 2) if self.world else None,
+            "monitor_failures": self.monitor_failures,
+        }
+
+    def host_record(self) -> dict[str, Any]:
+        """A host without the world: what its launcher saw (the world's host has the run's record)."""
+        return {"run": self.run, "host": self.host_name, "processes": self.processes()}
+
     def record(self) -> dict[str, Any]:
         world = json.loads((self.dir / "world.json").read_text())
         server_file = self.dir / "server.json"
         server = json.loads(server_file.read_text()) if server_file.exists() else {}
-        mib = 1024 * 1024
-        world["processes"] = {
-            "robots": len(self.robots),
-            "robot_pids_seen": sorted({c.pid for c in self.robots if c.pid} | self.pids_seen),
-            "robot_restarts": sum(n for name, n in self.supervisor.restarts.items() if name != SERVER),
-            "server_restarts": self.supervisor.restarts[SERVER],
-            "robot_starts_held": self.gate.held,  # until fewer than starting_max were coming up
-            "robot_starts_stalled": self.gate.stalled,  # started after STARTING_STALL_S anyway
-            "memory_errors": self.supervisor.memory_errors,
-            "robot_peak_uss_mib": [round(c.peak_uss / mib, 2) for c in self.robots],
-            "robot_peak_rss_mib": [round(c.peak_rss / mib, 2) for c in self.robots],
-            "world_peak_rss_mib": round(self.world.peak_rss / mib, 2) if self.world else None,
-            "monitor_failures": self.monitor_failures,
-        }
+        world["processes"] = self.processes()
         world["audit"] = audit(self.dir / "server.sqlite", world.pop("bound_boots", []), server)
         server["audit"] = world["audit"]["ok"]
         world["server"] = server

@@ -83,13 +83,13 @@ class Monitor:
         )
         keys = Keys(self.launcher.run)
         self.feed = Feed(self.session, keys, self.trace)
-        self.procs_pub = self.session.declare_publisher(keys.procs)
+        self.procs_pub = self.session.declare_publisher(keys.procs(self.launcher.host_name))
 
     def _publish_procs(self) -> None:
         mib = 1024 * 1024
         mem = self.launcher.rss
         robots = {}
-        for rid, child in enumerate(self.launcher.robots):
+        for rid, child in self.launcher.robots.items():
             rss = mem.get(child.name, 0) / mib
             robots[str(rid)] = [child.pid, round(rss, 1)]
         events = [what for _, what in self.launcher.events[self.events_seen :]]

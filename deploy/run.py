@@ -3,6 +3,7 @@ finishes, stop everything, and return the run record."""
 
 from __future__ import annotations
 
+import os
 import signal
 import time
 from collections.abc import Callable
@@ -30,7 +31,7 @@ def run_deployment(
     try:
         launcher.start()
         while True:
-            launcher.pids_seen |= {c.pid for c in launcher.robots if c.pid}
+            launcher.pids_seen |= {c.pid for c in launcher.robots.values() if c.pid}
             faults.step()
             rc = launcher.poll()
             if on_tick is not None:
@@ -50,18 +51,22 @@ def run_deployment(
         launcher.stop()
         signal.signal(signal.SIGTERM, old)
         signal.signal(signal.SIGINT, old_int)
-    record = launcher.record()
-    record["processes"]["orphans"] = len(orphans(launcher.run))
+    record = launcher.record() if launcher.world is not None else launcher.host_record()
+    # (a host of several on one machine shares the run's name: its own directory marks its processes)
+    mark = launcher.run if launcher.plan is None else str(launcher.dir)
+    record["processes"]["orphans"] = len(orphans(mark))
     record["faults"] = {"log": [what for _, what in faults.log], "skipped": faults.network.skipped}
     return record
 
 
-def orphans(run: str) -> list[int]:
-    """Processes of this run still alive (there should never be any after stop())."""
+def orphans(mark: str) -> list[int]:
+    """Processes of this run (``mark`` in their command line) still alive, other than
+    this one and its parents (there should never be any after stop())."""
     found = []
+    me = {os.getpid(), *(p.pid for p in psutil.Process().parents())}
     for p in psutil.process_iter(["cmdline"]):
         try:
-            if run in " ".join(p.info["cmdline"] or []):
+            if p.pid not in me and mark in " ".join(p.info["cmdline"] or []):
                 found.append(p.pid)
         except psutil.Error:
             pass

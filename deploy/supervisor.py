@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from protocol.process import MEMORY_EXIT
 
 SERVER = "server"
+ROUTER = "router"  # a host's own router, where the world is not
 
 
 @dataclass(frozen=True)
@@ -80,8 +81,10 @@ class Supervisor:
     def exited(self, name: str, code: int, now: float) -> None:
         rid = robot_of(name)
         if rid is None:
-            self.events.append((now, "server exited"))
-            if self.supervise_server:
+            self.events.append((now, f"{name} exited"))
+            if name == ROUTER:  # it holds nothing of the run: back at once
+                self.restart_at[name] = now
+            elif self.supervise_server:
                 self.restart_at[name] = now + self.delay_s
             return
         if code == MEMORY_EXIT:
@@ -105,5 +108,5 @@ class Supervisor:
         """A child was started again: its restart count."""
         self.restarts[name] += 1
         rid = robot_of(name)
-        self.events.append((now, "restarted server" if rid is None else f"restarted robot {rid}"))
+        self.events.append((now, f"restarted {name}" if rid is None else f"restarted robot {rid}"))
         return self.restarts[name]

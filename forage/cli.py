@@ -1,4 +1,4 @@
-"""The ``forage`` command line: sim, up, demo, params."""
+"""The ``forage`` command line: sim, up, demo, params, sweep, report, dash, host, certs."""
 
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from forage.hosts import add_host_commands
 from forage.options import add_scenario_options, scenario_from_args
 from forage.up import add_dash_commands, add_up_command
 from protocol.scenario import ScenarioError, parameter_doc, parameter_names
@@ -140,6 +141,7 @@ def build_parser() -> argparse.ArgumentParser:
     demo.set_defaults(func=cmd_demo)
     add_up_command(sub, add_scenario_options)
     add_dash_commands(sub)
+    add_host_commands(sub)
     return parser
 
 

@@ -64,6 +64,14 @@ def cmd_up(args: argparse.Namespace) -> int:
     except DeploymentError as exc:
         print(f"forage up: {exc}", file=sys.stderr)
         return 2
+    if deployment is not None and deployment.topology == "router":
+        from forage.hosts import up_hosts
+
+        got = up_hosts(args.deploy, deployment, args.run_dir, args.insecure)
+        if isinstance(got, int):
+            return got
+        print_record(got, args.json)
+        return 0
     launcher = Launcher(
         scenario,
         clock=args.clock,
@@ -91,16 +99,21 @@ def cmd_up(args: argparse.Namespace) -> int:
         return 1
     finally:
         monitor.close()
-    if args.json:
-        print(json.dumps(record))
-    else:
-        from rich.console import Console
-
-        from dashboard.render import render_summary
-
-        Console().print(render_summary(record))
+    print_record(record, args.json)
+    if not args.json:
         print(f"logs, store and record: {launcher.dir}", file=sys.stderr)
     return 0
+
+
+def print_record(record: dict, as_json: bool) -> None:
+    if as_json:
+        print(json.dumps(record))
+        return
+    from rich.console import Console
+
+    from dashboard.render import render_summary
+
+    Console().print(render_summary(record))
 
 
 INSECURE_WARNING = (

@@ -60,9 +60,16 @@ class Keys:
     def telemetry(self) -> str:  # world -> observers, pub/sub
         return f"{self.prefix}/world/telemetry"
 
+    def procs(self, host: str) -> str:  # a host's launcher -> observers, pub/sub
+        return f"{self.prefix}/launcher/procs/{host}"
+
     @property
-    def procs(self) -> str:  # launcher -> observers, pub/sub
-        return f"{self.prefix}/launcher/procs"
+    def procs_all(self) -> str:
+        return f"{self.prefix}/launcher/procs/*"
+
+    def host_of(self, key: str) -> str:
+        """The host a process table's key names."""
+        return str(key).rsplit("/", 1)[1]
 
     def alive_robot(self, robot_id: int, boot_id: int) -> str:  # liveliness token
         return f"{self.prefix}/alive/robot/{robot_id}/{boot_id}"

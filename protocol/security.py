@@ -1,12 +1,13 @@
 """Who may say what: the run's identities, their credentials, and the router's rules.
 
-Every process has an identity: a Zenoh ``usrpwd`` user on one machine (across hosts a
-certificate's common name can take its place: ``access_control(..., subject_field=
-"cert_common_names")``). ``RIGHTS`` gives each role only the keys it needs, in both
-directions: ``ingress`` is what it may send, ``egress`` what the router may hand it
-(a declared publisher needs to see its subscribers' declarations, a querier its
-queryable's). Everything else is denied. The same table builds the router's
-``access_control`` configuration and the table in docs/protocol.md. No Zenoh here.
+Every process has an identity: a Zenoh ``usrpwd`` user of its host's router. Across
+hosts the rules have a second level: the world's router knows each other host by its
+certificate's common name and lets it say only what the identities it runs may say.
+``RIGHTS`` gives each role only the keys it needs, in both directions: ``ingress`` is
+what it may send, ``egress`` what the router may hand it (a declared publisher needs to
+see its subscribers' declarations, a querier its queryable's). Everything else is
+denied. The same table builds the routers' ``access_control`` configuration and the
+table in docs/protocol.md. No Zenoh here.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from protocol.codec import MAX_BYTES
 ENV = "FORAGE_AUTH"  # a process's own "user:password" (the environment is private to its user)
 WORLD, SERVER, LAUNCHER, OBSERVER = "world", "server", "launcher", "observer"
 INGRESS, EGRESS = "ingress", "egress"
-# (flow, messages, keys under swarm/<run>/); {r} is the robot's own id
+# (flow, messages, keys under swarm/<run>/); {r} is the robot's own id, {h} its host's name
 Right = tuple[str, tuple[str, ...], tuple[str, ...]]
 RIGHTS: dict[str, tuple[Right, ...]] = {
     "robot": (
@@ -65,26 +66,35 @@ RIGHTS: dict[str, tuple[Right, ...]] = {
         (EGRESS, ("declare_subscriber",), ("robot/*/wake", "world/telemetry")),
         (EGRESS, ("liveliness_token",), ("alive/robot/*/*", "alive/server")),
     ),
-    LAUNCHER: (  # the launcher's monitor: the process table out, the run's progress in
-        (INGRESS, ("put",), ("launcher/procs",)),
-        (INGRESS, ("declare_subscriber",), ("world/telemetry", "server/grid")),
-        (EGRESS, ("put",), ("world/telemetry", "server/grid")),
-        (EGRESS, ("declare_subscriber",), ("launcher/procs",)),
+    # a host's launcher (its agent): its process table out; the run's progress, the other
+    # hosts' tables and who is alive in
+    LAUNCHER: (
+        (INGRESS, ("put",), ("launcher/procs/{h}",)),
+        (INGRESS, ("declare_subscriber",), ("world/telemetry", "server/grid", "launcher/procs/*")),
+        (INGRESS, ("declare_liveliness_subscriber", "liveliness_query"), ("alive/robot/*/*", "alive/world")),
+        (EGRESS, ("put",), ("world/telemetry", "server/grid", "launcher/procs/*")),
+        (EGRESS, ("declare_subscriber",), ("launcher/procs/*",)),
+        (EGRESS, ("liveliness_token",), ("alive/robot/*/*", "alive/world")),
     ),
     OBSERVER: (  # forage dash and any outside client: it only listens
-        (INGRESS, ("declare_subscriber",), ("world/telemetry", "server/grid", "launcher/procs")),
-        (EGRESS, ("put",), ("world/telemetry", "server/grid", "launcher/procs")),
+        (INGRESS, ("declare_subscriber",), ("world/telemetry", "server/grid", "launcher/procs/*")),
+        (EGRESS, ("put",), ("world/telemetry", "server/grid", "launcher/procs/*")),
     ),
 }
+
+
+LOCAL_HOST = "local"  # the host name of a one-machine run
 
 
 def robot_identity(robot_id: int) -> str:
     return f"robot-{robot_id}"
 
 
-def identities(robots: int) -> list[str]:
-    """Every identity of a run with ``robots`` robots."""
-    return [WORLD, SERVER, LAUNCHER, OBSERVER, *(robot_identity(r) for r in range(robots))]
+def identities(robots: int | list[int], roles: tuple[str, ...] = (WORLD, SERVER)) -> list[str]:
+    """The identities of a host that runs ``roles`` and ``robots`` (a count: robots 0 to
+    n-1; or the ids), with its launcher and an observer."""
+    ids = range(robots) if isinstance(robots, int) else robots
+    return [*roles, LAUNCHER, OBSERVER, *(robot_identity(r) for r in ids)]
 
 
 def _role(identity: str) -> tuple[str, int | None]:
@@ -93,27 +103,45 @@ def _role(identity: str) -> tuple[str, int | None]:
     return identity, None
 
 
-def rights_of(identity: str, prefix: str) -> list[Right]:
+def rights_of(identity: str, prefix: str, host: str = LOCAL_HOST) -> list[Right]:
     """The identity's rights with its keys spelt out under ``prefix`` (swarm/<run>)."""
     role, rid = _role(identity)
     return [
-        (flow, messages, tuple(f"{prefix}/{k.format(r=rid)}" for k in keys)) for flow, messages, keys in RIGHTS[role]
+        (flow, messages, tuple(f"{prefix}/{k.format(r=rid, h=host)}" for k in keys))
+        for flow, messages, keys in RIGHTS[role]
     ]
 
 
-def access_control(prefix: str, robots: int, subject_field: str = "usernames") -> dict:
-    """The router's ``access_control`` section: deny by default, each identity its rights.
-    A rule two identities share (the robots' common egress) is written once."""
+def host_common_name(host: str) -> str:
+    """The common name of a host's certificate (and its router's user at the world's)."""
+    return f"host-{host}"
+
+
+def access_control(
+    prefix: str, local: list[str], host: str = LOCAL_HOST, remote: dict[str, list[str]] | None = None
+) -> dict:
+    """A router's ``access_control`` section: deny by default; each of the ``local``
+    identities (users of this router, on host ``host``) its rights; and each ``remote``
+    host (by its certificate's common name) the rights of the identities it runs, so a
+    host can speak only for its own robots. A rule two subjects share is written once."""
     rules: dict[Right, str] = {}
     subjects, policies = [], []
-    for identity in identities(robots):
+
+    def grant(subject: dict, rights: list[Right]) -> None:
         ids = []
-        for right in rights_of(identity, prefix):
+        for right in rights:
             if right not in rules:
                 rules[right] = f"r{len(rules)}"
-            ids.append(rules[right])
-        subjects.append({"id": identity, subject_field: [identity]})
-        policies.append({"id": f"p-{identity}", "rules": ids, "subjects": [identity]})
+            if rules[right] not in ids:
+                ids.append(rules[right])
+        subjects.append(subject)
+        policies.append({"id": f"p-{subject['id']}", "rules": ids, "subjects": [subject["id"]]})
+
+    for identity in local:
+        grant({"id": identity, "usernames": [identity]}, rights_of(identity, prefix, host))
+    for name, ids in (remote or {}).items():
+        cn = host_common_name(name)
+        grant({"id": cn, "cert_common_names": [cn]}, [r for i in ids for r in rights_of(i, prefix, name)])
     return {
         "enabled": True,
         "default_permission": "deny",
@@ -139,7 +167,7 @@ SIZE_CAPS = (  # (key under swarm/<run>/, messages, codec kind)
     ("world/truth", ("reply",), "truth"),
     ("world/telemetry", ("put",), "telemetry"),
     ("server/grid", ("put",), "grid"),
-    ("launcher/procs", ("put",), "procs"),
+    ("launcher/procs/*", ("put",), "procs"),
 )
 FRAMING_BYTES = 1024  # room for what Zenoh counts beside our payload
 # every session's cap on any one message: above the largest legitimate one (1 MiB telemetry)
@@ -199,9 +227,10 @@ def write_private(path: Path, text: str) -> None:
         os.close(fd)
 
 
-def write_dictionary(path: Path, creds: dict[str, Credentials]) -> None:
-    """The router's dictionary file: one user:password a line."""
-    write_private(path, "".join(c.line() + "\n" for c in creds.values()))
+def write_dictionary(path: Path, creds: dict[str, Credentials], more: str = "") -> None:
+    """The router's dictionary file: one user:password a line (``more``: other hosts'
+    routers' logins, as deploy.certs wrote them)."""
+    write_private(path, "".join(c.line() + "\n" for c in creds.values()) + more)
 
 
 def read_credentials(path: str | Path) -> Credentials:

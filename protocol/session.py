@@ -35,10 +35,12 @@ def config(
     auth: Credentials | None = None,
     users_file: str | None = None,
     acl: dict | None = None,
+    tls: dict | None = None,
 ) -> zenoh.Config:
     """A session's configuration. ``auth``: this process's identity; ``users_file`` (a
     router): the dictionary every client's credentials are checked against; ``acl``:
-    the router's access rules (protocol.security.access_control)."""
+    the router's access rules (protocol.security.access_control); ``tls``: the
+    ``transport/link/tls`` section of a router that links to other hosts (deploy.certs)."""
     c = zenoh.Config()
     c.insert_json5("mode", json.dumps(mode))
     if listen:
@@ -62,6 +64,8 @@ def config(
         c.insert_json5("transport/auth/usrpwd", json.dumps(usrpwd))
     if acl is not None:
         c.insert_json5("access_control", json.dumps(acl))
+    if tls is not None:
+        c.insert_json5("transport/link/tls", json.dumps(tls))
     return c
 
 
@@ -79,6 +83,8 @@ def add_session_options(parser: argparse.ArgumentParser) -> None:
         help="router: the run's credentials dictionary (clients must log in); "
         "a process's own credentials come from $FORAGE_AUTH, never argv",
     )
+    g.add_argument("--acl", metavar="FILE", help="router: its access rules (JSON, written by the launcher)")
+    g.add_argument("--tls", metavar="FILE", help="router: its TLS section (JSON, written by the launcher)")
 
 
 def open_session(args: argparse.Namespace, retry_s: float = 120.0, acl: dict | None = None) -> zenoh.Session:
@@ -94,7 +100,8 @@ def open_session(args: argparse.Namespace, retry_s: float = 120.0, acl: dict | N
         args.lease_ms,
         auth=own_credentials(),
         users_file=getattr(args, "users", None),
-        acl=acl,
+        acl=acl if acl is not None else _json_file(getattr(args, "acl", None)),
+        tls=_json_file(getattr(args, "tls", None)),
     )
     while True:
         try:
@@ -103,6 +110,13 @@ def open_session(args: argparse.Namespace, retry_s: float = 120.0, acl: dict | N
             if time.monotonic() > deadline:
                 raise
             time.sleep(0.1)
+
+
+def _json_file(path: str | None) -> dict | None:
+    if not path:
+        return None
+    with open(path) as f:
+        return json.load(f)
 
 
 def watch_parent() -> None:
@@ -169,16 +183,22 @@ def add_node_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scenario-json", required=True, metavar="FILE")
 
 
-def start_node(args: argparse.Namespace, name: str):
-    """What every node does first: log format, a SIGTERM that unwinds (so sessions close),
-    exit with the launcher, and the scenario it runs."""
+def start_logging(name: str) -> None:
+    """Log lines that name the process, and a SIGTERM that unwinds (so sessions close)."""
     import logging
 
     from protocol.process import exit_on_sigterm
-    from protocol.scenario import scenario_from_mapping
 
     logging.basicConfig(level=logging.WARNING, format=f"{name}: %(message)s")
     exit_on_sigterm()
+
+
+def start_node(args: argparse.Namespace, name: str):
+    """What every node does first: log format, a SIGTERM that unwinds (so sessions close),
+    exit with the launcher, and the scenario it runs."""
+    from protocol.scenario import scenario_from_mapping
+
+    start_logging(name)
     watch_parent()
     with open(args.scenario_json) as f:
         return scenario_from_mapping(json.load(f))

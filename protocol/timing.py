@@ -24,6 +24,7 @@ SERVER_TIMEOUT_S = 2.0  # how long a robot waits for the server's reply
 WORLD_GRACE_S = 15.0  # robots and the server outlive a vanished world this long (a partition)
 WORLD_STARTUP_S = 60.0  # how long the world waits for the swarm to come up
 ROBOT_STARTUP_S = 30.0  # how long a robot waits for the server's queryable
+ROUTE_POLL_S = 0.02  # how often a starting node looks whether its routes exist yet
 SERVER_WAIT_S = 10.0  # lockstep: how long the world retries its end of tick on a down server
 TRUTH_TIMEOUT_S = 1.0  # the server's ground-truth query to the world
 REQUEST_WAIT_S = 1.0  # lockstep: how long announced requests may lag the world's end of tick

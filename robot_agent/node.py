@@ -38,14 +38,13 @@ from protocol.actions import Action, Publish
 from protocol.keys import Keys
 from protocol.scenario import Scenario
 from protocol.session import counting_memory_errors, direct
-from protocol.timing import ROBOT_STARTUP_S, SERVER_TIMEOUT_S, WORLD_GRACE_S, Clock
+from protocol.timing import ROBOT_STARTUP_S, ROUTE_POLL_S, SERVER_TIMEOUT_S, WORLD_GRACE_S, Clock
 from robot_agent.machine import Due, Outstanding, RobotMachine
 
 log = logging.getLogger("robot")
 WORLD_GONE = object()
 WORLD_BACK = object()
 FAILED = object()  # answering a wake raised on the Zenoh thread: the main thread re-raises
-ROUTE_POLL_S = 0.02
 
 
 class RobotNode:
@@ -109,9 +108,14 @@ class RobotNode:
         return self.machine.wait_for_replies
 
     def _wait_for_server(self, timeout_s: float) -> None:
-        """A get with no matching queryable returns at once, empty: wait until routes exist."""
+        """A get with no matching queryable returns at once, empty, and a put with no known
+        subscriber goes nowhere: wait until both routes exist."""
         deadline = time.monotonic() + timeout_s
-        while not self.querier.matching_status.matching and time.monotonic() < deadline:
+
+        def routed() -> bool:
+            return self.querier.matching_status.matching and self.pub.matching_status.matching
+
+        while not routed() and time.monotonic() < deadline:
             time.sleep(ROUTE_POLL_S)
 
     def _world_liveliness(self, sample) -> None:

@@ -86,7 +86,7 @@ def test_without_credentials_no_session_opens_and_a_robot_speaks_only_for_itself
         ):
             watch = [
                 obs.declare_subscriber(key, lambda s, k=kind: _decodes(k, s, bad_observer))
-                for kind, key in (("telemetry", keys.telemetry), ("grid", keys.grid), ("procs", keys.procs))
+                for kind, key in (("telemetry", keys.telemetry), ("grid", keys.grid), ("procs", keys.procs_all))
             ]
             served = []
             fake_truth = r3.declare_queryable(keys.truth, lambda q: served.append(q.key_expr))
@@ -96,7 +96,7 @@ def test_without_credentials_no_session_opens_and_a_robot_speaks_only_for_itself
                 r3.put(keys.wake(3), b"not a wake")
                 r3.put(keys.telemetry, b"not telemetry")
                 r3.put(keys.grid, b"not a grid")
-                r3.put(keys.procs, b"not procs")
+                r3.put(keys.procs("local"), b"not procs")
             seen["tick_end"] = [
                 r.ok is not None or r.err is not None for r in r3.get(keys.tick, payload=b"x", timeout=1.0)
             ]
@@ -295,7 +295,7 @@ def test_insecure_hostile_messages_neither_end_the_run_nor_the_dashboard(root, t
         with _open(info["endpoint"], None) as s:
             time.sleep(1.0)  # the dashboard's subscriptions are up
             for kind, fields in HOSTILE_OBSERVED:
-                s.put(getattr(keys, kind), _raw(kind, fields))
+                s.put(keys.procs("local") if kind == "procs" else getattr(keys, kind), _raw(kind, fields))
             # a second token for a live robot, then withdrawn: neither kills it
             token = s.liveliness().declare_token(keys.alive_robot(0, 4242))
             time.sleep(0.5)
@@ -438,11 +438,13 @@ def test_the_router_rules_cover_every_key_and_message_the_nodes_use():
             ("declare_liveliness_subscriber", "alive/world"),
         ],
         "launcher": [
-            ("put", "launcher/procs"),
+            ("put", "launcher/procs/{h}"),
             ("declare_subscriber", "world/telemetry"),
             ("declare_subscriber", "server/grid"),
+            ("declare_subscriber", "launcher/procs/*"),
+            ("declare_liveliness_subscriber", "alive/robot/*/*"),
         ],
-        "observer": [("declare_subscriber", k) for k in ("world/telemetry", "server/grid", "launcher/procs")],
+        "observer": [("declare_subscriber", k) for k in ("world/telemetry", "server/grid", "launcher/procs/*")],
     }
     for role, uses in used.items():
         granted = {(m, k) for flow, ms, ks in RIGHTS[role] if flow == "ingress" for m in ms for k in ks}
@@ -456,12 +458,12 @@ def test_the_router_rules_cover_every_key_and_message_the_nodes_use():
         keys.grid,
         keys.truth,
         keys.telemetry,
-        keys.procs,
+        keys.procs("local"),
         keys.alive_robot(0, 1),
         keys.alive_world,
         keys.alive_server,
     }
-    patterns = {k.format(r=0) for rights in RIGHTS.values() for _, _, ks in rights for k in ks}
+    patterns = {k.format(r=0, h="local") for rights in RIGHTS.values() for _, _, ks in rights for k in ks}
     for key in built:
         rel = key.removeprefix(keys.prefix + "/")
         assert any(_matches(p, rel) for p in patterns), rel

@@ -26,13 +26,16 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     scenario = start_node(args, "world")
     from protocol.record import write_json
-    from protocol.security import access_control
+    from protocol.security import access_control, identities
     from world.node import WorldNode
 
     # with the run's credentials dictionary the router lets each identity do only what
-    # its role needs (protocol/security.py); without it (--insecure) anyone may do anything
+    # its role needs (protocol/security.py); without it (--insecure) anyone may do anything.
+    # A host's launcher gives the rules of a multi-host run as a file (--acl)
     keys = Keys(args.run)
-    acl = access_control(keys.prefix, scenario.robots) if args.users else None
+    acl = None
+    if args.users and not args.acl:  # one machine: every identity is this router's user
+        acl = access_control(keys.prefix, identities(scenario.robots))
     session = open_session(args, acl=acl)
     node = None
     try:

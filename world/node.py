@@ -13,6 +13,7 @@ except for the read-only ground-truth queryable.
 
 from __future__ import annotations
 
+import logging
 import queue
 import time
 from collections import deque
@@ -39,6 +40,8 @@ from protocol.timing import (
     Clock,
 )
 from world.machine import LATENCY_SAMPLES, CmdArrived, RobotToken, ServerToken, WorldMachine
+
+log = logging.getLogger("world")
 
 SERVER_RETRY_S = 0.05  # between end-of-tick queries to a server that is down or restarting
 
@@ -159,6 +162,13 @@ class WorldNode:
             if left <= 0 or not self._take(left, answers):
                 break
             pending = self.machine.waiting_for(pending, answers)
+        if pending:
+            log.warning(
+                "tick %d: no answer from robots %s in %.1f s: stalled",
+                self.world.tick,
+                sorted(pending),
+                self.deadline_s,
+            )
         self.machine.stall(pending)
         return answers
 

@@ -1,0 +1,150 @@
+"""``forage certs``: the deployment's certificate authority and one certificate per host.
+
+Each host's certificate carries its names and addresses as subject alternative
+names (routers verify the name they connect to) and ``host-<name>`` as its common
+name, by which the world's router knows which robots that host may speak for. Each
+host's router also logs in to the world's with a password of its own
+(``<host>.login``); the world's host checks them against ``routers.txt``. A user's
+own CA (``--ca-cert``/``--ca-key``) may sign instead of a new one.
+
+What each host needs: ``ca.pem``, ``<host>.pem``, ``<host>.key`` and ``<host>.login``;
+the world's host also ``routers.txt``. Keys and logins are written 0600.
+"""
+
+from __future__ import annotations
+
+import datetime
+import ipaddress
+from dataclasses import dataclass
+from pathlib import Path
+
+from cryptography import x509
+from cryptography.hazmat.primitives import hashes, serialization
+from cryptography.hazmat.primitives.asymmetric import ec
+from cryptography.x509.oid import ExtendedKeyUsageOID, NameOID
+
+from deploy.deployment import Deployment, Host
+from protocol.security import Credentials, host_common_name, new_credentials, read_credentials, write_private
+
+VALID_DAYS = 365
+CA_NAME = "swarm-forage deployment CA"
+
+
+@dataclass(frozen=True)
+class HostFiles:
+    """Where one host's TLS material and router login are."""
+
+    ca: Path
+    cert: Path
+    key: Path
+    login: Path
+    routers: Path  # the world's host: every other router's login
+
+    def tls(self, listen: bool) -> dict:
+        """The ``transport/link/tls`` section of this host's router: mutual TLS, names
+        verified; certificates presented both when listening and when connecting."""
+        section = {
+            "root_ca_certificate": str(self.ca),
+            "enable_mtls": True,
+            "verify_name_on_connect": True,
+            "connect_private_key": str(self.key),
+            "connect_certificate": str(self.cert),
+        }
+        if listen:
+            section.update(listen_private_key=str(self.key), listen_certificate=str(self.cert))
+        return section
+
+    def router_login(self) -> Credentials:
+        return read_credentials(self.login)
+
+
+def host_files(deployment: Deployment, host: Host) -> HostFiles:
+    d = deployment.certs
+    return HostFiles(
+        d / "ca.pem", d / f"{host.name}.pem", d / f"{host.name}.key", d / f"{host.name}.login", d / "routers.txt"
+    )
+
+
+def _name(cn: str) -> x509.Name:
+    return x509.Name([x509.NameAttribute(NameOID.COMMON_NAME, cn)])
+
+
+def _pem_key(key) -> bytes:
+    return key.private_bytes(
+        serialization.Encoding.PEM, serialization.PrivateFormat.PKCS8, serialization.NoEncryption()
+    )
+
+
+def _san(names: list[str]) -> x509.SubjectAlternativeName:
+    out: list[x509.GeneralName] = []
+    for n in names:
+        try:
+            out.append(x509.IPAddress(ipaddress.ip_address(n)))
+        except ValueError:
+            out.append(x509.DNSName(n))
+    return x509.SubjectAlternativeName(out)
+
+
+def _builder(subject: x509.Name, issuer: x509.Name, public_key, days: int) -> x509.CertificateBuilder:
+    now = datetime.datetime.now(datetime.UTC)
+    return (
+        x509.CertificateBuilder()
+        .subject_name(subject)
+        .issuer_name(issuer)
+        .public_key(public_key)
+        .serial_number(x509.random_serial_number())
+        .not_valid_before(now - datetime.timedelta(minutes=5))
+        .not_valid_after(now + datetime.timedelta(days=days))
+    )
+
+
+def new_ca(days: int = VALID_DAYS):
+    key = ec.generate_private_key(ec.SECP256R1())
+    usage = x509.KeyUsage(True, False, False, False, False, True, True, False, False)
+    cert = (
+        _builder(_name(CA_NAME), _name(CA_NAME), key.public_key(), days)
+        .add_extension(x509.BasicConstraints(ca=True, path_length=0), critical=True)
+        .add_extension(usage, critical=True)
+        .sign(key, hashes.SHA256())
+    )
+    return key, cert
+
+
+def host_certificate(ca_key, ca_cert, common_name: str, names: list[str], days: int = VALID_DAYS):
+    key = ec.generate_private_key(ec.SECP256R1())
+    cert = (
+        _builder(_name(common_name), ca_cert.subject, key.public_key(), days)
+        .add_extension(x509.BasicConstraints(ca=False, path_length=None), critical=True)
+        .add_extension(_san(names), critical=False)
+        .add_extension(x509.ExtendedKeyUsage([ExtendedKeyUsageOID.SERVER_AUTH, ExtendedKeyUsageOID.CLIENT_AUTH]), False)
+        .sign(ca_key, hashes.SHA256())
+    )
+    return key, cert
+
+
+def make_certs(deployment: Deployment, ca_cert_file: str | None = None, ca_key_file: str | None = None) -> list[Path]:
+    """The CA (or the user's), each host's key and certificate, each router's login, and
+    the world's dictionary of them. Returns the files written."""
+    d = deployment.certs
+    d.mkdir(parents=True, exist_ok=True)
+    written = []
+    if ca_cert_file:
+        ca_cert = x509.load_pem_x509_certificate(Path(ca_cert_file).read_bytes())
+        ca_key = serialization.load_pem_private_key(Path(ca_key_file).read_bytes(), password=None)
+    else:
+        ca_key, ca_cert = new_ca()
+    (d / "ca.pem").write_bytes(ca_cert.public_bytes(serialization.Encoding.PEM))
+    written.append(d / "ca.pem")
+    logins = new_credentials([host_common_name(h.name) for h in deployment.hosts])
+    for host in deployment.hosts:
+        files = host_files(deployment, host)
+        names = host.address_names() + [host.name]
+        key, cert = host_certificate(ca_key, ca_cert, host_common_name(host.name), names)
+        write_private(files.key, _pem_key(key).decode())
+        files.cert.write_bytes(cert.public_bytes(serialization.Encoding.PEM))
+        write_private(files.login, logins[host_common_name(host.name)].line() + "\n")
+        written += [files.cert, files.key, files.login]
+    routers = host_files(deployment, deployment.hub).routers
+    others = [logins[host_common_name(h.name)] for h in deployment.hosts if h is not deployment.hub]
+    write_private(routers, "".join(c.line() + "\n" for c in others))
+    return [*written, routers]

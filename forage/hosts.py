@@ -1,0 +1,119 @@
+"""``forage host`` (one host's agent), ``forage certs`` (the deployment's certificates),
+and ``forage up --deploy`` on one machine (each host's agent in its namespace)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+
+def add_host_commands(sub) -> None:
+    host = sub.add_parser("host", help="run one host's share of a deployment (its agent)")
+    host.add_argument("--deploy", required=True, metavar="FILE", help="the deployment file")
+    host.add_argument("--host", required=True, metavar="NAME", help="which of its hosts this is")
+    host.add_argument("--run-dir", help="where this host's logs and results go")
+    host.add_argument("--restart", action="store_true", help="restart crashed robots")
+    host.add_argument("--mem-mib", type=int, default=None, help="each robot's RLIMIT_DATA cap")
+    host.add_argument("--json", action="store_true", help="print exactly one JSON record")
+    host.add_argument(
+        "--insecure", action="store_true", help="plain TCP between hosts, no certificates, no access rules"
+    )
+    host.set_defaults(func=cmd_host)
+    certs = sub.add_parser("certs", help="make the deployment's CA and one certificate per host")
+    certs.add_argument("--deploy", required=True, metavar="FILE")
+    certs.add_argument("--ca-cert", metavar="PEM", help="sign with this CA instead of a new one")
+    certs.add_argument("--ca-key", metavar="PEM", help="its private key (unencrypted PEM)")
+    certs.set_defaults(func=cmd_certs)
+
+
+def cmd_certs(args: argparse.Namespace) -> int:
+    from deploy.certs import make_certs
+    from deploy.deployment import DeploymentError, load_deployment
+
+    if bool(args.ca_cert) != bool(args.ca_key):
+        print("forage certs: --ca-cert and --ca-key go together", file=sys.stderr)
+        return 2
+    try:
+        written = make_certs(load_deployment(args.deploy), args.ca_cert, args.ca_key)
+    except DeploymentError as exc:
+        print(f"forage certs: {exc}", file=sys.stderr)
+        return 2
+    print(f"forage certs: {len(written)} files in {written[0].parent} (see docs/deploy.md for which host needs which)")
+    return 0
+
+
+def cmd_host(args: argparse.Namespace) -> int:
+    from deploy.deployment import DeploymentError, load_deployment
+    from deploy.host_agent import HostAgent
+
+    try:
+        agent = HostAgent(
+            load_deployment(args.deploy),
+            args.host,
+            run_dir=args.run_dir,
+            insecure=args.insecure,
+            restart=args.restart,
+            mem_mib=args.mem_mib,
+        )
+    except DeploymentError as exc:
+        print(f"forage host: {exc}", file=sys.stderr)
+        return 2
+    print(f"forage host {args.host}: run {agent.deployment.run}, directory {agent.dir}", file=sys.stderr, flush=True)
+    try:
+        record = agent.run()
+    except RuntimeError as exc:
+        print(f"forage host {args.host}: {exc}", file=sys.stderr)
+        return 1
+    if args.json:
+        print(json.dumps(record))
+    elif agent.launcher.world is not None:
+        from rich.console import Console
+
+        from dashboard.render import render_summary
+
+        Console().print(render_summary(record))
+    return 0
+
+
+def up_hosts(deployment_file: str, deployment, run_dir: str | None, insecure: bool) -> dict | int:
+    """``forage up --deploy`` with a router per host: every host's agent, each in its
+    host's namespace, started here and waited for. The world's host's record, or an
+    exit code."""
+    from deploy.run_dirs import new_run_dir
+
+    root = Path(run_dir) if run_dir else new_run_dir()
+    agents = []
+    for host in deployment.hosts:
+        argv = [sys.executable, "-m", "forage", "host", "--deploy", str(deployment_file), "--host", host.name]
+        argv += ["--run-dir", str(root / host.name), "--json", *(["--insecure"] if insecure else [])]
+        if host.netns:
+            argv = ["ip", "netns", "exec", host.netns, *argv]
+        (root / host.name).mkdir(parents=True, exist_ok=True)
+        log = open(root / f"{host.name}.agent.log", "wb")
+        out = subprocess.PIPE if host is deployment.hub else log
+        agents.append((host, subprocess.Popen(argv, stdout=out, stderr=log, start_new_session=True)))
+        log.close()
+        time.sleep(0.2 if host is deployment.hub else 0.0)
+    hub = next(p for h, p in agents if h is deployment.hub)
+    try:
+        out, _ = hub.communicate()
+        for _, proc in agents:
+            proc.wait(timeout=120)
+    except (KeyboardInterrupt, subprocess.TimeoutExpired):
+        for _, proc in agents:
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGTERM)
+        for _, proc in agents:
+            proc.wait()
+        return 130
+    if hub.returncode != 0:
+        print(f"forage up: the world's host failed; see {root}/{deployment.hub.name}.agent.log", file=sys.stderr)
+        return 1
+    print(f"logs, store and records: {root}", file=sys.stderr)
+    return json.loads(out)

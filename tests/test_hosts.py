@@ -1,0 +1,245 @@
+"""Several hosts, each with its own agent and router: three network namespaces on one
+bridge (world and server on one, robots 0-3 on a second, 4-7 on a third), each host
+started as its own ``forage host`` process, the routers linked by mutual TLS."""
+
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import psutil
+import pytest
+
+from deploy.certs import make_certs
+from deploy.deployment import load_deployment
+from protocol.scenario import Scenario
+
+pytestmark = pytest.mark.distributed  # real processes, real Zenoh sessions
+
+NS = ("forage-h0", "forage-h1", "forage-h2")
+HUB = "10.213.78.1"
+SCENARIO = Scenario(robots=8, arena_m=8.0, resources=8, seed=4)
+
+
+def ip(*args, ns=None):
+    cmd = (["ip", "netns", "exec", ns] if ns else []) + ["ip", *args]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=10)
+
+
+def _must(r):
+    assert r.returncode == 0, r.stderr
+
+
+@pytest.fixture
+def hosts():
+    """Three namespaces: a bridge br0 in the first (the world's host, 10.213.78.1), and a
+    veth from each of the others onto it (10.213.78.2 and .3)."""
+    if os.geteuid() != 0:
+        pytest.skip("network namespaces need root")
+    for n in NS:
+        ip("netns", "del", n)
+    made = ip("netns", "add", NS[0])
+    if made.returncode != 0:
+        pytest.skip(f"this machine refuses network namespaces: {made.stderr.strip()}")
+    try:
+        for n in NS[1:]:
+            _must(ip("netns", "add", n))
+        _must(ip("link", "add", "br0", "type", "bridge", ns=NS[0]))
+        _must(ip("addr", "add", f"{HUB}/24", "dev", "br0", ns=NS[0]))
+        _must(ip("link", "set", "br0", "up", ns=NS[0]))
+        for n in NS:
+            _must(ip("link", "set", "lo", "up", ns=n))
+        for i, n in ((1, NS[1]), (2, NS[2])):
+            _must(ip("link", "add", f"fh{i}b", "netns", NS[0], "type", "veth", "peer", "name", f"fh{i}", "netns", n))
+            _must(ip("link", "set", f"fh{i}b", "master", "br0", ns=NS[0]))
+            _must(ip("link", "set", f"fh{i}b", "up", ns=NS[0]))
+            _must(ip("addr", "add", f"10.213.78.{i + 1}/24", "dev", f"fh{i}", ns=n))
+            _must(ip("link", "set", f"fh{i}", "up", ns=n))
+        yield
+    finally:
+        for n in NS:
+            ip("netns", "del", n)
+
+
+def deployment_file(tmp_path: Path, scenario: Scenario, clock: str = "lockstep", faults: str = "") -> Path:
+    """The example deployment (deploy/three_hosts.toml) with this test's scenario."""
+    fields = ("algorithm", "robots", "arena_m", "resources", "distribution", "seed")
+    (tmp_path / "scenario.toml").write_text("".join(f"{k} = {json.dumps(getattr(scenario, k))}\n" for k in fields))
+    text = (Path(__file__).parent.parent / "deploy" / "three_hosts.toml").read_text()
+    text = text.replace(
+        'name = "three-hosts"', f'name = "t{os.getpid()}"\nscenario = "scenario.toml"\nclock = "{clock}"'
+    )
+    f = tmp_path / "deploy.toml"
+    f.write_text(text + faults)
+    make_certs(load_deployment(f))
+    return f
+
+
+def start_host(f: Path, host: str, ns: str, run_dir: Path) -> subprocess.Popen:
+    argv = ["ip", "netns", "exec", ns, sys.executable, "-m", "forage", "host", "--deploy", str(f)]
+    argv += ["--host", host, "--run-dir", str(run_dir), "--json"]
+    run_dir.mkdir(parents=True, exist_ok=True)
+    log = open(run_dir.parent / f"{host}.agent.log", "ab")
+    return subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=log, cwd=Path(__file__).parent.parent)
+
+
+def agents_of(tmp_path, f):
+    return {name: start_host(f, name, ns, tmp_path / name) for name, ns in zip(("arena", "swarm-a", "swarm-b"), NS)}
+
+
+def finish(agents, timeout=600):
+    out = {}
+    for name, proc in agents.items():
+        stdout, _ = proc.communicate(timeout=timeout)
+        assert proc.returncode == 0, f"{name} exited with {proc.returncode}"
+        out[name] = json.loads(stdout)
+    return out
+
+
+def left_behind(tmp_path: Path) -> list[str]:
+    found = []
+    for p in psutil.process_iter(["cmdline"]):
+        cmd = " ".join(p.info["cmdline"] or [])
+        if str(tmp_path) in cmd and "pytest" not in cmd:
+            found.append(cmd[:200])
+    return found
+
+
+def test_three_hosts_each_with_its_own_agent_complete_a_run_and_name_each_robot_s_host(hosts, tmp_path):
+    f = deployment_file(tmp_path, SCENARIO)
+    records = finish(agents_of(tmp_path, f))
+    record = records["arena"]
+    assert record["collected"] == SCENARIO.resources
+    assert record["robot_hosts"] == {str(r): "swarm-a" if r < 4 else "swarm-b" for r in range(8)}
+    for name, ids in (("swarm-a", [0, 1, 2, 3]), ("swarm-b", [4, 5, 6, 7])):
+        assert records[name]["processes"]["robot_ids"] == ids
+        assert records[name]["processes"]["orphans"] == 0
+    assert record["counters"]["conserved"] and record["audit"]["ok"]
+    assert record["security"] == {"authentication": True, "access_control": True}
+    time.sleep(0.5)
+    assert left_behind(tmp_path) == []
+
+
+def _client(endpoint: str, auth=None, tls=None):
+    import zenoh
+
+    from protocol.session import config
+
+    return zenoh.open(config("client", connect=[endpoint], auth=auth, tls=tls))
+
+
+def _in_netns(ns: str, code: str) -> subprocess.CompletedProcess:
+    """Run ``code`` in a fresh interpreter inside namespace ``ns`` (a client on that host)."""
+    argv = ["ip", "netns", "exec", ns, sys.executable, "-c", code]
+    return subprocess.run(argv, capture_output=True, text=True, timeout=60, cwd=Path(__file__).parent.parent)
+
+
+def test_routers_admit_only_the_deployment_s_certificates_and_a_host_speaks_only_for_its_robots(hosts, tmp_path):
+    from deploy.certs import host_certificate, new_ca
+
+    f = deployment_file(tmp_path, SCENARIO.replace(robots=8))
+    # a stranger's CA and a certificate claiming to be swarm-b
+    key, cert = new_ca()
+    skey, scert = host_certificate(key, cert, "host-swarm-b", ["10.213.78.3"])
+    from cryptography.hazmat.primitives import serialization
+
+    (tmp_path / "evil-ca.pem").write_bytes(cert.public_bytes(serialization.Encoding.PEM))
+    (tmp_path / "evil.pem").write_bytes(scert.public_bytes(serialization.Encoding.PEM))
+    (tmp_path / "evil.key").write_bytes(
+        skey.private_bytes(serialization.Encoding.PEM, serialization.PrivateFormat.PKCS8, serialization.NoEncryption())
+    )
+    agents = {name: start_host(f, name, ns, tmp_path / name) for name, ns in (("arena", NS[0]), ("swarm-a", NS[1]))}
+    try:
+        _wait_file(tmp_path / "swarm-a" / "users.txt")
+        certs = tmp_path / "certs"
+        probe = f"""
+import json, zenoh
+from protocol.session import config
+ok = {{}}
+def attempt(name, tls, ep="tls/{HUB}:7447", auth=None):
+    try:
+        zenoh.open(config("client", connect=[ep], tls=tls, auth=auth)).close(); ok[name] = True
+    except zenoh.ZError:
+        ok[name] = False
+evil = {{"root_ca_certificate": "{tmp_path}/evil-ca.pem", "enable_mtls": True,
+        "connect_private_key": "{tmp_path}/evil.key", "connect_certificate": "{tmp_path}/evil.pem"}}
+attempt("stranger's CA", evil)
+attempt("no certificate", {{"root_ca_certificate": "{certs}/ca.pem"}})
+attempt("plain tcp", None, ep="tcp/{HUB}:7447")
+print(json.dumps(ok))
+"""
+        import time as _t
+
+        _t.sleep(2.0)
+        got = _in_netns(NS[2], probe)
+        assert got.returncode == 0, got.stderr[-2000:]
+        assert json.loads(got.stdout.strip().splitlines()[-1]) == {
+            "stranger's CA": False,
+            "no certificate": False,
+            "plain tcp": False,
+        }
+        # a robot of swarm-a, at its own router, declares tokens for itself and for robot 5;
+        # a client with swarm-a's own certificate and login, straight at the world's router
+        # (a subverted router), for robot 2 and robot 6: only the robots of swarm-a get through
+        from protocol.keys import Keys
+        from protocol.security import read_credentials
+
+        keys = Keys(load_deployment(f).run)
+        users = dict(line.split(":", 1) for line in (tmp_path / "swarm-a" / "users.txt").read_text().split())
+        sock = f"unixsock-stream/{tmp_path}/swarm-a/router.sock"
+        login = read_credentials(certs / "swarm-a.login")
+        spoof = f"""
+import time, zenoh
+from protocol.session import config
+from protocol.security import Credentials
+robot1 = zenoh.open(config("client", connect=["{sock}"], auth=Credentials("robot-1", "{users["robot-1"]}")))
+tls = {{"root_ca_certificate": "{certs}/ca.pem", "enable_mtls": True, "verify_name_on_connect": True,
+        "connect_private_key": "{certs}/swarm-a.key", "connect_certificate": "{certs}/swarm-a.pem"}}
+host = zenoh.open(config("client", connect=["tls/{HUB}:7447"], tls=tls,
+                         auth=Credentials("{login.user}", "{login.password}")))
+toks = [robot1.liveliness().declare_token("{keys.alive_robot(1, 999)}"),
+        robot1.liveliness().declare_token("{keys.alive_robot(5, 999)}"),
+        host.liveliness().declare_token("{keys.alive_robot(2, 998)}"),
+        host.liveliness().declare_token("{keys.alive_robot(6, 998)}")]
+print("declared", flush=True)
+time.sleep(30)
+"""
+        argv = ["ip", "netns", "exec", NS[1], sys.executable, "-c", spoof]
+        spoofer = subprocess.Popen(argv, stdout=subprocess.PIPE, text=True, cwd=Path(__file__).parent.parent)
+        try:
+            assert spoofer.stdout.readline().strip() == "declared"
+            hub_users = dict(line.split(":", 1) for line in (tmp_path / "arena" / "users.txt").read_text().split())
+            look = f"""
+import time, zenoh
+from protocol.session import config
+from protocol.security import Credentials
+s = zenoh.open(config("client", connect=["unixsock-stream/{tmp_path}/arena/router.sock"],
+                      auth=Credentials("launcher", "{hub_users["launcher"]}")))
+time.sleep(1.0)
+print(sorted(str(r.ok.key_expr).split("/", 3)[3] for r in s.liveliness().get("{keys.alive_robots}", timeout=2.0)
+             if r.ok is not None))
+"""
+            seen = _in_netns(NS[0], look)
+            assert seen.returncode == 0, seen.stderr[-2000:]
+            tokens = seen.stdout.strip().splitlines()[-1]
+            assert "robot/1/999" in tokens and "robot/2/998" in tokens
+            assert "robot/5/999" not in tokens and "robot/6/998" not in tokens
+        finally:
+            spoofer.kill()
+            spoofer.wait()
+    finally:
+        for proc in agents.values():
+            proc.terminate()
+        for proc in agents.values():
+            proc.communicate(timeout=60)
+    time.sleep(0.5)
+    assert left_behind(tmp_path) == []
+
+
+def _wait_file(path: Path, timeout_s: float = 30.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not path.exists():
+        assert time.monotonic() < deadline, f"{path} never appeared"
+        time.sleep(0.1)
