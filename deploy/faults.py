@@ -23,9 +23,10 @@ class FaultInjector:
         self.launcher = launcher
         self.dt = scenario.params.world.tick_s
         s = self.schedule = FaultSchedule.of(scenario)
-        self.crashed = list(s.crashed)
+        here = set(launcher.robot_ids)  # one host of several acts on its own processes only
+        self.crashed = [rid for rid in s.crashed if rid in here]
         self.crash_at, self.restart_at = s.crash_tick, s.restart_tick
-        self.down = (s.down_from, s.down_until) if s.down_from is not None else None
+        self.down = (s.down_from, s.down_until) if s.down_from is not None and "server" in launcher.roles else None
         if self.down is not None:
             launcher.supervise_server = False  # the schedule brings it back, not the supervisor
         for rid in self.crashed:
