@@ -7,7 +7,7 @@ import argparse
 from protocol.keys import Keys
 from protocol.process import exit_now
 from protocol.session import add_node_options, add_session_options, open_session, start_node
-from protocol.timing import Clock
+from protocol.timing import WORLD_GRACE_S, Clock
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -16,6 +16,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--db", required=True, help="SQLite file (WAL); reused after a restart")
     ap.add_argument("--clock", type=Clock, choices=list(Clock), default=Clock.LOCKSTEP)
     ap.add_argument("--result", metavar="FILE", help="write the server's counters here at exit")
+    ap.add_argument("--world-grace", type=float, default=WORLD_GRACE_S, help="seconds to outlive an unreachable world")
     add_session_options(ap)
     args = ap.parse_args(argv)
     scenario = start_node(args, "server")
@@ -25,7 +26,7 @@ def main(argv: list[str] | None = None) -> int:
     session = open_session(args)
     node = None
     try:
-        node = ServerNode(session, Keys(args.run), scenario, args.db, args.clock)
+        node = ServerNode(session, Keys(args.run), scenario, args.db, args.clock, args.world_grace)
         node.serve()
         return 0
     finally:

@@ -51,7 +51,7 @@ class Asked:
 
 
 class ServerMachine:
-    def __init__(self, core: CentralServer, keys: Keys, scenario: Scenario):
+    def __init__(self, core: CentralServer, keys: Keys, scenario: Scenario, world_grace_s: float = WORLD_GRACE_S):
         self.core = core
         self.keys = keys
         self.dt = scenario.params.world.tick_s
@@ -62,6 +62,7 @@ class ServerMachine:
         self.max_pending = 4 * scenario.robots + 16  # bounded, whatever a hostile client sends
         self.last_tick = -1
         self.world_gone_since: float | None = None
+        self.world_grace_s = world_grace_s
 
     @property
     def counters(self) -> dict[str, int]:
@@ -224,7 +225,7 @@ class ServerMachine:
         self.world_gone_since = None if present else (self.world_gone_since or now)
 
     def world_gone(self, now: float) -> bool:
-        return self.world_gone_since is not None and now - self.world_gone_since >= WORLD_GRACE_S
+        return self.world_gone_since is not None and now - self.world_gone_since >= self.world_grace_s
 
     def grid(self) -> Publish:
         g, ph = self.core.grid, self.core.pheromones

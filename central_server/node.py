@@ -33,14 +33,22 @@ from protocol.process import settle_heap
 from protocol.scenario import Scenario
 from protocol.seeds import SERVER, streams
 from protocol.session import direct
-from protocol.timing import GRID_PERIOD_S, REQUEST_WAIT_S, TRUTH_TIMEOUT_S, Clock
+from protocol.timing import GRID_PERIOD_S, REQUEST_WAIT_S, TRUTH_TIMEOUT_S, WORLD_GRACE_S, Clock
 
 log = logging.getLogger("server")
 IDLE_S = 0.5  # the main loop's longest wait for an event
 
 
 class ServerNode:
-    def __init__(self, session: zenoh.Session, keys: Keys, scenario: Scenario, db_path: str, clock: Clock):
+    def __init__(
+        self,
+        session: zenoh.Session,
+        keys: Keys,
+        scenario: Scenario,
+        db_path: str,
+        clock: Clock,
+        world_grace_s: float = WORLD_GRACE_S,
+    ):
         self.session = session
         self.keys = keys
         self.clock = Clock(clock)
@@ -52,7 +60,7 @@ class ServerNode:
         self.core = CentralServer(scenario, rng, self.store)
         if self.core.last_upload or self.core.grid.counts.any():  # restarted
             self.core.rng = np.random.default_rng([scenario.seed, int(time.time_ns() % 2**32)])
-        self.machine = ServerMachine(self.core, keys, scenario)
+        self.machine = ServerMachine(self.core, keys, scenario, world_grace_s)
         self.inbox: queue.Queue = queue.Queue()
         self.last_grid = 0.0
         s = session

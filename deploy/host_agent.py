@@ -52,6 +52,7 @@ class HostAgent:
             insecure=insecure or deployment.insecure,
             host=self.plan,
             run=deployment.run,
+            world_grace_s=deployment.world_grace_s,
         )
         self.launcher.on_router_up = self._attach
         self.launcher.count_up = self._count_up

@@ -30,7 +30,7 @@ from deploy.supervisor import ROUTER, SERVER, StartGate, Supervisor, robot_name,
 from protocol import security
 from protocol.scenario import Scenario
 from protocol.session import free_port
-from protocol.timing import LOCKSTEP_DEADLINE_S, Clock
+from protocol.timing import LOCKSTEP_DEADLINE_S, WORLD_GRACE_S, Clock
 
 STOP_GRACE_S = 3.0
 SAMPLE_PERIOD_S = 1.0  # every child's resident memory once a period, in SLICES turns
@@ -94,6 +94,7 @@ class Launcher:
         insecure: bool = False,
         host: HostPlan | None = None,
         run: str | None = None,
+        world_grace_s: float = WORLD_GRACE_S,
     ):
         self.scenario = scenario
         self.plan = host  # one host of several (deploy.host_agent); None: this machine runs it all
@@ -107,6 +108,7 @@ class Launcher:
         self.dir.mkdir(parents=True, exist_ok=True)
         self.deployment = deployment
         self.lease_ms = lease_ms
+        self.world_grace_s = world_grace_s
         self.port = free_port()
         self.endpoint = f"tcp/127.0.0.1:{self.port}"
         self.local_endpoint = self.endpoint  # what this machine's own children connect to
@@ -197,6 +199,10 @@ class Launcher:
         lease = ["--lease-ms", str(self.lease_ms)] if self.lease_ms else []
         return ["--run", self.run, "--scenario-json", str(self.dir / "scenario.json"), *lease]
 
+    def _grace(self) -> list[str]:
+        """How long a robot or the server outlives a world it cannot reach (a partition)."""
+        return ["--world-grace", str(self.world_grace_s)] if self.world_grace_s != WORLD_GRACE_S else []
+
     def _connect(self, role: str) -> list[str]:
         if self.deployment is None:  # this machine, or one host's own router
             return ["--connect", self.local_endpoint]
@@ -227,6 +233,7 @@ class Launcher:
             "--id",
             str(rid),
             *self._common(),
+            *self._grace(),
             *self._connect("robots"),
             "--restarts",
             str(restarts),
@@ -247,6 +254,7 @@ class Launcher:
             "-m",
             "central_server",
             *self._common(),
+            *self._grace(),
             *self._connect("server"),
             "--db",
             str(self.dir / "server.sqlite"),

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import faulthandler
 import gc
 import logging
 import os
@@ -113,6 +114,9 @@ def exit_on_sigterm() -> None:
         sys.exit(SIGTERM_EXIT)
 
     signal.signal(signal.SIGTERM, on_sigterm)
+    # ``kill -USR1 <pid>`` writes every thread's Python stack to the node's log: how a
+    # stalled node is looked into without stopping it
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
 
 
 def exit_now(main: Callable[[], int]) -> None:

@@ -156,6 +156,14 @@ def _die_with_parent(sig: int) -> bool:
         return False
 
 
+def congestion(clock) -> zenoh.CongestionControl:
+    """How a wake or an answer meets a full transmit queue. Lockstep blocks: its record
+    must not depend on the machine's load, and a dropped wake would stall its robot for
+    good. Paced drops, as a congested radio would, rather than hold the world's clock
+    behind one slow link."""
+    return zenoh.CongestionControl.BLOCK if clock == "lockstep" else zenoh.CongestionControl.DROP
+
+
 def direct(fn, drop=None):
     """A handler that runs ``fn`` on the zenoh thread that received the message, not on an
     extra Python thread (zenoh-python's default): one thread hand-over less per message.

@@ -20,6 +20,7 @@ CLOCKS = tuple(c.value for c in Clock)
 
 LEASE_MS = 1000  # Zenoh's link lease: with 1 s a frozen peer is seen dead in ~0.75 s
 LOCKSTEP_DEADLINE_S = 2.0  # how long a lockstep tick waits for a woken brain
+REWAKE_S = 5.0  # a brain woken this long ago and still unheard is woken again
 SERVER_TIMEOUT_S = 2.0  # how long a robot waits for the server's reply
 WORLD_GRACE_S = 15.0  # robots and the server outlive a vanished world this long (a partition)
 WORLD_STARTUP_S = 60.0  # how long the world waits for the swarm to come up

@@ -14,7 +14,7 @@ import resource
 import sys
 
 from protocol.process import MEMORY_EXIT, exit_on_sigterm, lower_priority  # (imports no zenoh)
-from protocol.timing import LEASE_MS, SERVER_TIMEOUT_S, Clock  # (nor this)
+from protocol.timing import LEASE_MS, SERVER_TIMEOUT_S, WORLD_GRACE_S, Clock  # (nor this)
 
 # RLIMIT_DATA counts reserved private address space, thread stacks included: a robot
 # reserves ~110-120 MiB (7 threads) of which ~20 MiB is really used (docs/robot_memory.md)
@@ -37,6 +37,7 @@ def main(argv=None) -> int:
     ap.add_argument("--scenario-json", required=True, metavar="FILE")
     ap.add_argument("--restarts", type=int, default=0, help="how often this body was rebooted")
     ap.add_argument("--server-timeout", type=float, default=SERVER_TIMEOUT_S)
+    ap.add_argument("--world-grace", type=float, default=WORLD_GRACE_S, help="seconds to outlive an unreachable world")
     ap.add_argument(
         "--clock",
         type=Clock,
@@ -77,7 +78,14 @@ def main(argv=None) -> int:
         watch_parent()
         session = open_session(args)
         node = RobotNode(
-            session, Keys(args.run), scenario, args.robot_id, args.restarts, args.server_timeout, clock=args.clock
+            session,
+            Keys(args.run),
+            scenario,
+            args.robot_id,
+            args.restarts,
+            args.server_timeout,
+            clock=args.clock,
+            world_grace_s=args.world_grace,
         )
         node.run(fault_alloc_mib=args.fault_alloc_mib)
         return 0

@@ -37,7 +37,7 @@ import zenoh
 from protocol.actions import Action, Publish
 from protocol.keys import Keys
 from protocol.scenario import Scenario
-from protocol.session import counting_memory_errors, direct
+from protocol.session import congestion, counting_memory_errors, direct
 from protocol.timing import ROBOT_STARTUP_S, ROUTE_POLL_S, SERVER_TIMEOUT_S, WORLD_GRACE_S, Clock
 from robot_agent.machine import Due, Outstanding, RobotMachine
 
@@ -58,6 +58,7 @@ class RobotNode:
         server_timeout_s: float = SERVER_TIMEOUT_S,
         startup_s: float = ROBOT_STARTUP_S,
         clock: Clock = Clock.LOCKSTEP,
+        world_grace_s: float = WORLD_GRACE_S,
     ):
         self.session = session
         self.machine = RobotMachine(
@@ -70,6 +71,7 @@ class RobotNode:
             clock,  # a new boot each start
         )
         self.inbox: queue.Queue = queue.Queue()
+        self.world_grace_s = world_grace_s  # how long an unreachable world may stay away
         self.reply_handle = None  # lockstep: the replies to the request out
         self.fault_alloc_mib = 0
         self.hog = None
@@ -81,7 +83,7 @@ class RobotNode:
         self.reply_woke = False  # a reply came in while a wake was being answered
         self.closed = False
         s = session
-        self.pub = s.declare_publisher(keys.cmd(robot_id), express=True)  # as the wakes
+        self.pub = s.declare_publisher(keys.cmd(robot_id), express=True, congestion_control=congestion(clock))
         self.world_sub = s.liveliness().declare_subscriber(keys.alive_world, self._world_liveliness, history=True)
         self.querier = s.declare_querier(keys.upload(robot_id), timeout=server_timeout_s)
         self._wait_for_server(startup_s)
@@ -150,7 +152,7 @@ class RobotNode:
         Paced, wakes are answered as they come and this returns only WORLD_GONE."""
         newest, gone_since = None, None
         while True:
-            timeout = None if gone_since is None else max(0.0, gone_since + WORLD_GRACE_S - time.monotonic())
+            timeout = None if gone_since is None else max(0.0, gone_since + self.world_grace_s - time.monotonic())
             try:
                 got = self.inbox.get(timeout=timeout) if newest is None else self.inbox.get_nowait()
             except queue.Empty:

@@ -14,6 +14,8 @@ import pytest
 
 from deploy.certs import make_certs
 from deploy.deployment import load_deployment
+from experiments.engine import run_trial
+from protocol.record import behaviour
 from protocol.scenario import Scenario
 
 pytestmark = pytest.mark.distributed  # real processes, real Zenoh sessions
@@ -107,7 +109,7 @@ def left_behind(tmp_path: Path) -> list[str]:
     return found
 
 
-def test_three_hosts_each_with_its_own_agent_complete_a_run_and_name_each_robot_s_host(hosts, tmp_path):
+def test_three_hosts_each_with_its_own_agent_give_the_inprocess_record_and_name_each_robot_s_host(hosts, tmp_path):
     f = deployment_file(tmp_path, SCENARIO)
     records = finish(agents_of(tmp_path, f))
     record = records["arena"]
@@ -118,6 +120,9 @@ def test_three_hosts_each_with_its_own_agent_complete_a_run_and_name_each_robot_
         assert records[name]["processes"]["orphans"] == 0
     assert record["counters"]["conserved"] and record["audit"]["ok"]
     assert record["security"] == {"authentication": True, "access_control": True}
+    expected = behaviour(run_trial(SCENARIO))  # lockstep over three hosts: the in-process record
+    assert {k: record[k] for k in expected} == expected
+    assert record["counters"].get("stalls", 0) == 0
     time.sleep(0.5)
     assert left_behind(tmp_path) == []
 

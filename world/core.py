@@ -301,6 +301,10 @@ class World:
         """A brain was woken over a network: not woken again until it answers."""
         self.wake_tick[rid] = NEVER
 
+    def rewake(self, rid: int) -> None:
+        """A brain whose wake went unanswered for long: woken again at the next tick."""
+        self.wake_tick[rid] = self.tick + 1
+
     def stall(self, rid: int) -> None:
         """A brain that did not answer in time: its body coasts to a stop, senses nothing
         and is not woken again until it answers."""

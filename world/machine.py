@@ -29,7 +29,7 @@ from protocol.record import build_record
 from protocol.rejections import Rejections
 from protocol.scenario import Scenario
 from protocol.seeds import LAYOUT, WORLD, streams
-from protocol.timing import Clock
+from protocol.timing import REWAKE_S, Clock
 from world.core import World
 
 log = logging.getLogger("world")
@@ -350,6 +350,16 @@ class WorldMachine:
     def waiting_for(self, woken: set[int], answers: dict[int, Command]) -> set[int]:
         """Which of the woken robots a lockstep tick still waits for."""
         return {r for r in woken if r not in answers and r in self.boots}
+
+    def rewake_overdue(self, now: float) -> None:
+        """Robots woken over ``REWAKE_S`` ago and still unheard are woken again next tick:
+        a wake or its answer lost on the way (a congested link drops, paced) would
+        otherwise leave the robot waiting for a wake and the world for its answer."""
+        for rid in sorted(r for r, sent in self.latencies.sent.items() if now - sent > REWAKE_S):
+            del self.latencies.sent[rid]
+            if self.world.alive[rid]:
+                self.world.rewake(rid)
+                self.counters["rewakes"] += 1
 
     def stall(self, rids: set[int]) -> None:
         """Brains that did not answer in time: their bodies coast to a stop."""

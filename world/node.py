@@ -31,7 +31,7 @@ from protocol.messages import Command
 from protocol.process import MachineLoad, settle_heap
 from protocol.record import write_json
 from protocol.scenario import Scenario
-from protocol.session import counting_memory_errors, direct
+from protocol.session import congestion, counting_memory_errors, direct
 from protocol.timing import (
     LOCKSTEP_DEADLINE_S,
     SERVER_WAIT_S,
@@ -92,7 +92,11 @@ class WorldNode:
         s, k = self.session, self.keys
         self.token = s.liveliness().declare_token(k.alive_world)
         # express: a wake or an answer goes out at once, not batched with what follows it
-        self.pubs = {k.wake(i): s.declare_publisher(k.wake(i), express=True) for i in range(self.scenario.robots)}
+        cc = congestion(self.clock)
+        self.pubs = {
+            k.wake(i): s.declare_publisher(k.wake(i), express=True, congestion_control=cc)
+            for i in range(self.scenario.robots)
+        }
         self.pubs[k.telemetry] = s.declare_publisher(k.telemetry)
         # an answer's latency ends when it reaches this process, not when the main thread
         # (perhaps busy stepping the world) takes it up: within the tick that makes no odds
@@ -279,6 +283,7 @@ class WorldNode:
                 break
             if not lockstep:
                 self._until(self._due(tick + 1))
+            self.machine.rewake_overdue(time.perf_counter())
             observations = self.world.step()
         record = self.machine.record(time.perf_counter() - self.t0, None if lockstep else self._paced_figures(load))
         self._telemetry(force=True, done=True)

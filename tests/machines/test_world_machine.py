@@ -6,7 +6,7 @@ from protocol import codec
 from protocol.keys import Keys
 from protocol.messages import Command
 from protocol.scenario import Scenario
-from protocol.timing import Clock
+from protocol.timing import REWAKE_S, Clock
 from world.core import NEVER
 from world.machine import CmdArrived, RobotToken, ServerToken, WorldMachine
 
@@ -107,6 +107,23 @@ def test_a_silent_brain_is_stalled_and_not_woken_again_until_it_answers():
     assert m.counters["stalls"] == 1 and m.world.wake_tick[rid] == NEVER and not m.world.sense[rid]
     m.handle(answer(rid, m.boots[rid], 0), 0.5)  # late: it applies at once
     assert m.world.wake_tick[rid] == 1
+
+
+@pytest.mark.parametrize("clock", list(Clock))
+def test_a_brain_unheard_for_long_is_woken_again_once_and_its_late_answer_still_applies(clock):
+    m = machine(clock)
+    up(m)
+    woken = set(m.wake(m.start(), 0.0))
+    rid = min(woken)
+    for r in woken - {rid}:
+        m.handle(answer(r, m.boots[r], 0), 0.1)
+    m.rewake_overdue(REWAKE_S - 0.1)  # not yet
+    assert m.counters["rewakes"] == 0 and m.world.wake_tick[rid] == NEVER
+    m.rewake_overdue(REWAKE_S + 0.1)  # its wake (or its answer) was lost on the way
+    m.rewake_overdue(REWAKE_S + 0.2)  # once, until the new wake goes out
+    assert m.counters["rewakes"] == 1 and m.world.wake_tick[rid] == m.world.tick + 1
+    m.handle(answer(rid, m.boots[rid], 0), REWAKE_S + 0.3)  # the first wake's answer, late
+    assert m.counters["cmds"] == len(woken) and m.world.wake_tick[rid] == 1
 
 
 @pytest.mark.parametrize(
