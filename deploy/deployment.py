@@ -84,6 +84,30 @@ class Deployment:
                 return h
         raise DeploymentError(f"no host {name!r} in the deployment (hosts: {', '.join(h.name for h in self.hosts)})")
 
+    def check_faults(self, scenario: Scenario) -> None:
+        """The fault plan's host faults name hosts of this deployment, and a lost host is
+        not the world's (the run is the world's clock)."""
+        f = scenario.params.faults
+        if f.host_down:
+            self.host(f.host_down)
+            if f.host_down == self.hub.name:
+                raise DeploymentError(f"faults.host_down: {f.host_down!r} runs the world; a run cannot lose it")
+        if f.partition_s > 0:
+            self.partitioned_host(scenario)
+
+    def partitioned_host(self, scenario: Scenario) -> str | None:
+        """The host a partition cuts off: the one ``faults.partition_host`` names, or else
+        the one host that runs robots (None: no partition in the fault plan)."""
+        f = scenario.params.faults
+        if f.partition_s <= 0:
+            return None
+        if f.partition_host:
+            return self.host(f.partition_host).name
+        robot_hosts = [h.name for h in self.hosts if h.robots]
+        if len(robot_hosts) != 1:
+            raise DeploymentError(f"faults.partition_s: robots run on {robot_hosts}; name one in faults.partition_host")
+        return robot_hosts[0]
+
     def host_of(self, role: str) -> Host:
         return next(h for h in self.hosts if role in h.runs or (role == "robots" and h.robots))
 

@@ -1,7 +1,8 @@
 """The fault schedule of a distributed run: real SIGKILLs of robot processes (with or
-without restart) and a server outage, at the simulated times of the scenario's
-``faults.*`` parameters (the world's telemetry tells the time). Loss and latency
-are not here: the seeded link layer in every node does those (protocol/links.py).
+without restart), a server outage, a lost host and a partition, at the simulated times
+of the scenario's ``faults.*`` parameters (the world's progress file, or on another
+host its telemetry, tells the time). Loss and latency are not here: the seeded link
+layer in every node does those (protocol/links.py).
 """
 
 from __future__ import annotations
@@ -9,10 +10,12 @@ from __future__ import annotations
 import shutil
 import signal
 import subprocess
+import time
 
 from deploy.launcher import Launcher
 from protocol.exchange import FaultSchedule
 from protocol.scenario import Scenario
+from protocol.timing import Clock
 
 
 class FaultInjector:
@@ -64,9 +67,58 @@ class FaultInjector:
             self.down = None
 
 
+def wall_s(launcher: Launcher, sim_s: float, what: str, skipped: list[str]) -> float | None:
+    """A host cut off from the world cannot read its clock: it times ``sim_s`` simulated
+    seconds on its own, at the paced clock's speed. Lockstep has no rate to time it by."""
+    if launcher.clock != Clock.PACED:
+        skipped.append(f"{what} on a host of several needs the paced clock (lockstep's rate is unknown)")
+        return None
+    return sim_s / launcher.speed
+
+
+class HostDown:
+    """``faults.host_down``, by the named host's own agent: at ``host_down_at_s`` every
+    process of the host, its router too, ends by SIGKILL (the world sees its robots die);
+    ``host_down_s`` later they all start again, the robots with new boot ids."""
+
+    def __init__(self, launcher: Launcher, scenario: Scenario):
+        f = scenario.params.faults
+        self.launcher = launcher
+        self.skipped: list[str] = []
+        here = launcher.plan is not None and f.host_down == launcher.host_name
+        self.at = f.host_down_at_s if here else None
+        self.down_for = None
+        if here and f.host_down_s > 0:
+            self.down_for = wall_s(launcher, f.host_down_s, "faults.host_down", self.skipped)
+            if self.down_for is None:
+                self.at = None
+        self.back_at: float | None = None
+        self.log: list[tuple[float, str]] = []
+
+    def step(self, sim_time: float) -> None:
+        if self.at is not None and sim_time >= self.at:
+            self.launcher.lose_host()
+            self.log.append((sim_time, f"host {self.launcher.host_name} lost"))
+            self.at = None
+            if self.down_for is not None:
+                self.back_at = time.monotonic() + self.down_for
+            else:  # gone for good: nothing of this host runs any more
+                self.launcher.lost_for_good = True
+        elif self.back_at is not None and time.monotonic() >= self.back_at:
+            self.launcher.regain_host()
+            self.log.append((sim_time, f"host {self.launcher.host_name} back"))
+            self.back_at = None
+
+
 class NetworkFaults:
-    """Partitions (the robots' link down, then up) and real packet loss (nftables' random
-    drop) on a network-namespace deployment. Where they cannot act they say why, once."""
+    """Partitions (a host's link down, then up) and real packet loss (nftables' random
+    drop) on a network-namespace deployment. Where they cannot act they say why, once.
+
+    One launcher over namespaces (the direct topology) acts on the robots' host through
+    ``ip netns exec``, on the world's clock. On several hosts, each agent acts in its
+    own namespace: a partition by the host ``faults.partition_host`` names (empty: the
+    one robots' host), timed on its own while it is cut off; the loss on every host
+    that runs robots."""
 
     TABLE = "forage"
 
@@ -76,12 +128,22 @@ class NetworkFaults:
         self.skipped: list[str] = []
         self.partition = (f.partition_at_s, f.partition_at_s + f.partition_s) if f.partition_s > 0 else None
         self.loss = f.nft_loss
+        self.heal_after: float | None = None  # several hosts: wall seconds the cut lasts
+        self.log: list[tuple[float, str]] = []
+        self.cut_at: float | None = None
         dep = launcher.deployment
-        host = dep.host_of("robots") if dep is not None else None
-        self.ns = host.netns if host is not None else None
-        self.dev = host.link if host is not None else None
+        if launcher.plan is not None:
+            self._as_one_host_of_several(scenario)
+            host = None
+        else:
+            host = dep.host_of("robots") if dep is not None else None
+            self.prefix = ["ip", "netns", "exec", host.netns] if host is not None and host.netns else None
+            self.dev = host.link if host is not None else None
+            if f.partition_host and host is not None and f.partition_host != host.name:
+                self.skipped.append(f"faults.partition_host: only the robots' host {host.name!r} can be cut here")
+                self.partition = None
         wanted = self.partition is not None or self.loss > 0
-        if wanted and (self.ns is None or self.dev is None):
+        if wanted and launcher.plan is None and (self.prefix is None or self.dev is None):
             self.skipped.append(
                 "partitions and nft loss need a network-namespace deployment "
                 "whose robots' host names its link (forage up --deploy)"
@@ -92,8 +154,23 @@ class NetworkFaults:
             self.loss = 0.0
         self.installed = False
 
+    def _as_one_host_of_several(self, scenario: Scenario) -> None:
+        f, plan = scenario.params.faults, self.launcher.plan
+        self.prefix, self.dev = [], plan.link  # this agent runs in its host's own namespace
+        if not plan.cut_off:
+            self.partition = None
+        if not plan.robot_ids:
+            self.loss = 0.0
+        if (self.partition is not None or self.loss > 0) and self.dev is None:
+            self.skipped.append(f"host {plan.name}: partitions and nft loss need its link in the deployment file")
+            self.partition, self.loss = None, 0.0
+        if self.partition is not None:
+            self.heal_after = wall_s(self.launcher, f.partition_s, "faults.partition_s", self.skipped)
+            if self.heal_after is None:
+                self.partition = None
+
     def _run(self, *cmd: str) -> bool:
-        done = subprocess.run(["ip", "netns", "exec", self.ns, *cmd], capture_output=True, text=True, timeout=10)
+        done = subprocess.run([*self.prefix, *cmd], capture_output=True, text=True, timeout=10)
         if done.returncode != 0:
             self.skipped.append(f"{' '.join(cmd)}: {done.stderr.strip()}")
         return done.returncode == 0
@@ -136,9 +213,17 @@ class NetworkFaults:
         if start is not None and sim_time >= start:
             self._run("ip", "link", "set", self.dev, "down")
             self.partition = (None, end)
-        elif start is None and sim_time >= end:
+            self.cut_at = time.monotonic()
+            self.log.append((sim_time, f"link {self.dev} down"))
+        elif start is None and self._healed(sim_time, end):
             self._run("ip", "link", "set", self.dev, "up")
             self.partition = None
+            self.log.append((sim_time, f"link {self.dev} up"))
+
+    def _healed(self, sim_time: float, end: float) -> bool:
+        if self.heal_after is not None:
+            return time.monotonic() - self.cut_at >= self.heal_after
+        return sim_time >= end
 
     def stop(self) -> None:
         if self.partition is not None and self.partition[0] is None:
@@ -156,11 +241,16 @@ class Faults:
         self.launcher = launcher
         self.processes = FaultInjector(launcher, launcher.scenario)
         self.network = NetworkFaults(launcher, launcher.scenario)
+        self.host = HostDown(launcher, launcher.scenario)
         self.started = False
 
     @property
-    def log(self):
-        return self.processes.log
+    def log(self) -> list[tuple[float, str]]:
+        return sorted(self.processes.log + self.network.log + self.host.log, key=lambda entry: entry[0])
+
+    @property
+    def skipped(self) -> list[str]:
+        return self.network.skipped + self.host.skipped
 
     def step(self) -> None:
         t = self.launcher.sim_time()
@@ -171,6 +261,7 @@ class Faults:
             self.started = True
         self.processes.step(t)
         self.network.step(t)
+        self.host.step(t)
 
     def stop(self) -> None:
         self.network.stop()

@@ -39,7 +39,7 @@ class HostAgent:
     ):
         self.deployment = deployment
         self.scenario = deployment.scenario()
-        self.plan = plan_host(deployment, host, self.scenario.robots, insecure)
+        self.plan = plan_host(deployment, host, self.scenario, insecure)
         if run_dir is None and deployment.run_root is not None:
             run_dir = str(deployment.run_root / deployment.run / host)
         self.launcher = Launcher(
@@ -111,6 +111,7 @@ class HostAgent:
             msg = codec.decode("telemetry", sample.payload.to_bytes())
         except codec.ProtocolError:
             return
+        self.launcher.heard_time = msg["time_s"]
         if msg.get("done"):
             self.launcher.world_done = True
 

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 
 from deploy.certs import HostFiles, host_files
 from deploy.deployment import Deployment, DeploymentError
+from protocol.scenario import Scenario
 
 
 @dataclass(frozen=True)
@@ -21,7 +22,8 @@ class HostPlan:
     remote: dict[str, list[str]] = field(default_factory=dict)
     files: HostFiles | None = None  # None: --insecure (plain TCP, no certificates)
     netns: str | None = None
-    link: str | None = None
+    link: str | None = None  # the network link a partition of this host takes down
+    cut_off: bool = False  # the fault plan's partition is of this host
 
     @property
     def hub(self) -> bool:
@@ -29,9 +31,11 @@ class HostPlan:
         return "world" in self.roles
 
 
-def plan_host(deployment: Deployment, name: str, robots: int, insecure: bool = False) -> HostPlan:
+def plan_host(deployment: Deployment, name: str, scenario: Scenario, insecure: bool = False) -> HostPlan:
     host = deployment.host(name)
+    robots = scenario.robots
     deployment.robot_hosts(robots)  # every robot on exactly one host, or a clear error
+    deployment.check_faults(scenario)
     insecure = insecure or deployment.insecure
     hub = deployment.hub
     for ep in (*host.listen, *host.connect):
@@ -59,4 +63,5 @@ def plan_host(deployment: Deployment, name: str, robots: int, insecure: bool = F
         files=files,
         netns=host.netns,
         link=host.link,
+        cut_off=deployment.partitioned_host(scenario) == name,
     )

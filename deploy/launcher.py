@@ -152,6 +152,8 @@ class Launcher:
         self.router: Child | None = None  # the host's own router, where the world is not
         self.robots: dict[int, Child] = {}
         self.world_done = False  # a host without the world: its agent saw the run end
+        self.heard_time: float | None = None  # ... and the world's time it last heard
+        self.lost_for_good = False  # faults.host_down with no return: this host's part is over
         self.count_up = None  # a host without the world: how many of its robots are up
         self.on_router_up = None  # called once the host's router (or the world) is started
         self.last_sample = 0.0
@@ -365,8 +367,9 @@ class Launcher:
         return int(self._progress("robots_up") or 0)
 
     def sim_time(self) -> float | None:
-        """The world's simulated time, from its progress file (None before the run starts)."""
-        return self._progress("time_s")
+        """The world's simulated time (None before the run starts): from its progress file,
+        or on a host without the world, as its agent last heard it in the telemetry."""
+        return self._progress("time_s") if self.plan is None or self.plan.hub else self.heard_time
 
     def stored(self) -> dict[str, int] | None:
         """What the server's SQLite file holds, read here after the run (the source of truth)."""
@@ -391,7 +394,9 @@ class Launcher:
             self.last_sample = now
         if self.world is not None:
             return self.world.proc.poll()
-        return 0 if self.world_done or self._robots_finished() else None
+        if self.world_done or self.lost_for_good:
+            return 0
+        return 0 if self._robots_finished() and not self.supervisor.host_down else None
 
     def _robots_finished(self) -> bool:
         """A host without the world: its robots have all ended by themselves (the world
@@ -459,6 +464,25 @@ class Launcher:
         if self._reap(self.robots[rid]):  # else still alive: nothing to restart
             self._restart(self.robots[rid], time.monotonic())
 
+    def lose_host(self) -> None:
+        """This host is lost (faults.host_down): every process it runs, its router too,
+        ends by SIGKILL, and nothing is restarted until ``regain_host``."""
+        self.supervisor.host_down = True
+        for child in (*self.robots.values(), self.router):
+            if child is not None and child.proc is not None:
+                os.killpg(child.proc.pid, signal.SIGKILL)
+                child.proc.wait()
+
+    def regain_host(self) -> None:
+        """The lost host is back: its router, then each robot, with new boot ids."""
+        self.supervisor.host_down = False
+        now = time.monotonic()
+        if self.router is not None and self._reap(self.router):
+            self._restart(self.router, now)
+        for child in self.robots.values():
+            if self._reap(child):
+                self._restart(child, now)
+
     def respawn_server(self) -> None:
         if self._reap(self.server):
             self._restart(self.server, time.monotonic())
@@ -513,21 +537,18 @@ class Launcher:
 
     def host_record(self) -> dict[str, Any]:
         """A host without the world: what its launcher saw (the world's host has the run's record)."""
-        return {"run": self.run, "host": self.host_name, "processes": self.processes()}
+        return {
+            "run": self.run,
+            "host": self.host_name,
+            "processes": self.processes(),
+            "robot_counters": self.robot_counters(),
+        }
 
-    def record(self) -> dict[str, Any]:
-        world = json.loads((self.dir / "world.json").read_text())
-        server_file = self.dir / "server.json"
-        server = json.loads(server_file.read_text()) if server_file.exists() else {}
-        world["processes"] = self.processes()
-        world["audit"] = audit(self.dir / "server.sqlite", world.pop("bound_boots", []), server)
-        server["audit"] = world["audit"]["ok"]
-        world["server"] = server
-        world["store"] = self.stored()
-        world["run"] = self.run
-        world["security"] = {"authentication": not self.insecure, "access_control": not self.insecure}
+    def robot_counters(self) -> dict[str, int]:
+        """This host's robots' own counters, summed over the result files they wrote at
+        exit (a SIGKILLed process writes none)."""
         robots = [json.loads(p.read_text()) for p in sorted(self.dir.glob("robot-*.json"))]
-        world["robot_counters"] = {
+        return {
             k: sum(r.get(k, 0) for r in robots)
             for k in (
                 "wakes",
@@ -543,6 +564,19 @@ class Launcher:
                 "uploads.late",
             )
         }
+
+    def record(self) -> dict[str, Any]:
+        world = json.loads((self.dir / "world.json").read_text())
+        server_file = self.dir / "server.json"
+        server = json.loads(server_file.read_text()) if server_file.exists() else {}
+        world["processes"] = self.processes()
+        world["audit"] = audit(self.dir / "server.sqlite", world.pop("bound_boots", []), server)
+        server["audit"] = world["audit"]["ok"]
+        world["server"] = server
+        world["store"] = self.stored()
+        world["run"] = self.run
+        world["security"] = {"authentication": not self.insecure, "access_control": not self.insecure}
+        world["robot_counters"] = self.robot_counters()
         return world
 
 

@@ -55,7 +55,7 @@ def run_deployment(
     # (a host of several on one machine shares the run's name: its own directory marks its processes)
     mark = launcher.run if launcher.plan is None else str(launcher.dir)
     record["processes"]["orphans"] = len(orphans(mark))
-    record["faults"] = {"log": [what for _, what in faults.log], "skipped": faults.network.skipped}
+    record["faults"] = {"log": [what for _, what in faults.log], "skipped": faults.skipped}
     return record
 
 

@@ -77,9 +77,13 @@ class Supervisor:
         self.events: list[tuple[float, str]] = []
         self.supervise_server = True  # off under a fault schedule
         self.robots_injected: set[int] = set()  # killed by the fault schedule: not restarted
+        self.host_down = False  # the fault schedule has this host lost: nothing comes back
 
     def exited(self, name: str, code: int, now: float) -> None:
         rid = robot_of(name)
+        if self.host_down:
+            self.events.append((now, f"{name} went with its host"))
+            return
         if rid is None:
             self.events.append((now, f"{name} exited"))
             if name == ROUTER:  # it holds nothing of the run: back at once

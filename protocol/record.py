@@ -23,6 +23,7 @@ def build_record(
     scenario: Scenario,
     *,
     delivery_ticks: list[int],
+    delivery_robots: list[int],
     pickup_ticks: list[int],
     distance_m: float,
     sim_steps: int,
@@ -54,6 +55,7 @@ def build_record(
         "last_pickup_s": pickup_ticks[-1] * dt if pickup_ticks else None,
         "fraction_times_s": fraction_times(times, total),
         "collection_times_s": times,
+        "collected_by": list(delivery_robots),  # the robot of each delivery, in their order
         "distance_m": round(distance_m, 6),
         "oracle_s": round(oracle_s, 6),
         "sim_steps": sim_steps,

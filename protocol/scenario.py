@@ -168,6 +168,10 @@ class FaultParams:
     server_down_s: float = _p(0.0, "how long the server stays down (0: never down)", 0, 1e7)
     partition_at_s: float = _p(0.0, "netns deployments: the robots' link goes down then", 0, 1e7)
     partition_s: float = _p(0.0, "... for this long (0: no partition)", 0, 1e7)
+    partition_host: str = _p("", "several hosts: whose link goes down (empty: the one robots' host)")
+    host_down: str = _p("", "several hosts: this host is lost (its agent kills all it runs, router too)")
+    host_down_at_s: float = _p(0.0, "simulated time the host is lost", 0, 1e7)
+    host_down_s: float = _p(0.0, "... and it comes back this long after, with new boot ids (0: never)", 0, 1e7)
     nft_loss: float = _p(0.0, "netns deployments: real packet loss on the robots' link (nft)", 0, 1)
 
     @property

@@ -65,16 +65,21 @@ def hosts():
             ip("netns", "del", n)
 
 
-def deployment_file(tmp_path: Path, scenario: Scenario, clock: str = "lockstep", faults: str = "") -> Path:
-    """The example deployment (deploy/three_hosts.toml) with this test's scenario."""
+def deployment_file(
+    tmp_path: Path, scenario: Scenario, clock: str = "lockstep", speed: float = 1.0, faults: dict | None = None
+) -> Path:
+    """The example deployment (deploy/three_hosts.toml) with this test's scenario, clock
+    and fault plan."""
     fields = ("algorithm", "robots", "arena_m", "resources", "distribution", "seed")
     (tmp_path / "scenario.toml").write_text("".join(f"{k} = {json.dumps(getattr(scenario, k))}\n" for k in fields))
+    run = f'name = "t{os.getpid()}"\nscenario = "scenario.toml"\nclock = "{clock}"\nspeed = {speed}'
+    if faults:
+        lines = "".join(f"{k} = {json.dumps(v)}\n" for k, v in faults.items())
+        (tmp_path / "faults.toml").write_text("[faults]\n" + lines)
+        run += '\nfaults = "faults.toml"'
     text = (Path(__file__).parent.parent / "deploy" / "three_hosts.toml").read_text()
-    text = text.replace(
-        'name = "three-hosts"', f'name = "t{os.getpid()}"\nscenario = "scenario.toml"\nclock = "{clock}"'
-    )
     f = tmp_path / "deploy.toml"
-    f.write_text(text + faults)
+    f.write_text(text.replace('name = "three-hosts"', run))
     make_certs(load_deployment(f))
     return f
 
@@ -248,3 +253,102 @@ def _wait_file(path: Path, timeout_s: float = 30.0) -> None:
     while not path.exists():
         assert time.monotonic() < deadline, f"{path} never appeared"
         time.sleep(0.1)
+
+
+def _progress(tmp_path: Path) -> dict:
+    try:
+        return json.loads((tmp_path / "arena" / "progress.json").read_text())
+    except (OSError, ValueError):
+        return {}
+
+
+def _wait_sim(tmp_path: Path, sim_s: float, timeout_s: float = 300.0) -> dict:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        got = _progress(tmp_path)
+        if got.get("time_s", 0.0) >= sim_s:
+            return got
+        time.sleep(0.2)
+    raise TimeoutError(f"the world's clock did not reach {sim_s} s")
+
+
+def _kill_host(run_dir: Path, agent: subprocess.Popen) -> int:
+    """SIGKILL a host's agent and every process it started, all at once: a lost machine."""
+    victims = [psutil.Process(agent.pid)]
+    for p in psutil.process_iter(["cmdline"]):
+        if str(run_dir) in " ".join(p.info["cmdline"] or []) and p.pid != agent.pid:
+            victims.append(p)
+    for p in victims:
+        p.kill()
+    agent.wait()
+    return len(victims)
+
+
+def _after(record: dict, robots: range, tick: int) -> list[int]:
+    """The robots of ``robots`` that delivered a resource after ``tick``."""
+    dt = record["sim_time_s"] / record["sim_steps"]
+    return [r for t, r in zip(record["collection_times_s"], record["collected_by"]) if r in robots and t / dt > tick]
+
+
+def test_paced_a_host_killed_and_a_host_cut_off_come_back_and_deliver(hosts, tmp_path):
+    """Third host (robots 4-7): its agent and all its processes SIGKILLed with at least
+    half the resources out, a new agent started 30 s later. Second host (robots 0-3): its
+    link down for 30 s by the fault plan (partition_host), then up."""
+    speed, scenario = 20.0, SCENARIO.replace(resources=24)
+    cut_at = 200.0  # simulated s: while the third host is away (5 s of wall time after its loss)
+    plan = {"partition_host": "swarm-a", "partition_at_s": cut_at, "partition_s": 30.0 * speed}
+    f = deployment_file(tmp_path, scenario, clock="paced", speed=speed, faults=plan)
+    agents = agents_of(tmp_path, f)
+    try:
+        at_kill = _wait_sim(tmp_path, 100.0)
+        assert at_kill["delivered"] <= scenario.resources // 2
+        assert _kill_host(tmp_path / "swarm-b", agents["swarm-b"]) >= 6  # agent, router, robots
+        time.sleep(30.0)
+        agents["swarm-b"] = start_host(f, "swarm-b", NS[2], tmp_path / "swarm-b")
+        records = finish(agents)
+    finally:
+        for proc in agents.values():
+            if proc.poll() is None:
+                proc.kill()
+    record = records["arena"]
+    assert record["collected"] == scenario.resources and not record["censored"]
+    counters = record["counters"]
+    assert counters["conserved"] and counters.get("conservation_violations", 0) == 0
+    # every acknowledged upload stored once, and only of bound (robot, boot)s
+    assert record["audit"]["ok"] and record["audit"]["duplicate_uploads"] == 0
+    acked = sum(records[h]["robot_counters"]["acked_visits"] for h in ("swarm-a", "swarm-b"))
+    assert acked <= record["store"]["visits"]
+    lives = record["lives"]
+    died_b = [t for t, what, r in lives if what == "died" and r >= 4]
+    back_b = [t for t, what, r in lives if what == "revive" and r >= 4]
+    assert len(died_b) >= 4 and len(back_b) >= 4  # the killed host's robots died, then came back
+    assert _after(record, range(4, 8), min(back_b)), "no robot of the returned host delivered"
+    cut = [t for t, what, r in lives if what == "died" and r < 4 and t >= cut_at / scenario.params.world.tick_s - 1]
+    healed = [t for t, what, r in lives if what == "revive" and r < 4 and t >= cut_at / scenario.params.world.tick_s]
+    assert cut and healed, f"the cut-off host's robots: died {cut}, back {healed}"
+    assert _after(record, range(0, 4), min(healed)), "no robot of the healed host delivered after the heal"
+    assert "link fh1 down" in records["swarm-a"]["faults"]["log"]
+    assert "link fh1 up" in records["swarm-a"]["faults"]["log"]
+    time.sleep(0.5)
+    assert left_behind(tmp_path) == []
+
+
+def test_paced_a_host_lost_by_the_fault_plan_comes_back_with_new_boot_ids(hosts, tmp_path):
+    """faults.host_down, by the lost host's own agent: all it runs, its router too, ends by
+    SIGKILL, and comes back 10 s later (200 simulated s at 20x)."""
+    speed, scenario = 20.0, SCENARIO.replace(resources=12)
+    plan = {"host_down": "swarm-b", "host_down_at_s": 60.0, "host_down_s": 10.0 * speed}
+    f = deployment_file(tmp_path, scenario, clock="paced", speed=speed, faults=plan)
+    records = finish(agents_of(tmp_path, f))
+    record, lost = records["arena"], records["swarm-b"]
+    assert record["collected"] == scenario.resources and record["counters"]["conserved"]
+    assert record["audit"]["ok"]
+    assert lost["faults"]["log"] == ["host swarm-b lost", "host swarm-b back"]
+    assert lost["processes"]["robot_ids"] == [4, 5, 6, 7] and lost["processes"]["orphans"] == 0
+    assert len(set(lost["processes"]["robot_pids_seen"])) == 8  # each robot twice: before and after
+    lives = record["lives"]
+    assert sorted(r for _, what, r in lives if what == "died") == [4, 5, 6, 7]
+    assert sorted(r for _, what, r in lives if what == "revive") == [4, 5, 6, 7]
+    assert records["swarm-a"]["faults"]["log"] == []
+    time.sleep(0.5)
+    assert left_behind(tmp_path) == []

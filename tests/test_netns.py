@@ -8,7 +8,7 @@ import subprocess
 import psutil
 import pytest
 
-from deploy.deployment import DeploymentError, load_deployment
+from deploy.deployment import load_deployment
 from deploy.launcher import Launcher
 from deploy.run import run_deployment
 from protocol.scenario import Scenario
@@ -77,16 +77,6 @@ def test_robots_and_world_in_separate_namespaces(namespaces):
     assert seen["world"] == seen["server"] != here
     assert {seen[f"robot-{i}"] for i in range(3)} == {seen["robot-0"]} != {seen["world"]}
     assert not [p for p in psutil.process_iter(["cmdline"]) if launcher.run in " ".join(p.info["cmdline"] or [])]
-
-
-def test_bad_deployment_files_are_clear_errors(tmp_path):
-    f = tmp_path / "d.toml"
-    f.write_text('[[hosts]]\nname = "a"\nruns = ["world", "robots"]\nlisten = ["tcp/x:1"]\n')
-    with pytest.raises(DeploymentError, match="server"):
-        load_deployment(f)
-    f.write_text('[[hosts]]\nname = "a"\nruns = ["world", "cooks"]\n')
-    with pytest.raises(DeploymentError, match="a.runs"):
-        load_deployment(f)
 
 
 def test_partition_and_real_packet_loss_between_namespaces(namespaces):

@@ -31,6 +31,7 @@ class Tally:
     """Per-run counters and ground-truth history the record is built from."""
 
     delivery_ticks: list[int] = field(default_factory=list)
+    delivery_robots: list[int] = field(default_factory=list)  # who made each delivery
     pickup_ticks: list[int] = field(default_factory=list)
     wakes: int = 0
     drops: int = 0  # resources dropped by a dead body
@@ -110,6 +111,7 @@ class World:
         """What a run record takes from the world (protocol.record.build_record)."""
         return {
             "delivery_ticks": self.tally.delivery_ticks,
+            "delivery_robots": self.tally.delivery_robots,
             "pickup_ticks": self.tally.pickup_ticks,
             "distance_m": float(self.distance.sum()),
             "sim_steps": self.tick,
@@ -172,6 +174,7 @@ class World:
                 self.carrying[i] = -1
                 self.carried[i] = False
                 self.tally.delivery_ticks.append(self.tick)
+                self.tally.delivery_robots.append(int(i))
                 self._delivered[i] = True
             events |= dropping
         due = ((self.wake_tick <= self.tick) | events & self.alive).nonzero()[0]

@@ -37,6 +37,7 @@ LATENCY_SAMPLES = 100_000  # a bounded reservoir of wake-to-answer latencies
 LIVE_LATENCY_SAMPLES = 1_000
 MAX_WAITING_TOKENS = 4  # per robot id, whatever is declared
 EVENTS_PER_TELEMETRY = 50
+MAX_LIVES = 10_000  # the record's deaths and returns: a flapping link must not grow it for ever
 
 
 @dataclass(frozen=True)
@@ -149,6 +150,7 @@ class WorldMachine:
         self.announced: dict[int, set[int]] = {}  # tick -> robots whose request reaches then
         self.parked: dict[int, tuple[int, Command]] = {}  # robot -> a self-woken answer's tick
         self.brain_info: dict[int, tuple[int, int, float]] = {}  # trips, queue fill, last heard
+        self.lives: list[list] = []  # each robot death and return, the first MAX_LIVES
 
     # -- the swarm ------------------------------------------------------------------
     @property
@@ -255,7 +257,7 @@ class WorldMachine:
         if self.started and not self.world.alive[rid]:  # a body that was killed: its reboot
             self.world.revive(rid)
             self.counters["revives"] += 1
-            self.events.append([self.world.tick, "revive", rid])
+            self._life("revive", rid)
         self.boots[rid] = boot
         self.bound.add((rid, boot))
         self.answered.pop(rid, None)
@@ -267,6 +269,12 @@ class WorldMachine:
             del self.boots[rid]
             self.counters["startup_drops"] += 1
 
+    def _life(self, what: str, rid: int) -> None:
+        """A robot's death or return: for the dashboard, and (bounded) for the record."""
+        self.events.append([self.world.tick, what, rid])
+        if len(self.lives) < MAX_LIVES:
+            self.lives.append([self.world.tick, what, rid])
+
     def kill(self, rid: int, why: str) -> None:
         """Mark a robot dead: its body stops and drops what it carries."""
         self.parked.pop(rid, None)
@@ -274,7 +282,7 @@ class WorldMachine:
         self.world.kill(rid)
         self.latencies.sent.pop(rid, None)
         self.counters["deaths"] += 1
-        self.events.append([self.world.tick, why, rid])
+        self._life(why, rid)
 
     def _park_or_apply(self, tick: int, rid: int, cmd: Command) -> None:
         """A self-woken answer applies at its tick (the reply's due tick), not before; a
@@ -431,6 +439,7 @@ class WorldMachine:
         # every (robot, boot) the world bound: the server's store may hold uploads of these
         # only (the launcher's audit checks)
         record["bound_boots"] = sorted([rid, boot] for rid, boot in self.bound)
+        record["lives"] = self.lives  # [tick, died | replaced | revive, robot], in order
         return record
 
 
