@@ -32,7 +32,7 @@ from protocol.keys import Keys
 from protocol.process import settle_heap
 from protocol.scenario import Scenario
 from protocol.seeds import SERVER, streams
-from protocol.session import direct
+from protocol.session import direct, undeclare
 from protocol.timing import GRID_PERIOD_S, REQUEST_WAIT_S, TRUTH_TIMEOUT_S, WORLD_GRACE_S, Clock
 
 log = logging.getLogger("server")
@@ -73,11 +73,7 @@ class ServerNode:
         )
 
     def close(self) -> None:
-        for ent in (self.upload_q, self.tick_q, self.world_sub, self.grid_pub, self.token):
-            try:
-                ent.undeclare()
-            except Exception:
-                pass
+        undeclare(self.upload_q, self.tick_q, self.world_sub, self.grid_pub, self.token)
         self.store.close()
 
     @property

@@ -86,6 +86,8 @@ class HostDown:
         self.launcher = launcher
         self.skipped: list[str] = []
         here = launcher.plan is not None and f.host_down == launcher.host_name
+        if f.host_down and launcher.plan is None:
+            self.skipped.append("faults.host_down needs a deployment of several hosts (forage host)")
         self.at = f.host_down_at_s if here else None
         self.down_for = None
         if here and f.host_down_s > 0:
@@ -131,28 +133,29 @@ class NetworkFaults:
         self.heal_after: float | None = None  # several hosts: wall seconds the cut lasts
         self.log: list[tuple[float, str]] = []
         self.cut_at: float | None = None
-        dep = launcher.deployment
         if launcher.plan is not None:
             self._as_one_host_of_several(scenario)
-            host = None
         else:
-            host = dep.host_of("robots") if dep is not None else None
-            self.prefix = ["ip", "netns", "exec", host.netns] if host is not None and host.netns else None
-            self.dev = host.link if host is not None else None
-            if f.partition_host and host is not None and f.partition_host != host.name:
-                self.skipped.append(f"faults.partition_host: only the robots' host {host.name!r} can be cut here")
-                self.partition = None
-        wanted = self.partition is not None or self.loss > 0
-        if wanted and launcher.plan is None and (self.prefix is None or self.dev is None):
+            self._as_one_launcher(scenario)
+        if self.loss > 0 and shutil.which("nft") is None:
+            self.skipped.append("nft loss needs nftables (apt-get install nftables)")
+            self.loss = 0.0
+        self.installed = False
+
+    def _as_one_launcher(self, scenario: Scenario) -> None:
+        f, dep = scenario.params.faults, self.launcher.deployment
+        host = dep.host_of("robots") if dep is not None else None
+        self.prefix = ["ip", "netns", "exec", host.netns] if host is not None and host.netns else None
+        self.dev = host.link if host is not None else None
+        if f.partition_host and host is not None and f.partition_host != host.name:
+            self.skipped.append(f"faults.partition_host: only the robots' host {host.name!r} can be cut here")
+            self.partition = None
+        if (self.partition is not None or self.loss > 0) and (self.prefix is None or self.dev is None):
             self.skipped.append(
                 "partitions and nft loss need a network-namespace deployment "
                 "whose robots' host names its link (forage up --deploy)"
             )
             self.partition, self.loss = None, 0.0
-        elif self.loss > 0 and shutil.which("nft") is None:
-            self.skipped.append("nft loss needs nftables (apt-get install nftables)")
-            self.loss = 0.0
-        self.installed = False
 
     def _as_one_host_of_several(self, scenario: Scenario) -> None:
         f, plan = scenario.params.faults, self.launcher.plan

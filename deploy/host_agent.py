@@ -168,11 +168,9 @@ class HostAgent:
         return record
 
     def close(self) -> None:
-        for sub in self.subs:
-            try:
-                sub.undeclare()
-            except Exception:
-                pass
+        from protocol.session import undeclare
+
+        undeclare(*self.subs, self.pub)
         if self.session is not None:
             self.session.close()
             self.session = None

@@ -81,12 +81,29 @@ def cmd_host(args: argparse.Namespace) -> int:
     return 0
 
 
+def _plans_hold(deployment, insecure: bool) -> bool:
+    """Every host's plan, before anything starts: a missing certificate, say, is said here."""
+    from deploy.deployment import DeploymentError
+    from deploy.host_plan import plan_host
+
+    try:
+        scenario = deployment.scenario()
+        for host in deployment.hosts:
+            plan_host(deployment, host.name, scenario, insecure)
+    except DeploymentError as exc:
+        print(f"forage up: {exc}", file=sys.stderr)
+        return False
+    return True
+
+
 def up_hosts(deployment_file: str, deployment, run_dir: str | None, insecure: bool) -> dict | int:
     """``forage up --deploy`` with a router per host: every host's agent, each in its
     host's namespace, started here and waited for. The world's host's record, or an
     exit code."""
     from deploy.run_dirs import new_run_dir
 
+    if not _plans_hold(deployment, insecure):
+        return 2
     root = Path(run_dir) if run_dir else new_run_dir()
     agents = []
     for host in deployment.hosts:

@@ -164,6 +164,18 @@ def congestion(clock) -> zenoh.CongestionControl:
     return zenoh.CongestionControl.BLOCK if clock == "lockstep" else zenoh.CongestionControl.DROP
 
 
+def undeclare(*entities) -> None:
+    """Undeclare subscribers, publishers, queryables, tokens; one already gone with its
+    session (or never declared: None) is skipped."""
+    for ent in entities:
+        if ent is None:
+            continue
+        try:
+            ent.undeclare()
+        except Exception:  # zenoh raises ZError for an entity of a closed session
+            pass
+
+
 def direct(fn, drop=None):
     """A handler that runs ``fn`` on the zenoh thread that received the message, not on an
     extra Python thread (zenoh-python's default): one thread hand-over less per message.

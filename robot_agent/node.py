@@ -37,7 +37,7 @@ import zenoh
 from protocol.actions import Action, Publish
 from protocol.keys import Keys
 from protocol.scenario import Scenario
-from protocol.session import congestion, counting_memory_errors, direct
+from protocol.session import congestion, counting_memory_errors, direct, undeclare
 from protocol.timing import ROBOT_STARTUP_S, ROUTE_POLL_S, SERVER_TIMEOUT_S, WORLD_GRACE_S, Clock
 from robot_agent.machine import Due, Outstanding, RobotMachine
 
@@ -126,11 +126,7 @@ class RobotNode:
     def close(self) -> None:
         with self.lock:
             self.closed = True  # a query that ends with the session wakes nothing
-        for ent in (self.token, self.sub, self.world_sub, self.querier, self.pub):
-            try:
-                ent.undeclare()
-            except Exception:
-                pass
+        undeclare(self.token, self.sub, self.world_sub, self.querier, self.pub)
 
     def report(self) -> dict:
         return self.machine.report()

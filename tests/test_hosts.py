@@ -12,6 +12,7 @@ from pathlib import Path
 import psutil
 import pytest
 
+from deploy import namespaces
 from deploy.certs import make_certs
 from deploy.deployment import load_deployment
 from experiments.engine import run_trial
@@ -25,44 +26,15 @@ HUB = "10.213.78.1"
 SCENARIO = Scenario(robots=8, arena_m=8.0, resources=8, seed=4)
 
 
-def ip(*args, ns=None):
-    cmd = (["ip", "netns", "exec", ns] if ns else []) + ["ip", *args]
-    return subprocess.run(cmd, capture_output=True, text=True, timeout=10)
-
-
-def _must(r):
-    assert r.returncode == 0, r.stderr
-
-
 @pytest.fixture
 def hosts():
     """Three namespaces: a bridge br0 in the first (the world's host, 10.213.78.1), and a
     veth from each of the others onto it (10.213.78.2 and .3)."""
-    if os.geteuid() != 0:
-        pytest.skip("network namespaces need root")
-    for n in NS:
-        ip("netns", "del", n)
-    made = ip("netns", "add", NS[0])
-    if made.returncode != 0:
-        pytest.skip(f"this machine refuses network namespaces: {made.stderr.strip()}")
     try:
-        for n in NS[1:]:
-            _must(ip("netns", "add", n))
-        _must(ip("link", "add", "br0", "type", "bridge", ns=NS[0]))
-        _must(ip("addr", "add", f"{HUB}/24", "dev", "br0", ns=NS[0]))
-        _must(ip("link", "set", "br0", "up", ns=NS[0]))
-        for n in NS:
-            _must(ip("link", "set", "lo", "up", ns=n))
-        for i, n in ((1, NS[1]), (2, NS[2])):
-            _must(ip("link", "add", f"fh{i}b", "netns", NS[0], "type", "veth", "peer", "name", f"fh{i}", "netns", n))
-            _must(ip("link", "set", f"fh{i}b", "master", "br0", ns=NS[0]))
-            _must(ip("link", "set", f"fh{i}b", "up", ns=NS[0]))
-            _must(ip("addr", "add", f"10.213.78.{i + 1}/24", "dev", f"fh{i}", ns=n))
-            _must(ip("link", "set", f"fh{i}", "up", ns=n))
-        yield
-    finally:
-        for n in NS:
-            ip("netns", "del", n)
+        with namespaces.bridged(NS, HUB.rsplit(".", 1)[0]):
+            yield
+    except namespaces.NoNamespaces as exc:
+        pytest.skip(str(exc))
 
 
 def deployment_file(
@@ -130,6 +102,30 @@ def test_three_hosts_each_with_its_own_agent_give_the_inprocess_record_and_name_
     assert record["counters"].get("stalls", 0) == 0
     time.sleep(0.5)
     assert left_behind(tmp_path) == []
+
+
+def test_forage_up_starts_each_host_s_agent_in_its_namespace(hosts, tmp_path):
+    f = deployment_file(tmp_path, SCENARIO.replace(resources=4))
+    argv = [sys.executable, "-m", "forage", "up", "--deploy", str(f), "--run-dir", str(tmp_path / "up"), "--json"]
+    out = subprocess.run(argv, capture_output=True, text=True, timeout=600, cwd=Path(__file__).parent.parent)
+    assert out.returncode == 0, out.stderr[-2000:]
+    record = json.loads(out.stdout)
+    assert record["collected"] == 4 and record["counters"]["conserved"]
+    assert set(record["robot_hosts"].values()) == {"swarm-a", "swarm-b"}
+    for host in ("swarm-a", "swarm-b"):
+        assert json.loads((tmp_path / "up" / host / "host.json").read_text())["processes"]["orphans"] == 0
+    time.sleep(0.5)
+    assert left_behind(tmp_path) == []
+
+
+def test_forage_up_says_what_is_missing_before_starting_anything(tmp_path):
+    f = deployment_file(tmp_path, SCENARIO)
+    for pem in (tmp_path / "certs").glob("swarm-b.*"):
+        pem.unlink()
+    argv = [sys.executable, "-m", "forage", "up", "--deploy", str(f), "--run-dir", str(tmp_path / "up")]
+    out = subprocess.run(argv, capture_output=True, text=True, timeout=60, cwd=Path(__file__).parent.parent)
+    assert out.returncode == 2 and "swarm-b: missing" in out.stderr and "forage certs" in out.stderr
+    assert not (tmp_path / "up").exists()
 
 
 def _client(endpoint: str, auth=None, tls=None):

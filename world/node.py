@@ -31,7 +31,7 @@ from protocol.messages import Command
 from protocol.process import MachineLoad, settle_heap
 from protocol.record import write_json
 from protocol.scenario import Scenario
-from protocol.session import congestion, counting_memory_errors, direct
+from protocol.session import congestion, counting_memory_errors, direct, undeclare
 from protocol.timing import (
     LOCKSTEP_DEADLINE_S,
     SERVER_WAIT_S,
@@ -136,11 +136,7 @@ class WorldNode:
             self.pubs[action.key].put(action.payload)
 
     def close(self) -> None:
-        for ent in (self.cmd_sub, self.alive_sub, self.server_sub, self.truth_q, self.token, *self.pubs.values()):
-            try:
-                ent.undeclare()
-            except Exception:  # already gone with the session
-                pass
+        undeclare(self.cmd_sub, self.alive_sub, self.server_sub, self.truth_q, self.token, *self.pubs.values())
 
     # -- inbox ------------------------------------------------------------------
     def _take(self, timeout: float | None, answers: dict[int, Command] | None = None) -> bool:
