@@ -188,7 +188,8 @@ print(json.dumps(ok))
         }
         # a robot of swarm-a, at its own router, declares tokens for itself and for robot 5;
         # a client with swarm-a's own certificate and login, straight at the world's router
-        # (a subverted router), for robot 2 and robot 6: only the robots of swarm-a get through
+        # (a subverted router), for robot 2 and robot 6: only the robots of swarm-a get through.
+        # swarm-a's launcher and that client publish swarm-b's process table: none arrives
         from protocol.keys import Keys
         from protocol.security import read_credentials
 
@@ -205,12 +206,16 @@ tls = {{"root_ca_certificate": "{certs}/ca.pem", "enable_mtls": True, "verify_na
         "connect_private_key": "{certs}/swarm-a.key", "connect_certificate": "{certs}/swarm-a.pem"}}
 host = zenoh.open(config("client", connect=["tls/{HUB}:7447"], tls=tls,
                          auth=Credentials("{login.user}", "{login.password}")))
+la = zenoh.open(config("client", connect=["{sock}"], auth=Credentials("launcher", "{users["launcher"]}")))
 toks = [robot1.liveliness().declare_token("{keys.alive_robot(1, 999)}"),
         robot1.liveliness().declare_token("{keys.alive_robot(5, 999)}"),
         host.liveliness().declare_token("{keys.alive_robot(2, 998)}"),
         host.liveliness().declare_token("{keys.alive_robot(6, 998)}")]
 print("declared", flush=True)
-time.sleep(30)
+for _ in range(150):
+    for s in (la, host):
+        s.put("{keys.procs("swarm-b")}", b"forged")
+    time.sleep(0.2)
 """
         argv = ["ip", "netns", "exec", NS[1], sys.executable, "-c", spoof]
         spoofer = subprocess.Popen(argv, stdout=subprocess.PIPE, text=True, cwd=Path(__file__).parent.parent)
@@ -218,18 +223,23 @@ time.sleep(30)
             assert spoofer.stdout.readline().strip() == "declared"
             hub_users = dict(line.split(":", 1) for line in (tmp_path / "arena" / "users.txt").read_text().split())
             look = f"""
-import time, zenoh
+import os, time, zenoh
 from protocol.session import config
 from protocol.security import Credentials
 s = zenoh.open(config("client", connect=["unixsock-stream/{tmp_path}/arena/router.sock"],
                       auth=Credentials("launcher", "{hub_users["launcher"]}")))
-time.sleep(1.0)
+tables = set()
+sub = s.declare_subscriber("{keys.procs_all}", lambda sample: tables.add(str(sample.key_expr)))
+time.sleep(3.0)
+print(sorted(tables))
 print(sorted(str(r.ok.key_expr).split("/", 3)[3] for r in s.liveliness().get("{keys.alive_robots}", timeout=2.0)
-             if r.ok is not None))
+             if r.ok is not None), flush=True)
+os._exit(0)  # (zenoh-python's callback thread would hold a normal exit up)
 """
             seen = _in_netns(NS[0], look)
             assert seen.returncode == 0, seen.stderr[-2000:]
-            tokens = seen.stdout.strip().splitlines()[-1]
+            tables, tokens = seen.stdout.strip().splitlines()[-2:]
+            assert tables == str([keys.procs("arena"), keys.procs("swarm-a")])  # the agents' own, none forged
             assert "robot/1/999" in tokens and "robot/2/998" in tokens
             assert "robot/5/999" not in tokens and "robot/6/998" not in tokens
         finally:
@@ -290,7 +300,7 @@ def test_paced_a_host_killed_and_a_host_cut_off_come_back_and_deliver(hosts, tmp
     """Third host (robots 4-7): its agent and all its processes SIGKILLed with at least
     half the resources out, a new agent started 30 s later. Second host (robots 0-3): its
     link down for 30 s by the fault plan (partition_host), then up."""
-    speed, scenario = 20.0, SCENARIO.replace(resources=24)
+    speed, scenario = 20.0, SCENARIO.replace(resources=16)
     cut_at = 200.0  # simulated s: while the third host is away (5 s of wall time after its loss)
     plan = {"partition_host": "swarm-a", "partition_at_s": cut_at, "partition_s": 30.0 * speed}
     f = deployment_file(tmp_path, scenario, clock="paced", speed=speed, faults=plan)
@@ -332,7 +342,7 @@ def test_paced_a_host_killed_and_a_host_cut_off_come_back_and_deliver(hosts, tmp
 def test_paced_a_host_lost_by_the_fault_plan_comes_back_with_new_boot_ids(hosts, tmp_path):
     """faults.host_down, by the lost host's own agent: all it runs, its router too, ends by
     SIGKILL, and comes back 10 s later (200 simulated s at 20x)."""
-    speed, scenario = 20.0, SCENARIO.replace(resources=12)
+    speed, scenario = 20.0, SCENARIO
     plan = {"host_down": "swarm-b", "host_down_at_s": 60.0, "host_down_s": 10.0 * speed}
     f = deployment_file(tmp_path, scenario, clock="paced", speed=speed, faults=plan)
     records = finish(agents_of(tmp_path, f))
