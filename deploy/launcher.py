@@ -570,7 +570,7 @@ class Launcher:
         server_file = self.dir / "server.json"
         server = json.loads(server_file.read_text()) if server_file.exists() else {}
         world["processes"] = self.processes()
-        world["audit"] = audit(self.dir / "server.sqlite", world.pop("bound_boots", []), server)
+        world["audit"] = audit(self.dir / "server.sqlite", world.get("bound_boots", []), server)
         server["audit"] = world["audit"]["ok"]
         world["server"] = server
         world["store"] = self.stored()

@@ -161,8 +161,10 @@ def flat_row(trial: Trial, record: dict[str, Any], sweep: str) -> dict[str, Any]
     row = {
         k: v for k, v in record.items() if k not in ("overrides", "counters", "server", "processes", "robot_counters")
     }
-    row["overrides"] = json.dumps(record.get("overrides", {}), sort_keys=True)
-    row["counters"] = json.dumps(record.get("counters", {}), sort_keys=True)
+    # as JSON text: a map, or rows of mixed types ([tick, what, robot]), are no Parquet column
+    for field in ("overrides", "counters", "lives"):
+        if field in record:
+            row[field] = json.dumps(record[field], sort_keys=True)
     row["sweep"] = sweep
     row["seed_index"] = trial.index
     row["trial_key"] = trial.key

@@ -329,6 +329,9 @@ def test_paced_a_host_killed_and_a_host_cut_off_come_back_and_deliver(hosts, tmp
     back_b = [t for t, what, r in lives if what == "revive" and r >= 4]
     assert len(died_b) >= 4 and len(back_b) >= 4  # the killed host's robots died, then came back
     assert _after(record, range(4, 8), min(back_b)), "no robot of the returned host delivered"
+    boots = {rid: {b for r, b in record["bound_boots"] if r == rid} for rid in range(8)}
+    assert all(len(boots[r]) == 2 for r in range(4, 8))  # new processes, new boot ids
+    assert all(len(boots[r]) == 1 for r in range(4))  # cut off and back: the same processes
     cut = [t for t, what, r in lives if what == "died" and r < 4 and t >= cut_at / scenario.params.world.tick_s - 1]
     healed = [t for t, what, r in lives if what == "revive" and r < 4 and t >= cut_at / scenario.params.world.tick_s]
     assert cut and healed, f"the cut-off host's robots: died {cut}, back {healed}"
