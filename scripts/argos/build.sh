@@ -13,12 +13,13 @@
 # commit's time. CPFA_ARGOS_SRC: a checkout of
 # github.com/BCLab-UNM/CPFA-ARGoS. On Debian the compilers and libraries come from
 #   apt-get install cmake g++ pkg-config libfreeimage-dev libfreeimageplus-dev liblua5.2-dev lua5.2
-# BUILD_DIR gets prefix/ (ARGoS installed: bin/argos3, lib/, share/) and cpfa/ (the
-# controller and loop-function libraries), and versions.txt with both commits.
+# BUILD_DIR gets prefix/ (ARGoS installed: bin/argos3, lib/, share/), cpfa/ (CPFA-ARGoS's
+# controller and loop-function libraries), loop/ (ours, scripts/argos/loop) and
+# versions.txt with both commits.
 set -euo pipefail
 
 if [ $# -ne 3 ]; then
-  sed -n '2,17p' "$0" | sed 's/^# \{0,1\}//'
+  sed -n '2,18p' "$0" | sed 's/^# \{0,1\}//'
   exit 2
 fi
 argos_src=$(realpath "$1")
@@ -64,8 +65,13 @@ export PKG_CONFIG_PATH="$prefix/lib/pkgconfig${PKG_CONFIG_PATH:+:$PKG_CONFIG_PAT
 step cpfa-cmake cmake -S "$cpfa_src" -B "$out/cpfa" -DCMAKE_BUILD_TYPE=Release -DBUILD_EVOLVER=NO
 step cpfa-make make -C "$out/cpfa" -j"$jobs"
 
+echo "== our loop functions (scripts/argos/loop)"
+here=$(dirname "$(realpath "$0")")
+step loop-cmake cmake -S "$here/loop" -B "$out/loop" -DCPFA_SRC="$cpfa_src" -DCPFA_BUILD="$out/cpfa"
+step loop-make make -C "$out/loop"
+
 {
   echo "argos3 $(git -C "$argos_src" rev-parse HEAD 2>/dev/null || echo unknown)"
   echo "cpfa-argos $(git -C "$cpfa_src" rev-parse HEAD 2>/dev/null || echo unknown)"
 } >"$out/versions.txt"
-echo "== built: $prefix/bin/argos3 and $out/cpfa; versions in $out/versions.txt"
+echo "== built: $prefix/bin/argos3, $out/cpfa and $out/loop; versions in $out/versions.txt"
