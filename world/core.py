@@ -45,6 +45,13 @@ def start_lattice(n: int, spacing: float) -> np.ndarray:
     return np.array(pts[:n])
 
 
+def place_resources(scenario: Scenario, layout_rng: np.random.Generator) -> np.ndarray:
+    """The resources' positions (an N x 2 array, metres): the world's layout for this
+    stream, and any other simulator's that is to be compared on the same layout."""
+    half = scenario.arena_m / 2 - scenario.params.world.forage_margin_m
+    return distributions.place(scenario.distribution, scenario.resources, half, layout_rng)
+
+
 class World:
     def __init__(
         self,
@@ -58,7 +65,7 @@ class World:
         self.n = scenario.robots
         self.half = scenario.arena_m / 2
         self.forage_half = self.half - p.world.forage_margin_m
-        placed = distributions.place(scenario.distribution, scenario.resources, self.forage_half, layout_rng)
+        placed = place_resources(scenario, layout_rng)
         self.resources = placed[:, 0] + 1j * placed[:, 1]  # complex positions
         self._layout = self.resources.copy()  # as placed (a dead body's drop moves one)
         self.in_arena = np.ones(len(self.resources), dtype=bool)
