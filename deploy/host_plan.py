@@ -21,7 +21,6 @@ class HostPlan:
     # host each other host's own; elsewhere everything the world's router forwards
     remote: dict[str, list[str]] = field(default_factory=dict)
     files: HostFiles | None = None  # None: --insecure (plain TCP, no certificates)
-    netns: str | None = None
     link: str | None = None  # the network link a partition of this host takes down
     cut_off: bool = False  # the fault plan's partition is of this host
 
@@ -61,7 +60,6 @@ def plan_host(deployment: Deployment, name: str, scenario: Scenario, insecure: b
         connect=() if host is hub else host.connect,
         remote=remote,
         files=files,
-        netns=host.netns,
         link=host.link,
         cut_off=deployment.partitioned_host(scenario) == name,
     )
