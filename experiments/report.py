@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from experiments import stats
+from experiments import fidelity, stats
 
 BASELINE = "cpfa"
 REFERENCE = "gcfa"  # the faithful GCFA: a second yardstick for strategies built on it
@@ -356,12 +356,20 @@ def _grid_plot(plt, grids, algs, path: Path) -> Path:
     return _save(plt, fig, path)
 
 
-def report(path: str | Path, out_dir: str | Path | None = None, make_plots: bool = True):
-    frame = load(path)
-    out = Path(out_dir) if out_dir else Path(path).with_suffix("")
+def report(paths, out_dir: str | Path | None = None, make_plots: bool = True):
+    """Report one results file, or several read as one (e.g. ours beside ARGoS's runs).
+    With ARGoS runs among them, the report compares the simulators (experiments.fidelity)."""
+    paths = [Path(p) for p in ([paths] if isinstance(paths, str | Path) else paths)]
+    frame = pd.concat([load(p) for p in paths], ignore_index=True)
+    out = Path(out_dir) if out_dir else paths[0].with_suffix("")
     out.mkdir(parents=True, exist_ok=True)
+    title = f"{frame['sweep'].dropna().iloc[0] if 'sweep' in frame else paths[0].stem}"
+    if fidelity.has_argos(frame):
+        table = fidelity.compare(frame)
+        (out / "report.md").write_text(fidelity.markdown(table, title))
+        table.to_json(out / "summary.json", orient="records", indent=1)
+        return table, out, []
     table = summarise(frame)
-    title = f"{frame['sweep'].iloc[0] if 'sweep' in frame else Path(path).stem}"
     (out / "report.md").write_text(markdown(table, title))
     table.to_json(out / "summary.json", orient="records", indent=1)
     made = plots(frame, out) if make_plots else []

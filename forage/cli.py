@@ -107,10 +107,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 def cmd_report(args: argparse.Namespace) -> int:
     from rich.console import Console
 
+    from experiments import fidelity
     from experiments.report import report, rich_table
 
     table, out, made = report(args.results, args.out_dir, make_plots=not args.no_plots)
-    Console().print(rich_table(table, str(args.results)))
+    show = fidelity.rich_table if "world" in table else rich_table
+    Console().print(show(table, " + ".join(args.results)))
     print(f"Markdown: {out / 'report.md'}; {len(made)} plots in {out}")
     return 0
 
@@ -132,8 +134,8 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--dask", metavar="tcp://HOST:PORT", help="run on a Dask cluster")
     sweep.add_argument("--flush-s", type=float, default=5.0, help="write finished rows at least this often")
     sweep.set_defaults(func=cmd_sweep)
-    rep = sub.add_parser("report", help="statistics, tables and plots of a results file")
-    rep.add_argument("results")
+    rep = sub.add_parser("report", help="statistics, tables and plots of results files")
+    rep.add_argument("results", nargs="+", help="Parquet files read as one; ARGoS runs among them: compare simulators")
     rep.add_argument("--out-dir")
     rep.add_argument("--no-plots", action="store_true")
     rep.set_defaults(func=cmd_report)

@@ -1,6 +1,6 @@
 """Run CPFA-ARGoS in ARGoS on our layouts and write the runs as records of our format.
 
-For each seed, our engine's own layout for that scenario and seed (world.core's
+For each trial of a sweep file, our engine's own layout for that scenario and seed (world.core's
 place_resources on the trial's layout stream) goes to a layout file, the foot-bots start
 on our start lattice with heading 0, and CPFA-ARGoS runs with our scenario's CPFA
 parameters (the canonical preset is CPFA-ARGoS's own set) through our loop functions
@@ -8,8 +8,8 @@ parameters (the canonical preset is CPFA-ARGoS's own set) through our loop funct
 per-resource times, completion, the fraction times, and provenance naming both ARGoS
 commits beside ours.
 
-    python scripts/argos/run.py --build ~/argos-build --distribution random --seeds 0-9 \\
-        --out results/argos.parquet [--robots 16 --arena 14 --resources 48]
+    python scripts/argos/run.py --build ~/argos-build --sweep experiments/fidelity/cpfa_argos.toml \\
+        --out results/cpfa_argos.parquet [--indices 0-49] [--jobs 2] [--keep DIR]
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", ".."))
@@ -29,8 +30,8 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", ".."))
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from protocol.provenance import provenance  # noqa: E402
-from protocol.record import fraction_times  # noqa: E402
+from experiments.argos_records import record_from_log, versions_of  # noqa: E402
+from experiments.sweep import flat_row, load_sweep, read_rows, write_rows  # noqa: E402
 from protocol.scenario import Scenario  # noqa: E402
 from protocol.seeds import LAYOUT, streams  # noqa: E402
 from world.core import place_resources, start_lattice  # noqa: E402
@@ -38,17 +39,9 @@ from world.core import place_resources, start_lattice  # noqa: E402
 WALL_M = 0.05  # thickness of the four walls, inside the arena's edge
 
 
-def scenario_of(args: argparse.Namespace, seed: int) -> Scenario:
-    return Scenario(
-        algorithm="cpfa",
-        preset="canonical",
-        robots=args.robots,
-        arena_m=args.arena,
-        resources=args.resources,
-        distribution=args.distribution,
-        seed=seed,
-        time_limit_s=args.time_limit,
-    )
+def argos_seed(seed: int) -> int:
+    """ARGoS's random seed from ours: a 32-bit number, never 0 (0 seeds ARGoS from the clock)."""
+    return seed % 0xFFFFFFFF + 1
 
 
 def layout(sc: Scenario) -> np.ndarray:
@@ -82,7 +75,7 @@ def experiment_xml(sc: Scenario, build: Path, layout_file: Path, out_file: Path)
 <argos-configuration>
   <framework>
     <system threads="0"/>
-    <experiment length="0" ticks_per_second="{ticks}" random_seed="{sc.seed + 1}"/>
+    <experiment length="0" ticks_per_second="{ticks}" random_seed="{argos_seed(sc.seed)}"/>
   </framework>
   <controllers>
     <CPFA_controller id="CPFA" library="{build}/cpfa/source/CPFA/libCPFA_controller">
@@ -125,83 +118,68 @@ def experiment_xml(sc: Scenario, build: Path, layout_file: Path, out_file: Path)
 """
 
 
-def run_one(sc: Scenario, build: Path, work: Path) -> dict:
-    layout_file, out_file, xml = work / "layout.txt", work / "deliveries.json", work / "experiment.xml"
-    layout_file.write_text("".join(f"{x:.9f} {y:.9f}\n" for x, y in layout(sc)))
-    xml.write_text(experiment_xml(sc, build, layout_file, out_file))
-    lib = build / "prefix" / "lib" / "argos3"
-    env = dict(os.environ, LD_LIBRARY_PATH=str(lib), ARGOS_PLUGIN_PATH=str(lib))
-    t0 = time.perf_counter()
-    done = subprocess.run(
-        [str(build / "prefix" / "bin" / "argos3"), "-n", "-c", str(xml)], cwd=work, env=env, capture_output=True
-    )
-    wall_s = time.perf_counter() - t0
-    if done.returncode != 0 or not out_file.exists():
-        raise RuntimeError(f"argos3 failed on seed {sc.seed}: {done.stderr.decode(errors='replace')[-2000:]}")
-    return record(sc, json.loads(out_file.read_text()), wall_s, build)
+def run_one(sc: Scenario, build: Path, versions: dict[str, str], keep: Path | None = None) -> dict:
+    """One trial in ARGoS, in a directory of its own, as a record. With ``keep``, the
+    trial's files (layout, experiment, ARGoS's log and deliveries) stay in keep/<seed>/."""
+    with tempfile.TemporaryDirectory(prefix="forage-argos-") as tmp:
+        work = Path(tmp)
+        if keep is not None:
+            work = keep / str(sc.seed)
+            work.mkdir(parents=True, exist_ok=True)
+        layout_file, out_file, xml = work / "layout.txt", work / "deliveries.json", work / "experiment.xml"
+        layout_file.write_text("".join(f"{x:.9f} {y:.9f}\n" for x, y in layout(sc)))
+        xml.write_text(experiment_xml(sc, build, layout_file, out_file))
+        lib = build / "prefix" / "lib" / "argos3"
+        env = dict(os.environ, LD_LIBRARY_PATH=str(lib), ARGOS_PLUGIN_PATH=str(lib))
+        t0 = time.perf_counter()
+        done = subprocess.run(
+            [str(build / "prefix" / "bin" / "argos3"), "-n", "-c", str(xml)], cwd=work, env=env, capture_output=True
+        )
+        wall_s = time.perf_counter() - t0
+        (work / "argos.log").write_bytes(done.stdout + done.stderr)
+        if done.returncode != 0 or not out_file.exists():
+            raise RuntimeError(f"argos3 failed on seed {sc.seed}: {done.stderr.decode(errors='replace')[-2000:]}")
+        return record_from_log(sc, json.loads(out_file.read_text()), versions, wall_s)
 
 
-def record(sc: Scenario, got: dict, wall_s: float, build: Path) -> dict:
-    """An ARGoS run as a record of our format (protocol.record.build_record's fields that
-    ARGoS can give: no distance, no counters)."""
-    times = sorted(float(t) for t in got["delivery_s"])
-    complete = len(times) == sc.resources
-    versions = dict(line.split(" ", 1) for line in (build / "versions.txt").read_text().splitlines() if line)
-    return {
-        "algorithm": sc.algorithm,
-        "preset": sc.preset,
-        "seed": sc.seed,
-        "robots": sc.robots,
-        "arena_m": sc.arena_m,
-        "resources": sc.resources,
-        "distribution": sc.distribution,
-        "time_limit_s": sc.time_limit_s,
-        "scenario_hash": sc.hash(),
-        "harness": "argos",
-        "collected": len(times),
-        "completion_time_s": times[-1] if complete else None,
-        "censored": not complete,
-        "fraction_times_s": fraction_times(times, sc.resources),
-        "collection_times_s": times,
-        "sim_time_s": float(got["sim_time_s"]),
-        "wall_s": wall_s,
-        "argos_commit": versions.get("argos3"),
-        "cpfa_argos_commit": versions.get("cpfa-argos"),
-        **provenance(),
-    }
-
-
-def seeds(text: str) -> list[int]:
+def indices(text: str) -> range:
     a, _, b = text.partition("-")
-    return list(range(int(a), int(b or a) + 1))
+    return range(int(a), int(b or a) + 1)
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--build", required=True, type=Path, help="build.sh's BUILD_DIR")
-    ap.add_argument("--distribution", default="random", choices=("random", "clustered", "powerlaw"))
-    ap.add_argument("--seeds", default="0-9", help="a range, e.g. 0-99")
-    ap.add_argument("--robots", type=int, default=16)
-    ap.add_argument("--arena", type=float, default=14.0)
-    ap.add_argument("--resources", type=int, default=48)
-    ap.add_argument("--time-limit", type=float, default=Scenario().time_limit_s)
+    ap.add_argument("--sweep", required=True, type=Path, help="a sweep file of CPFA trials")
+    ap.add_argument("--indices", default=None, help="seed indices to run, e.g. 0-49 (default: all)")
+    ap.add_argument("--jobs", type=int, default=1, help="ARGoS runs at once (each uses one core)")
+    ap.add_argument("--keep", type=Path, help="keep each trial's files in KEEP/<seed>/")
     ap.add_argument("--out", required=True, type=Path)
     args = ap.parse_args()
     build = args.build.expanduser().resolve()
-    rows = []
-    for seed in seeds(args.seeds):
-        sc = scenario_of(args, seed)
-        with tempfile.TemporaryDirectory(prefix="forage-argos-") as work:
-            rec = run_one(sc, build, Path(work))
-        rows.append(rec)
-        print(
-            f"seed {seed}: {rec['collected']}/{sc.resources} by {rec['completion_time_s']} s, "
-            f"{rec['sim_time_s'] / rec['wall_s']:.0f} simulated s a wall s",
-            flush=True,
-        )
+    versions = versions_of((build / "versions.txt").read_text())
+    sweep = load_sweep(args.sweep)
+    wanted = indices(args.indices) if args.indices else range(sweep.seeds)
+    todo = [t for t in sweep.trials() if t.index in wanted]
+    if any(t.scenario.algorithm != "cpfa" for t in todo):
+        sys.exit(f"{args.sweep}: ARGoS runs CPFA-ARGoS only; every trial's algorithm must be cpfa")
+    frame = read_rows(args.out)
+    have = set(frame["trial_key"]) if len(frame) else set()
+    todo = [t for t in todo if t.key not in have]
+    print(f"{len(todo)} trials to run, {len(have)} already in {args.out}", flush=True)
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    pd.DataFrame(rows).to_parquet(args.out, index=False)
-    print(f"{len(rows)} records in {args.out}")
+    with ThreadPoolExecutor(max_workers=args.jobs) as pool:
+        futures = {pool.submit(run_one, t.scenario, build, versions, args.keep): t for t in todo}
+        for fut in as_completed(futures):
+            trial, rec = futures[fut], fut.result()
+            frame = pd.concat([frame, pd.DataFrame([flat_row(trial, rec, sweep.name)])], ignore_index=True)
+            write_rows(args.out, frame)  # after every run: a stopped batch keeps what it ran
+            print(
+                f"{dict(trial.coords)} index {trial.index}: {rec['collected']}/{rec['resources']} "
+                f"by {rec['completion_time_s']} s, {rec['sim_time_s'] / rec['wall_s']:.0f} simulated s a wall s",
+                flush=True,
+            )
+    print(f"{len(frame)} records in {args.out}")
     return 0
 
 

@@ -1,0 +1,74 @@
+"""ARGoS reference runs as records of our format.
+
+scripts/argos/run.py runs CPFA-ARGoS in ARGoS through our loop functions, which write
+each run's delivery times as JSON (``{"resources", "sim_time_s", "delivery_s"}``), and
+build.sh writes the commits it built from to ``versions.txt`` (``name commit`` lines).
+This module turns the two into a record with the fields of ours that ARGoS can give, so
+the reference runs are read and reported by the same code as our own, and so a committed
+log can be converted again without ARGoS.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from protocol.provenance import provenance
+from protocol.record import fraction_times
+from protocol.scenario import Scenario
+
+HARNESS = "argos"
+
+
+class LogError(ValueError):
+    """An ARGoS log that is not what our loop functions write."""
+
+
+def versions_of(text: str) -> dict[str, str]:
+    """build.sh's versions.txt: one ``name commit`` a line."""
+    out = {}
+    for line in text.splitlines():
+        name, _, commit = line.strip().partition(" ")
+        if name:
+            out[name] = commit.strip()
+    return out
+
+
+def delivery_times(log: Any, resources: int, time_limit_s: float) -> list[float]:
+    """The sorted delivery times of a loop-functions log, checked against its scenario."""
+    if not isinstance(log, dict) or not isinstance(log.get("delivery_s"), list):
+        raise LogError("expected a mapping with a delivery_s list")
+    if log.get("resources") != resources:
+        raise LogError(f"the log has {log.get('resources')!r} resources, the scenario {resources}")
+    times = []
+    for t in log["delivery_s"]:
+        if isinstance(t, bool) or not isinstance(t, int | float) or not 0 <= t <= time_limit_s:
+            raise LogError(f"delivery time {t!r} is not within 0-{time_limit_s} s")
+        times.append(float(t))
+    if len(times) > resources:
+        raise LogError(f"{len(times)} deliveries of {resources} resources")
+    return sorted(times)
+
+
+def record_from_log(sc: Scenario, log: Any, versions: dict[str, str], wall_s: float) -> dict[str, Any]:
+    """One ARGoS run as a record (protocol.record.build_record's fields that ARGoS gives:
+    no distances, no counters, no grid)."""
+    times = delivery_times(log, sc.resources, sc.time_limit_s)
+    sim_time_s = log.get("sim_time_s")
+    if isinstance(sim_time_s, bool) or not isinstance(sim_time_s, int | float) or sim_time_s < 0:
+        raise LogError(f"sim_time_s {sim_time_s!r} is not a time")
+    complete = len(times) == sc.resources
+    return {
+        **sc.to_dict(),
+        "scenario_hash": sc.hash(),
+        "harness": HARNESS,
+        "collected": len(times),
+        "completion_time_s": times[-1] if complete else None,
+        "censored": not complete,
+        "fraction_times_s": fraction_times(times, sc.resources),
+        "collection_times_s": times,
+        "sim_time_s": float(sim_time_s),
+        "wall_s": float(wall_s),
+        "argos_commit": versions.get("argos3"),
+        "cpfa_argos_commit": versions.get("cpfa-argos"),
+        **provenance(),
+    }

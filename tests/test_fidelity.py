@@ -1,0 +1,145 @@
+"""The ARGoS reference, re-read without ARGoS: committed ARGoS logs convert to records, they
+ran on our own layouts and start lattice, and the simulator comparison pairs and reports them."""
+
+import json
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from experiments import fidelity
+from experiments.argos_records import LogError, record_from_log, versions_of
+from experiments.report import report
+from experiments.sweep import flat_row, load_sweep
+from protocol.seeds import LAYOUT, streams
+from world.core import place_resources, start_lattice
+
+ARGOS_LOGS = Path(__file__).parent / "data" / "argos"
+
+
+def small_trials():
+    return load_sweep(ARGOS_LOGS / "small.toml").trials()
+
+
+def versions():
+    return versions_of((ARGOS_LOGS / "versions.txt").read_text())
+
+
+def test_the_committed_argos_runs_used_our_layout_and_start_lattice():
+    for trial in small_trials():
+        sc = trial.scenario
+        ran = ARGOS_LOGS / str(sc.seed)
+        layout = np.loadtxt(ran / "layout.txt", ndmin=2)
+        assert np.allclose(layout, place_resources(sc, streams(sc.seed, sc.robots)[LAYOUT]), atol=1e-9)
+        bots = ET.parse(ran / "experiment.xml").getroot().findall(".//foot-bot")
+        placed = [tuple(map(float, b.find("body").get("position").split(",")[:2])) for b in bots]
+        lattice = start_lattice(sc.robots, sc.params.robot.start_spacing_m)
+        assert np.allclose(placed, lattice, atol=1e-6)
+
+
+def test_a_committed_argos_log_converts_to_a_record_of_our_format():
+    by_index = {}
+    for trial in small_trials():
+        log = json.loads((ARGOS_LOGS / str(trial.scenario.seed) / "deliveries.json").read_text())
+        rec = record_from_log(trial.scenario, log, versions(), wall_s=1.0)
+        row = flat_row(trial, rec, "argos_small")
+        assert row["harness"] == "argos" and row["scenario_hash"] == trial.scenario.hash()
+        assert row["collection_times_s"] == sorted(log["delivery_s"])
+        assert row["argos_commit"] == "2665c35d5d30c0f5f57f5cf2518d27a57c1fb20d"
+        assert row["cpfa_argos_commit"] == "18fc0d9813e37bcc01c54ec9896435f1038f4295"
+        by_index[trial.index] = row
+    # index 0 ran out of time with 5 of 6 delivered; index 1 delivered all 6
+    censored, complete = by_index[0], by_index[1]
+    assert censored["censored"] and censored["completion_time_s"] is None and censored["collected"] == 5
+    assert censored["fraction_times_s"][7:] == [577.0625, None, None]  # 80 %: the fifth of six
+    assert not complete["censored"] and complete["completion_time_s"] == 2107.9375
+    assert complete["fraction_times_s"][4] == 704.5625  # 50 %: the third of six
+
+
+@pytest.mark.parametrize(
+    "log, says",
+    [
+        ([], "mapping"),
+        ({"resources": 6, "sim_time_s": 10}, "mapping"),
+        ({"resources": 7, "sim_time_s": 10, "delivery_s": []}, "7"),
+        ({"resources": 6, "sim_time_s": 10, "delivery_s": [-1]}, "-1"),
+        ({"resources": 6, "sim_time_s": 10, "delivery_s": [1e9]}, "1000000000"),
+        ({"resources": 6, "sim_time_s": 10, "delivery_s": ["5"]}, "'5'"),
+        ({"resources": 6, "sim_time_s": 10, "delivery_s": [True]}, "True"),
+        ({"resources": 6, "sim_time_s": 10, "delivery_s": [1.0] * 7}, "7 deliveries"),
+        ({"resources": 6, "sim_time_s": "x", "delivery_s": []}, "sim_time_s"),
+    ],
+)
+def test_a_log_that_our_loop_functions_could_not_have_written_is_refused(log, says):
+    sc = small_trials()[0].scenario
+    with pytest.raises(LogError, match=says):
+        record_from_log(sc, log, versions(), wall_s=1.0)
+
+
+def rows(harness, completions, seeds=None, profile=None, fractions=None):
+    seeds = seeds if seeds is not None else list(range(len(completions)))
+    n = len(completions)
+    return pd.DataFrame(
+        {
+            "harness": harness,
+            "distribution": "random",
+            "robots": 16,
+            "arena_m": 14.0,
+            "resources": 48,
+            "seed": seeds,
+            "seed_index": list(range(n)),
+            "time_limit_s": 20000.0,
+            "completion_time_s": completions,
+            "censored": [False] * n,
+            "fraction_times_s": fractions
+            if fractions is not None
+            else [[c / 10 * k for k in range(1, 11)] for c in completions],
+            "sim_time_s": completions,
+            "wall_s": [c / 100 for c in completions],
+            "overrides": json.dumps({"world.profile": profile} if profile else {}),
+        }
+    )
+
+
+def test_the_comparison_pairs_ours_with_argos_on_the_same_seed_and_names_the_halves():
+    rng = np.random.default_rng(7)
+    argos_t = rng.uniform(2000, 5000, 40)
+    ours = rows("inprocess", list(argos_t * 1.25))
+    argos = rows("argos", list(argos_t))
+    # ARGoS rows in another order, and one of another seed that pairs with nothing
+    argos = pd.concat([argos.iloc[::-1], rows("argos", [99999.0], seeds=[123456])], ignore_index=True)
+    argos.loc[argos["seed"] == 123456, "seed_index"] = 0
+    table = fidelity.compare(pd.concat([ours, argos], ignore_index=True))
+    assert list(table["half"]) == ["calibration", "held-out"]
+    assert list(table["pairs"]) == [20, 20]
+    for _, r in table.iterrows():
+        assert r["ratio"] == pytest.approx(1.25) and r["ratio_lo"] == pytest.approx(1.25)
+        assert r["ratio_50"] == pytest.approx(1.25)
+        assert r["speed_ours"] == pytest.approx(100) and r["speed_argos"] == pytest.approx(100)
+        assert not r["meets_target"]
+
+
+def test_a_world_equal_to_argos_meets_the_target_and_profiles_are_reported_apart():
+    t = list(np.linspace(2000, 4000, 20))
+    frame = pd.concat(
+        [rows("argos", t), rows("inprocess", [x * 1.3 for x in t]), rows("inprocess", t, profile="argos")],
+        ignore_index=True,
+    )
+    table = fidelity.compare(frame).set_index(["world", "half"])
+    assert table.loc[("argos", "held-out"), "meets_target"]
+    assert table.loc[("argos", "held-out"), "a12"] == pytest.approx(0.5)
+    assert not table.loc[("default", "held-out"), "meets_target"]
+    assert table.loc[("default", "held-out"), "a12"] > 0.5  # ours slower
+
+
+def test_forage_report_on_ours_and_argos_files_writes_the_simulator_table(tmp_path):
+    t = list(np.linspace(2000, 4000, 10))
+    rows("inprocess", [x * 0.8 for x in t]).to_parquet(tmp_path / "ours.parquet")
+    rows("argos", t).to_parquet(tmp_path / "argos.parquet")
+    table, out, _ = report([tmp_path / "ours.parquet", tmp_path / "argos.parquet"], tmp_path / "rep")
+    md = (out / "report.md").read_text()
+    assert "our world against ARGoS" in md
+    assert "| random | default | held-out | 5 |" in md
+    assert table["ratio"].tolist() == pytest.approx([0.8, 0.8])
