@@ -38,7 +38,9 @@ class Firmware:
         self._avoid_last = -1  # the latest manoeuvre end ever set
         self._bearing_limit = math.radians(params.avoid.bearing_deg)
 
-    def set_point(self, i: int, target, tolerance: float) -> None:
+    def set_point(self, i: int, target, tolerance: float, at: complex = 0j, stop: bool = False) -> None:
+        """A new set-point (None: stop where you are). ``at`` and ``stop`` are for the argos
+        body (robot_agent.argos_body); this firmware needs neither."""
         if target is None:
             self.has_target[i] = False
         else:
@@ -86,7 +88,9 @@ class Firmware:
                 end = tick + turn_ticks + round(drive_s / self.dt)
                 self.avoid_until[i] = end
                 self._avoid_last = max(self._avoid_last, end)
-        desired = np.arctan2(dz.imag, dz.real)
+        # math.atan2, not np.arctan2: numpy's AVX-512 arctan2 differs from libm's in the last
+        # bits, and a record must not depend on the machine's instruction set
+        desired = np.array([math.atan2(y, x) for y, x in zip(dz.imag.tolist(), dz.real.tolist())])
         speed = dist * (1 / self.dt)
         if self._avoid_last >= tick:  # (an upper bound of avoid_until: halt lowers it)
             avoiding = self.avoid_until >= tick
