@@ -17,7 +17,7 @@ import msgpack
 
 from protocol.messages import Command
 
-PROTOCOL_VERSION = 4
+PROTOCOL_VERSION = 5
 MAX_BYTES = {  # size caps per kind; larger payloads are rejected before decoding
     "wake": 1024,
     "cmd": 1024,
@@ -213,6 +213,7 @@ SCHEMAS: dict[str, tuple[tuple[str, Check], ...]] = {
         ("wake_tick", TICK),
         ("tolerance_m", _float(100.0, lo=0.0)),
         ("sense", _bool),
+        ("stop", _bool),
         ("state", _str(32)),
         ("request_tick", _int(-1, 2**62)),
         ("trips", U32),
@@ -347,4 +348,5 @@ def command_from(fields: dict[str, Any]) -> Command:
         tolerance_m=fields["tolerance_m"],
         sense=fields["sense"],
         state=fields["state"],
+        stop=fields["stop"],
     )

@@ -61,3 +61,4 @@ class Command(NamedTuple):
     sense: bool = False  # pick up a resource within reach when woken
     state: str = ""  # brain state name, for telemetry
     request: ServerRequest | None = None
+    stop: bool = False  # the body drops the movement it is making first (the argos body's Stop())

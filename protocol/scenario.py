@@ -34,6 +34,12 @@ class WorldParams:
     tick_s: float = _p(1 / 16, "simulation tick (canonical ARGoS XML: 16 ticks/s)", 1e-3, 1.0)
     nest_radius_m: float = _p(0.25, "nest disc radius (canonical)", 0.05, 2.0)
     forage_margin_m: float = _p(0.085, "targets lie within side/2 minus this (canonical)", 0.0, 1.0)
+    wall_inset_m: float = _p(0.0, "the walls' centre lines lie this far inside the arena's edge", 0.0, 1.0)
+    profile: str = _p(
+        "default",
+        "argos: the items of ARGoS's foot-bot and CPFA-ARGoS's controller (docs/model.md) under the preset",
+        choices=("default", "argos"),
+    )
 
 
 @dataclass(frozen=True)
@@ -44,6 +50,17 @@ class RobotParams:
     turn_tolerance_rad: float = _p(0.1, "turn in place until within this of the target", 0.001, 1.0)
     arrival_m: float = _p(0.05, "a travel target counts as reached within this (canonical)", 1e-3, 1.0)
     start_spacing_m: float = _p(0.3, "start lattice spacing around the nest (decided)", 0.18, 2.0)
+    body: str = _p(
+        "ours",
+        "ours: closed-loop turn then drive; argos: CPFA-ARGoS's timed movements and avoidance (docs/model.md)",
+        choices=("ours", "argos"),
+    )
+    axle_m: float = _p(0.14, "argos body: the wheels' separation (foot-bot)", 0.01, 1.0)
+    turn_arc_cm_per_deg: float = _p(0.105, "argos body: wheel travel per degree its timed turns assume", 0.01, 1.0)
+    avoid_cone_deg: float = _p(37.5, "argos body: obstacles within +-this of the heading set off avoidance", 0, 180)
+    physics_steps: int = _p(
+        10, "argos body: ARGoS dynamics2d's steps a tick; a new wheel speed acts from the second", 1, 100
+    )
 
 
 @dataclass(frozen=True)
@@ -69,6 +86,12 @@ class SearchParams:
         "global: every brain's gates on the same ticks (reference); spread: robot i's i ticks later",
         choices=("global", "spread"),
     )
+    walk: str = _p(
+        "ours",
+        "ours: steps turn from the walk's heading, reflected at the edge; argos: from the body's heading, "
+        "informed steps only once at the last, the edge left to the body",
+        choices=("ours", "argos"),
+    )
 
 
 @dataclass(frozen=True)
@@ -86,6 +109,16 @@ class CpfaParams:
         "looping",
         "informed turn formula: looping (paper code base) | spread (canonical)",
         choices=("looping", "spread"),
+    )
+    start: str = _p(
+        "lattice",
+        "time 0: decide where it stands (lattice) | drive to the nest centre first and depart from there (centre)",
+        choices=("lattice", "centre"),
+    )
+    survey: str = _p(
+        "stand",
+        "after a find: stand for a full turn's time | turns: face east, north, west, south, east (CPFA-ARGoS)",
+        choices=("stand", "turns"),
     )
 
 
@@ -210,6 +243,28 @@ PRESET_VALUES: dict[str, dict[str, Any]] = {
 }
 
 
+# world.profile = "argos": each item a quantity of ARGoS's foot-bot or CPFA-ARGoS's
+# controller (docs/model.md gives the file and line of each, and its measured effect).
+PROFILE_VALUES: dict[str, dict[str, Any]] = {
+    "default": {},
+    "argos": {
+        "robot.body": "argos",
+        "robot.radius_m": 0.085036758,
+        "robot.turn_rate_rps": 2 * 0.08 / 0.14,  # wheels at +-8 cm/s, 0.14 m apart
+        "robot.axle_m": 0.14,
+        "robot.turn_arc_cm_per_deg": 0.105,
+        "robot.avoid_cone_deg": 37.5,
+        "robot.physics_steps": 10,
+        "search.walk": "argos",
+        "cpfa.survey": "turns",
+        "cpfa.start": "centre",
+        # the reference runs' walls (scripts/argos/run.py: 5 cm thick, inside the edge): our
+        # 1 cm-radius wall segments put their faces where those walls' faces are
+        "world.wall_inset_m": 0.05 - 0.01,
+    },
+}
+
+
 @dataclass(frozen=True)
 class Params:
     world: WorldParams = WorldParams()
@@ -302,7 +357,8 @@ def _parse_text(name: str, text: str, kind: type) -> Any:
 
 def resolve_params(preset: str, overrides: dict[str, Any]) -> Params:
     values: dict[str, dict[str, Any]] = {g: {} for g in PARAM_GROUPS}
-    for name, value in {**PRESET_VALUES[preset], **overrides}.items():
+    profile = coerce_param("world.profile", overrides.get("world.profile", "default"))
+    for name, value in {**PRESET_VALUES[preset], **PROFILE_VALUES[profile], **overrides}.items():
         group, key = _split(name)
         values[group][key] = coerce_param(name, value)
     p = Params(**{g: cls(**values[g]) for g, cls in PARAM_GROUPS.items()})

@@ -37,6 +37,8 @@ class CpfaBrain:
         self.give_up_gate = max(1, round(p.cpfa.give_up_gate_s / tick))
         self.switch_gate = max(1, round(p.cpfa.switch_gate_s / tick))
         self.survey_ticks = round(2 * math.pi / p.robot.turn_rate_rps / tick)
+        self.survey_turns = p.cpfa.survey == "turns"
+        self.body_walk = p.search.walk == "argos"
         self.sigma = math.radians(p.cpfa.uninformed_sigma_deg)
         # global gates (the reference: SimulationTick() % period == 0) or, spread, robot i's
         # gates i ticks later, so that a large swarm is not woken in one burst
@@ -55,6 +57,8 @@ class CpfaBrain:
         self.found = False
         self.follow_site = False
         self.survey_end = 0
+        self.survey_count = 0  # survey = "turns": how many of its headings the body has faced
+        self.to_centre = False  # start = "centre": on its way to the nest centre at time 0
 
     # -- the decision loop ---------------------------------------------------
     def step(self, obs: Observation) -> Command:
@@ -79,15 +83,43 @@ class CpfaBrain:
         if self.trip == 0:  # a fresh brain: at time 0, or rebooted in place
             if obs.tick < self.start_tick:
                 return self._hold(obs, NEST, self.start_tick)
+            if self.p.cpfa.start == "centre" and (obs.tick == self.start_tick or self.to_centre):
+                return self._to_centre(obs)
             if obs.tick == self.start_tick or obs.in_nest:
                 return self._nest_decision(obs)
             return self._start_search(obs, informed=False)
         return self._hold(obs, NEST)
 
+    def _to_centre(self, obs: Observation) -> Command:
+        """CPFA-ARGoS's start: its first target is the nest centre, and it departs once within
+        the arrival tolerance of it, at a departing gate."""
+        self.to_centre = True
+        if obs.arrived or (self.target == (0.0, 0.0) and not self._off_target(obs)):
+            if self.at_gate(obs.tick, self.switch_gate):
+                self.to_centre = False
+                return self._nest_decision(obs)
+            return self._hold(obs, NEST, self.next_gate(obs.tick, self.switch_gate))
+        self.target = (0.0, 0.0)
+        return self._command(obs, NEST, self.target, NEVER, self.p.robot.arrival_m)
+
     def _surveying(self, obs: Observation) -> Command:
+        if self.survey_turns:
+            return self._survey_turn(obs)
         if obs.tick >= self.survey_end:
             return self._return(obs)
         return self._hold(obs, SURVEYING, self.survey_end)
+
+    def _survey_turn(self, obs: Observation) -> Command:
+        """CPFA-ARGoS's survey: face headings k x 3.14 / 2 (its constant), k = 0..4, in
+        turn, a step's length ahead as the target; counted once the body faces each."""
+        if self.survey_count > 4:
+            self.survey_count = 0
+            return self._return(obs)
+        facing = self.survey_count * 3.14 / 2
+        self.target = (obs.x + self.p.search.step_m * math.cos(facing), obs.y + self.p.search.step_m * math.sin(facing))
+        if abs(math.remainder(obs.heading - facing, 2 * math.pi)) < self.p.robot.turn_tolerance_rad:
+            self.survey_count += 1
+        return self._command(obs, SURVEYING, self.target, obs.tick + 1, self.p.robot.arrival_m)
 
     def _departing(self, obs: Observation) -> Command:
         if self.informed:
@@ -95,7 +127,7 @@ class CpfaBrain:
                 return self._start_search(obs, informed=True)
             return self._travel(obs)
         if self.at_gate(obs.tick, self.switch_gate) and self.rng.random() < self.p.cpfa.p_switch_search:
-            return self._start_search(obs, informed=False)
+            return self._start_search(obs, informed=False)._replace(stop=True)
         if obs.arrived:
             self.target = motion.wall_point(self.half, self.rng)
         return self._travel(obs)
@@ -127,17 +159,27 @@ class CpfaBrain:
         return self.at_gate(obs.tick, self.give_up_gate) and self.rng.random() < self.p.cpfa.p_give_up
 
     def _walk(self, obs: Observation) -> Command:
-        """One step of the correlated random walk, from the walk's own heading."""
+        """One step of the correlated random walk: from the walk's own heading, reflected at
+        the forage range's edge; or (search.walk = "argos") from the body's heading, an
+        informed step only once the last is reached, and the edge left to the body."""
         c = self.p.cpfa
         if self.informed:
+            if self.body_walk and self.target is not None and self._off_target(obs):
+                return self._search_command(obs, tolerance=0.0)
             turn = motion.informed_turn(c.informed_turn, self.sigma, c.informed_decay, self.informed_steps, self.rng)
             self.informed_steps += 1
         else:
             turn = motion.uninformed_turn(self.sigma, self.rng)
-        self.target, self.walk_heading = motion.step_target(
-            obs.x, obs.y, self.walk_heading + turn, self.p.search.step_m, self.half
-        )
+        step = self.p.search.step_m
+        if self.body_walk:
+            heading = obs.heading + turn
+            self.target = (obs.x + step * math.cos(heading), obs.y + step * math.sin(heading))
+        else:
+            self.target, self.walk_heading = motion.step_target(obs.x, obs.y, self.walk_heading + turn, step, self.half)
         return self._search_command(obs, tolerance=0.0)
+
+    def _off_target(self, obs: Observation) -> bool:
+        return math.hypot(obs.x - self.target[0], obs.y - self.target[1]) >= self.p.robot.arrival_m
 
     def _search_command(self, obs: Observation, tolerance: float | None = None) -> Command:
         tol = self.p.search.arrival_m if tolerance is None else tolerance
@@ -155,6 +197,9 @@ class CpfaBrain:
         self.gave_up = False
         self.site = (obs.x, obs.y)
         self.site_density = obs.density
+        if self.survey_turns:
+            self.survey_count = 0
+            return self._survey_turn(obs)
         self.survey_end = obs.tick + self.survey_ticks
         return self._hold(obs, SURVEYING, self.survey_end)
 

@@ -104,6 +104,7 @@ def _cmd(**changes):
         "wake_tick": 20,
         "tolerance_m": 0.1,
         "sense": True,
+        "stop": False,
         "state": "search",
         "request_tick": -1,
         "trips": 2,

@@ -98,6 +98,17 @@ def test_lockstep_run_gives_the_inprocess_record(algorithm, distribution, seed, 
     assert record["counters"].get("stalls", 0) == 0
 
 
+@pytest.mark.parametrize("algorithm, distribution", [("cpfa", "random"), ("gcfa", "clustered")])
+def test_lockstep_run_gives_the_inprocess_record_under_the_argos_profile(algorithm, distribution):
+    # the argos body, its survey and walk, and the brain's stop cross the wire like the rest
+    sc = SMALL.replace(algorithm=algorithm, distribution=distribution, preset="canonical", seed=5)
+    sc = sc.with_overrides(**{"world.profile": "argos"})
+    _, record = deploy(sc)
+    expected = behaviour(run_trial(sc))
+    assert {k: record[k] for k in expected} == expected
+    assert record["counters"].get("stalls", 0) == 0
+
+
 def _later(sim_s, action):
     """An on_tick callback that runs ``action(launcher)`` once the run's simulated clock has
     reached ``sim_s`` (not wall time: on a loaded machine start-up alone can take seconds)."""

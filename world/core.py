@@ -17,6 +17,7 @@ import numpy as np
 from protocol.links import LinkLayer
 from protocol.messages import Command, Observation
 from protocol.scenario import Scenario
+from robot_agent.argos_body import ArgosBody
 from robot_agent.firmware import Firmware
 from world import distributions, sensing
 from world.physics import Physics
@@ -73,12 +74,16 @@ class World:
         # nearest-resource search needs no mask
         self._sensed = self.resources.copy()
         starts = start_lattice(self.n, p.robot.start_spacing_m)
-        self.physics = Physics(scenario.arena_m, p.robot.radius_m, starts)
+        walls = scenario.arena_m - 2 * p.world.wall_inset_m
+        self.physics = Physics(walls, p.robot.radius_m, starts)
         self.z = self.physics.read()
         self.heading = np.zeros(self.n)  # start heading 0 (ALGORITHMS.md)
-        self.firmware = Firmware(self.n, p, world_rng)
+        if p.robot.body == "argos":
+            self.firmware = ArgosBody(self.n, p, self.forage_half)
+        else:
+            self.firmware = Firmware(self.n, p, world_rng)
         self.proximity = sensing.ProximitySensor(
-            p.robot.radius_m, p.sensing.proximity_m, self.half, p.robot.speed_mps * p.world.tick_s
+            p.robot.radius_m, p.sensing.proximity_m, walls / 2, p.robot.speed_mps * p.world.tick_s
         )
         self.tick = 0
         self.carrying = np.full(self.n, -1, dtype=np.int64)  # resource index, -1 = none
@@ -269,7 +274,7 @@ class World:
     def _apply(self, rid: int, cmd: Command) -> None:
         if not self.alive[rid]:
             return
-        self.firmware.set_point(rid, cmd.target, cmd.tolerance_m)
+        self.firmware.set_point(rid, cmd.target, cmd.tolerance_m, complex(self.z[rid]), cmd.stop)
         if cmd.target is not None:
             self.left_start[rid] = True
         self.wake_tick[rid] = max(cmd.wake_tick, self.tick + 1)

@@ -70,8 +70,12 @@ here=$(dirname "$(realpath "$0")")
 step loop-cmake cmake -S "$here/loop" -B "$out/loop" -DCPFA_SRC="$cpfa_src" -DCPFA_BUILD="$out/cpfa"
 step loop-make make -C "$out/loop"
 
+echo "== the motion probe (scripts/argos/probe)"
+step probe-cmake cmake -S "$here/probe" -B "$out/probe"
+step probe-make make -C "$out/probe"
+
 {
   echo "argos3 $(git -C "$argos_src" rev-parse HEAD 2>/dev/null || echo unknown)"
   echo "cpfa-argos $(git -C "$cpfa_src" rev-parse HEAD 2>/dev/null || echo unknown)"
 } >"$out/versions.txt"
-echo "== built: $prefix/bin/argos3, $out/cpfa and $out/loop; versions in $out/versions.txt"
+echo "== built: $prefix/bin/argos3, $out/cpfa, $out/loop and $out/probe; versions in $out/versions.txt"
