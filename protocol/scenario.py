@@ -69,6 +69,11 @@ class SensingParams:
     density_radius_m: float = _p(0.283, "radius of the density count at a find (canonical)", 0.0, 5.0)
     proximity_m: float = _p(0.1, "obstacle sensing range beyond the body (decided)", 0.0, 1.0)
     detect_while_travelling: bool = _p(False, "sense resources while departing too (CPFA senses only while searching)")
+    proximity: str = _p(
+        "nearest",
+        "obstacles: the nearest one's bearing | ring: the foot-bot's 24 rays, their mean reading's bearing (ARGoS)",
+        choices=("nearest", "ring"),
+    )
 
 
 @dataclass(frozen=True)

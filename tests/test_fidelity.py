@@ -143,3 +143,34 @@ def test_forage_report_on_ours_and_argos_files_writes_the_simulator_table(tmp_pa
     assert "our world against ARGoS" in md
     assert "| random | default | held-out | 5 |" in md
     assert table["ratio"].tolist() == pytest.approx([0.8, 0.8])
+
+
+FIDELITY = Path(__file__).resolve().parent.parent / "experiments" / "fidelity"
+RUNS = [FIDELITY / "results" / f for f in ("ours.parquet", "profile.parquet", "argos.parquet")]
+TABLE = Path(__file__).resolve().parent.parent / "docs" / "results" / "cpfa_argos.md"
+
+
+def test_the_committed_runs_rebuild_the_published_comparison(tmp_path):
+    """docs/results/cpfa_argos.md is what `forage report` makes of the committed runs."""
+    _, out, _ = report(RUNS, tmp_path / "rep")
+    assert (out / "report.md").read_text() == TABLE.read_text()
+
+
+def test_the_committed_argos_runs_name_both_commits_and_cover_each_layout_once():
+    argos = pd.read_parquet(RUNS[2])
+    assert set(argos["harness"]) == {"argos"}
+    assert set(argos["argos_commit"]) == {versions()["argos3"]}
+    assert set(argos["cpfa_argos_commit"]) == {versions()["cpfa-argos"]}
+    assert not argos.duplicated(["distribution", "seed"]).any()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sweep, runs", [("cpfa_argos.toml", 0), ("cpfa_argos_profile.toml", 1)])
+def test_our_committed_runs_are_what_this_code_gives(sweep, runs):
+    """Two trials of each of our committed batches, run again: the same deliveries."""
+    from experiments.sweep import run_one
+
+    stored = pd.read_parquet(RUNS[runs]).set_index("trial_key")
+    for trial in [t for t in load_sweep(FIDELITY / sweep).trials() if t.index == 0][:2]:
+        rec = run_one(trial.scenario)
+        assert rec["collection_times_s"] == list(stored.loc[trial.key, "collection_times_s"])

@@ -67,3 +67,27 @@ def test_nearest_within_reach_and_counts():
     assert nearest_within(0j, pts, 0.12) == 2  # the nearest of the two within reach
     assert nearest_within(0j, pts, 0.05) == -1
     assert count_within(0j, pts, 0.35) == 3
+
+
+def test_the_ring_reads_a_wall_ahead_straight_on_and_ignores_what_its_rays_do_not_reach():
+    from world.sensing import RingProximitySensor
+
+    ring = RingProximitySensor(0.085, 0.1, 7.0, 0.01, 6.99)
+    z = np.array([6.99 - 0.085 - 0.05 + 0j, -3 + 0j])  # 5 cm from the east face; far from all
+    got = ring.sense(1, z, np.array([0.0, 0.0]))
+    assert set(got) == {0} and abs(got[0]) < 1e-9
+    got = ring.sense(1, z, np.array([math.pi / 2, 0.0]))  # the wall now to the right
+    assert math.isclose(got[0], -math.pi / 2, abs_tol=1e-9)
+
+
+def test_the_ring_bearing_is_the_mean_reading_vector_so_obstacles_either_side_cancel():
+    from world.sensing import RingProximitySensor
+
+    ring = RingProximitySensor(0.085, 0.1, 7.0, 0.01, 6.99)
+    # bodies 0.2 m away at +-60 degrees: alone, each is seen at its own side; together the
+    # readings' mean points straight ahead, as CPFA-ARGoS's avoidance reads it
+    left, right = 0.2 * complex(math.cos(1.047), math.sin(1.047)), 0.2 * complex(math.cos(-1.047), math.sin(-1.047))
+    one = ring.sense(1, np.array([0j, left]), np.zeros(2))
+    assert one[0] > 0.5
+    both = ring.sense(1, np.array([0j, left, right]), np.zeros(3))
+    assert abs(both.get(0, 0.0)) < 1e-9  # ahead, or no vector at all (exactly cancelled)

@@ -20,7 +20,7 @@ from protocol.scenario import Scenario
 from robot_agent.argos_body import ArgosBody
 from robot_agent.firmware import Firmware
 from world import distributions, sensing
-from world.physics import Physics
+from world.physics import WALL_RADIUS_M, Physics
 
 NEVER = 2**62
 FAR = complex(1e9, 1e9)
@@ -82,9 +82,13 @@ class World:
             self.firmware = ArgosBody(self.n, p, self.forage_half)
         else:
             self.firmware = Firmware(self.n, p, world_rng)
-        self.proximity = sensing.ProximitySensor(
-            p.robot.radius_m, p.sensing.proximity_m, walls / 2, p.robot.speed_mps * p.world.tick_s
-        )
+        step_m = p.robot.speed_mps * p.world.tick_s
+        if p.sensing.proximity == "ring":
+            self.proximity = sensing.RingProximitySensor(
+                p.robot.radius_m, p.sensing.proximity_m, walls / 2, step_m, walls / 2 - WALL_RADIUS_M
+            )
+        else:
+            self.proximity = sensing.ProximitySensor(p.robot.radius_m, p.sensing.proximity_m, walls / 2, step_m)
         self.tick = 0
         self.carrying = np.full(self.n, -1, dtype=np.int64)  # resource index, -1 = none
         self.carried = np.zeros(self.n, dtype=bool)

@@ -99,3 +99,62 @@ def nearest_within(z: complex, points: np.ndarray, r: float) -> int:
 
 def count_within(z: complex, points: np.ndarray, r: float) -> int:
     return int(np.count_nonzero(np.abs(points - z) <= r))
+
+
+# The foot-bot's proximity ring (ARGoS plugins/robots/foot-bot/simulator/footbot_entity.cpp:
+# 24 rays from the body's edge, the first at 7.5 degrees, 0.1 m long) and its reading
+# (footbot_proximity_default_sensor.cpp:22-29).
+RING_RAYS = 24
+RING_START_RAD = math.pi / 24
+NEAR_READING_M = 0.009889556
+
+
+def ring_reading(t: float) -> float:
+    return 1.0 if t < NEAR_READING_M else 0.0100527 / (t + 0.000163144)
+
+
+class RingProximitySensor(ProximitySensor):
+    """``sensing.proximity = "ring"``: the bearing CPFA-ARGoS's avoidance reads, the angle of
+    the mean of the ring's 24 readings as vectors along their rays (BaseController.cpp:
+    325-339), for the bodies whose rays hit a wall face or another body. Same screening as
+    the nearest-obstacle sensor: a ray reaches exactly the proximity range."""
+
+    def __init__(self, radius: float, proximity: float, half: float, max_step: float, face: float):
+        super().__init__(radius, proximity, half, max_step)
+        self.face = face  # where the walls' faces are (|x| or |y|)
+        self.ray_angles = RING_START_RAD + np.arange(RING_RAYS) * (2 * math.pi / RING_RAYS)
+
+    def _bearings(self, near, x, y, heading, pairs) -> dict[int, float]:
+        r, reach, face = self.radius, self.proximity, self.face
+        z = x + 1j * y
+        found = {}
+        for i in near.nonzero()[0].tolist():
+            u = np.exp(1j * (heading[i] + self.ray_angles))  # each ray's direction
+            q = z[i] + r * u  # where each ray starts, on the body's edge
+            t = np.full(RING_RAYS, np.inf)
+            for wall, start, along in (
+                (face, q.real, u.real),
+                (-face, q.real, u.real),
+                (face, q.imag, u.imag),
+                (-face, q.imag, u.imag),
+            ):
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    hit = (wall - start) / along
+                np.minimum(t, np.where((hit >= 0) & (along * wall > 0), hit, np.inf), out=t)
+            others = np.flatnonzero(np.abs(z - z[i]) <= 2 * r + reach)
+            for j in others[others != i].tolist():
+                f = q - z[j]
+                b = (f * u.conjugate()).real  # f . u
+                c = np.abs(f) ** 2 - r * r
+                disc = b * b - c
+                with np.errstate(invalid="ignore"):
+                    hit = np.where(c <= 0, 0.0, -b - np.sqrt(disc))
+                np.minimum(t, np.where((disc >= 0) & (hit >= 0), hit, np.inf), out=t)
+            seen = t <= reach
+            if not seen.any():
+                continue
+            readings = np.array([ring_reading(v) for v in t[seen].tolist()])
+            v = (readings * np.exp(1j * self.ray_angles[seen])).sum() / RING_RAYS
+            if v != 0:
+                found[i] = math.atan2(v.imag, v.real)
+        return found
