@@ -2,9 +2,9 @@
 tests; needs an ARGoS build from scripts/argos/build.sh).
 
 For the first --layouts trials of each distribution of the fidelity sweep, one ARGoS run
-(CPFA-ARGoS through our loop functions) and one run of our in-process engine, one after
-the other on the same layout, each on one core: simulated seconds per wall second, the
-median per distribution, and ours as a multiple of ARGoS's. The two run the whole trial
+(CPFA-ARGoS through our loop functions), one run of our in-process engine and one under
+the argos profile, one after the other on the same layout, each on one core: simulated
+seconds per wall second, the median per distribution, and ours as a multiple of ARGoS's. The two run the whole trial
 (to the last delivery) so each speed is over the same kind of work; the simulated times
 differ because the simulators do.
 
@@ -52,20 +52,24 @@ def main() -> int:
         if trial.index >= args.layouts:
             continue
         dist = trial.scenario.distribution
-        a = run_argos(trial.scenario, build, versions)
-        o = run_one(trial.scenario)
-        got = speeds.setdefault(dist, {"argos": [], "ours": []})
-        got["argos"].append(a["sim_time_s"] / a["wall_s"])
-        got["ours"].append(o["sim_time_s"] / o["wall_s"])
+        runs = {
+            "argos": run_argos(trial.scenario, build, versions),
+            "ours": run_one(trial.scenario),
+            "profile": run_one(trial.scenario.with_overrides(**{"world.profile": "argos"})),
+        }
+        got = speeds.setdefault(dist, {k: [] for k in runs})
+        for k, rec in runs.items():
+            got[k].append(rec["sim_time_s"] / rec["wall_s"])
         print(
-            f"{dist} index {trial.index}: ARGoS {got['argos'][-1]:.0f}, ours {got['ours'][-1]:.0f} "
-            f"simulated s a wall s ({a['sim_time_s']:.0f} / {o['sim_time_s']:.0f} simulated s)",
+            f"{dist} index {trial.index}: "
+            + ", ".join(f"{k} {got[k][-1]:.0f} ({rec['sim_time_s']:.0f} simulated s)" for k, rec in runs.items()),
             flush=True,
         )
-    print("\n| distribution | layouts | ARGoS | ours | ours / ARGoS |\n|---|---|---|---|---|")
+    print("\n| distribution | layouts | ARGoS | ours | ours / ARGoS | profile | profile / ARGoS |")
+    print("|---|---|---|---|---|---|---|")
     for dist, got in speeds.items():
-        a, o = statistics.median(got["argos"]), statistics.median(got["ours"])
-        print(f"| {dist} | {len(got['argos'])} | {a:.0f} | {o:.0f} | {o / a:.2f} |")
+        a, o, f = (statistics.median(got[k]) for k in ("argos", "ours", "profile"))
+        print(f"| {dist} | {len(got['argos'])} | {a:.0f} | {o:.0f} | {o / a:.2f} | {f:.0f} | {f / a:.2f} |")
     print(reference())
     return 0
 
