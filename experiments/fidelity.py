@@ -2,11 +2,12 @@
 
 Rows from scripts/argos/run.py (``harness == "argos"``) are the reference; every other row
 is a run in our world, named by its world profile (``world.profile``, "default" when
-unset). A run of ours pairs with the ARGoS run of the same scenario fields and seed, which
-is the same layout. Per distribution, world and half (seed indices below half the sweep's
-seed count calibrate, the rest are held out): the ratio of our median completion time to
-ARGoS's with a paired bootstrap 95 % CI, Mann-Whitney p, A12 (below 0.5: ours faster), the
-same ratio at 50 %, 80 % and 90 % collected, and each simulator's speed.
+unset) and its sweep variant if it has one. A run of ours pairs with the ARGoS run of the
+same scenario fields and seed, which is the same layout. Per distribution, world and half
+(seed indices below half the sweep's seed count calibrate, the rest are held out): the
+ratio of our median completion time to ARGoS's with a paired bootstrap 95 % CI,
+Mann-Whitney p, A12 (below 0.5: ours faster), the same ratio at 50 %, 80 % and 90 %
+collected, and each simulator's speed.
 """
 
 from __future__ import annotations
@@ -48,6 +49,8 @@ def _prepare(frame: pd.DataFrame) -> pd.DataFrame:
     over = frame["overrides"] if "overrides" in frame else pd.Series([None] * len(frame), index=frame.index)
     frame["is_argos"] = frame["harness"] == ARGOS
     frame["world"] = [world_of(o) for o in over]
+    if "axis.variant" in frame:  # a sweep's variants of one world (an item switched, say)
+        frame["world"] = [w if pd.isna(v) else f"{w} {v}" for w, v in zip(frame["world"], frame["axis.variant"])]
     seeds = int(frame["seed_index"].max()) + 1 if "seed_index" in frame else 0
     frame["half"] = [
         "all" if not seeds or math.isnan(i) else ("calibration" if i < seeds // 2 else "held-out")

@@ -74,6 +74,16 @@ class SensingParams:
         "obstacles: the nearest one's bearing | ring: the foot-bot's 24 rays, their mean reading's bearing (ARGoS)",
         choices=("nearest", "ring"),
     )
+    pick: str = _p(
+        "nearest",
+        "a find takes the nearest resource within reach | first: the first in the layout's order (CPFA-ARGoS)",
+        choices=("nearest", "first"),
+    )
+    density_at: str = _p(
+        "resource",
+        "the density count's centre: the resource picked up | robot: the robot's position (CPFA-ARGoS)",
+        choices=("resource", "robot"),
+    )
 
 
 @dataclass(frozen=True)

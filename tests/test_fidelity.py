@@ -134,6 +134,15 @@ def test_a_world_equal_to_argos_meets_the_target_and_profiles_are_reported_apart
     assert table.loc[("default", "held-out"), "a12"] > 0.5  # ours slower
 
 
+def test_a_sweeps_variants_of_one_world_are_reported_apart():
+    t = list(np.linspace(2000, 4000, 20))
+    whole, switched = rows("inprocess", t, profile="argos"), rows("inprocess", [x * 1.2 for x in t], profile="argos")
+    switched["axis.variant"] = "-walk"
+    table = fidelity.compare(pd.concat([rows("argos", t), whole, switched], ignore_index=True))
+    ratios = table[table["half"] == "held-out"].set_index("world")["ratio"]
+    assert ratios.to_dict() == pytest.approx({"argos": 1.0, "argos -walk": 1.2})
+
+
 def test_forage_report_on_ours_and_argos_files_writes_the_simulator_table(tmp_path):
     t = list(np.linspace(2000, 4000, 10))
     rows("inprocess", [x * 0.8 for x in t]).to_parquet(tmp_path / "ours.parquet")

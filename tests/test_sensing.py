@@ -2,7 +2,7 @@ import math
 
 import numpy as np
 
-from world.sensing import ProximitySensor, count_within, nearest_within
+from world.sensing import ProximitySensor, count_within, first_within, nearest_within
 
 R, PROX, HALF = 0.08, 0.3, 3.0
 
@@ -67,6 +67,40 @@ def test_nearest_within_reach_and_counts():
     assert nearest_within(0j, pts, 0.12) == 2  # the nearest of the two within reach
     assert nearest_within(0j, pts, 0.05) == -1
     assert count_within(0j, pts, 0.35) == 3
+
+
+def test_first_within_takes_the_array_order_not_the_nearest():
+    pts = np.array([0.3 + 0j, 0.1 + 0.05j, -0.1 + 0j, 5 + 5j])
+    assert first_within(0j, pts, 0.12) == 1  # both 1 and 2 are within reach; 1 comes first
+    assert first_within(0j, pts, 0.05) == -1
+
+
+def test_a_find_takes_and_counts_around_what_the_sensing_parameters_name():
+    from protocol.scenario import Scenario
+    from world.core import World
+
+    # the robot at the origin reaches 0 and 1, 1 the nearer; distances (m):
+    #            to robot  to 0   to 1
+    # 0 first      0.12     -     0.16
+    # 1 nearest    0.10    0.16    -
+    # 2            0.28    0.16   0.30
+    # 3            0.25    0.35   0.32      (the density radius is 0.283 m)
+    layout = np.array([0.12 + 0j, 0.1j, 0.28 + 0j, -0.2 - 0.15j])
+
+    def find(**params):
+        sc = Scenario(robots=1, seed=1, overrides=tuple((f"sensing.{k}", v) for k, v in params.items()))
+        world = World(sc, np.random.default_rng(0), np.random.default_rng(1))
+        world.resources = layout.copy()
+        world._sensed = layout.copy()
+        world.in_arena = np.ones(len(layout), dtype=bool)
+        world.z[0] = 0j
+        picked, density = world._try_pickup(0)
+        return int(world.carrying[0]), density
+
+    assert find() == (1, 1 + 1)  # the nearest, and around it only 0
+    assert find(pick="first") == (0, 1 + 2)  # around 0: 1 and 2
+    assert find(density_at="robot") == (1, 1 + 3)  # around the robot: 0, 2 and 3
+    assert find(pick="first", density_at="robot") == (0, 1 + 3)  # 1, 2 and 3
 
 
 def test_the_ring_reads_a_wall_ahead_straight_on_and_ignores_what_its_rays_do_not_reach():

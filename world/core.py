@@ -250,7 +250,9 @@ class World:
 
     def _try_pickup(self, i: int) -> tuple[bool, int]:
         s = self.p.sensing
-        k = sensing.nearest_within(complex(self.z[i]), self._sensed, s.reach_m)
+        zi = complex(self.z[i])
+        find = sensing.first_within if s.pick == "first" else sensing.nearest_within
+        k = find(zi, self._sensed, s.reach_m)
         if k < 0:
             return False, 0
         self.in_arena[k] = False
@@ -258,7 +260,8 @@ class World:
         self.carrying[i] = k
         self.carried[i] = True
         self.tally.pickup_ticks.append(self.tick)
-        return True, 1 + sensing.count_within(complex(self.resources[k]), self._sensed, s.density_radius_m)
+        centre = zi if s.density_at == "robot" else complex(self.resources[k])
+        return True, 1 + sensing.count_within(centre, self._sensed, s.density_radius_m)
 
     def command(self, rid: int, cmd: Command) -> None:
         """Apply a brain's answer to its body (call in robot-id order)."""

@@ -97,6 +97,12 @@ def nearest_within(z: complex, points: np.ndarray, r: float) -> int:
     return k if d[k] <= r else -1
 
 
+def first_within(z: complex, points: np.ndarray, r: float) -> int:
+    """Index of the first point (complex array) in the array's order within r of z, or -1."""
+    hits = np.flatnonzero(np.abs(points - z) <= r)
+    return int(hits[0]) if len(hits) else -1
+
+
 def count_within(z: complex, points: np.ndarray, r: float) -> int:
     return int(np.count_nonzero(np.abs(points - z) <= r))
 
