@@ -130,6 +130,9 @@ class CpfaParams:
         "time 0: decide where it stands (lattice) | drive to the nest centre first and depart from there (centre)",
         choices=("lattice", "centre"),
     )
+    waypoint_after_give_up: bool = _p(
+        False, "after a give-up, follow a pheromone waypoint if there is one (CPFA-ARGoS), not leave uninformed"
+    )
     survey: str = _p(
         "stand",
         "after a find: stand for a full turn's time | turns: face east, north, west, south, east (CPFA-ARGoS)",
@@ -273,6 +276,7 @@ PROFILE_VALUES: dict[str, dict[str, Any]] = {
         "search.walk": "argos",
         "cpfa.survey": "turns",
         "cpfa.start": "centre",
+        "cpfa.waypoint_after_give_up": True,
         # the reference runs' walls (scripts/argos/run.py: 5 cm thick, inside the edge): our
         # 1 cm-radius wall segments put their faces where those walls' faces are
         "world.wall_inset_m": 0.05 - 0.01,

@@ -224,7 +224,7 @@ class CpfaBrain:
             self.follow_site = self.keeps_site(
                 self.rng.random() < motion.poisson_cdf(self.site_density, c.site_fidelity_rate)
             )
-        want_waypoint = not self.follow_site and not self.gave_up
+        want_waypoint = not self.follow_site and (not self.gave_up or c.waypoint_after_give_up)
         request = self.make_request(lay_at, want_waypoint)
         return Command(
             target=None, wake_tick=obs.tick + 1, tolerance_m=self.p.robot.arrival_m, state=NEST, request=request

@@ -122,6 +122,15 @@ def test_after_a_give_up_no_fidelity_no_pheromone():
     assert c.request.lay_at is None and not c.request.want_waypoint
 
 
+def test_after_a_give_up_the_argos_rule_still_asks_for_a_waypoint_and_follows_it():
+    b = searching(**{"cpfa.p_give_up": 1.0, "cpfa.lay_pheromone_rate": 0.0, "cpfa.waypoint_after_give_up": True})
+    b.step(obs(160, 1.0, 1.0))
+    c = b.step(obs(300, 0.0, 0.1, in_nest=True))
+    assert c.request.lay_at is None and c.request.want_waypoint  # never lays: nothing was found
+    c = b.step(obs(301, 0.0, 0.1, in_nest=True, reply=reply(c.request.trip, waypoint=(-1.0, 2.0))))
+    assert c.target == (-1.0, 2.0) and b.informed
+
+
 def test_a_lost_server_falls_back_to_the_uninformed_search():
     b = brain("gcfa")
     c = b.step(obs(0))
