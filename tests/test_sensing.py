@@ -125,3 +125,55 @@ def test_the_ring_bearing_is_the_mean_reading_vector_so_obstacles_either_side_ca
     assert one[0] > 0.5
     both = ring.sense(1, np.array([0j, left, right]), np.zeros(3))
     assert abs(both.get(0, 0.0)) < 1e-9  # ahead, or no vector at all (exactly cancelled)
+
+
+def ring_one_body_at_a_time(ring, near, z, heading):
+    """The ring's bearings computed body by body and ray by ray: what the sensor must equal."""
+    from world.sensing import ring_reading
+
+    r, reach, face = ring.radius, ring.proximity, ring.face
+    found = {}
+    for i in np.flatnonzero(near):
+        t = []
+        for a in ring.ray_angles:
+            u = complex(math.cos(heading[i] + a), math.sin(heading[i] + a))
+            q = z[i] + r * u
+            hits = [
+                (w - s) / g
+                for w, s, g in (
+                    (face, q.real, u.real),
+                    (-face, q.real, u.real),
+                    (face, q.imag, u.imag),
+                    (-face, q.imag, u.imag),
+                )
+                if g * w > 0 and (w - s) / g >= 0
+            ]
+            for j in range(len(z)):
+                f = q - z[j]
+                b = (f * u.conjugate()).real
+                c = abs(f) ** 2 - r * r
+                if j != i and abs(z[j] - z[i]) <= 2 * r + reach and b * b - c >= 0:
+                    hit = 0.0 if c <= 0 else -b - math.sqrt(b * b - c)
+                    hits += [hit] if hit >= 0 else []
+            t.append(min(hits, default=math.inf))
+        v = sum(ring_reading(d) * complex(math.cos(a), math.sin(a)) for d, a in zip(t, ring.ray_angles) if d <= reach)
+        if v != 0:
+            found[int(i)] = math.atan2(v.imag, v.real)
+    return found
+
+
+def test_the_ring_equals_its_body_by_body_reading_in_crowds_and_at_walls():
+    from world.sensing import RingProximitySensor
+
+    rng = np.random.default_rng(5)
+    ring = RingProximitySensor(0.085, 0.1, 1.0, 0.01, 0.99)
+    checked = 0
+    for _ in range(40):
+        z = rng.uniform(-0.95, 0.95, 12) + 1j * rng.uniform(-0.95, 0.95, 12)
+        heading = rng.uniform(-math.pi, math.pi, 12)
+        near = np.ones(12, dtype=bool)
+        got, want = ring._bearings(near, z.real, z.imag, heading, None), ring_one_body_at_a_time(ring, near, z, heading)
+        assert got.keys() == want.keys()
+        assert all(math.isclose(got[i], want[i], abs_tol=1e-9) for i in got)
+        checked += len(got)
+    assert checked > 100  # most bodies in these crowds see something

@@ -133,34 +133,39 @@ class RingProximitySensor(ProximitySensor):
     def _bearings(self, near, x, y, heading, pairs) -> dict[int, float]:
         r, reach, face = self.radius, self.proximity, self.face
         z = x + 1j * y
+        idx = near.nonzero()[0]
+        u = np.exp(1j * (heading[idx, None] + self.ray_angles))  # each ray's direction, a row a body
+        q = z[idx, None] + r * u  # where each ray starts, on the body's edge
+        t = np.full(u.shape, np.inf)  # each ray's distance to what it hits
+        for wall, start, along in (
+            (face, q.real, u.real),
+            (-face, q.real, u.real),
+            (face, q.imag, u.imag),
+            (-face, q.imag, u.imag),
+        ):
+            with np.errstate(divide="ignore", invalid="ignore"):
+                hit = (wall - start) / along
+            np.minimum(t, np.where((hit >= 0) & (along * wall > 0), hit, np.inf), out=t)
+        d = np.abs(z[None, :] - z[idx, None])
+        d[np.arange(len(idx)), idx] = np.inf
+        rows, others = np.nonzero(d <= 2 * r + reach)  # (sensing body, other body) pairs
+        if len(rows):
+            f = q[rows] - z[others, None]
+            b = (f * u[rows].conjugate()).real  # f . u
+            c = np.abs(f) ** 2 - r * r
+            disc = b * b - c
+            with np.errstate(invalid="ignore"):
+                hit = np.where(c <= 0, 0.0, -b - np.sqrt(disc))
+            np.minimum.at(t, rows, np.where((disc >= 0) & (hit >= 0), hit, np.inf))
+        seen = t <= reach
+        with np.errstate(divide="ignore"):
+            readings = np.where(t < NEAR_READING_M, 1.0, 0.0100527 / (t + 0.000163144))  # ring_reading
+        along = np.exp(1j * self.ray_angles)
         found = {}
-        for i in near.nonzero()[0].tolist():
-            u = np.exp(1j * (heading[i] + self.ray_angles))  # each ray's direction
-            q = z[i] + r * u  # where each ray starts, on the body's edge
-            t = np.full(RING_RAYS, np.inf)
-            for wall, start, along in (
-                (face, q.real, u.real),
-                (-face, q.real, u.real),
-                (face, q.imag, u.imag),
-                (-face, q.imag, u.imag),
-            ):
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    hit = (wall - start) / along
-                np.minimum(t, np.where((hit >= 0) & (along * wall > 0), hit, np.inf), out=t)
-            others = np.flatnonzero(np.abs(z - z[i]) <= 2 * r + reach)
-            for j in others[others != i].tolist():
-                f = q - z[j]
-                b = (f * u.conjugate()).real  # f . u
-                c = np.abs(f) ** 2 - r * r
-                disc = b * b - c
-                with np.errstate(invalid="ignore"):
-                    hit = np.where(c <= 0, 0.0, -b - np.sqrt(disc))
-                np.minimum(t, np.where((disc >= 0) & (hit >= 0), hit, np.inf), out=t)
-            seen = t <= reach
-            if not seen.any():
-                continue
-            readings = np.array([ring_reading(v) for v in t[seen].tolist()])
-            v = (readings * np.exp(1j * self.ray_angles[seen])).sum() / RING_RAYS
+        for k in np.flatnonzero(seen.any(axis=1)).tolist():
+            ray = seen[k]
+            # the seen rays alone, summed as one short array: the same sum, bit for bit
+            v = (readings[k, ray] * along[ray]).sum() / RING_RAYS
             if v != 0:
-                found[i] = math.atan2(v.imag, v.real)
+                found[int(idx[k])] = math.atan2(v.imag, v.real)
         return found
