@@ -56,7 +56,7 @@ class ServerNode:
             db_path, scenario.hash() + f"/{scenario.seed}", scenario.params.pheromone.max_waypoints
         )
         # a restarted server cannot know how far its stream had got: it takes a fresh one
-        rng = streams(scenario.seed, scenario.robots)[SERVER]
+        rng = streams(scenario)[SERVER]
         self.core = CentralServer(scenario, rng, self.store)
         if self.core.last_upload or self.core.grid.counts.any():  # restarted
             self.core.rng = np.random.default_rng([scenario.seed, int(time.time_ns() % 2**32)])

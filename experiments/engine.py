@@ -30,7 +30,7 @@ class Trial:
 
     def __init__(self, scenario: Scenario):
         controller(scenario.algorithm)  # a clear error before any work
-        rngs = streams(scenario.seed, scenario.robots)
+        rngs = streams(scenario)
         self.scenario = scenario
         faults = scenario.params.faults
         self.dt = scenario.params.world.tick_s
@@ -103,7 +103,7 @@ class Trial:
     def restart(self, rid: int) -> None:
         """A new brain process takes the body over: empty memory, a new boot id."""
         sc = self.scenario
-        self.brains[rid] = make_brain(sc, rid, robot_rng(sc.seed, sc.robots, rid, 1), boot_id=1)
+        self.brains[rid] = make_brain(sc, rid, robot_rng(sc, rid, 1), boot_id=1)
         self.world.revive(rid)
 
     def record(self, wall_s: float) -> dict[str, Any]:

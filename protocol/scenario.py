@@ -35,6 +35,9 @@ class WorldParams:
     nest_radius_m: float = _p(0.25, "nest disc radius (canonical)", 0.05, 2.0)
     forage_margin_m: float = _p(0.085, "targets lie within side/2 minus this (canonical)", 0.0, 1.0)
     wall_inset_m: float = _p(0.0, "the walls' centre lines lie this far inside the arena's edge", 0.0, 1.0)
+    replicate: int = _p(
+        0, "0: the seed's own draws | k > 0: the seed's layout, every other random stream drawn afresh", 0, 1_000_000
+    )
     profile: str = _p(
         "default",
         "argos: the items of ARGoS's foot-bot and CPFA-ARGoS's controller (docs/model.md) under the preset",

@@ -58,7 +58,7 @@ class RobotMachine:
         # is on its way); paced: a robot never stalls its wake on the server, and a reply
         # not in yet is attached to a later wake (the brain holds in the nest meanwhile)
         self.wait_for_replies = clock == Clock.LOCKSTEP
-        rng = robot_rng(scenario.seed, scenario.robots, robot_id, restarts)
+        rng = robot_rng(scenario, robot_id, restarts)
         self.brain = make_brain(scenario, robot_id, rng, boot_id)
         self.links = LinkLayer(
             scenario.params.faults, scenario.seed, scenario.robots, scenario.params.world.tick_s, ("uploads",)

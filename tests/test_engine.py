@@ -66,6 +66,18 @@ def test_resources_are_conserved_at_every_tick():
     assert t.world.delivered == 12
 
 
+def test_a_replicate_keeps_the_layout_and_draws_the_rest_afresh():
+    from protocol.seeds import LAYOUT, streams
+
+    sc = Scenario(seed=5)
+    again = sc.with_overrides(**{"world.replicate": 1})
+    own, other = streams(sc), streams(again)
+    assert (own[LAYOUT].random(4) == other[LAYOUT].random(4)).all()
+    assert all((a.random(4) != b.random(4)).all() for a, b in zip(own[1:], other[1:]))
+    a, b = run_trial(sc), run_trial(again)
+    assert a["completion_time_s"] != b["completion_time_s"]
+
+
 def test_tenths_are_integer_ceilings():
     assert tenth_thresholds(48) == [5, 10, 15, 20, 24, 29, 34, 39, 44, 48]
     assert tenth_thresholds(12) == [2, 3, 4, 5, 6, 8, 9, 10, 11, 12]

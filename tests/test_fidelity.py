@@ -32,7 +32,7 @@ def test_the_committed_argos_runs_used_our_layout_and_start_lattice():
         sc = trial.scenario
         ran = ARGOS_LOGS / str(sc.seed)
         layout = np.loadtxt(ran / "layout.txt", ndmin=2)
-        assert np.allclose(layout, place_resources(sc, streams(sc.seed, sc.robots)[LAYOUT]), atol=1e-9)
+        assert np.allclose(layout, place_resources(sc, streams(sc)[LAYOUT]), atol=1e-9)
         bots = ET.parse(ran / "experiment.xml").getroot().findall(".//foot-bot")
         placed = [tuple(map(float, b.find("body").get("position").split(",")[:2])) for b in bots]
         lattice = start_lattice(sc.robots, sc.params.robot.start_spacing_m)

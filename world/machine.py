@@ -127,7 +127,7 @@ class WorldMachine:
         self.keys = keys
         self.clock = clock
         self.dt = scenario.params.world.tick_s
-        rngs = streams(scenario.seed, scenario.robots)
+        rngs = streams(scenario)
         self.links = LinkLayer(
             scenario.params.faults, scenario.seed, scenario.robots, self.dt, ("observations", "commands")
         )

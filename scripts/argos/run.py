@@ -46,7 +46,7 @@ def argos_seed(seed: int) -> int:
 
 def layout(sc: Scenario) -> np.ndarray:
     """Our engine's resource positions for this scenario and seed."""
-    return place_resources(sc, streams(sc.seed, sc.robots)[LAYOUT])
+    return place_resources(sc, streams(sc)[LAYOUT])
 
 
 def experiment_xml(sc: Scenario, build: Path, layout_file: Path, out_file: Path) -> str:
