@@ -183,3 +183,32 @@ def test_our_committed_runs_are_what_this_code_gives(sweep, runs):
     for trial in [t for t in load_sweep(FIDELITY / sweep).trials() if t.index == 0][:2]:
         rec = run_one(trial.scenario)
         assert rec["collection_times_s"] == list(stored.loc[trial.key, "collection_times_s"])
+
+
+def script(name):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(
+        name, Path(__file__).resolve().parent.parent / "scripts" / f"{name}.py"
+    )
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_cluster_figures_follow_each_cluster_by_its_own_deliveries():
+    # cluster k (resources 12k .. 12k+11) found at 100k + 100 and drained a resource every
+    # 10 s, except the last-found cluster's last resource, 400 s after its eleventh
+    times = np.concatenate([100 * k + 100 + 10 * np.arange(12.0) for k in range(4)])
+    times[47] += 390
+    d = script("fidelity_clusters").drain(times[::-1].copy().reshape(4, 12)[::-1].reshape(-1))
+    assert [d[f"found {k}"] for k in range(1, 5)] == [100, 200, 300, 400]
+    assert d["last: first 6"] == 50 and d["last: last 6"] == 60 + 390
+    assert d["longest last wait"] == 400 and d["completion"] == 400 + 110 + 390
+
+
+def test_a_replicate_identical_to_its_reference_meets_the_target():
+    t = list(np.linspace(2000, 4000, 20))
+    table = script("fidelity_noise").against_itself(rows("inprocess", t), rows("inprocess", t, profile="argos"))
+    assert len(table) == 1 and table.loc[0, "pairs"] == 20
+    assert table.loc[0, "ratio"] == pytest.approx(1.0) and table.loc[0, "meets_target"]
