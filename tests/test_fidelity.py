@@ -215,3 +215,13 @@ def test_a_replicate_identical_to_its_reference_meets_the_target():
     table = script("fidelity_noise").against_itself(rows("inprocess", t), rows("inprocess", t, profile="argos"))
     assert len(table) == 1 and table.loc[0, "pairs"] == 20
     assert table.loc[0, "ratio"] == pytest.approx(1.0) and table.loc[0, "meets_target"]
+
+
+def test_identical_runs_meet_the_target_in_every_draw_and_a_wide_spread_in_few():
+    noise = script("fidelity_noise")
+    rng = np.random.default_rng(3)
+    ref = rng.uniform(2000, 6000, 60)
+    shares = np.linspace(0.1, 0.9, 3)[None, :] * ref[:, None]
+    assert noise.share_meeting(ref, ref.copy(), shares, shares.copy(), 40, 20, rng) == 1.0
+    wide = ref * rng.lognormal(0, 0.6, 60)  # the same layouts, runs that differ by about 60 %
+    assert noise.share_meeting(ref, wide, shares, shares * (wide / ref)[:, None], 40, 20, rng) < 0.5
