@@ -159,10 +159,21 @@ RUNS = [FIDELITY / "results" / f for f in ("ours.parquet", "profile.parquet", "a
 TABLE = Path(__file__).resolve().parent.parent / "docs" / "results" / "cpfa_argos.md"
 
 
-def test_the_committed_runs_rebuild_the_published_comparison(tmp_path):
-    """docs/results/cpfa_argos.md is what `forage report` makes of the committed runs."""
-    _, out, _ = report(RUNS, tmp_path / "rep")
-    assert (out / "report.md").read_text() == TABLE.read_text()
+@pytest.mark.parametrize(
+    "runs, table",
+    [
+        (RUNS, TABLE),
+        (
+            [FIDELITY / "results" / f for f in ("profile_items.parquet", "profile.parquet", "argos.parquet")],
+            TABLE.parent / "profile_items.md",
+        ),
+    ],
+)
+def test_the_committed_runs_rebuild_the_published_comparison(tmp_path, runs, table):
+    """docs/results/cpfa_argos.md and profile_items.md are what `forage report` makes of
+    the committed runs."""
+    _, out, _ = report(runs, tmp_path / "rep")
+    assert (out / "report.md").read_text() == table.read_text()
 
 
 def test_the_committed_argos_runs_name_both_commits_and_cover_each_layout_once():
@@ -176,7 +187,13 @@ def test_the_committed_argos_runs_name_both_commits_and_cover_each_layout_once()
 @pytest.mark.slow
 @pytest.mark.parametrize(
     "sweep, runs",
-    [("cpfa_argos.toml", "ours"), ("cpfa_argos_profile.toml", "profile"), ("exp2_profile.toml", "exp2_profile")],
+    [
+        ("cpfa_argos.toml", "ours"),
+        ("cpfa_argos_profile.toml", "profile"),
+        ("exp2_profile.toml", "exp2_profile"),
+        ("profile_items.toml", "profile_items"),
+        ("profile_replicate.toml", "profile_replicate"),
+    ],
 )
 def test_our_committed_runs_are_what_this_code_gives(sweep, runs):
     """Two trials of each of our committed batches, run again: the same deliveries."""
