@@ -8,7 +8,7 @@ belongs to cluster i // 12), prints per world the medians over layouts of:
 * the last-found cluster's first six pick-ups (from its first) and its last six;
 * the longest wait for a cluster's last resource after its eleventh.
 
-    python scripts/fidelity_clusters.py experiments/fidelity/results/*.parquet
+    python scripts/fidelity_clusters.py experiments/fidelity/results/{ours,profile,argos}.parquet
 """
 
 from __future__ import annotations

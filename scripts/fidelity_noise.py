@@ -5,7 +5,8 @@ The first file's runs stand where ARGoS's stand in `forage report` (the referenc
 second's are a replicate of the same layouts (``world.replicate`` > 0: the same layout,
 every other random draw afresh). The very comparison of experiments/fidelity.py then
 gives the ratio, its paired CI and the 50/80/90 % ratios that a simulator identical to
-the reference meets with this many layouts. With ``--pairs``, the share of draws of that
+the reference meets with this many layouts. (The second file may hold other runs of the
+same layouts too, a variant each: each is compared with the first file's.) With ``--pairs``, the share of draws of that
 many layouts (resampled from these pairs, each pair's two runs swapped at random) in
 which the identical simulator meets the whole target: an estimate of how many layouts the
 target needs.
@@ -75,12 +76,13 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     reference, replicate = pd.read_parquet(args.reference), pd.read_parquet(args.replicate)
     table = against_itself(reference, replicate)
-    print("Replicate / reference on the same layouts (ratio of medians, paired bootstrap 95 % CI)\n")
-    print("| distribution | pairs | ratio [95 % CI] | CI width | 50 % | 80 % | 90 % | target |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("Second file's runs / first file's on the same layouts (ratio of medians, paired bootstrap 95 % CI)\n")
+    print("| distribution | world | pairs | ratio [95 % CI] | CI width | 50 % | 80 % | 90 % | target |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for _, r in table.iterrows():
         print(
-            f"| {r['distribution']} | {r['pairs']} | {r['ratio']:.2f} [{r['ratio_lo']:.2f}-{r['ratio_hi']:.2f}] "
+            f"| {r['distribution']} | {r['world']} | {r['pairs']} "
+            f"| {r['ratio']:.2f} [{r['ratio_lo']:.2f}-{r['ratio_hi']:.2f}] "
             f"| {r['ratio_hi'] - r['ratio_lo']:.2f} | {r['ratio_50']:.2f} | {r['ratio_80']:.2f} "
             f"| {r['ratio_90']:.2f} | {'met' if r['meets_target'] else 'not met'} |"
         )
@@ -89,7 +91,7 @@ def main(argv=None) -> int:
         print(f"\nShare of {args.draws} draws of n layouts in which identical simulators meet the target\n")
         print("| distribution | " + " | ".join(f"n = {n}" for n in args.pairs) + " |")
         print("|---|" + "---|" * len(args.pairs))
-        for dist in table["distribution"]:
+        for dist in table["distribution"].unique():
             data = pairs_of(reference, replicate, dist)
             shares = [share_meeting(*data, n, args.draws, rng) for n in args.pairs]
             print(f"| {dist} | " + " | ".join(f"{x:.0%}" for x in shares) + " |")

@@ -167,6 +167,10 @@ TABLE = Path(__file__).resolve().parent.parent / "docs" / "results" / "cpfa_argo
             [FIDELITY / "results" / f for f in ("profile_items.parquet", "profile.parquet", "argos.parquet")],
             TABLE.parent / "profile_items.md",
         ),
+        (
+            [FIDELITY / "results" / f for f in ("profile_candidates.parquet", "profile.parquet", "argos.parquet")],
+            TABLE.parent / "profile_candidates.md",
+        ),
     ],
 )
 def test_the_committed_runs_rebuild_the_published_comparison(tmp_path, runs, table):
