@@ -156,7 +156,9 @@ def ring_one_body_at_a_time(ring, near, z, heading):
                     hit = 0.0 if c <= 0 else -b - math.sqrt(b * b - c)
                     hits += [hit] if hit >= 0 else []
             t.append(min(hits, default=math.inf))
-        v = sum(ring_reading(d) * complex(math.cos(a), math.sin(a)) for d, a in zip(t, ring.ray_angles) if d <= reach)
+        v = sum(
+            float(ring_reading(d)) * complex(math.cos(a), math.sin(a)) for d, a in zip(t, ring.ray_angles) if d <= reach
+        )
         if v != 0:
             found[int(i)] = math.atan2(v.imag, v.real)
     return found

@@ -115,8 +115,10 @@ RING_START_RAD = math.pi / 24
 NEAR_READING_M = 0.009889556
 
 
-def ring_reading(t: float) -> float:
-    return 1.0 if t < NEAR_READING_M else 0.0100527 / (t + 0.000163144)
+def ring_reading(t):
+    """A ray's reading at distance t (a float or an array of them)."""
+    with np.errstate(divide="ignore"):
+        return np.where(t < NEAR_READING_M, 1.0, 0.0100527 / (t + 0.000163144))
 
 
 class RingProximitySensor(ProximitySensor):
@@ -158,14 +160,13 @@ class RingProximitySensor(ProximitySensor):
                 hit = np.where(c <= 0, 0.0, -b - np.sqrt(disc))
             np.minimum.at(t, rows, np.where((disc >= 0) & (hit >= 0), hit, np.inf))
         seen = t <= reach
-        with np.errstate(divide="ignore"):
-            readings = np.where(t < NEAR_READING_M, 1.0, 0.0100527 / (t + 0.000163144))  # ring_reading
-        along = np.exp(1j * self.ray_angles)
+        readings = ring_reading(t)
+        rays = np.exp(1j * self.ray_angles)
         found = {}
         for k in np.flatnonzero(seen.any(axis=1)).tolist():
             ray = seen[k]
             # the seen rays alone, summed as one short array: the same sum, bit for bit
-            v = (readings[k, ray] * along[ray]).sum() / RING_RAYS
+            v = (readings[k, ray] * rays[ray]).sum() / RING_RAYS
             if v != 0:
                 found[int(idx[k])] = math.atan2(v.imag, v.real)
         return found
