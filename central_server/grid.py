@@ -30,6 +30,24 @@ class VisitationGrid:
         iy = min(max(int((y + h) // self.cell_m), 0), self.n - 1)
         return ix, iy
 
+    def cells_of(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """``cell_of`` for whole columns of points, as flat indices ``ix * n + iy``."""
+        h, last = self.arena_m / 2, self.n - 1
+        ix = np.clip(np.floor_divide(x + h, self.cell_m), 0, last).astype(np.int64)
+        iy = np.clip(np.floor_divide(y + h, self.cell_m), 0, last).astype(np.int64)
+        return ix * self.n + iy
+
+    def cells_near(self, x: float, y: float, tolerance_m: float) -> tuple[int, ...]:
+        """The flat indices of the cells within ``tolerance_m`` of (x, y) along each axis (one
+        cell, or two or four near a border): where a body may have stood to report it."""
+        near = {
+            ix * self.n + iy
+            for ix, iy in (
+                self.cell_of(x + dx, y + dy) for dx in (-tolerance_m, tolerance_m) for dy in (-tolerance_m, tolerance_m)
+            )
+        }
+        return tuple(sorted(near))
+
     def inside(self, x: float, y: float) -> bool:
         h = self.arena_m / 2
         return -h <= x <= h and -h <= y <= h

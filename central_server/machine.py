@@ -21,7 +21,7 @@ from protocol.actions import Action, Publish, Reply, ReplyError
 from protocol.exchange import in_robot_order, reply_due_tick
 from protocol.keys import Keys
 from protocol.links import LOST, LinkLayer
-from protocol.messages import ServerRequest
+from protocol.messages import NestTruth, ServerRequest
 from protocol.rejections import Rejections
 from protocol.scenario import Scenario
 from protocol.timing import PENDING_MAX_AGE_S, WORLD_GRACE_S
@@ -63,6 +63,7 @@ class ServerMachine:
         self.last_tick = -1
         self.world_gone_since: float | None = None
         self.world_grace_s = world_grace_s
+        self._asked: dict[int, list[int]] = {}  # robot -> the cells the last truth query asked
 
     @property
     def counters(self) -> dict[str, int]:
@@ -90,9 +91,9 @@ class ServerMachine:
             return self.reject(upload.query, "impostor", f"no robot id in {upload.key}")
         return Asked(upload.query, codec.as_message(ServerRequest, fields), fields["tick"])
 
-    def answer(self, asked: list[tuple[Asked, bool]]) -> list[Action]:
-        """Handle (request, in the nest) in order, in one commit, then reply to each."""
-        replies = self.core.handle_all([(a.request, in_nest, a.tick * self.dt) for a, in_nest in asked])
+    def answer(self, asked: list[tuple[Asked, NestTruth]]) -> list[Action]:
+        """Handle (request, its robot's truth) in order, in one commit, then reply to each."""
+        replies = self.core.handle_all([(a.request, truth, a.tick * self.dt) for a, truth in asked])
         out: list[Action] = []
         for (a, _), reply in zip(asked, replies):
             delay = self.links.decide("assignments", a.request.robot_id)
@@ -101,6 +102,15 @@ class ServerMachine:
             else:
                 out.append(Reply(a.query, codec.encode("reply", reply, deliver_tick=reply_due_tick(a.tick, delay))))
         return out
+
+    def truth_query(self, asked: list[Asked]) -> bytes:
+        """One ground-truth query naming every robot at hand and the cells its requests'
+        positions lie in: a burst costs one round trip."""
+        cells: dict[int, set[int]] = {}
+        for a in asked:
+            cells.setdefault(a.request.robot_id, set()).update(self.core.cells_to_check(a.request))
+        self._asked = {rid: sorted(c) for rid, c in sorted(cells.items()) if c}  # for ``truth``
+        return codec.encode("truth_query", {"robot_ids": sorted(cells), "cells": list(self._asked.items())})
 
     # -- lockstep ---------------------------------------------------------------------
     def keep(self, upload: Upload, now: float) -> list[Action]:
@@ -135,17 +145,29 @@ class ServerMachine:
             return self.reject(query, exc.reason, f"tick_end: {exc}")
 
     @staticmethod
-    def wanted(tick_end: dict) -> dict[RequestKey, bool]:
-        """The requests the world announced for its tick: (robot, boot, tick) -> may upload."""
+    def wanted(tick_end: dict) -> dict[RequestKey, tuple[bool, int]]:
+        """The requests the world announced for its tick: (robot, boot, tick) -> (may
+        upload, nest visit)."""
         tick = tick_end["tick"]
-        return {(rid, boot, tick): in_nest for rid, in_nest, boot in tick_end["requests"]}
+        return {(rid, boot, tick): (in_nest, visit) for rid, in_nest, boot, visit in tick_end["requests"]}
 
     def has_all(self, tick_end: dict) -> bool:
         return self.wanted(tick_end).keys() <= self.pending.keys()
 
-    def finish_tick(self, query: Any, tick_end: dict) -> list[Action]:
-        """Handle the tick's announced requests in robot-id order with the world's truth,
-        refuse the rest of that tick, and tell the world the tick is done."""
+    def cells_query(self, tick_end: dict) -> bytes | None:
+        """The truth query for the cells the tick's announced requests name (None: they name
+        no position, and the tick end says all else)."""
+        asked = [self.pending[k][0] for k in self.wanted(tick_end) if k in self.pending]
+        if not any(self.core.cells_to_check(a.request) for a in asked):
+            return None
+        return self.truth_query(asked)
+
+    def finish_tick(
+        self, query: Any, tick_end: dict, passed: dict[int, tuple[NestTruth, int]] | None = None
+    ) -> list[Action]:
+        """Handle the tick's announced requests in robot-id order with the world's truth
+        (the tick end's, and ``passed``: ``truth`` of the answer to ``cells_query``), refuse
+        the rest of that tick, and tell the world the tick is done."""
         tick, wanted = tick_end["tick"], self.wanted(tick_end)
         asked = []
         for key in in_robot_order(wanted):  # (robot, boot, tick) keys
@@ -153,16 +175,22 @@ class ServerMachine:
             if item is None:
                 self.core.counters["missing"] += 1
                 continue
-            asked.append((item[0], wanted[key]))
+            in_nest, visit = wanted[key]
+            cells = passed[key[0]][0].passed if passed and key[0] in passed else {}
+            asked.append((item[0], NestTruth(in_nest, visit, tick, cells)))
         out = self.answer(asked)
         self.last_tick = tick
-        boots = {rid: boot for rid, _, boot in tick_end["requests"]}
+        boots = {rid: boot for rid, _, boot, _ in tick_end["requests"]}
         for key in [k for k in self.pending if k[2] == tick and boots.get(k[0], k[1]) != k[1]]:
-            text = f"robot {key[0]} runs boot {boots[key[0]]}, not {key[1]}"
-            out.append(self.reject(self.pending.pop(key)[0].query, "wrong-boot", text))
+            out.append(self._wrong_boot(self.pending.pop(key)[0]))
         out += self._expire(lambda key, since: key[2] <= tick)
         out.append(Reply(query, codec.encode("tick_done", {"tick": tick, "handled": len(asked)})))
         return out
+
+    def _wrong_boot(self, asked: Asked) -> ReplyError:
+        """Boot ids are checked, not trusted: the refusal does not say which boot is live."""
+        r = asked.request
+        return self.reject(asked.query, "wrong-boot", f"boot {r.boot_id} is not robot {r.robot_id}'s live process")
 
     def expire(self, now: float) -> list[Action]:
         """Refuse the waiting requests older than any tick end could be."""
@@ -188,15 +216,11 @@ class ServerMachine:
             (errors if isinstance(got, ReplyError) else asked).append(got)
         return asked, errors
 
-    @staticmethod
-    def truth_query(asked: list[Asked]) -> bytes:
-        """One ground-truth query naming every robot at hand: a burst costs one round trip."""
-        return codec.encode("truth_query", {"robot_ids": sorted({a.request.robot_id for a in asked})})
-
-    def truth(self, payload: bytes | None) -> dict[int, tuple[bool, int]]:
-        """Whether each robot stands in the nest, alive, and its bound boot, from the
-        world's answer; a robot it gave no truth for is not in the nest (refuse rather
-        than trust the robot). ``None``: no valid answer came."""
+    def truth(self, payload: bytes | None) -> dict[int, tuple[NestTruth, int]]:
+        """Each robot's truth from the world's answer, with its bound boot: whether it
+        stands in the nest, alive, its nest visit and when it last stood in the cells
+        asked; a robot it gave no truth for is not in the nest (refuse rather than trust
+        the robot). ``None``: no valid answer came."""
         if payload is None:
             return {}
         try:
@@ -204,19 +228,22 @@ class ServerMachine:
         except codec.ProtocolError:
             self.core.counters["rejected.truth"] += 1
             raise
-        return {rid: (in_nest and alive, boot) for rid, _, _, in_nest, alive, boot in truth["robots"]}
+        tick = truth["tick"]
+        return {
+            rid: (NestTruth(in_nest and alive, visit, tick, dict(zip(self._asked.get(rid, ()), passed))), boot)
+            for rid, _, _, in_nest, alive, boot, visit, passed in truth["robots"]
+        }
 
-    def answer_paced(self, asked: list[Asked], truth: dict[int, tuple[bool, int]]) -> list[Action]:
+    def answer_paced(self, asked: list[Asked], truth: dict[int, tuple[NestTruth, int]]) -> list[Action]:
         """Paced: answer each request with the world's truth of that moment."""
         out: list[Action] = []
         valid = []
         for a in asked:
-            in_nest, boot = truth.get(a.request.robot_id, (False, -1))
-            if boot >= 0 and a.request.boot_id != boot:  # boot ids are public: check, not trust
-                text = f"robot {a.request.robot_id} runs boot {boot}, not {a.request.boot_id}"
-                out.append(self.reject(a.query, "wrong-boot", text))
+            facts, boot = truth.get(a.request.robot_id, (NestTruth(False, 0, 0), -1))
+            if boot >= 0 and a.request.boot_id != boot:
+                out.append(self._wrong_boot(a))
             else:
-                valid.append((a, in_nest))
+                valid.append((a, facts))
         return out + self.answer(valid)
 
     # -- the world and observers --------------------------------------------------------

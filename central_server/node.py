@@ -5,7 +5,10 @@ Robots query ``server/upload``; a reply is sent only after the request was
 stored in SQLite. In ``lockstep`` requests wait for the world's end of tick
 (``server/tick``) and are handled in robot-id order with the world's in-nest
 truth it carries; in ``paced`` each request is handled as it comes, after
-asking the world (``world/truth``) whether the robot stands in the nest. The
+asking the world (``world/truth``) whether the robot stands in the nest. In both
+clocks a request naming positions is checked against the world's answer of
+when its body last stood in their cells (lockstep asks it at the tick's end,
+while the world waits for that tick to be done). The
 requests at hand are handled together: one round trip to the world for all
 their truths, one SQLite commit (group commit) before any reply. The machine
 decides what each reply is; this shell holds the session and the inbox. Zenoh
@@ -29,6 +32,7 @@ from central_server.sqlite_store import SqliteStore
 from protocol import codec
 from protocol.actions import Action, Publish, Reply
 from protocol.keys import Keys
+from protocol.messages import NestTruth
 from protocol.process import settle_heap
 from protocol.scenario import Scenario
 from protocol.seeds import SERVER, streams
@@ -58,7 +62,7 @@ class ServerNode:
         # a restarted server cannot know how far its stream had got: it takes a fresh one
         rng = streams(scenario)[SERVER]
         self.core = CentralServer(scenario, rng, self.store)
-        if self.core.last_upload or self.core.grid.counts.any():  # restarted
+        if self.core.served or self.core.grid.counts.any():  # restarted
             self.core.rng = np.random.default_rng([scenario.seed, int(time.time_ns() % 2**32)])
         self.machine = ServerMachine(self.core, keys, scenario, world_grace_s)
         self.inbox: queue.Queue = queue.Queue()
@@ -98,7 +102,7 @@ class ServerNode:
         if asked:
             self._do(self.machine.answer_paced(asked, self._truth(self.machine.truth_query(asked))))
 
-    def _truth(self, payload: bytes) -> dict[int, tuple[bool, int]]:
+    def _truth(self, payload: bytes) -> dict[int, tuple[NestTruth, int]]:
         for reply in self.session.get(self.keys.truth, payload=payload, timeout=TRUTH_TIMEOUT_S):
             if reply.ok is not None:
                 try:
@@ -119,7 +123,9 @@ class ServerNode:
                 self._dispatch(self.inbox.get(timeout=max(0.0, deadline - time.perf_counter())))
             except queue.Empty:
                 break
-        self._do(self.machine.finish_tick(query, fields))
+        cells = self.machine.cells_query(fields)
+        passed = self._truth(cells) if cells is not None else None
+        self._do(self.machine.finish_tick(query, fields, passed))
         self._publish_grid()
 
     def _publish_grid(self, force: bool = False) -> None:

@@ -1,23 +1,38 @@
-"""The central server core: ``handle(request) -> reply`` over grid, pheromones and store
+"""The central server core: ``handle(request, truth) -> reply`` over grid, pheromones and store
 (``handle_all`` for several in one commit).
 
-Requests are checked first and a refused one changes nothing; an upload is
-acknowledged only after the store has committed it, and a repeated upload
-(same robot, boot and trip) is acknowledged again but counted once.
+Requests are checked first and a refused one changes nothing. A robot is served
+once per nest visit (per boot): a repeat of the request served gets the reply it
+got then and changes nothing, any other request of that visit is refused. An
+upload's positions must be places the robot's body passed since its last served
+request (the world's ``NestTruth`` says when it last stood in each cell). An
+upload is acknowledged only after the store has committed it.
 """
 
 from __future__ import annotations
 
 import math
 from collections import Counter
+from typing import NamedTuple
 
 import numpy as np
 
 from central_server.grid import VisitationGrid, block_of, select_block
 from central_server.pheromones import Pheromones
-from central_server.store import Change, MemoryStore, Store
-from protocol.messages import ServerReply, ServerRequest
+from central_server.store import Change, MemoryStore, Served, Store
+from protocol.messages import NestTruth, ServerReply, ServerRequest
 from protocol.scenario import Scenario
+
+# How far an uploaded position may lie from a grid cell its body stood in. A brain reports
+# positions the world observed (exact through msgpack); GCFA's queue rounds them to 4
+# decimals, 5e-5 m at most: 20 times that still places a point in its own cell or, within
+# 1 mm of a border, in either neighbour.
+PLAUSIBLE_M = 1e-3
+
+
+class Refused(NamedTuple):
+    reason: str
+    text: str
 
 
 class CentralServer:
@@ -34,7 +49,7 @@ class CentralServer:
         self.reserve_all = plus is not None and plus.reserve_all
         self.near_first = plus is not None and plus.near_first
         self.queue_max = p.gcfa.queue_max
-        self.last_upload: dict[int, tuple[int, int]] = {}  # robot -> (boot, trip): O(robots)
+        self.served: dict[int, Served] = {}  # robot -> its last served request: O(robots)
         self.counters: Counter[str] = Counter()
         self._restored = (0, 0)
         self._restore()
@@ -47,15 +62,33 @@ class CentralServer:
             self.grid.visits[ix, iy] = c
         for (ix, iy), c in snap.reservations.items():
             self.grid.reservations[ix, iy] = c
-        self.last_upload = dict(snap.last_upload)
+        self.served = dict(snap.served)
         self.pheromones.waypoints = list(snap.waypoints)[-self.pheromones.capacity :]
         self._restored = (int(self.grid.visits.sum()), int(self.grid.reservations.sum()))
 
-    def handle(self, req: ServerRequest, in_nest: bool, now_s: float) -> ServerReply:
-        return self.handle_all([(req, in_nest, now_s)])[0]
+    def cells_to_check(self, req: ServerRequest) -> tuple[int, ...]:
+        """The grid cells the world must say a request's robot passed (``NestTruth.passed``)."""
+        points = self._positions(req)
+        if not points:
+            return ()
+        xs, ys = np.array(points).T
+        return tuple(sorted(set(self._near(xs, ys).ravel().tolist())))
 
-    def handle_all(self, requests: list[tuple[ServerRequest, bool, float]]) -> list[ServerReply]:
-        """(request, in the nest, now) in order -> their replies, stored in one commit.
+    def _near(self, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+        """Each point's cells within PLAUSIBLE_M (k x 4 flat indices, repeats where one cell)."""
+        t = PLAUSIBLE_M
+        return np.column_stack([self.grid.cells_of(xs + dx, ys + dy) for dx in (-t, t) for dy in (-t, t)])
+
+    @staticmethod
+    def _positions(req: ServerRequest) -> list[tuple[float, float]]:
+        return list(req.batch) + ([req.lay_at] if req.lay_at is not None else [])
+
+    def handle(self, req: ServerRequest, truth: NestTruth, now_s: float) -> ServerReply:
+        return self.handle_all([(req, truth, now_s)])[0]
+
+    def handle_all(self, requests: list[tuple[ServerRequest, NestTruth, float]]) -> list[ServerReply]:
+        """(request, the world's truth of its robot, now) in order -> their replies, stored
+        in one commit.
 
         Each request sees the effects of those before it, exactly as one ``handle`` call
         after another would; the store commits them together (one fsync for a burst of
@@ -63,16 +96,21 @@ class CentralServer:
         and each request gets a store-failed reply, so memory never runs ahead of disk.
         """
         saved_waypoints = list(self.pheromones.waypoints)
-        saved_uploads = dict(self.last_upload)
+        saved_served = dict(self.served)
         staged: list[tuple[ServerRequest, ServerReply | Change, tuple]] = []
-        for req, in_nest, now_s in requests:
-            error = self._check(req, in_nest)
-            if error:
+        for req, truth, now_s in requests:
+            repeat = self._repeat(req, truth)
+            refused = None if repeat else self._check(req, truth)
+            if repeat is not None:
+                self.counters["uploads.repeat"] += 1
+                staged.append((req, repeat, ()))
+            elif refused is not None:
                 self.counters["rejected"] += 1
-                self.counters[f"rejected.{error.split(':')[0]}"] += 1
-                staged.append((req, ServerReply(robot_id=req.robot_id, trip=req.trip, acked=False, error=error), ()))
+                self.counters[f"rejected.{refused.reason}"] += 1
+                text = f"{refused.reason}: {refused.text}"
+                staged.append((req, ServerReply(robot_id=req.robot_id, trip=req.trip, acked=False, error=text), ()))
             else:
-                staged.append((req, *self._apply(req, now_s)))
+                staged.append((req, *self._apply(req, truth, now_s)))
         changes = [c for _, c, _ in staged if isinstance(c, Change)]
         try:
             if changes:
@@ -84,7 +122,7 @@ class CentralServer:
                 for cell in change.reservations:
                     self.grid.reservations[cell] -= 1
             self.pheromones.waypoints = saved_waypoints
-            self.last_upload = saved_uploads
+            self.served = saved_served
             failed = f"store-failed: {type(exc).__name__}: {exc}"[:200]
             self.counters["rejected.store-failed"] += len(changes)
             return [
@@ -95,17 +133,24 @@ class CentralServer:
             ]
         return [c if isinstance(c, ServerReply) else self._acknowledge(r, c, *found) for r, c, found in staged]
 
-    def _apply(self, req: ServerRequest, now_s: float):
+    def _repeat(self, req: ServerRequest, truth: NestTruth) -> ServerReply | None:
+        """The reply a repeat of this visit's served request got then (a lost reply's
+        retry): it is sent again, and nothing is stored, laid or reserved."""
+        s = self.served.get(req.robot_id)
+        if s is None or (s.boot, s.visit, s.trip, s.digest) != (req.boot_id, truth.visit, req.trip, _digest(req)):
+            return None
+        if not truth.in_nest:
+            return None
+        return ServerReply(robot_id=req.robot_id, trip=req.trip, acked=True, waypoint=s.waypoint, block=s.block)
+
+    def _apply(self, req: ServerRequest, truth: NestTruth, now_s: float):
         """Apply a valid request in memory: (its Change, (block, waypoint))."""
         upload, visits = None, ()
-        if req.batch:
-            seen = self.last_upload.get(req.robot_id)
-            if seen is not None and seen[0] == req.boot_id and req.trip <= seen[1]:
-                self.counters["uploads.duplicate"] += 1
-            else:
-                upload = (req.robot_id, req.boot_id, req.trip)
-                visits = tuple(self.grid.cell_of(x, y) for x, y in req.batch)
-                self.last_upload[req.robot_id] = (req.boot_id, req.trip)
+        if req.batch and self._stored_already(req):  # its reply was lost: resent on a later visit
+            self.counters["uploads.duplicate"] += 1
+        elif req.batch:
+            upload = (req.robot_id, req.boot_id, req.trip)
+            visits = tuple(self.grid.cell_of(x, y) for x, y in req.batch)
         self.grid.add_visits(visits)  # the robot's own visits count before it is assigned
         laid = None
         if req.lay_at is not None:
@@ -121,8 +166,15 @@ class CentralServer:
                 reserved = (block,)
             for cell in reserved:
                 self.grid.reservations[cell] += 1
-        change = Change(upload=upload, visits=visits, reservations=reserved, laid=laid)
+        earlier = self._earlier_tick(req)
+        served = Served(req.boot_id, truth.visit, req.trip, truth.tick, earlier, _digest(req), waypoint, block)
+        self.served[req.robot_id] = served
+        change = Change(upload=upload, visits=visits, reservations=reserved, laid=laid, served=(req.robot_id, served))
         return change, (block, waypoint)
+
+    def _stored_already(self, req: ServerRequest) -> bool:
+        s = self.served.get(req.robot_id)
+        return s is not None and s.boot == req.boot_id and req.trip == s.trip
 
     def _acknowledge(self, req: ServerRequest, change: Change, block, waypoint) -> ServerReply:
         """The reply to a request whose change is stored; counted only now."""
@@ -137,17 +189,56 @@ class CentralServer:
         self.counters["requests"] += 1
         return ServerReply(robot_id=req.robot_id, trip=req.trip, acked=True, waypoint=waypoint, block=block)
 
-    def _check(self, req: ServerRequest, in_nest: bool) -> str | None:
+    def _check(self, req: ServerRequest, truth: NestTruth) -> Refused | None:
         if not 0 <= req.robot_id < self.scenario.robots:
-            return f"unknown-robot: no robot {req.robot_id} in this run"
-        if not in_nest:
-            return "outside-nest: uploads and assignments are served only inside the nest"
+            return Refused("unknown-robot", f"no robot {req.robot_id} in this run")
+        if not truth.in_nest:
+            return Refused("outside-nest", "uploads and assignments are served only inside the nest")
         if len(req.batch) > self.queue_max:
-            return f"batch-too-long: {len(req.batch)} positions, at most {self.queue_max}"
-        points = list(req.batch) + ([req.lay_at] if req.lay_at is not None else [])
-        for x, y in points:
+            return Refused("batch-too-long", f"{len(req.batch)} positions, at most {self.queue_max}")
+        for x, y in self._positions(req):
             if not (math.isfinite(x) and math.isfinite(y) and self.grid.inside(x, y)):
-                return f"out-of-arena: position ({x}, {y}) lies outside the arena"
+                return Refused("out-of-arena", f"position ({x}, {y}) lies outside the arena")
+        return self._check_visit(req, truth) or self._check_plausible(req, truth)
+
+    def _check_visit(self, req: ServerRequest, truth: NestTruth) -> Refused | None:
+        """One request served per nest visit and boot, and its trips never go back."""
+        s = self.served.get(req.robot_id)
+        if s is None or s.boot != req.boot_id:
+            return None
+        if s.visit == truth.visit:
+            return Refused("not-this-visit", f"robot {req.robot_id} was served in this nest visit already")
+        if req.trip < s.trip:
+            return Refused("duplicate-trip", f"trip {req.trip} of robot {req.robot_id} is older than trip {s.trip}")
+        return None
+
+    def _earlier_tick(self, req: ServerRequest) -> int:
+        """When this request's robot was last served a trip older than this one's: a batch
+        it freezes now may hold positions from then on (GCFA's queue goes on filling while
+        a batch whose reply was lost waits to be sent again)."""
+        s = self.served.get(req.robot_id)
+        if s is None or s.boot != req.boot_id:
+            return 0
+        return s.earlier_tick if req.trip == s.trip else s.tick
+
+    def _check_plausible(self, req: ServerRequest, truth: NestTruth) -> Refused | None:
+        """Every position it would store or lay is a place its body passed in its window:
+        a new batch's since the last served request of an older trip than its last one, a
+        pheromone's (its find is of this trip) since its last served request; a rebooted
+        brain's since its new boot began."""
+        s = self.served.get(req.robot_id)
+        same_boot = s is not None and s.boot == req.boot_id
+        windows = [] if self._stored_already(req) else [(p, s.earlier_tick if same_boot else 0) for p in req.batch]
+        if req.lay_at is not None:
+            windows.append((req.lay_at, s.tick if same_boot else 0))
+        if not windows:
+            return None
+        xs, ys = np.array([p for p, _ in windows]).T
+        last = [max(truth.passed.get(c, -1) for c in row) for row in self._near(xs, ys).tolist()]
+        for (point, since), passed in zip(windows, last):
+            if passed < since:
+                text = f"robot {req.robot_id}'s body did not pass ({point[0]}, {point[1]}) since its last upload"
+                return Refused("implausible", text)
         return None
 
     def audit(self) -> bool:
@@ -157,3 +248,9 @@ class CentralServer:
             int(self.grid.visits.sum()) == self._restored[0] + self.counters["visits"]
             and int(self.grid.reservations.sum()) == self._restored[1] + self.counters["reservations"]
         )
+
+
+def _digest(req: ServerRequest) -> int:
+    """The same for the very same request (numbers hash alike in every process), as a
+    signed 64-bit integer for the store."""
+    return hash(tuple(req)) & (2**63 - 1)

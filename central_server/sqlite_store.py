@@ -1,18 +1,21 @@
 """The durable store: a SQLite file in WAL mode, one transaction per batch of requests.
 
 The server acknowledges a request only after ``commit_all`` returned, so a crash
-loses nothing acknowledged; ``load`` rebuilds the grid, the reservations, the
-last upload key of each robot and the pheromone waypoints. Only counters,
-keys and waypoints are kept, never raw positions.
+loses nothing acknowledged; ``load`` rebuilds the grid, the reservations, each
+robot's last served request and the pheromone waypoints. ``upload_log`` is the
+ledger the audit reads: one row per stored batch, with how many visits it added
+and to which cells. Only counters, keys, cells and waypoints are kept, never raw
+positions.
 """
 
 from __future__ import annotations
 
+import json
 import sqlite3
 from pathlib import Path
 
 from central_server.pheromones import Waypoint
-from central_server.store import Change, Snapshot
+from central_server.store import Change, Served, Snapshot
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -20,10 +23,13 @@ CREATE TABLE IF NOT EXISTS visits (ix INTEGER, iy INTEGER, count INTEGER NOT NUL
                                    PRIMARY KEY (ix, iy));
 CREATE TABLE IF NOT EXISTS reservations (ix INTEGER, iy INTEGER, count INTEGER NOT NULL,
                                          PRIMARY KEY (ix, iy));
-CREATE TABLE IF NOT EXISTS uploads (robot_id INTEGER PRIMARY KEY, boot_id INTEGER NOT NULL,
-                                    trip INTEGER NOT NULL);
+CREATE TABLE IF NOT EXISTS served (robot_id INTEGER PRIMARY KEY, boot_id INTEGER NOT NULL,
+                                   visit INTEGER NOT NULL, trip INTEGER NOT NULL,
+                                   tick INTEGER NOT NULL, earlier_tick INTEGER NOT NULL,
+                                   digest INTEGER NOT NULL, reply TEXT NOT NULL);
 CREATE TABLE IF NOT EXISTS upload_log (robot_id INTEGER NOT NULL, boot_id INTEGER NOT NULL,
-                                       trip INTEGER NOT NULL);
+                                       trip INTEGER NOT NULL, visits INTEGER NOT NULL,
+                                       cells TEXT NOT NULL);
 CREATE TABLE IF NOT EXISTS waypoints (id INTEGER PRIMARY KEY AUTOINCREMENT, x REAL NOT NULL,
                                       y REAL NOT NULL, laid_s REAL NOT NULL);
 """
@@ -54,10 +60,10 @@ class SqliteStore:
         snap = Snapshot(
             visits={(ix, iy): c for ix, iy, c in q("SELECT ix, iy, count FROM visits")},
             reservations={(ix, iy): c for ix, iy, c in q("SELECT ix, iy, count FROM reservations")},
-            last_upload={r: (b, t) for r, b, t in q("SELECT robot_id, boot_id, trip FROM uploads")},
+            served={r: _served(row, reply) for r, *row, reply in q("SELECT * FROM served")},
             waypoints=[Waypoint(x, y, t) for x, y, t in q("SELECT x, y, laid_s FROM waypoints ORDER BY id")],
         )
-        empty = not (snap.visits or snap.reservations or snap.last_upload or snap.waypoints)
+        empty = not (snap.visits or snap.reservations or snap.served or snap.waypoints)
         return None if empty else snap
 
     def commit_all(self, changes: list[Change]) -> None:
@@ -83,16 +89,18 @@ class SqliteStore:
                 "INSERT INTO reservations VALUES (?, ?, 1) ON CONFLICT(ix, iy) DO UPDATE SET count = count + 1",
                 (ix, iy),
             )
-        if change.upload is not None:
-            robot, boot, trip = change.upload
+        if change.served is not None:
+            robot, s = change.served
+            reply = json.dumps([s.waypoint, s.block])
             db.execute(
-                "INSERT INTO uploads VALUES (?, ?, ?) ON CONFLICT(robot_id) "
-                "DO UPDATE SET boot_id = excluded.boot_id, trip = excluded.trip",
-                (robot, boot, trip),
+                "INSERT OR REPLACE INTO served VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
+                (robot, s.boot, s.visit, s.trip, s.tick, s.earlier_tick, s.digest, reply),
             )
-            # every stored upload's key, for the audit: none twice, none of a boot the
-            # world never bound (one row a nest visit: on disk, never in the server's memory)
-            db.execute("INSERT INTO upload_log VALUES (?, ?, ?)", (robot, boot, trip))
+        if change.upload is not None:
+            # the ledger of stored batches, for the audit: what each (robot, boot) added,
+            # where (on disk, never in the server's memory)
+            cells = " ".join(f"{ix},{iy}" for ix, iy in change.visits)
+            db.execute("INSERT INTO upload_log VALUES (?, ?, ?, ?, ?)", (*change.upload, len(change.visits), cells))
         if change.laid is not None:
             w = change.laid
             db.execute("INSERT INTO waypoints (x, y, laid_s) VALUES (?, ?, ?)", (w.x, w.y, w.laid_s))
@@ -106,3 +114,8 @@ class SqliteStore:
 
     def close(self) -> None:
         self.db.close()
+
+
+def _served(row, reply: str) -> Served:
+    waypoint, block = json.loads(reply)
+    return Served(*row, tuple(waypoint) if waypoint else None, tuple(block) if block else None)

@@ -9,26 +9,40 @@ keeps it in a SQLite file (the distributed emulation).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 from central_server.pheromones import Waypoint
+
+
+class Served(NamedTuple):
+    """A robot's last served request: its nest visit's one, and the reply it got."""
+
+    boot: int
+    visit: int
+    trip: int
+    tick: int  # the world's tick it was served at
+    earlier_tick: int  # when the robot was last served an older trip (0: never)
+    digest: int  # of the request's content: only the very same request is a repeat
+    waypoint: tuple[float, float] | None = None
+    block: tuple[int, int] | None = None
 
 
 @dataclass(frozen=True)
 class Change:
     """Everything one request changed, committed atomically."""
 
-    upload: tuple[int, int, int] | None = None  # (robot_id, boot_id, trip) acknowledged
+    upload: tuple[int, int, int] | None = None  # (robot_id, boot_id, trip) of a stored batch
     visits: tuple[tuple[int, int], ...] = ()
     reservations: tuple[tuple[int, int], ...] = ()  # cells reserved, each +1
     laid: Waypoint | None = None
+    served: tuple[int, Served] | None = None  # (robot_id, its served request)
 
 
 @dataclass
 class Snapshot:
     visits: dict[tuple[int, int], int] = field(default_factory=dict)
     reservations: dict[tuple[int, int], int] = field(default_factory=dict)
-    last_upload: dict[int, tuple[int, int]] = field(default_factory=dict)  # robot -> (boot, trip)
+    served: dict[int, Served] = field(default_factory=dict)  # robot -> its last served request
     waypoints: list[Waypoint] = field(default_factory=list)
 
 

@@ -255,14 +255,7 @@ def render_summary(record: dict) -> Table:
         )
     audit = record.get("audit")
     if audit is not None:
-        table.add_row(
-            "audit",
-            "store and grid agree with what was acknowledged"
-            if audit["ok"]
-            else f"[bold red]FAILED[/]: grid {audit['grid']}, "
-            f"{audit['unbound_uploads']} uploads of unbound boots, "
-            f"{audit['duplicate_uploads']} stored twice",
-        )
+        table.add_row("audit", audit_line(audit))
     if p.get("monitor_failures"):
         table.add_row("monitor", Text(plain(f"failed, the run went on: {p['monitor_failures'][0]}")))
     if "tick_lag_max_ms" in c:  # paced: whether the clock kept its speed
@@ -278,6 +271,30 @@ def render_summary(record: dict) -> Table:
             "over the run",
         )
     return table
+
+
+def audit_line(audit: dict[str, Any]) -> str:
+    """The store against what was acknowledged, and against each robot's own count."""
+    stored, own = audit.get("stored_visits", 0), audit.get("own_acked_visits", 0)
+    unverified = len(audit.get("unverified_boots", []))
+    counts = f"{stored:,} visits stored, {own:,} acknowledged to the robots by their own count"
+    if unverified:
+        counts += f" ({unverified} boots without a result file, unverified)"
+    if audit["ok"]:
+        return f"ok: {counts}"
+    wrong = [
+        what
+        for what, bad in (
+            ("the grid disagrees with the acknowledged visits", not audit["grid"]),
+            ("the store's cells disagree with its ledger", not audit.get("cells", True)),
+            (f"{audit['unbound_uploads']} uploads of unbound boots", audit["unbound_uploads"]),
+            (f"{audit['duplicate_uploads']} stored twice", audit["duplicate_uploads"]),
+            (f"excess visits by robot {audit.get('excess_visits')}", audit.get("excess_visits")),
+            (f"acknowledged visits lost by robot {audit.get('lost_visits')}", audit.get("lost_visits")),
+        )
+        if bad
+    ]
+    return f"[bold red]FAILED[/]: {'; '.join(wrong)}; {counts}"
 
 
 def summary_lines(record: dict[str, Any]) -> list[tuple[str, str]]:

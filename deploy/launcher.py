@@ -25,7 +25,7 @@ import psutil
 
 from deploy.host_plan import HostPlan
 from deploy.run_dirs import new_run_dir
-from deploy.store_audit import audit, stored_totals
+from deploy.store_audit import audit, robot_reports, stored_totals
 from deploy.supervisor import ROUTER, SERVER, StartGate, Supervisor, robot_name, robot_of
 from protocol import security
 from protocol.scenario import Scenario
@@ -242,7 +242,7 @@ class Launcher:
             "--clock",
             self.clock,
             "--result",
-            str(self.dir / f"robot-{rid}.json"),
+            str(self.dir / f"robot-{rid}-{{boot}}.json"),
         ]
         if self.mem_mib is not None:
             argv += ["--mem-mib", str(self.mem_mib)]
@@ -547,7 +547,7 @@ class Launcher:
     def robot_counters(self) -> dict[str, int]:
         """This host's robots' own counters, summed over the result files they wrote at
         exit (a SIGKILLed process writes none)."""
-        robots = [json.loads(p.read_text()) for p in sorted(self.dir.glob("robot-*.json"))]
+        robots = robot_reports(self.dir)
         return {
             k: sum(r.get(k, 0) for r in robots)
             for k in (
@@ -556,6 +556,7 @@ class Launcher:
                 "rejected",
                 "requests",
                 "server_lost",
+                "sent_visits",
                 "acked_batches",
                 "acked_visits",
                 "pending_visits",
@@ -570,7 +571,8 @@ class Launcher:
         server_file = self.dir / "server.json"
         server = json.loads(server_file.read_text()) if server_file.exists() else {}
         world["processes"] = self.processes()
-        world["audit"] = audit(self.dir / "server.sqlite", world.get("bound_boots", []), server)
+        reports = robot_reports(self.dir)
+        world["audit"] = audit(self.dir / "server.sqlite", world.get("bound_boots", []), server, reports)
         server["audit"] = world["audit"]["ok"]
         world["server"] = server
         world["store"] = self.stored()

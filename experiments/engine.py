@@ -76,7 +76,8 @@ class Trial:
         ready = in_robot_order((r for r in self.requests if r[0] <= tick), lambda r: r[1].robot_id)
         self.requests = [r for r in self.requests if r[0] > tick]
         for _, req in ready:
-            reply = self.server.handle(req, self.world.can_upload(req.robot_id), now)
+            truth = self.world.nest_truth(req.robot_id, self.server.cells_to_check(req))
+            reply = self.server.handle(req, truth, now)
             delay = self.links.decide("assignments", req.robot_id)
             if delay is LOST:
                 self.replies[req.robot_id] = (lost_reply_tick(tick), LOST)

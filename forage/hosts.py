@@ -133,4 +133,17 @@ def up_hosts(deployment_file: str, deployment, run_dir: str | None, insecure: bo
         print(f"forage up: the world's host failed; see {root}/{deployment.hub.name}.agent.log", file=sys.stderr)
         return 1
     print(f"logs, store and records: {root}", file=sys.stderr)
-    return json.loads(out)
+    return _audited(json.loads(out), root, [root / h.name for h in deployment.hosts])
+
+
+def _audited(record: dict, root: Path, host_dirs: list[Path]) -> dict:
+    """The run's audit against every host's robot result files (the world's host sees only
+    its own) and the store wherever the server ran."""
+    from deploy.store_audit import audit, robot_reports
+
+    stores = sorted(root.glob("*/server.sqlite"))
+    if stores and isinstance(record.get("audit"), dict):
+        server = {"audit": record["audit"]["grid"]}
+        record["audit"] = audit(stores[0], record.get("bound_boots", []), server, robot_reports(*host_dirs))
+        record.setdefault("server", {})["audit"] = record["audit"]["ok"]
+    return record

@@ -17,7 +17,7 @@ import msgpack
 
 from protocol.messages import Command
 
-PROTOCOL_VERSION = 5
+PROTOCOL_VERSION = 6
 MAX_BYTES = {  # size caps per kind; larger payloads are rejected before decoding
     "wake": 1024,
     "cmd": 1024,
@@ -25,7 +25,7 @@ MAX_BYTES = {  # size caps per kind; larger payloads are rejected before decodin
     "reply": 1024,
     "tick_end": 65536,
     "tick_done": 1024,
-    "truth_query": 16384,
+    "truth_query": 65536,
     "truth": 196608,
     "telemetry": 1 << 20,
     "grid": 1 << 20,
@@ -37,6 +37,7 @@ MAX_BATCH = 256
 MAX_RESOURCES = 10_000
 MAX_EVENTS = 50  # a telemetry message carries the events since the one before, at most these
 MAX_COUNTERS = 256
+MAX_GRID_N = 2000
 EVENTS = ("stall", "died", "replaced", "revive", "server-up", "server-down")
 
 
@@ -184,6 +185,10 @@ POINT = _pair(_float())
 COUNT = _int(0, 2**31)
 SECONDS = _float(1e9, lo=0.0)
 COUNTERS = _map(_str(64), _number, MAX_COUNTERS)
+VISIT = _int(0, 2**62)
+MAX_CELLS_ASKED = 4 * (MAX_BATCH + 1)  # each position of a batch and a pheromone: up to four cells
+CELLS = _list(_int(0, MAX_GRID_N * MAX_GRID_N - 1), MAX_CELLS_ASKED)
+PASSED = _list(_int(-1, 2**62), MAX_CELLS_ASKED)
 ROBOT_ROW = _row(
     _float(), _float(), _float(10.0), _str(32), _bool, _bool, U32, _int(0, MAX_BATCH), SECONDS
 )  # x, y, heading, state, carrying, alive,
@@ -239,10 +244,20 @@ SCHEMAS: dict[str, tuple[tuple[str, Check], ...]] = {
         ("error", _optional(_str(200))),
         ("deliver_tick", TICK),
     ),
-    "tick_end": (("tick", TICK), ("time_s", SECONDS), ("requests", _list(_row(ROBOT, _bool, BOUND_BOOT), MAX_ROBOTS))),
+    # requests: robot, may upload, its bound boot, its nest visit
+    "tick_end": (
+        ("tick", TICK),
+        ("time_s", SECONDS),
+        ("requests", _list(_row(ROBOT, _bool, BOUND_BOOT, VISIT), MAX_ROBOTS)),
+    ),
     "tick_done": (("tick", TICK), ("handled", COUNT)),
-    "truth_query": (("robot_ids", _list(ROBOT, MAX_ROBOTS)),),
-    "truth": (("tick", TICK), ("robots", _list(_row(ROBOT, _float(), _float(), _bool, _bool, BOUND_BOOT), MAX_ROBOTS))),
+    # cells: robot, the grid cells whose last passing the server asks
+    "truth_query": (("robot_ids", _list(ROBOT, MAX_ROBOTS)), ("cells", _list(_row(ROBOT, CELLS), MAX_ROBOTS))),
+    # robots: robot, x, y, in the nest, alive, bound boot, nest visit, last tick in each asked cell
+    "truth": (
+        ("tick", TICK),
+        ("robots", _list(_row(ROBOT, _float(), _float(), _bool, _bool, BOUND_BOOT, VISIT, PASSED), MAX_ROBOTS)),
+    ),
     "telemetry": (
         ("tick", TICK),
         ("tick_s", _float(10.0, lo=1e-4)),  # the tick's length: simulated s = tick * tick_s
@@ -257,10 +272,10 @@ SCHEMAS: dict[str, tuple[tuple[str, Check], ...]] = {
         ("wall_s", SECONDS),
     ),
     "grid": (
-        ("n", _int(1, 2000)),
+        ("n", _int(1, MAX_GRID_N)),
         ("cell_m", _float(lo=1e-3)),
-        ("visits", _list(COUNT, 2000 * 2000)),
-        ("reservations", _list(COUNT, 2000 * 2000)),
+        ("visits", _list(COUNT, MAX_GRID_N * MAX_GRID_N)),
+        ("reservations", _list(COUNT, MAX_GRID_N * MAX_GRID_N)),
         ("waypoints", _list(_row(_float(), _float(), SECONDS), 4096)),
         ("counters", COUNTERS),
     ),

@@ -8,6 +8,7 @@ simulated hour, and a tuple is built several times faster.)
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import NamedTuple
 
 Point = tuple[float, float]
@@ -32,6 +33,15 @@ class ServerReply(NamedTuple):
     waypoint: Point | None = None
     block: tuple[int, int] | None = None  # centre cell (ix, iy) of the assigned block
     error: str | None = None  # a clear reason when the request was refused
+
+
+class NestTruth(NamedTuple):
+    """What the world knows of a robot whose request the server handles: its checks' facts."""
+
+    in_nest: bool  # counts as in the nest, and alive: it may be served
+    visit: int  # its nest visits so far (0: still at its start)
+    tick: int  # the world's tick these facts are of
+    passed: Mapping[int, int] = {}  # asked grid cell (ix * n + iy) -> last tick its body stood there, -1: never
 
 
 class Observation(NamedTuple):

@@ -52,7 +52,7 @@ def main(argv=None) -> int:
     ap.add_argument(
         "--fault-alloc-mib", type=int, default=0, help="fault injection: try to allocate this much at the first wake"
     )
-    ap.add_argument("--result", metavar="FILE", help="write the robot's counters here at exit")
+    ap.add_argument("--result", metavar="FILE", help="write the robot's counters here at exit ({boot}: its boot id)")
     ap.add_argument("--mode", default="client")
     ap.add_argument("--connect", action="append", default=[])
     ap.add_argument("--listen", action="append", default=[])
@@ -102,7 +102,8 @@ def main(argv=None) -> int:
             if args.result:
                 from protocol.record import write_json
 
-                write_json(args.result, node.report())
+                # one file per boot: a restarted robot's keeps its predecessor's
+                write_json(args.result.replace("{boot}", str(node.machine.boot_id)), node.report())
         if session is not None:
             session.close()
 

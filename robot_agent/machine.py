@@ -68,14 +68,19 @@ class RobotMachine:
         self.last_wake: dict | None = None  # the newest wake's fields, for a reply's wake
         # paced, while a reply is out the world wakes the brain only after this long
         self.reply_wait_ticks = 2 * round(server_timeout_s / scenario.params.world.tick_s) + 1
+        # the batch out, as (trip, visits), until a reply acknowledges it; and the newest
+        # trip whose batch was counted as sent (a batch is resent under its own trip)
+        self.batch_out: tuple[int, int] | None = None
+        self.counted_trip = -1
         self.counters = {
             "wakes": 0,
             "dropped_wakes": 0,
             "rejected": 0,
             "requests": 0,
             "server_lost": 0,
+            "sent_visits": 0,  # the visits of every batch this boot sent, each batch once
             "acked_batches": 0,
-            "acked_visits": 0,
+            "acked_visits": 0,  # of those, the ones the server acknowledged
             "reply_wakes": 0,
             "memory_errors": 0,
         }
@@ -143,13 +148,10 @@ class RobotMachine:
         request, the query for the server, in the order the clock needs."""
         self.last_wake = fields
         obs = self._with_reply(codec.as_message(Observation, fields))
-        batch = getattr(self.brain, "pending", None)
         cmd = self.brain.step(obs)
-        if batch is not None and getattr(self.brain, "pending", None) is None:
-            self.counters["acked_batches"] += 1  # the server stored it: counted here once
-            self.counters["acked_visits"] += len(batch[1])
         request_tick, request = -1, None
         if cmd.request is not None:
+            self._count_batch(cmd.request)
             request_tick, request = self._request(cmd.request, fields["sent_tick"])
         if not self.wait_for_replies and self.outstanding is not None and self.outstanding.sent:
             # the reply wakes the brain: the world need not look in every tick meanwhile
@@ -186,7 +188,18 @@ class RobotMachine:
         if reply is None:
             self.counters["server_lost"] += 1
             return obs._replace(server_lost=True)
+        if reply.acked and self.batch_out is not None and reply.trip == self.batch_out[0]:
+            self.counters["acked_batches"] += 1  # the server stored it: counted here once
+            self.counters["acked_visits"] += self.batch_out[1]
+            self.batch_out = None
         return obs._replace(reply=reply)
+
+    def _count_batch(self, req) -> None:
+        """What the store may hold of this boot: the audit checks it against the ledger."""
+        if req.batch and req.trip > self.counted_trip:
+            self.counted_trip = req.trip
+            self.counters["sent_visits"] += len(req.batch)
+            self.batch_out = (req.trip, len(req.batch))
 
     def _request(self, req, sent_tick: int) -> tuple[int, bytes | None]:
         """(the tick the request reaches the server, its payload); (-1, None) when the
@@ -203,11 +216,11 @@ class RobotMachine:
         return tick, codec.encode("request", req, tick=tick)
 
     def report(self) -> dict:
-        pending = getattr(self.brain, "pending", None)
+        c = self.counters
         return {
             "robot_id": self.robot_id,
             "boot_id": self.boot_id,
-            **self.counters,
+            **c,
             **self.links.counters,
-            "pending_visits": len(pending[1]) if pending else 0,
+            "pending_visits": c["sent_visits"] - c["acked_visits"],
         }

@@ -14,9 +14,12 @@ GOOD = {
     ),
     "request": (ServerRequest(3, 7, 2, ((1.0, 1.0), (2.0, 2.0)), None, False, True), {"tick": 10}),
     "reply": (ServerReply(3, 2, True, None, (4, 5)), {"deliver_tick": 11}),
-    "tick_end": ({"tick": 10, "time_s": 0.625, "requests": [[3, True, 7], [5, False, -1]]}, {}),
-    "truth_query": ({"robot_ids": [0, 3, 4095]}, {}),
-    "truth": ({"tick": 10, "robots": [[0, 0.1, -0.2, True, True, 77], [3, 5.0, 5.0, False, True, -1]]}, {}),
+    "tick_end": ({"tick": 10, "time_s": 0.625, "requests": [[3, True, 7, 2], [5, False, -1, 0]]}, {}),
+    "truth_query": ({"robot_ids": [0, 3, 4095], "cells": [[3, [0, 17, 195]]]}, {}),
+    "truth": (
+        {"tick": 10, "robots": [[0, 0.1, -0.2, True, True, 77, 1, []], [3, 5.0, 5.0, False, True, -1, 4, [9, -1, 3]]]},
+        {},
+    ),
     "telemetry": (
         {
             "tick": 16,
@@ -81,16 +84,25 @@ BAD = [
     ("truth_query", msgpack.packb({"v": 1, "k": "truth_query", "robot_ids": [0]}), "version"),
     ("truth_query", _raw("truth"), "wrong-kind"),
     ("truth_query", _raw("truth_query"), "missing-field"),
-    ("truth_query", _raw("truth_query", robot_ids=[0, "one"]), "wrong-type"),
-    ("truth_query", _raw("truth_query", robot_ids=[-1]), "out-of-range"),
-    ("truth_query", _raw("truth_query", robot_ids=list(range(codec.MAX_ROBOTS + 1))), "wrong-type"),
-    ("truth_query", b"\x00" * 20_000, "oversized"),
-    ("truth", _raw("truth", tick=1, robots=[[0, 0.0, 0.0, True, True]]), "wrong-type"),
-    ("truth", _raw("truth", tick=1, robots=[[0, float("nan"), 0.0, True, True, 1]]), "out-of-range"),
-    ("truth", _raw("truth", tick=1, robots=[[0, 0.0, 0.0, 1, True, 1]]), "wrong-type"),
-    ("tick_end", _raw("tick_end", tick=1, time_s=0.0, requests=[[0, True]]), "wrong-type"),
+    ("truth_query", _raw("truth_query", robot_ids=[0, "one"], cells=[]), "wrong-type"),
+    ("truth_query", _raw("truth_query", robot_ids=[-1], cells=[]), "out-of-range"),
+    ("truth_query", _raw("truth_query", robot_ids=list(range(codec.MAX_ROBOTS + 1)), cells=[]), "wrong-type"),
+    ("truth_query", _raw("truth_query", robot_ids=[0], cells=[[0, [-1]]]), "out-of-range"),
+    (
+        "truth_query",
+        _raw("truth_query", robot_ids=[0], cells=[[0, list(range(codec.MAX_CELLS_ASKED + 1))]]),
+        "wrong-type",
+    ),
+    ("truth_query", b"\x00" * 70_000, "oversized"),
+    ("truth", _raw("truth", tick=1, robots=[[0, 0.0, 0.0, True, True, 1, 0]]), "wrong-type"),
+    ("truth", _raw("truth", tick=1, robots=[[0, float("nan"), 0.0, True, True, 1, 0, []]]), "out-of-range"),
+    ("truth", _raw("truth", tick=1, robots=[[0, 0.0, 0.0, 1, True, 1, 0, []]]), "wrong-type"),
+    ("truth", _raw("truth", tick=1, robots=[[0, 0.0, 0.0, True, True, 1, -1, []]]), "out-of-range"),
+    ("truth", _raw("truth", tick=1, robots=[[0, 0.0, 0.0, True, True, 1, 0, [-2]]]), "out-of-range"),
+    ("tick_end", _raw("tick_end", tick=1, time_s=0.0, requests=[[0, True, 1]]), "wrong-type"),
     ("tick_end", _raw("tick_end", tick=1, time_s=-1.0, requests=[]), "out-of-range"),
-    ("tick_end", _raw("tick_end", tick=1, time_s=0.0, requests=[[0, True, 2**31]]), "out-of-range"),
+    ("tick_end", _raw("tick_end", tick=1, time_s=0.0, requests=[[0, True, 2**31, 0]]), "out-of-range"),
+    ("tick_end", _raw("tick_end", tick=1, time_s=0.0, requests=[[0, True, 1, -1]]), "out-of-range"),
     ("cmd", _raw("cmd", robot_id=True), "wrong-type"),
 ]
 
@@ -175,7 +187,7 @@ def test_bad_input_is_a_typed_error(kind, payload, reason):
 
 
 def test_a_message_over_its_cap_is_not_encoded():
-    rows = [[i, 1.0, 1.0, True, True, 2**31 - 1] for i in range(codec.MAX_ROBOTS)]
+    rows = [[i, 1.0, 1.0, True, True, 2**31 - 1, 2**20, []] for i in range(codec.MAX_ROBOTS)]
     codec.encode("truth", {"tick": 1, "robots": rows})  # the largest run fits
     with pytest.raises(codec.ProtocolError) as exc:
         codec.encode("request", ServerRequest(0, 0, 0, tuple((1.0, 1.0) for _ in range(4000))), tick=1)

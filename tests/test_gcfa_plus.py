@@ -10,7 +10,7 @@ import pytest
 from central_server.grid import block_of
 from central_server.server import CentralServer
 from experiments.engine import run_trial
-from protocol.messages import Observation, ServerReply, ServerRequest
+from protocol.messages import NestTruth, Observation, ServerReply, ServerRequest
 from protocol.record import behaviour
 from protocol.scenario import PlusParams, Scenario
 from robot_agent import gcfa_plus
@@ -159,7 +159,7 @@ def test_server_reserves_the_whole_block_and_hands_out_disjoint_blocks_near_the_
     server = CentralServer(sc, np.random.default_rng(0))
     blocks = []
     for rid in range(16):
-        r = server.handle(ServerRequest(rid, 0, 1, want_block=True), True, 0.0)
+        r = server.handle(ServerRequest(rid, 0, 1, want_block=True), NestTruth(True, 0, 0), 0.0)
         blocks.append(r.block)
     cells = [c for b in blocks for c in block_of(b, 3, sc.grid_n)]
     assert len(cells) == len(set(cells)) == 16 * 9  # no two blocks overlap
@@ -169,7 +169,7 @@ def test_server_reserves_the_whole_block_and_hands_out_disjoint_blocks_near_the_
     # the faithful GCFA in the same spot reserves centres only, anywhere
     faithful = CentralServer(sc.replace(algorithm="gcfa"), np.random.default_rng(0))
     for rid in range(16):
-        faithful.handle(ServerRequest(rid, 0, 1, want_block=True), True, 0.0)
+        faithful.handle(ServerRequest(rid, 0, 1, want_block=True), NestTruth(True, 0, 0), 0.0)
     assert faithful.grid.reservations.sum() == 16
 
 

@@ -14,13 +14,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from central_server.grid import VisitationGrid
 from protocol.links import LinkLayer
-from protocol.messages import Command, Observation
+from protocol.messages import Command, NestTruth, Observation
 from protocol.scenario import Scenario
 from robot_agent.argos_body import ArgosBody
 from robot_agent.firmware import Firmware
 from world import distributions, sensing
 from world.physics import WALL_RADIUS_M, Physics
+from world.trails import Trails
 
 NEVER = 2**62
 FAR = complex(1e9, 1e9)
@@ -97,6 +99,8 @@ class World:
         self.sense = np.zeros(self.n, dtype=bool)
         self.states = [""] * self.n
         self.in_nest = self._in_nest()
+        self.nest_visits = np.zeros(self.n, dtype=np.int64)  # entries into the nest since time 0
+        self.trails = Trails(VisitationGrid(scenario.arena_m, scenario.cell_m), self.z)
         self.distance = np.zeros(self.n)
         self._arrived = np.zeros(self.n, dtype=bool)
         self._delivered = np.zeros(self.n, dtype=bool)
@@ -151,6 +155,12 @@ class World:
         """The server serves a robot that counts as in the nest and is alive."""
         return self.counts_as_nest(rid) and bool(self.alive[rid])
 
+    def nest_truth(self, rid: int, cells: tuple[int, ...] = ()) -> NestTruth:
+        """The facts the server checks a request of ``rid``'s against, now: whether it may
+        be served, which nest visit this is, and when its body last stood in ``cells``."""
+        passed = dict(zip(cells, self.trails.last_in(rid, self.tick, cells)))
+        return NestTruth(self.can_upload(rid), int(self.nest_visits[rid]), self.tick, passed)
+
     # -- the tick -----------------------------------------------------------
     def observe_all(self) -> dict[int, Observation]:
         """Time 0: wake the live brains whose first nest decision is now; the others at
@@ -179,9 +189,13 @@ class World:
         heading -= math.pi
         self.heading = heading
         self.distance += np.abs(self.z - z0)
+        self.trails.update(self.tick, self.z)
         was_in = self.in_nest
         self.in_nest = self._in_nest()
-        events = arrived | np.greater(self.in_nest, was_in)  # entered the nest now
+        entered = np.greater(self.in_nest, was_in)
+        if np.count_nonzero(entered):
+            self.nest_visits += entered
+        events = arrived | entered
         if np.count_nonzero(arrived):
             self._arrived |= arrived
         dropping = self.in_nest & self.carried
@@ -315,6 +329,7 @@ class World:
     def revive(self, rid: int) -> None:
         """A restarted brain takes the same body over; it is woken at the next tick."""
         self.alive[rid] = True
+        self.trails.forget(rid)
         self.wake_tick[rid] = self.tick + 1
         self.sense[rid] = False
         self.states[rid] = "rebooting"

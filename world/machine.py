@@ -299,32 +299,39 @@ class WorldMachine:
 
     # -- the server's questions ---------------------------------------------------------
     def truth(self, payload: bytes) -> bytes:
-        """Ground truth for every robot a query names (raises ProtocolError, counted).
-        Read-only: the shell may call it from another thread while the world steps."""
+        """Ground truth for every robot a query names, with when its body last stood in each
+        cell the query asks of it (raises ProtocolError, counted). Read-only: the shell may
+        call it from another thread while the world steps."""
         try:
-            rids = codec.decode("truth_query", payload)["robot_ids"]
+            query = codec.decode("truth_query", payload)
             w = self.world
-            unknown = [rid for rid in rids if rid >= w.n]
+            asked = dict(query["cells"])
+            unknown = [rid for rid in (*query["robot_ids"], *asked) if rid >= w.n]
             if unknown:
                 raise codec.ProtocolError("unknown-robot", f"no robot {unknown[0]} in this run")
         except codec.ProtocolError:
             self.counters["rejected.truth"] += 1
             raise
         rows = []
-        for rid in rids:
-            z = complex(w.z[rid])
-            rows.append((rid, z.real, z.imag, w.counts_as_nest(rid), bool(w.alive[rid]), self.boots.get(rid, -1)))
+        for rid in query["robot_ids"]:
+            z, cells = complex(w.z[rid]), asked.get(rid, ())
+            alive, boot, visit = bool(w.alive[rid]), self.boots.get(rid, -1), int(w.nest_visits[rid])
+            passed = w.trails.last_in(rid, w.tick, cells)
+            rows.append((rid, z.real, z.imag, w.counts_as_nest(rid), alive, boot, visit, passed))
         return codec.encode("truth", {"tick": w.tick, "robots": rows})
 
     def end_of_tick(self, tick: int, requesters: list[int]) -> bytes:
-        """The lockstep end of ``tick`` for the server: who asked, and may upload."""
+        """The lockstep end of ``tick`` for the server: who asked, may upload, and in which
+        of its nest visits."""
         w = self.world
         return codec.encode(
             "tick_end",
             {
                 "tick": tick,
                 "time_s": tick * self.dt,
-                "requests": [[rid, w.can_upload(rid), self.boots.get(rid, -1)] for rid in requesters],
+                "requests": [
+                    [rid, w.can_upload(rid), self.boots.get(rid, -1), int(w.nest_visits[rid])] for rid in requesters
+                ],
             },
         )
 

@@ -8,7 +8,7 @@ from central_server.server import CentralServer
 from protocol import codec
 from protocol.actions import Publish, Reply, ReplyError
 from protocol.keys import Keys
-from protocol.messages import ServerRequest
+from protocol.messages import NestTruth, ServerRequest
 from protocol.scenario import Scenario
 
 KEYS = Keys("t")
@@ -29,6 +29,23 @@ def tick_end(tick, rows):
     return codec.encode("tick_end", {"tick": tick, "time_s": tick / 16, "requests": rows})
 
 
+def world_answer(m, query: bytes, tick: int, boot=7, passed_tick=None) -> dict:
+    """The world's truth for a truth query: every robot named in the nest, alive, on
+    ``boot``, its body in each asked cell at ``passed_tick`` (default: ``tick``)."""
+    q = codec.decode("truth_query", query)
+    cells = dict(q["cells"])
+    last = tick if passed_tick is None else passed_tick
+    rows = [(rid, 0.0, 0.0, True, True, boot, 0, [last] * len(cells.get(rid, ()))) for rid in q["robot_ids"]]
+    return m.truth(codec.encode("truth", {"tick": tick, "robots": rows}))
+
+
+def finish(m, query, end, passed_tick=None):
+    """The shell's end of a lockstep tick: the cells' truth asked, then the tick finished."""
+    cells = m.cells_query(end)
+    passed = world_answer(m, cells, end["tick"], passed_tick=passed_tick) if cells is not None else None
+    return m.finish_tick(query, end, passed)
+
+
 def replies(actions, kind=Reply):
     return {a.to: a for a in actions if isinstance(a, kind)}
 
@@ -37,9 +54,9 @@ def test_lockstep_requests_wait_for_their_tick_end_and_are_answered_in_robot_ord
     m = machine()
     for rid in (3, 0, 2):
         assert m.keep(upload(rid, 5), now=0.0) == []
-    end = m.tick_end("tq", tick_end(5, [[3, True, 7], [0, True, 7], [2, False, 7]]))
+    end = m.tick_end("tq", tick_end(5, [[3, True, 7, 1], [0, True, 7, 1], [2, False, 7, 1]]))
     assert m.has_all(end)
-    out = m.finish_tick("tq", end)
+    out = finish(m, "tq", end)
     answered = [a.to for a in out if isinstance(a, Reply)]
     assert answered == ["q0.5", "q2.5", "q3.5", "tq"]  # robot-id order, then the tick's end
     got = {q: codec.decode("reply", a.payload) for q, a in replies(out).items() if q != "tq"}
@@ -50,7 +67,7 @@ def test_lockstep_requests_wait_for_their_tick_end_and_are_answered_in_robot_ord
 
 def test_a_request_for_a_tick_already_over_is_stale():
     m = machine()
-    m.finish_tick("tq", m.tick_end("tq", tick_end(5, [])))
+    finish(m, "tq", m.tick_end("tq", tick_end(5, [])))
     [err] = m.keep(upload(0, 5), now=0.0)
     assert isinstance(err, ReplyError) and err.text.startswith("stale") and m.core.counters["rejected.stale"] == 1
 
@@ -75,9 +92,10 @@ def test_unannounced_and_wrong_boot_requests_are_refused_at_the_tick_end():
     m.keep(upload(0, 4), now=0.0)
     m.keep(upload(1, 4, boot=8), now=0.0)  # robot 1 runs boot 7, says the world
     m.keep(upload(2, 9), now=0.0)  # a later tick: still waits
-    out = m.finish_tick("tq", m.tick_end("tq", tick_end(4, [[1, True, 7]])))
+    out = finish(m, "tq", m.tick_end("tq", tick_end(4, [[1, True, 7, 0]])))
     errors = replies(out, ReplyError)
     assert errors["q1.4"].text.startswith("wrong-boot") and errors["q0.4"].text.startswith("unannounced")
+    assert "7" not in errors["q1.4"].text  # the live boot is not told
     assert m.core.counters["missing"] == 1 and list(m.pending) == [(2, 7, 9)]
     [old] = m.expire(now=1e9)
     assert old.to == "q2.9" and m.pending == {}
@@ -109,11 +127,29 @@ def test_paced_requests_share_one_truth_query_and_the_boot_is_checked_against_it
     m = machine()
     asked, errors = m.check_all([upload(2, 1), upload(0, 1, boot=9), upload(1, 1, key_robot=3)])
     assert len(asked) == 2 and len(errors) == 1
-    assert codec.decode("truth_query", m.truth_query(asked)) == {"robot_ids": (0, 2)}
-    truth = codec.encode("truth", {"tick": 1, "robots": [(0, 0.0, 0.0, True, True, 7), (2, 0.0, 0.0, True, True, 7)]})
-    out = m.answer_paced(asked, m.truth(truth))
+    query = m.truth_query(asked)
+    cell = m.core.grid.cell_of(0.5, 0.5)
+    want = {
+        "robot_ids": (0, 2),
+        "cells": ((0, (cell[0] * m.core.grid.n + cell[1],)), (2, (cell[0] * m.core.grid.n + cell[1],))),
+    }
+    assert codec.decode("truth_query", query) == want
+    out = m.answer_paced(asked, world_answer(m, query, tick=1))
     assert replies(out, ReplyError)["q0.1"].text.startswith("wrong-boot")
+    assert "boot 7" not in replies(out, ReplyError)["q0.1"].text
     assert codec.decode("reply", replies(out)["q2.1"].payload)["acked"]
+
+
+def test_a_request_naming_a_place_its_body_never_passed_is_refused_in_both_clocks():
+    m = machine()
+    m.keep(upload(1, 4), now=0.0)
+    end = m.tick_end("tq", tick_end(4, [[1, True, 7, 2]]))
+    got = replies(finish(m, "tq", end, passed_tick=-1))["q1.4"]
+    assert codec.decode("reply", got.payload)["error"].startswith("implausible")
+    asked, _ = m.check_all([upload(2, 9)])
+    [err] = m.answer_paced(asked, world_answer(m, m.truth_query(asked), tick=9, passed_tick=-1))
+    assert isinstance(err, Reply) and codec.decode("reply", err.payload)["error"].startswith("implausible")
+    assert m.core.counters["rejected.implausible"] == 2 and not m.core.grid.visits.any()
 
 
 def test_paced_without_truth_a_robot_is_not_in_the_nest():
@@ -138,7 +174,8 @@ def test_the_world_is_gone_only_after_its_grace_period():
 
 def test_the_grid_is_published_for_observers():
     m = machine()
-    m.answer([(Asked("q", codec.as_message(ServerRequest, _fields(0)), 0), True)])
+    req = codec.as_message(ServerRequest, _fields(0))
+    m.answer([(Asked("q", req, 0), NestTruth(True, 0, 0, dict.fromkeys(m.core.cells_to_check(req), 0)))])
     g = m.grid()
     assert isinstance(g, Publish) and g.key == KEYS.grid
     assert sum(codec.decode("grid", g.payload)["visits"]) == 1

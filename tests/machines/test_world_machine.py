@@ -189,10 +189,10 @@ def test_paced_a_self_woken_answer_waits_for_its_tick():
 def test_truth_names_each_robot_with_its_bound_boot_and_refuses_unknown_ones():
     m = machine()
     up(m)
-    rows = codec.decode("truth", m.truth(codec.encode("truth_query", {"robot_ids": [2, 0]})))["robots"]
-    assert [(r[0], r[5]) for r in rows] == [(2, 12), (0, 10)]
+    rows = codec.decode("truth", m.truth(codec.encode("truth_query", {"robot_ids": [2, 0], "cells": []})))["robots"]
+    assert [(r[0], r[5], r[6], r[7]) for r in rows] == [(2, 12, 0, ()), (0, 10, 0, ())]
     with pytest.raises(codec.ProtocolError):
-        m.truth(codec.encode("truth_query", {"robot_ids": [5]}))
+        m.truth(codec.encode("truth_query", {"robot_ids": [5], "cells": []}))
     with pytest.raises(codec.ProtocolError):
         m.truth(b"")
     assert m.counters["rejected.truth"] == 2
@@ -209,3 +209,25 @@ def test_telemetry_and_the_record_say_what_happened():
     rec = m.record(wall_s=1.0)
     assert rec["harness"] == "distributed-lockstep" and rec["bound_boots"] == [[0, 10], [1, 11], [2, 12]]
     assert rec["counters"]["silent_robots"] == 2 and not rec["counters"]["conserved"]
+
+
+def test_truth_says_when_a_body_last_stood_in_each_cell_asked_and_which_nest_visit_it_is_on():
+    m = machine(robots=1)
+    w = m.world
+    grid_n = w.trails.grid.n
+    start = int(w.trails.cell[0])
+    w.command(0, Command((3.0, 3.0), 10**6))
+    for _ in range(400):  # out of the nest and away: from the start cell towards (3, 3)
+        w.step()
+    now = int(w.trails.cell[0])
+    far = (grid_n - 1) * grid_n  # the corner cell at (+x, -y): never on its way
+    query = codec.encode("truth_query", {"robot_ids": [0], "cells": [[0, [start, now, far]]]})
+    [row] = codec.decode("truth", m.truth(query))["robots"]
+    left_start, here, never = row[7]
+    assert 0 < left_start < w.tick and here == w.tick and never == -1
+    w.command(0, Command((0.0, 0.0), 10**6))
+    while not w.in_nest[0]:
+        w.step()
+    assert w.nest_visits[0] == 1 and w.nest_truth(0).visit == 1
+    w.revive(0)  # a reboot: the new boot's uploads may name none of the old one's places
+    assert w.nest_truth(0, (start,)).passed[start] in (-1, w.tick)
