@@ -540,3 +540,108 @@ def test_rejections_are_all_counted_and_a_few_logged_each_second():
     assert r.counts == {"malformed": 1000, "oversized": 1}
     assert len(lines) == 4 and "997 more not logged" in lines[-1]
     log.removeHandler(handler)
+
+
+# -- a robot's own credentials against the grid ----------------------------------------------
+
+POISON = (2.7123, -2.7321)  # a point no genuine upload or find names: every forgery carries it
+POISON_CELL = (5, 0)  # its cell in a 6 m arena of 1 m cells
+REFUSED = ("not-this-visit", "outside-nest", "duplicate-trip", "implausible")
+
+
+def _served(db: Path, rid: int):
+    """The server's stored last served request of robot ``rid``: (boot, visit, trip, tick)."""
+    import sqlite3
+
+    try:
+        con = sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=0.5)
+        try:
+            return con.execute("SELECT boot_id, visit, trip, tick FROM served WHERE robot_id = ?", (rid,)).fetchone()
+        finally:
+            con.close()
+    except sqlite3.Error:
+        return None
+
+
+def _poisoner(endpoint, auth, keys: Keys, db: Path, replies: list, stop):
+    """Robot 3's credentials (or none, --insecure): each time robot 3 has just been served in
+    the nest, repeat uploads on its key at once: its own trip, newer and older trips, each
+    with a batch of far positions and a pheromone at the same far point."""
+    with _open(endpoint, auth) as s:
+        last = None
+        while not stop.is_set():
+            row = _served(db, 3)
+            if row is None or row == last:
+                time.sleep(0.005)
+                continue
+            last = row
+            boot, _, trip, tick = row
+            for t in (trip, trip + 1, trip + 7, max(trip - 1, 0), trip, trip + 2):
+                req = ServerRequest(3, boot, t, (POISON,) * 20, POISON, True, True)
+                for r in s.get(keys.upload(3), payload=codec.encode("request", req, tick=tick), timeout=3.0):
+                    if r.ok is not None:
+                        got = codec.decode("reply", r.ok.payload.to_bytes())
+                        replies.append(got["error"] or f"acked {got}")
+                    else:
+                        replies.append(r.err.payload.to_bytes().decode())
+
+
+def _poison_run(insecure: bool):
+    import threading
+
+    launcher = Launcher(POISONED, clock="paced", speed=20.0, insecure=insecure)
+    replies, stop, started = [], threading.Event(), []
+
+    def start(launcher):
+        if not started and launcher.sim_time() is not None:
+            auth = None if insecure else launcher.own_credentials(robot_identity(3))
+            db, keys = launcher.dir / "server.sqlite", Keys(launcher.run)
+            t = threading.Thread(target=_poisoner, args=(launcher.endpoint, auth, keys, db, replies, stop))
+            t.start()
+            started.append(t)
+
+    try:
+        record = run_deployment(launcher, on_tick=start)
+    finally:
+        stop.set()
+        for t in started:
+            t.join(timeout=10)
+    return launcher, record, replies
+
+
+POISONED = Scenario(algorithm="gcfa", robots=4, arena_m=6.0, resources=6, seed=3)
+
+
+def _assert_not_poisoned(launcher, record, replies):
+    from deploy.store_audit import ledger_cells
+
+    assert record["collected"] == POISONED.resources and record["counters"]["conserved"]
+    assert replies and all(r.split(":")[0] in REFUSED for r in replies), replies
+    assert "not-this-visit" in {r.split(":")[0] for r in replies}  # some came while it stood in the nest
+    server = record["server"]["counters"]
+    assert sum(server.get(f"rejected.{reason}", 0) for reason in REFUSED) >= len(replies)
+    a = record["audit"]
+    assert a["ok"] and a["excess_visits"] == {} and a["lost_visits"] == {} and a["unverified_boots"] == []
+    assert a["stored_visits"] >= a["own_acked_visits"] and a["stored_visits"] == record["store"]["visits"]
+    db = launcher.dir / "server.sqlite"
+    import sqlite3
+
+    con = sqlite3.connect(f"file:{db}?mode=ro", uri=True)
+    stored = dict(((ix, iy), c) for ix, iy, c in con.execute("SELECT ix, iy, count FROM visits"))
+    laid = con.execute("SELECT COUNT(*) FROM waypoints WHERE x = ? AND y = ?", POISON).fetchone()[0]
+    con.close()
+    # the forged cell holds what the genuine robots' acknowledged uploads put there, no more
+    assert stored.get(POISON_CELL, 0) == ledger_cells(db).get(POISON_CELL, 0) < 20
+    assert laid == 0
+
+
+@pytest.mark.distributed
+def test_a_robots_own_credentials_cannot_poison_the_grid():
+    _assert_not_poisoned(*_poison_run(insecure=False))
+
+
+@pytest.mark.distributed
+def test_without_access_rules_a_stranger_cannot_poison_the_grid_either():
+    launcher, record, replies = _poison_run(insecure=True)
+    assert record["security"] == {"authentication": False, "access_control": False}
+    _assert_not_poisoned(launcher, record, replies)
