@@ -26,6 +26,7 @@ from dashboard.render import render_dashboard
 from dashboard.state import DashState
 from protocol import codec
 from protocol.keys import Keys
+from protocol.security import open_private
 
 REFRESH_HZ = 4
 
@@ -37,7 +38,7 @@ class Feed:
         self.session = session
         self.keys = keys
         self.inbox: queue.Queue = queue.Queue(maxsize=10_000)
-        self.trace = open(trace_path, "wb") if trace_path else None
+        self.trace = open_private(trace_path, "wb") if trace_path else None  # its user's alone
         self.t0 = time.monotonic()
         self.subs = [
             session.declare_subscriber(key, self._on(kind))

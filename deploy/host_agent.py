@@ -23,7 +23,7 @@ from deploy.run import run_deployment
 from deploy.run_dirs import new_run_dir
 from protocol import codec
 from protocol.keys import Keys
-from protocol.security import LAUNCHER
+from protocol.security import LAUNCHER, write_private
 from protocol.timing import PROCS_PERIOD_S
 
 
@@ -164,7 +164,7 @@ class HostAgent:
             record["robot_hosts"] = self.robot_hosts()
             record["procs_rejected"] = self.rejected
         out = self.dir / ("record.json" if self.launcher.world is not None else "host.json")
-        out.write_text(json.dumps(record, indent=1) + "\n")
+        write_private(out, json.dumps(record, indent=1) + "\n")
         return record
 
     def close(self) -> None:

@@ -24,7 +24,7 @@ from typing import Any
 import psutil
 
 from deploy.host_plan import HostPlan
-from deploy.run_dirs import new_run_dir
+from deploy.run_dirs import PRIVATE_UMASK, given_run_dir, new_run_dir
 from deploy.store_audit import audit, robot_reports, stored_totals
 from deploy.supervisor import ROUTER, SERVER, StartGate, Supervisor, robot_name, robot_of
 from protocol import security
@@ -104,8 +104,7 @@ class Launcher:
         self.clock = clock
         self.speed = speed
         self.run = run or f"run-{os.getpid()}-{secrets.token_hex(3)}"
-        self.dir = Path(run_dir) if run_dir else new_run_dir()
-        self.dir.mkdir(parents=True, exist_ok=True)
+        self.dir = given_run_dir(Path(run_dir)) if run_dir else new_run_dir()
         self.deployment = deployment
         self.lease_ms = lease_ms
         self.world_grace_s = world_grace_s
@@ -131,7 +130,7 @@ class Launcher:
         self.starting_max = starting_max
         self.deadline_s = deadline_s
         self.extra_world_args = extra_world_args or []
-        (self.dir / "scenario.json").write_text(json.dumps(scenario.to_dict()))
+        security.write_private(self.dir / "scenario.json", json.dumps(scenario.to_dict()))
         self.insecure = insecure
         self.credentials: dict[str, security.Credentials] = {}
         self.users_file = self.dir / "users.txt"  # the router's dictionary
@@ -146,7 +145,7 @@ class Launcher:
             self._write_router_config(host)
         # how an outside client finds this run (no secret in it: a path to one)
         self.connect_file = self.dir / "connect.json"
-        self.connect_file.write_text(json.dumps(self.connect_info(), indent=1) + "\n")
+        security.write_private(self.connect_file, json.dumps(self.connect_info(), indent=1) + "\n")
         self.world: Child | None = None
         self.server: Child | None = None
         self.router: Child | None = None  # the host's own router, where the world is not
@@ -180,10 +179,10 @@ class Launcher:
         if not self.insecure:
             acl = security.access_control(prefix, list(self.credentials), host.name, host.remote)
             self.acl_file = self.dir / "acl.json"
-            self.acl_file.write_text(json.dumps(acl))
+            security.write_private(self.acl_file, json.dumps(acl))
         if host.files is not None:
             self.tls_file = self.dir / "tls.json"
-            self.tls_file.write_text(json.dumps(host.files.tls(listen=host.hub)))
+            security.write_private(self.tls_file, json.dumps(host.files.tls(listen=host.hub)))
 
     def _router_options(self) -> list[str]:
         opts = [] if self.insecure else ["--users", str(self.users_file)]
@@ -221,9 +220,9 @@ class Launcher:
         if self.deployment is not None:  # e.g. `ip netns exec NS` for a namespace host
             role = "robots" if child.name.startswith("robot") else child.name
             argv = self.deployment.prefix(role) + argv
-        log = open(self.dir / f"{child.name}.log", "ab")
-        child.proc = subprocess.Popen(
-            argv, stdin=subprocess.DEVNULL, stdout=log, stderr=log, env=env, start_new_session=True
+        log = security.open_private(self.dir / f"{child.name}.log")
+        child.proc = subprocess.Popen(  # every file the child makes: its user's alone
+            argv, stdin=subprocess.DEVNULL, stdout=log, stderr=log, env=env, start_new_session=True, umask=PRIVATE_UMASK
         )
         log.close()
 

@@ -51,6 +51,7 @@ def cmd_certs(args: argparse.Namespace) -> int:
 def cmd_host(args: argparse.Namespace) -> int:
     from deploy.deployment import DeploymentError, load_deployment
     from deploy.host_agent import HostAgent
+    from deploy.run_dirs import RunDirError
 
     try:
         agent = HostAgent(
@@ -61,7 +62,7 @@ def cmd_host(args: argparse.Namespace) -> int:
             restart=args.restart,
             mem_mib=args.mem_mib,
         )
-    except DeploymentError as exc:
+    except (DeploymentError, RunDirError) as exc:
         print(f"forage host: {exc}", file=sys.stderr)
         return 2
     print(f"forage host {args.host}: run {agent.deployment.run}, directory {agent.dir}", file=sys.stderr, flush=True)
@@ -100,23 +101,16 @@ def up_hosts(deployment_file: str, deployment, run_dir: str | None, insecure: bo
     """``forage up --deploy`` with a router per host: every host's agent, each in its
     host's namespace, started here and waited for. The world's host's record, or an
     exit code."""
-    from deploy.run_dirs import new_run_dir
+    from deploy.run_dirs import RunDirError, given_run_dir, new_run_dir
 
     if not _plans_hold(deployment, insecure):
         return 2
-    root = Path(run_dir) if run_dir else new_run_dir()
-    agents = []
-    for host in deployment.hosts:
-        argv = [sys.executable, "-m", "forage", "host", "--deploy", str(deployment_file), "--host", host.name]
-        argv += ["--run-dir", str(root / host.name), "--json", *(["--insecure"] if insecure else [])]
-        if host.netns:
-            argv = ["ip", "netns", "exec", host.netns, *argv]
-        (root / host.name).mkdir(parents=True, exist_ok=True)
-        log = open(root / f"{host.name}.agent.log", "wb")
-        out = subprocess.PIPE if host is deployment.hub else log
-        agents.append((host, subprocess.Popen(argv, stdout=out, stderr=log, start_new_session=True)))
-        log.close()
-        time.sleep(0.2 if host is deployment.hub else 0.0)
+    try:
+        root = given_run_dir(Path(run_dir)) if run_dir else new_run_dir()
+    except RunDirError as exc:
+        print(f"forage up: {exc}", file=sys.stderr)
+        return 2
+    agents = _start_agents(deployment_file, deployment, root, insecure)
     hub = next(p for h, p in agents if h is deployment.hub)
     try:
         out, _ = hub.communicate()
@@ -134,6 +128,27 @@ def up_hosts(deployment_file: str, deployment, run_dir: str | None, insecure: bo
         return 1
     print(f"logs, store and records: {root}", file=sys.stderr)
     return _audited(json.loads(out), root, [root / h.name for h in deployment.hosts])
+
+
+def _start_agents(deployment_file: str, deployment, root: Path, insecure: bool) -> list:
+    """Every host's agent, in its namespace, each with its own private run directory."""
+    from deploy.run_dirs import PRIVATE_UMASK
+    from protocol.security import open_private
+
+    agents = []
+    for host in deployment.hosts:
+        argv = [sys.executable, "-m", "forage", "host", "--deploy", str(deployment_file), "--host", host.name]
+        argv += ["--run-dir", str(root / host.name), "--json", *(["--insecure"] if insecure else [])]
+        if host.netns:
+            argv = ["ip", "netns", "exec", host.netns, *argv]
+        (root / host.name).mkdir(mode=0o700, exist_ok=True)
+        log = open_private(root / f"{host.name}.agent.log", "wb")
+        out = subprocess.PIPE if host is deployment.hub else log
+        proc = subprocess.Popen(argv, stdout=out, stderr=log, start_new_session=True, umask=PRIVATE_UMASK)
+        agents.append((host, proc))
+        log.close()
+        time.sleep(0.2 if host is deployment.hub else 0.0)
+    return agents
 
 
 def _audited(record: dict, root: Path, host_dirs: list[Path]) -> dict:

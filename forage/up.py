@@ -72,18 +72,13 @@ def cmd_up(args: argparse.Namespace) -> int:
             return got
         print_record(got, args.json)
         return 0
-    launcher = Launcher(
-        scenario,
-        clock=args.clock,
-        speed=args.speed,
-        restart=args.restart,
-        run_dir=args.run_dir,
-        mem_mib=args.mem_mib,
-        deadline_s=args.deadline,
-        deployment=deployment,
-        robot_nice=args.robot_nice,
-        insecure=args.insecure,
-    )
+    from deploy.run_dirs import RunDirError
+
+    try:
+        launcher = _launcher(args, scenario, deployment)
+    except RunDirError as exc:
+        print(f"forage up: {exc}", file=sys.stderr)
+        return 2
     announce(launcher)
     from deploy.monitor import Monitor
 
@@ -161,29 +156,43 @@ def add_dash_commands(sub) -> None:
     replay.set_defaults(func=cmd_replay)
 
 
+def _launcher(args: argparse.Namespace, scenario, deployment) -> Launcher:
+    return Launcher(
+        scenario,
+        clock=args.clock,
+        speed=args.speed,
+        restart=args.restart,
+        run_dir=args.run_dir,
+        mem_mib=args.mem_mib,
+        deadline_s=args.deadline,
+        deployment=deployment,
+        robot_nice=args.robot_nice,
+        insecure=args.insecure,
+    )
+
+
 def cmd_dash(args: argparse.Namespace) -> int:
     import zenoh
 
     from dashboard.live import attach
+    from deploy.run_dirs import ConnectError, check_credentials_file, read_connect
     from protocol.security import CredentialsError, read_credentials
     from protocol.session import config
 
     info = {}
-    if args.run_dir:
-        try:
-            info = json.loads((Path(args.run_dir) / "connect.json").read_text())
-        except (OSError, ValueError) as exc:
-            print(f"forage dash: {args.run_dir}/connect.json: {exc}", file=sys.stderr)
-            return 2
-    run = args.run or info.get("run")
-    connect = args.connect or ([info["endpoint"]] if info.get("endpoint") else [])
-    if not run or not connect:
-        print("forage dash: give --run-dir DIR, or --run and --connect", file=sys.stderr)
-        return 2
-    creds_path = args.credentials or info.get("credentials")
     try:
+        if args.run_dir:
+            info = read_connect(Path(args.run_dir) / "connect.json")
+        run = args.run or info.get("run")
+        connect = args.connect or ([info["endpoint"]] if info.get("endpoint") else [])
+        if not run or not connect:
+            print("forage dash: give --run-dir DIR, or --run and --connect", file=sys.stderr)
+            return 2
+        creds_path = args.credentials or info.get("credentials")
+        if creds_path:
+            check_credentials_file(Path(creds_path))
         creds = read_credentials(creds_path) if creds_path else None
-    except CredentialsError as exc:
+    except (ConnectError, CredentialsError) as exc:
         print(f"forage dash: {exc}", file=sys.stderr)
         return 2
     try:

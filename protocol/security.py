@@ -217,14 +217,19 @@ def new_credentials(users: list[str]) -> dict[str, Credentials]:
     return {u: Credentials(u, secrets.token_urlsafe(24)) for u in users}
 
 
-def write_private(path: Path, text: str) -> None:
+def open_private(path: str | Path, mode: str = "ab"):
+    """Open a file for writing that only its owner may read or write (0600, whatever was
+    there before and whatever the umask)."""
+    flags = os.O_WRONLY | os.O_CREAT | (os.O_APPEND if "a" in mode else os.O_TRUNC)
+    fd = os.open(path, flags, 0o600)
+    os.fchmod(fd, 0o600)
+    return os.fdopen(fd, mode)
+
+
+def write_private(path: str | Path, text: str) -> None:
     """Write a file only its owner may read or write (0600, whatever was there before)."""
-    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
-    try:
-        os.fchmod(fd, 0o600)
-        os.write(fd, text.encode())
-    finally:
-        os.close(fd)
+    with open_private(path, "w") as f:
+        f.write(text)
 
 
 def write_dictionary(path: Path, creds: dict[str, Credentials], more: str = "") -> None:

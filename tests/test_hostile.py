@@ -189,10 +189,13 @@ def test_the_credentials_stay_off_command_lines_and_other_users_cannot_read_them
         "credentials": str(run_dir / "observer.credentials"),
         "insecure": False,
     }
-    if os.getuid() == 0:  # the connection file holds no secret: anyone may read it
-        assert (
-            subprocess.run(["cat", str(run_dir / "connect.json")], user="nobody", capture_output=True).returncode == 0
-        )
+    # store, logs, records, results, the connection file: every one its user's alone
+    files = [p for p in run_dir.rglob("*") if p.is_file()]
+    assert {"server.sqlite", "world.log", "world.json", "connect.json", "scenario.json"} <= {p.name for p in files}
+    assert [p.name for p in files if p.stat().st_mode & 0o077] == []
+    if os.getuid() == 0:
+        denied = subprocess.run(["cat", str(run_dir / "connect.json")], user="nobody", capture_output=True)
+        assert denied.returncode != 0
 
 
 # -- with --insecure: the nodes' and observers' own checks ------------------------------------

@@ -1,9 +1,16 @@
-"""Run directories of `forage up` without --run-dir: kept for inspection, but not forever."""
+"""Run directories: kept for inspection but not forever, their user's alone, and the
+connection file an outside client reads from one."""
 
+import json
 import os
+import shutil
+import stat
 import time
 
-from deploy.run_dirs import new_run_dir
+import pytest
+
+from deploy.run_dirs import ConnectError, RunDirError, given_run_dir, new_run_dir, read_connect
+from forage.cli import main
 
 
 def _run(base, name, age_s):
@@ -36,3 +43,129 @@ def test_the_newest_runs_stay_however_old(tmp_path):
     new_run_dir(tmp_path, kept=3, idle_s=3600)
 
     assert [p.exists() for p in old] == [True, True, False, False, False]
+
+
+# -- whose a run directory is ------------------------------------------------------------------
+
+
+needs_root = pytest.mark.skipif(os.getuid() != 0, reason="needs root: makes files of the user nobody")
+
+
+def _mode(path):
+    return stat.S_IMODE(path.stat().st_mode)
+
+
+def test_the_default_base_is_made_private_and_a_shared_one_is_refused_with_the_fix(tmp_path):
+    base = tmp_path / "forage-runs"
+    run = new_run_dir(base)
+    assert _mode(base) == 0o700 and _mode(run) == 0o700
+    base.chmod(0o777)
+    with pytest.raises(RunDirError, match=rf"{base} may be written by other users \(mode 777\): chmod go-w"):
+        new_run_dir(base)
+
+
+def test_a_base_that_is_a_link_is_refused(tmp_path):
+    (tmp_path / "elsewhere").mkdir(mode=0o700)
+    (tmp_path / "forage-runs").symlink_to(tmp_path / "elsewhere")
+    with pytest.raises(RunDirError, match="is not a directory"):
+        new_run_dir(tmp_path / "forage-runs")
+
+
+@needs_root
+def test_a_base_another_user_made_beforehand_is_refused(tmp_path):
+    base = tmp_path / "forage-runs"
+    base.mkdir()
+    shutil.chown(base, user="nobody")  # as if nobody had made it, for every user to write
+    base.chmod(0o777)
+    with pytest.raises(RunDirError, match=rf"{base} belongs to uid \d+, not to you"):
+        new_run_dir(base)
+
+
+def test_a_given_run_dir_is_private_when_new_and_checked_when_it_exists(tmp_path):
+    made = given_run_dir(tmp_path / "a" / "run")
+    assert _mode(made) == 0o700
+    shared = tmp_path / "shared"
+    shared.mkdir()
+    shared.chmod(0o775)
+    with pytest.raises(RunDirError, match="chmod go-w"):
+        given_run_dir(shared)
+
+
+def test_a_new_run_dir_may_not_sit_in_a_world_writable_directory_unless_it_is_sticky(tmp_path):
+    open_dir = tmp_path / "open"
+    open_dir.mkdir()
+    open_dir.chmod(0o777)
+    with pytest.raises(RunDirError, match="not sticky"):
+        given_run_dir(open_dir / "run")
+    open_dir.chmod(0o1777)  # as /tmp
+    assert _mode(given_run_dir(open_dir / "run")) == 0o700
+
+
+# -- what forage dash reads from a run directory ------------------------------------------------
+
+
+def _connect(tmp_path, **change):
+    creds = tmp_path / "observer.credentials"
+    creds.write_text("observer:secret\n")
+    creds.chmod(0o600)
+    info = {"run": "run-1", "endpoint": "tcp/127.0.0.1:7447", "credentials": str(creds), "insecure": False}
+    info.update(change)
+    path = tmp_path / "connect.json"
+    path.write_text(json.dumps(info))
+    return path
+
+
+def test_a_launchers_connection_file_is_read(tmp_path):
+    assert read_connect(_connect(tmp_path))["run"] == "run-1"
+    assert read_connect(_connect(tmp_path, endpoint="unixsock-stream/x.sock", credentials=None))
+
+
+BAD_CONNECT = [
+    ({"credentials": "/dev/zero"}, "is not a regular file"),  # an endless device: never read
+    ({"credentials": "/"}, "is not a regular file"),
+    ({"credentials": "/no/such/file"}, "No such file"),
+    ({"endpoint": "udp/127.0.0.1:7447"}, "endpoint must start with"),
+    ({"endpoint": 7447}, "endpoint has the wrong type"),
+    ({"run": "../../etc"}, "is no run name"),
+    ({"insecure": "no"}, "insecure has the wrong type"),
+    ({"extra": 1}, "must be a map of exactly"),
+]
+
+
+@pytest.mark.parametrize("change, message", BAD_CONNECT)
+def test_each_bad_connection_file_is_one_line_and_nothing_is_connected_to(tmp_path, capsys, change, message):
+    _connect(tmp_path, **change)
+    with pytest.raises(ConnectError, match=message):
+        read_connect(tmp_path / "connect.json")
+    assert main(["dash", "--run-dir", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message.split()[0] in err and err.startswith("forage dash: ")
+
+
+@pytest.mark.parametrize(
+    "content, message",
+    [("[1, 2]", "must be a map"), ("{not json", "not JSON"), ("x" * 70_000, "at most 65536")],
+)
+def test_a_connection_file_that_is_no_map_of_the_launchers_is_refused(tmp_path, content, message):
+    (tmp_path / "connect.json").write_text(content)
+    with pytest.raises(ConnectError, match=message):
+        read_connect(tmp_path / "connect.json")
+
+
+def test_a_connection_file_that_is_a_pipe_or_a_large_credentials_file_is_not_read(tmp_path):
+    os.mkfifo(tmp_path / "connect.json")
+    with pytest.raises(ConnectError, match="not a regular file"):
+        read_connect(tmp_path / "connect.json")
+    (tmp_path / "connect.json").unlink()
+    path = _connect(tmp_path)
+    (tmp_path / "observer.credentials").write_text("x" * 5000)
+    with pytest.raises(ConnectError, match="at most 4096"):
+        read_connect(path)
+
+
+@needs_root
+def test_a_credentials_file_of_another_user_is_refused(tmp_path):
+    path = _connect(tmp_path)
+    shutil.chown(tmp_path / "observer.credentials", user="nobody")
+    with pytest.raises(ConnectError, match="is not yours"):
+        read_connect(path)
