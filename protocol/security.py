@@ -154,8 +154,10 @@ def access_control(
     }
 
 
-# each key's size caps below Python (Zenoh's low_pass_filter), from the codec's: a larger
-# message is dropped by the router and by every session before a callback sees it
+# each key's size caps below Python (Zenoh's low_pass_filter), the codec's exactly: a larger
+# message is dropped by the router and by every session before a callback sees it. The
+# filter counts a message's payload and attachment bytes and nothing else (measured with
+# zenoh 1.10 for puts, queries and replies; tests/test_size_caps.py checks each kind)
 SIZE_CAPS = (  # (key under swarm/<run>/, messages, codec kind)
     ("robot/*/wake", ("put",), "wake"),
     ("robot/*/cmd", ("put",), "cmd"),
@@ -169,7 +171,6 @@ SIZE_CAPS = (  # (key under swarm/<run>/, messages, codec kind)
     ("server/grid", ("put",), "grid"),
     ("launcher/procs/*", ("put",), "procs"),
 )
-FRAMING_BYTES = 1024  # room for what Zenoh counts beside our payload
 # every session's cap on any one message: above the largest legitimate one (1 MiB telemetry)
 MAX_MESSAGE_BYTES = max(MAX_BYTES.values()) + (1 << 18)
 
@@ -181,7 +182,7 @@ def size_filters(prefix: str) -> list[dict]:
             "flows": [INGRESS, EGRESS],
             "messages": list(messages),
             "key_exprs": [f"{prefix}/{key}"],
-            "size_limit": MAX_BYTES[kind] + FRAMING_BYTES,
+            "size_limit": MAX_BYTES[kind],
         }
         for i, (key, messages, kind) in enumerate(SIZE_CAPS)
     ]
