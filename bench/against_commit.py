@@ -38,7 +38,8 @@ from deploy.run import run_deployment
 from experiments.engine import run_trial
 from protocol.scenario import Scenario
 
-kind, seed, limit, robots, seconds = sys.argv[1], int(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4]), float(sys.argv[5])
+kind, seed, limit = sys.argv[1], int(sys.argv[2]), float(sys.argv[3])
+robots, seconds = int(sys.argv[4]), float(sys.argv[5])
 if kind == "inprocess":
     r = run_trial(Scenario(algorithm="gcfa", seed=seed, time_limit_s=limit))
     print(json.dumps({"speed": r["sim_time_s"] / r["wall_s"]}))
@@ -75,9 +76,7 @@ print(json.dumps({
 def run_in(tree: Path, kind: str, seed: int, args) -> dict:
     env = {**os.environ, "PYTHONPATH": str(tree)}
     argv = [sys.executable, "-c", ONE, kind, str(seed), str(args.time_limit), str(args.paced_robots)]
-    out = subprocess.run(
-        [*argv, str(args.paced_s)], cwd=tree, env=env, capture_output=True, text=True, check=False
-    )
+    out = subprocess.run([*argv, str(args.paced_s)], cwd=tree, env=env, capture_output=True, text=True, check=False)
     if out.returncode != 0:
         raise RuntimeError(f"{kind} run in {tree} failed:\n{out.stderr[-3000:]}")
     return json.loads(out.stdout.strip().splitlines()[-1])
@@ -101,7 +100,8 @@ def compare(kind: str, figure: str, pairs: int, trees: dict[str, Path], args) ->
         ratios.append(pair["this"][figure] / pair["base"][figure])
     for name in trees:
         print(f"{kind} {figure}, {name}: {spread(got[name])}")
-    print(f"{kind} {figure}, this / base per pair: {', '.join(f'{r:.3f}' for r in ratios)}; median {statistics.median(ratios):.3f}")
+    each = ", ".join(f"{r:.3f}" for r in ratios)
+    print(f"{kind} {figure}, this / base per pair: {each}; median {statistics.median(ratios):.3f}")
 
 
 def main() -> None:

@@ -4,7 +4,6 @@ kind's cap reaches the node's callback and one byte more never does (Zenoh's
 low_pass_filter counts payload and attachment bytes)."""
 
 import json
-
 import threading
 import time
 

@@ -158,7 +158,7 @@ class World:
     def nest_truth(self, rid: int, cells: tuple[int, ...] = ()) -> NestTruth:
         """The facts the server checks a request of ``rid``'s against, now: whether it may
         be served, which nest visit this is, and when its body last stood in ``cells``."""
-        passed = dict(zip(cells, self.trails.last_in(rid, self.tick, cells)))
+        passed = dict(zip(cells, self.trails.last_in(rid, cells)))
         return NestTruth(self.can_upload(rid), int(self.nest_visits[rid]), self.tick, passed)
 
     # -- the tick -----------------------------------------------------------

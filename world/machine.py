@@ -316,7 +316,7 @@ class WorldMachine:
         for rid in query["robot_ids"]:
             z, cells = complex(w.z[rid]), asked.get(rid, ())
             alive, boot, visit = bool(w.alive[rid]), self.boots.get(rid, -1), int(w.nest_visits[rid])
-            passed = w.trails.last_in(rid, w.tick, cells)
+            passed = w.trails.last_in(rid, cells)
             rows.append((rid, z.real, z.imag, w.counts_as_nest(rid), alive, boot, visit, passed))
         return codec.encode("truth", {"tick": w.tick, "robots": rows})
 

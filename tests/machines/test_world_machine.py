@@ -219,6 +219,7 @@ def test_truth_says_when_a_body_last_stood_in_each_cell_asked_and_which_nest_vis
     w.command(0, Command((3.0, 3.0), 10**6))
     for _ in range(400):  # out of the nest and away: from the start cell towards (3, 3)
         w.step()
+    w.trails.last_in(0, ())  # (takes the kept ticks in)
     now = int(w.trails.cell[0])
     far = (grid_n - 1) * grid_n  # the corner cell at (+x, -y): never on its way
     query = codec.encode("truth_query", {"robot_ids": [0], "cells": [[0, [start, now, far]]]})
