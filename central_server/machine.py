@@ -30,6 +30,10 @@ log = logging.getLogger("server")
 LINK_LOSS = "link-loss: the reply was lost on the way (fault injection)"
 
 RequestKey = tuple[int, int, int]  # (robot, boot, tick)
+# one truth query's share of a burst: its cells' answers (up to 9 bytes a tick) stay
+# well inside the truth message's cap
+CELLS_A_QUERY = 8192
+ROBOTS_A_QUERY = 1024
 
 
 @dataclass(frozen=True)
@@ -103,14 +107,29 @@ class ServerMachine:
                 out.append(Reply(a.query, codec.encode("reply", reply, deliver_tick=reply_due_tick(a.tick, delay))))
         return out
 
-    def truth_query(self, asked: list[Asked]) -> bytes:
-        """One ground-truth query naming every robot at hand and the cells its requests'
-        positions lie in: a burst costs one round trip."""
+    def truth_queries(self, asked: list[Asked]) -> list[bytes]:
+        """The ground-truth queries naming every robot at hand and the cells its requests'
+        positions lie in: a burst costs one round trip, or a few where its cells would
+        not fit one message. A robot's cells are capped (its repeats are refused anyway),
+        so one robot's hostile requests cannot make the others' queries too large."""
         cells: dict[int, set[int]] = {}
         for a in asked:
-            cells.setdefault(a.request.robot_id, set()).update(self.core.cells_to_check(a.request))
+            mine = cells.setdefault(a.request.robot_id, set())
+            mine.update(self.core.cells_to_check(a.request))
+            if len(mine) > codec.MAX_CELLS_ASKED:
+                cells[a.request.robot_id] = set(sorted(mine)[: codec.MAX_CELLS_ASKED])
         self._asked = {rid: sorted(c) for rid, c in sorted(cells.items()) if c}  # for ``truth``
-        return codec.encode("truth_query", {"robot_ids": sorted(cells), "cells": list(self._asked.items())})
+        queries, robots, rows, load = [], [], [], 0
+        for rid in sorted(cells):
+            if robots and (load + len(cells[rid]) > CELLS_A_QUERY or len(robots) == ROBOTS_A_QUERY):
+                queries.append(codec.encode("truth_query", {"robot_ids": robots, "cells": rows}))
+                robots, rows, load = [], [], 0
+            robots.append(rid)
+            if rid in self._asked:
+                rows.append([rid, self._asked[rid]])
+                load += len(self._asked[rid])
+        queries.append(codec.encode("truth_query", {"robot_ids": robots, "cells": rows}))
+        return queries
 
     # -- lockstep ---------------------------------------------------------------------
     def keep(self, upload: Upload, now: float) -> list[Action]:
@@ -154,19 +173,19 @@ class ServerMachine:
     def has_all(self, tick_end: dict) -> bool:
         return self.wanted(tick_end).keys() <= self.pending.keys()
 
-    def cells_query(self, tick_end: dict) -> bytes | None:
-        """The truth query for the cells the tick's announced requests name (None: they name
-        no position, and the tick end says all else)."""
+    def cells_queries(self, tick_end: dict) -> list[bytes]:
+        """The truth queries for the cells the tick's announced requests name (none: they
+        name no position, and the tick end says all else)."""
         asked = [self.pending[k][0] for k in self.wanted(tick_end) if k in self.pending]
         if not any(self.core.cells_to_check(a.request) for a in asked):
-            return None
-        return self.truth_query(asked)
+            return []
+        return self.truth_queries(asked)
 
     def finish_tick(
         self, query: Any, tick_end: dict, passed: dict[int, tuple[NestTruth, int]] | None = None
     ) -> list[Action]:
         """Handle the tick's announced requests in robot-id order with the world's truth
-        (the tick end's, and ``passed``: ``truth`` of the answer to ``cells_query``), refuse
+        (the tick end's, and ``passed``: ``truth`` of the answers to ``cells_queries``), refuse
         the rest of that tick, and tell the world the tick is done."""
         tick, wanted = tick_end["tick"], self.wanted(tick_end)
         asked = []

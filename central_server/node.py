@@ -100,16 +100,21 @@ class ServerNode:
         asked, errors = self.machine.check_all([_upload(q) for q in queries])
         self._do(errors)
         if asked:
-            self._do(self.machine.answer_paced(asked, self._truth(self.machine.truth_query(asked))))
+            self._do(self.machine.answer_paced(asked, self._truth(self.machine.truth_queries(asked))))
 
-    def _truth(self, payload: bytes) -> dict[int, tuple[NestTruth, int]]:
-        for reply in self.session.get(self.keys.truth, payload=payload, timeout=TRUTH_TIMEOUT_S):
-            if reply.ok is not None:
-                try:
-                    return self.machine.truth(reply.ok.payload.to_bytes())
-                except codec.ProtocolError:
-                    continue
-        return {}
+    def _truth(self, queries: list[bytes]) -> dict[int, tuple[NestTruth, int]]:
+        """The world's answers to the queries, merged (a robot it did not answer for is
+        not in the nest)."""
+        truth: dict[int, tuple[NestTruth, int]] = {}
+        for payload in queries:
+            for reply in self.session.get(self.keys.truth, payload=payload, timeout=TRUTH_TIMEOUT_S):
+                if reply.ok is not None:
+                    try:
+                        truth.update(self.machine.truth(reply.ok.payload.to_bytes()))
+                        break
+                    except codec.ProtocolError:
+                        continue
+        return truth
 
     # -- lockstep -----------------------------------------------------------------------
     def _on_tick(self, query: zenoh.Query) -> None:
@@ -123,8 +128,8 @@ class ServerNode:
                 self._dispatch(self.inbox.get(timeout=max(0.0, deadline - time.perf_counter())))
             except queue.Empty:
                 break
-        cells = self.machine.cells_query(fields)
-        passed = self._truth(cells) if cells is not None else None
+        cells = self.machine.cells_queries(fields)
+        passed = self._truth(cells) if cells else None
         self._do(self.machine.finish_tick(query, fields, passed))
         self._publish_grid()
 

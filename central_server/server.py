@@ -67,9 +67,12 @@ class CentralServer:
         self._restored = (int(self.grid.visits.sum()), int(self.grid.reservations.sum()))
 
     def cells_to_check(self, req: ServerRequest) -> tuple[int, ...]:
-        """The grid cells the world must say a request's robot passed (``NestTruth.passed``)."""
+        """The grid cells the world must say a request's robot passed (``NestTruth.passed``);
+        none for a request that is refused before they matter."""
         points = self._positions(req)
-        if not points:
+        if not points or len(req.batch) > self.queue_max:
+            return ()
+        if not all(math.isfinite(x) and math.isfinite(y) and self.grid.inside(x, y) for x, y in points):
             return ()
         xs, ys = np.array(points).T
         return tuple(sorted(set(self._near(xs, ys).ravel().tolist())))

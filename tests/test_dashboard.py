@@ -154,15 +154,19 @@ def test_summary_is_the_record_in_human_form(recorded):
     assert "ticks up to 61.3 ms behind schedule (p99 14.5 ms)" in text
     assert "2 cores: 94 % busy at the busiest 0.25 s, 31 % over the run" in text
     assert "access rules on" in text_of(render_summary(rec), 100)  # the default
-    assert "store and grid agree" in text_of(render_summary(rec), 100)
+    a = rec["audit"]
+    assert f"ok: {a['stored_visits']:,} visits stored, {a['own_acked_visits']:,} acknowledged" in text_of(
+        render_summary(rec), 120
+    )
     exposed = {
         **rec,
         "security": {"authentication": False, "access_control": False},
-        "audit": {"ok": False, "grid": True, "unbound_uploads": 3, "duplicate_uploads": 0},
+        "audit": {**a, "ok": False, "unbound_uploads": 3, "excess_visits": {"3": 40}, "stored_visits": 90},
         "processes": {**rec["processes"], "monitor_failures": ["KeyError: [x]"]},
     }
-    text = text_of(render_summary(exposed), 100)
+    text = text_of(render_summary(exposed), 120)
     assert "OFF (--insecure)" in text and "3 uploads of unbound boots" in text
+    assert "excess visits by robot {'3': 40}" in text and "90 visits stored" in text
     assert "failed, the run went on: KeyError: [x]" in text
 
 

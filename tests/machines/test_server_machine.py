@@ -41,8 +41,9 @@ def world_answer(m, query: bytes, tick: int, boot=7, passed_tick=None) -> dict:
 
 def finish(m, query, end, passed_tick=None):
     """The shell's end of a lockstep tick: the cells' truth asked, then the tick finished."""
-    cells = m.cells_query(end)
-    passed = world_answer(m, cells, end["tick"], passed_tick=passed_tick) if cells is not None else None
+    passed = {}
+    for cells in m.cells_queries(end):
+        passed.update(world_answer(m, cells, end["tick"], passed_tick=passed_tick))
     return m.finish_tick(query, end, passed)
 
 
@@ -127,7 +128,7 @@ def test_paced_requests_share_one_truth_query_and_the_boot_is_checked_against_it
     m = machine()
     asked, errors = m.check_all([upload(2, 1), upload(0, 1, boot=9), upload(1, 1, key_robot=3)])
     assert len(asked) == 2 and len(errors) == 1
-    query = m.truth_query(asked)
+    [query] = m.truth_queries(asked)
     cell = m.core.grid.cell_of(0.5, 0.5)
     want = {
         "robot_ids": (0, 2),
@@ -147,7 +148,8 @@ def test_a_request_naming_a_place_its_body_never_passed_is_refused_in_both_clock
     got = replies(finish(m, "tq", end, passed_tick=-1))["q1.4"]
     assert codec.decode("reply", got.payload)["error"].startswith("implausible")
     asked, _ = m.check_all([upload(2, 9)])
-    [err] = m.answer_paced(asked, world_answer(m, m.truth_query(asked), tick=9, passed_tick=-1))
+    [query] = m.truth_queries(asked)
+    [err] = m.answer_paced(asked, world_answer(m, query, tick=9, passed_tick=-1))
     assert isinstance(err, Reply) and codec.decode("reply", err.payload)["error"].startswith("implausible")
     assert m.core.counters["rejected.implausible"] == 2 and not m.core.grid.visits.any()
 
@@ -183,3 +185,27 @@ def test_the_grid_is_published_for_observers():
 
 def _fields(rid):
     return codec.decode("request", upload(rid, 0).payload)
+
+
+def test_one_robots_many_requests_cannot_make_the_truth_queries_too_large_for_the_others():
+    sc = Scenario(robots=12, arena_m=40.0, seed=2)
+    m = ServerMachine(CentralServer(sc, np.random.default_rng(0)), KEYS, sc)
+
+    def far(rid, k, tick):  # 20 positions each in other cells
+        batch = tuple((-19.5 + (k * 20 + i) % 39, -19.5 + (k * 20 + i) // 39) for i in range(20))
+        req = ServerRequest(robot_id=rid, boot_id=7, trip=k + 1, batch=batch)
+        return Upload(f"q{rid}.{k}", KEYS.upload(rid), codec.encode("request", req, tick=tick))
+
+    hostile = [far(rid, k, 1) for rid in range(10) for k in range(60)]  # 60 requests a robot
+    asked, _ = m.check_all([*hostile, upload(11, 1)])
+    queries = m.truth_queries(asked)
+    assert len(queries) > 1  # split: each fits its cap
+    rows = [codec.decode("truth_query", q) for q in queries]
+    per_robot = {rid: len(cells) for r in rows for rid, cells in r["cells"]}
+    assert max(per_robot.values()) <= codec.MAX_CELLS_ASKED and per_robot[11] == 1
+    truth = {}
+    for q in queries:
+        truth.update(world_answer(m, q, tick=1))
+    out = m.answer_paced(asked, truth)
+    served = codec.decode("reply", next(a for a in out if a.to == "q11.1").payload)
+    assert served["acked"]
