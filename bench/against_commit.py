@@ -31,8 +31,8 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent.parent
 
 ONE = r"""
-import json, sys, time
-import psutil
+import json, sys
+from bench.security_cost import WorldCpu  # (in every commit since bench/security_cost.py came)
 from deploy.launcher import Launcher
 from deploy.run import run_deployment
 from experiments.engine import run_trial
@@ -44,16 +44,7 @@ if kind == "inprocess":
     r = run_trial(Scenario(algorithm="gcfa", seed=seed, time_limit_s=limit))
     print(json.dumps({"speed": r["sim_time_s"] / r["wall_s"]}))
     sys.exit(0)
-cpu = {}
-def sample(launcher):
-    if launcher.sim_time() is None or launcher.world.proc.poll() is not None:
-        return
-    try:
-        t = psutil.Process(launcher.world.pid).cpu_times()
-    except psutil.Error:
-        return
-    cpu.setdefault("first", t.user + t.system)
-    cpu["last"] = t.user + t.system
+cpu = WorldCpu()
 if kind == "lockstep":
     launcher = Launcher(Scenario(seed=seed, time_limit_s=limit))
 else:
@@ -61,11 +52,11 @@ else:
     sc = Scenario(robots=robots, arena_m=arena, resources=3 * robots, time_limit_s=seconds)
     sc = sc.with_overrides(**{"search.gate_phase": "spread"})
     launcher = Launcher(sc, clock="paced", speed=1.0, lease_ms=2000)
-rec = run_deployment(launcher, on_tick=sample)
+rec = run_deployment(launcher, on_tick=cpu)
 c = rec["counters"]
 print(json.dumps({
     "speed": rec["sim_time_s"] / rec["wall_s"],
-    "cpu_us": (cpu.get("last", 0) - cpu.get("first", 0)) / max(1, c["wakes"] + c["cmds"]) * 1e6,
+    "cpu_us": cpu.seconds / max(1, c["wakes"] + c["cmds"]) * 1e6,
     "p99_ms": c.get("latency_p99_ms"),
     "busy_peak_pct": c.get("machine_busy_peak_pct"),
     "deaths": c.get("deaths", 0),

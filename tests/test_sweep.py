@@ -193,15 +193,18 @@ def test_a_sweep_with_the_distributed_harness(tmp_path):
     assert sorted(rows["completion_time_s"]) == sorted(inproc["completion_time_s"])
 
 
-def test_a_distributed_record_s_life_events_fit_a_parquet_row(tmp_path):
+def test_a_distributed_record_s_life_events_and_audit_fit_a_parquet_row(tmp_path):
     from experiments.sweep import Trial, flat_row, read_rows, write_rows
     from protocol.scenario import Scenario
 
     sc = Scenario(robots=2, seed=3)
     record = {"algorithm": "cpfa", "seed": 3, "overrides": {}, "counters": {"deaths": 1}}
     record["lives"] = [[160, "died", 1], [960, "revive", 1]]
+    # empty maps and lists are no Parquet struct either
+    record["audit"] = {"ok": True, "excess_visits": {}, "lost_visits": {}, "unverified_boots": [[1, 7]]}
     write_rows(tmp_path / "r.parquet", pd.DataFrame([flat_row(Trial((), 0, sc), record, "s")]))
-    assert json.loads(read_rows(tmp_path / "r.parquet")["lives"][0]) == record["lives"]
+    row = read_rows(tmp_path / "r.parquet").iloc[0]
+    assert json.loads(row["lives"]) == record["lives"] and json.loads(row["audit"]) == record["audit"]
 
 
 def test_paired_axes_share_layouts(tmp_path):
