@@ -64,7 +64,7 @@ def paced(counts: list[int], seconds: float, gate_phase: str, runs: int, algorit
         ).with_overrides(**{"search.gate_phase": gate_phase})
         p99s, lost = [], 0
         for run in range(runs):
-            # a 2 s lease (the top of DESIGN.md's 1-2 s): 258 processes starting on 2 cores
+            # a 2 s lease (a lease of 1-2 s declares a frozen process dead quickly): 258 processes starting on 2 cores
             # starve each other's keep-alives for seconds
             rec = run_deployment(Launcher(sc, clock="paced", speed=1.0, lease_ms=2000))
             c, p = rec["counters"], rec["processes"]

@@ -2,7 +2,7 @@
 host of several, what that host runs, with its own router), supervises them, and
 shuts everything down on completion, Ctrl-C or SIGTERM.
 
-Children are started with ``subprocess`` (no ``preexec_fn``: ZENOH_NOTES.md),
+Children are started with ``subprocess`` (no ``preexec_fn``: a process forked after a Zenoh runtime started can hang),
 each in its own process group so one signal reaches all its threads, and each
 is told the launcher's PID so it exits by itself should the launcher die.
 """

@@ -1,6 +1,6 @@
 """The in-process engine: world, brains and server wired by direct calls in one loop.
 
-Tick order (DESIGN.md, the same in the distributed lockstep run): the world
+Tick order (docs/architecture.md, the same in the distributed lockstep run): the world
 steps and wakes brains; the woken brains answer in robot-id order; the
 requests stamped this tick are handled by the server in robot-id order at the
 end of the tick, and their replies reach the brains at the next tick.

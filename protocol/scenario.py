@@ -246,7 +246,7 @@ PARAM_GROUPS: dict[str, type] = {
     "faults": FaultParams,
 }
 
-# The canonical CPFA-ARGoS set (ALGORITHMS.md): Ps and Pr drawn every 0.5 s.
+# The canonical CPFA-ARGoS set (docs/model.md): Ps and Pr drawn every 0.5 s.
 PRESET_VALUES: dict[str, dict[str, Any]] = {
     "paper": {},
     "canonical": {

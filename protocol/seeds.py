@@ -1,4 +1,4 @@
-"""One SeedSequence per trial, spawned into the streams of DESIGN.md.
+"""One SeedSequence per trial, spawned into independent streams (docs/architecture.md).
 
 Stream 0 places the resources, 1 drives the world (firmware), 2 the server,
 and 3 + i robot i's brain. Both harnesses use these very streams. A replicate

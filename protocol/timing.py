@@ -10,7 +10,7 @@ from enum import StrEnum
 
 
 class Clock(StrEnum):
-    """How the world's clock runs in a distributed run (DESIGN.md, Time)."""
+    """How the world's clock runs in a distributed run (docs/architecture.md, time)."""
 
     LOCKSTEP = "lockstep"  # each tick waits for every woken brain: the in-process record
     PACED = "paced"  # K x real time: latency and loss matter

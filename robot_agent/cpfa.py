@@ -1,4 +1,4 @@
-"""The Central Place Foraging Algorithm brain (ALGORITHMS.md, "CPFA").
+"""The Central Place Foraging Algorithm brain (docs/model.md).
 
 A small state machine: ``step(observation) -> command``. It is woken only at
 the gates it asks for (global multiples of the 0.5 s and 5 s periods, as in

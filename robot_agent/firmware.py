@@ -2,7 +2,7 @@
 
 It runs every tick inside the world for all bodies at once (numpy arrays, one
 entry a body; positions are complex x + iy), so the per-tick cost does not
-grow with Python calls per robot. Avoidance (ALGORITHMS.md): an obstacle
+grow with Python calls per robot. Avoidance (docs/model.md): an obstacle
 within the proximity range at a bearing within +-``avoid.bearing_deg`` of the
 heading makes the body turn away until the obstacle lies square to its side
 (decided: a turn of pi/2 - |bearing|), then drive straight for a random

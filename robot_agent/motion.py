@@ -27,7 +27,7 @@ def uninformed_turn(sigma: float, rng: np.random.Generator) -> float:
 
 
 def informed_turn(kind: str, sigma: float, decay: float, steps: int, rng: np.random.Generator) -> float:
-    """Turn of the informed walk after ``steps`` informed steps (ALGORITHMS.md).
+    """Turn of the informed walk after ``steps`` informed steps (docs/model.md).
 
     looping (paper code base): w ~ N(0, sigma), turn = wrap(w + (2pi - w) e^(-decay t));
     spread (canonical): turn ~ N(0, (4pi - sigma) e^(-decay t) + sigma), wrapped.

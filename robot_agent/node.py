@@ -13,8 +13,8 @@ to the main thread, which only watches the world's liveliness. Lockstep may
 wait for a reply at a wake, which must not block the thread that receives it,
 so there the main thread answers.
 
-Paced, the server's reply is itself the event that wakes the brain (DESIGN.md
-lists it among the wake events): it happens in this process, so the brain is
+Paced, the server's reply is itself the event that wakes the brain (docs/architecture.md
+lists the wake events): it happens in this process, so the brain is
 woken here, on the thread the reply came in on, with its last observation at
 the reply's due tick, and the answer goes to the world marked ``self_woken``.
 Meanwhile the world is not asked to wake the brain every tick to find the

@@ -1,8 +1,8 @@
 """Does the paper's GCFA effect appear in our physics? Paired seeds, both algorithms.
 
 For each distribution on the default scenario (14 m, 16 robots, 48 resources) and
-each configuration (the faithful defaults; the three mechanism switches of
-ALGORITHMS.md flipped), run CPFA and GCFA on the same seeds and print: median
+each configuration (the faithful defaults; the three mechanism switches in CONFIGS
+below flipped), run CPFA and GCFA on the same seeds and print: median
 completion time with a bootstrap CI, the GCFA/CPFA ratio of medians with a
 paired bootstrap CI, the median 90->100 % interval, Mann-Whitney p, A12.
 

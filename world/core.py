@@ -79,7 +79,7 @@ class World:
         walls = scenario.arena_m - 2 * p.world.wall_inset_m
         self.physics = Physics(walls, p.robot.radius_m, starts)
         self.z = self.physics.read()
-        self.heading = np.zeros(self.n)  # start heading 0 (ALGORITHMS.md)
+        self.heading = np.zeros(self.n)  # start heading 0 (docs/model.md)
         if p.robot.body == "argos":
             self.firmware = ArgosBody(self.n, p, self.forage_half)
         else:
@@ -148,7 +148,7 @@ class World:
 
     def counts_as_nest(self, rid: int) -> bool:
         """For the server: in the nest, or still on its start lattice point (every robot
-        makes its first nest decision where it starts, ALGORITHMS.md)."""
+        makes its first nest decision where it starts, docs/model.md)."""
         return bool(self.in_nest[rid]) or not self.left_start[rid]
 
     def can_upload(self, rid: int) -> bool:

@@ -1,4 +1,4 @@
-"""Resource placements: random, clustered and power-law (ALGORITHMS.md, "Distributions").
+"""Resource placements: random, clustered and power-law (docs/model.md, "Resource layouts").
 
 All placements keep resources inside the forage range, at least
 ``MIN_SPACING_M`` apart and clear of the nest, and draw from the generator
@@ -11,10 +11,10 @@ import math
 
 import numpy as np
 
-MIN_SPACING_M = 0.10  # ALGORITHMS.md: resources at least 0.10 m apart
-NEST_CLEARANCE_M = 0.30  # ALGORITHMS.md: none within 0.30 m of the nest centre
-CLUSTER_SPACING_M = 0.15  # ALGORITHMS.md: cluster lattice spacing
-CLUSTERS = 4  # ALGORITHMS.md: clustered = 4 clusters of N/4
+MIN_SPACING_M = 0.10  # docs/model.md: resources at least 0.10 m apart
+NEST_CLEARANCE_M = 0.30  # docs/model.md: none within 0.30 m of the nest centre
+CLUSTER_SPACING_M = 0.15  # docs/model.md: cluster lattice spacing
+CLUSTERS = 4  # docs/model.md: clustered = 4 clusters of N/4
 MAX_TRIES = 100_000
 
 
