@@ -279,7 +279,7 @@ def audit_line(audit: dict[str, Any]) -> str:
     unverified = len(audit.get("unverified_boots", []))
     counts = f"{stored:,} visits stored, {own:,} acknowledged to the robots by their own count"
     if unverified:
-        counts += f" ({unverified} boots without a result file, unverified)"
+        counts += f" ({unverified} boot{'s' if unverified > 1 else ''} without a result file, unverified)"
     if audit["ok"]:
         return f"ok: {counts}"
     wrong = [
