@@ -134,7 +134,7 @@ class CpfaParams:
         choices=("lattice", "centre"),
     )
     waypoint_after_give_up: bool = _p(
-        False, "after a give-up, follow a pheromone waypoint if there is one (CPFA-ARGoS), not leave uninformed"
+        True, "after a give-up, still follow a pheromone waypoint if there is one (CPFA-ARGoS); false: leave uninformed"
     )
     survey: str = _p(
         "stand",

@@ -115,20 +115,20 @@ def test_without_fidelity_the_server_waypoint_is_followed():
     assert c.target == (-1.0, 2.0) and b.informed
 
 
-def test_after_a_give_up_no_fidelity_no_pheromone():
-    b = searching(**{"cpfa.p_give_up": 1.0, "cpfa.lay_pheromone_rate": 0.0})
-    b.step(obs(160, 1.0, 1.0))
-    c = b.step(obs(300, 0.0, 0.1, in_nest=True))
-    assert c.request.lay_at is None and not c.request.want_waypoint
-
-
-def test_after_a_give_up_the_argos_rule_still_asks_for_a_waypoint_and_follows_it():
-    b = searching(**{"cpfa.p_give_up": 1.0, "cpfa.lay_pheromone_rate": 0.0, "cpfa.waypoint_after_give_up": True})
+def test_after_a_give_up_the_reference_rule_still_asks_for_a_waypoint_and_follows_it():
+    b = searching(**{"cpfa.p_give_up": 1.0})
     b.step(obs(160, 1.0, 1.0))
     c = b.step(obs(300, 0.0, 0.1, in_nest=True))
     assert c.request.lay_at is None and c.request.want_waypoint  # never lays: nothing was found
     c = b.step(obs(301, 0.0, 0.1, in_nest=True, reply=reply(c.request.trip, waypoint=(-1.0, 2.0))))
     assert c.target == (-1.0, 2.0) and b.informed
+
+
+def test_after_a_give_up_the_first_read_rule_asks_for_nothing():
+    b = searching(**{"cpfa.p_give_up": 1.0, "cpfa.waypoint_after_give_up": False})
+    b.step(obs(160, 1.0, 1.0))
+    c = b.step(obs(300, 0.0, 0.1, in_nest=True))
+    assert c.request.lay_at is None and not c.request.want_waypoint
 
 
 def test_a_lost_server_falls_back_to_the_uninformed_search():

@@ -1,10 +1,13 @@
 import pytest
 
 from protocol.scenario import (
+    PRESETS,
+    PROFILE_VALUES,
     Scenario,
     ScenarioError,
     load_scenario,
     parameter_names,
+    parameter_doc,
     parse_assignment,
     scenario_from_mapping,
 )
@@ -32,6 +35,16 @@ def test_canonical_preset_swaps_the_cpfa_set_and_overrides_still_win():
     assert s.params.cpfa.informed_turn == "spread"
     s2 = s.with_overrides(**{"cpfa.p_give_up": 0.01})
     assert s2.params.cpfa.p_give_up == 0.01
+
+
+@pytest.mark.parametrize("preset", PRESETS)
+@pytest.mark.parametrize("profile", sorted(PROFILE_VALUES))
+def test_every_preset_follows_a_pheromone_after_a_give_up_as_the_reference_code_does(preset, profile):
+    # CPFA-ARGoS's nest decision (CPFA/CPFA_controller.cpp:484-504) does not test the flag a
+    # give-up clears before following a pheromone; every preset claims to be the reference
+    s = Scenario(preset=preset).with_overrides(**{"world.profile": profile})
+    assert s.params.cpfa.waypoint_after_give_up is True
+    assert parameter_doc("cpfa.waypoint_after_give_up")[0] is True  # what `forage params` prints
 
 
 def test_the_three_switch_names_are_settable():
