@@ -1,5 +1,7 @@
-"""The 19-trial behaviour check: three algorithms x three distributions x two seeds, and
-one trial under the chaos fault plan, run in-process. With ``--write`` the records go to
+"""The 22-trial behaviour check, run in-process: three algorithms x three distributions x
+two seeds on the paper preset; one trial under the chaos fault plan; and the three
+algorithms on one clustered layout with the canonical preset, whose pheromones are common
+enough that the give-up rule (cpfa.waypoint_after_give_up) shows. With ``--write`` the records go to
 tests/data/behaviour_records.json, which tests/test_behaviour.py compares field for
 field; write them only when a change of behaviour is meant, and say so in its commit.
 
@@ -21,19 +23,21 @@ from protocol.scenario import Scenario, load_fault_plan  # noqa: E402
 ROOT = os.path.join(os.path.dirname(__file__), "..")
 DATA = os.path.join(ROOT, "tests", "data", "behaviour_records.json")
 BASE = Scenario(robots=8, arena_m=10.0, resources=24)
+ALGORITHMS = ("cpfa", "gcfa", "gcfa_plus")
 
 
 def scenarios() -> list[Scenario]:
     out = [
         BASE.replace(algorithm=a, distribution=d, seed=seed)
-        for a in ("cpfa", "gcfa", "gcfa_plus")
+        for a in ALGORITHMS
         for d in ("random", "clustered", "powerlaw")
         for seed in (1, 2)
     ]
     chaos = load_fault_plan(
         os.path.join(ROOT, "deploy", "faults", "chaos.toml"), BASE.replace(algorithm="gcfa", seed=3)
     )
-    return out + [chaos]
+    canonical = [BASE.replace(algorithm=a, distribution="clustered", seed=1, preset="canonical") for a in ALGORITHMS]
+    return out + [chaos] + canonical
 
 
 def records() -> list[dict]:

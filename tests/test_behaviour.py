@@ -1,4 +1,4 @@
-"""The behaviour does not change: the 19-trial check's records, committed once, are
+"""The behaviour does not change: the 22-trial check's records, committed once, are
 produced again field for field (all but provenance and wall time)."""
 
 import importlib.util
@@ -27,12 +27,12 @@ def _compared(record: dict) -> dict:
     return {k: v for k, v in record.items() if k not in UNCOMPARED}
 
 
-def test_the_check_has_its_19_trials():
-    assert len(EXPECTED) == len(SCRIPT.scenarios()) == 19
+def test_the_check_has_its_22_trials():
+    assert len(EXPECTED) == len(SCRIPT.scenarios()) == 22
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("index", range(19))
+@pytest.mark.parametrize("index", range(22))
 def test_a_trial_gives_its_committed_record(index):
     from experiments.engine import run_trial
 

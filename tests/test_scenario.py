@@ -6,8 +6,8 @@ from protocol.scenario import (
     Scenario,
     ScenarioError,
     load_scenario,
-    parameter_names,
     parameter_doc,
+    parameter_names,
     parse_assignment,
     scenario_from_mapping,
 )
