@@ -16,9 +16,20 @@ from deploy.launcher import Launcher
 
 
 def run_deployment(
-    launcher: Launcher, on_tick: Callable[[Launcher], None] | None = None, poll_s: float = 0.1
+    launcher: Launcher,
+    on_tick: Callable[[Launcher], None] | None = None,
+    poll_s: float = 0.1,
+    callback_errors: str = "record",
 ) -> dict[str, Any]:
-    """Start, supervise until the world finishes, stop everything, return the record."""
+    """Start, supervise until the world finishes, stop everything, return the record.
+
+    An exception raised by ``on_tick`` (a monitor, a dashboard) never decides a run: by
+    default it is recorded in ``monitor_failures`` and the run goes on without the
+    callback. Tests pass ``callback_errors="raise"``: the run is stopped and the
+    exception raised, so a broken test callback fails its test where it broke.
+    """
+    if callback_errors not in ("record", "raise"):
+        raise ValueError(f"callback_errors must be 'record' or 'raise', not {callback_errors!r}")
 
     def terminate(signum, frame):
         raise KeyboardInterrupt
@@ -37,7 +48,9 @@ def run_deployment(
             if on_tick is not None:
                 try:
                     on_tick(launcher)
-                except Exception as exc:  # an observer never decides a run's outcome
+                except Exception as exc:
+                    if callback_errors == "raise":
+                        raise
                     launcher.monitor_failures.append(f"{type(exc).__name__}: {exc}"[:300])
                     on_tick = None
             if rc is not None:

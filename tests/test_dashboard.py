@@ -1,8 +1,11 @@
-"""The dashboard, rendered for real from a recorded run, and end to end in tmux."""
+"""The dashboard, rendered for real from a recorded run (tests/data/dashboard, made by
+scripts/dashboard_trace.py from a real deployment), and end to end in tmux."""
 
+import json
 import shutil
 import subprocess
 import time
+from pathlib import Path
 
 import pytest
 from rich.console import Console
@@ -21,27 +24,16 @@ from dashboard.render import (
 )
 from dashboard.replay import frames
 from dashboard.state import DashState
-from deploy.launcher import Launcher
-from deploy.monitor import Monitor
-from deploy.run import run_deployment
-from protocol.scenario import Scenario
-
-pytestmark = pytest.mark.distributed  # real processes, real Zenoh sessions
 
 SIZES = [(80, 24), (160, 50)]
+RECORDED = Path(__file__).parent / "data" / "dashboard"
 
 
 @pytest.fixture(scope="module")
-def recorded(tmp_path_factory):
-    """A real run's telemetry, grid and process table, recorded by forage up's monitor."""
-    trace = tmp_path_factory.mktemp("trace") / "run.trace"
-    launcher = Launcher(Scenario(robots=6, arena_m=7.0, resources=10, seed=5))
-    monitor = Monitor(launcher, dash=False, trace=str(trace), quiet=True)
-    try:
-        record = run_deployment(launcher, on_tick=monitor)
-    finally:
-        monitor.close()
-    return trace, record
+def recorded():
+    """A real run's telemetry, grid and process table as forage up's monitor recorded them,
+    and the run's record (6 robots, 7 m, 10 resources, lockstep)."""
+    return str(RECORDED / "run.trace"), json.loads((RECORDED / "record.json").read_text())
 
 
 def replayed(trace, fraction=1.0):
@@ -170,10 +162,13 @@ def test_summary_is_the_record_in_human_form(recorded):
     assert "failed, the run went on: KeyError: [x]" in text
 
 
+@pytest.mark.distributed  # real processes, real Zenoh sessions
 @pytest.mark.skipif(shutil.which("tmux") is None, reason="tmux is not installed")
-def test_forage_up_in_tmux_shows_map_progress_and_robots_and_ends_clean(root):
+def test_forage_up_in_tmux_shows_map_progress_and_robots_and_ends_clean(root, tmp_path):
     session = f"forage-test-{time.monotonic_ns()}"
-    cmd = f"cd {root} && {root}/.venv/bin/python -m forage up --robots 6 --arena 8 --resources 14 --seed 2; sleep 30"
+    trace = tmp_path / "run.trace"
+    cmd = f"cd {root} && {root}/.venv/bin/python -m forage up --robots 6 --arena 8 --resources 14 --seed 2"
+    cmd += f" --trace {trace}; sleep 30"
     subprocess.run(["tmux", "new-session", "-d", "-s", session, "-x", "100", "-y", "30", cmd], check=True)
 
     def pane() -> str:
@@ -200,5 +195,8 @@ def test_forage_up_in_tmux_shows_map_progress_and_robots_and_ends_clean(root):
         end = pane()
         assert "run summary" in end and "14 / 14" in end
         assert "╭" not in end  # the live screen is gone: the terminal is clean
+        # the trace it recorded replays to the end it showed
+        assert {kind for _, kind, _ in frames(str(trace))} == {"telemetry", "grid", "procs"}
+        assert replayed(str(trace)).telemetry["delivered"] == 14
     finally:
         subprocess.run(["tmux", "kill-session", "-t", session], capture_output=True)

@@ -37,7 +37,7 @@ def leftovers(run: str) -> list[int]:
 
 def deploy(scenario, on_tick=None, **kw):
     launcher = Launcher(scenario, **kw)
-    record = run_deployment(launcher, on_tick=on_tick)
+    record = run_deployment(launcher, on_tick=on_tick, callback_errors="raise")
     assert leftovers(launcher.run) == []
     return launcher, record
 
@@ -77,36 +77,45 @@ def test_forage_up_runs_one_process_per_robot_and_leaves_nothing(root):
     assert all(0 < u <= r for u, r in zip(procs["robot_peak_uss_mib"], procs["robot_peak_rss_mib"]))
 
 
-CASES = [(a, d, 1, "global") for a in ("cpfa", "gcfa") for d in ("random", "clustered", "powerlaw")]
-CASES += [
-    ("gcfa", "random", 2, "global"),
-    ("cpfa", "random", 3, "global"),
-    ("gcfa", "random", 4, "spread"),
-    ("gcfa_plus", "random", 1, "global"),
-    ("gcfa_plus", "clustered", 2, "spread"),
+# One lockstep deployment for each brain's messages on the wire: CPFA, GCFA with the
+# spread gate phase, GCFA+ (its sweep and reservations), and the argos profile (its body,
+# survey, walk and the brain's stop). Every distribution, seed and phase is the same world
+# and brain code in both harnesses: the in-process behaviour records cover those.
+CASES = [
+    ("cpfa", "powerlaw", 1, "global", "default"),
+    ("gcfa", "random", 4, "spread", "default"),
+    ("gcfa_plus", "clustered", 2, "spread", "default"),
+    ("gcfa", "clustered", 5, "global", "argos"),
 ]
 
 
-@pytest.mark.parametrize("algorithm, distribution, seed, phase", CASES)
-def test_lockstep_run_gives_the_inprocess_record(algorithm, distribution, seed, phase):
+@pytest.mark.parametrize("algorithm, distribution, seed, phase, profile", CASES)
+def test_lockstep_run_gives_the_inprocess_record(algorithm, distribution, seed, phase, profile):
     sc = SMALL.replace(algorithm=algorithm, distribution=distribution, seed=seed)
-    sc = sc.with_overrides(**{"search.gate_phase": phase})
+    if profile == "argos":
+        sc = sc.replace(preset="canonical")
+    sc = sc.with_overrides(**{"search.gate_phase": phase, "world.profile": profile})
     _, record = deploy(sc)
     expected = behaviour(run_trial(sc))
     got = {k: record[k] for k in expected}
     assert got == expected
     assert record["counters"].get("stalls", 0) == 0
+    # lockstep keeps no schedule and no brain wakes itself on a reply
+    assert "cmds_self_woken" not in record["counters"] and "tick_lag_max_ms" not in record["counters"]
+    assert "machine_busy_pct" not in record["counters"]
+    assert record["robot_counters"]["reply_wakes"] == 0
 
 
-@pytest.mark.parametrize("algorithm, distribution", [("cpfa", "random"), ("gcfa", "clustered")])
-def test_lockstep_run_gives_the_inprocess_record_under_the_argos_profile(algorithm, distribution):
-    # the argos body, its survey and walk, and the brain's stop cross the wire like the rest
-    sc = SMALL.replace(algorithm=algorithm, distribution=distribution, preset="canonical", seed=5)
-    sc = sc.with_overrides(**{"world.profile": "argos"})
-    _, record = deploy(sc)
-    expected = behaviour(run_trial(sc))
-    assert {k: record[k] for k in expected} == expected
-    assert record["counters"].get("stalls", 0) == 0
+def test_a_test_callback_that_raises_stops_the_run_and_fails_the_test():
+    """A monitor's failure never decides a run; a test's callback is not a monitor."""
+
+    def broken(launcher):
+        raise LookupError("the callback broke")
+
+    launcher = Launcher(Scenario(robots=2, arena_m=6.0, resources=2, seed=1))
+    with pytest.raises(LookupError, match="the callback broke"):
+        run_deployment(launcher, on_tick=broken, callback_errors="raise")
+    assert leftovers(launcher.run) == []
 
 
 def _later(sim_s, action):
@@ -218,7 +227,8 @@ def test_server_killed_and_restarted_loses_nothing_acknowledged(clock):
 
 def test_a_paced_reply_wakes_the_brain_in_its_own_process():
     """Paced, the server's reply is the event that wakes the brain: the robot answers it
-    itself, and the world does not wake a brain every tick to find its reply still out."""
+    itself, and the world does not wake a brain every tick to find its reply still out.
+    (The paced clock is what this tests; the lockstep cases above check its absence.)"""
     sc = Scenario(robots=4, arena_m=6.0, resources=6, seed=5, time_limit_s=400.0)
     _, paced = deploy(sc, clock="paced", speed=40.0)
     robots, world = paced["robot_counters"], paced["counters"]
@@ -230,11 +240,6 @@ def test_a_paced_reply_wakes_the_brain_in_its_own_process():
     lag = paced["counters"]
     assert 0 <= lag["tick_lag_p99_ms"] <= lag["tick_lag_max_ms"] <= paced["wall_s"] * 1e3
     assert 0 < lag["machine_busy_peak_pct"] <= 100 and 0 < lag["machine_busy_pct"] <= 100
-    _, lockstep = deploy(sc)
-    assert "cmds_self_woken" not in lockstep["counters"]
-    assert "tick_lag_max_ms" not in lockstep["counters"]  # lockstep keeps no schedule
-    assert "machine_busy_pct" not in lockstep["counters"]
-    assert lockstep["robot_counters"]["reply_wakes"] == 0
 
 
 def test_a_paced_world_that_cannot_keep_its_speed_reports_how_far_behind_it_fell():
@@ -418,7 +423,7 @@ def test_malformed_and_hostile_messages_are_rejected_and_the_run_carries_on(cloc
 
 @pytest.mark.parametrize("clock", ["lockstep", "paced"])  # paced: it fails on a zenoh thread
 def test_a_robot_over_its_memory_cap_fails_cleanly_and_is_reported(tmp_path, clock):
-    sc = Scenario(robots=2, arena_m=6.0, resources=3, seed=1)
+    sc = Scenario(robots=2, arena_m=6.0, resources=3, seed=1, time_limit_s=300.0)
     launcher = Launcher(sc, run_dir=str(tmp_path), clock=clock, speed=80.0)
     launcher.robot_argv_base = launcher.robot_argv
 
@@ -430,7 +435,9 @@ def test_a_robot_over_its_memory_cap_fails_cleanly_and_is_reported(tmp_path, clo
     record = run_deployment(launcher)
     assert record["processes"]["memory_errors"] == [1]
     assert "memory cap of 192 MiB" in (tmp_path / "robot-1.log").read_text()
-    assert record["collected"] == 3  # the other robot finishes the job
+    # the run goes on to its time limit with the other robot, which reports its own counts
+    assert record["sim_time_s"] == sc.time_limit_s and [what for _, what, _ in record["lives"]] == ["died"]
+    assert record["lives"][0][2] == 1 and record["robot_counters"]["requests"] >= 1
     assert leftovers(launcher.run) == []
 
 

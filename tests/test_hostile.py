@@ -71,6 +71,8 @@ def _later(sim_s, action):
 
 @pytest.mark.distributed
 def test_without_credentials_no_session_opens_and_a_robot_speaks_only_for_itself():
+    """Paced, because the server asks the world for the truth of a request only on the
+    paced clock, and a forged truth queryable must not be asked."""
     seen = {}
 
     def attack(launcher):
@@ -120,8 +122,8 @@ def test_without_credentials_no_session_opens_and_a_robot_speaks_only_for_itself
                 ent.undeclare()
         seen["bad_observer"] = len(bad_observer)
 
-    launcher = Launcher(SMALL, clock="paced", speed=10.0)
-    record = run_deployment(launcher, on_tick=_later(10.0, attack))
+    launcher = Launcher(SMALL, clock="paced", speed=40.0)
+    record = run_deployment(launcher, on_tick=_later(10.0, attack), callback_errors="raise")
     assert _leftovers(launcher.run) == []
     c = record["counters"]
     assert record["collected"] == SMALL.resources and c["conserved"]
@@ -173,7 +175,7 @@ def test_the_credentials_stay_off_command_lines_and_other_users_cannot_read_them
                 on_cmdlines.extend(s for s in secrets if s in line)
 
     launcher = Launcher(SMALL.replace(robots=2, resources=3), run_dir=str(run_dir))
-    run_deployment(launcher, on_tick=_later(1.0, look))
+    run_deployment(launcher, on_tick=_later(1.0, look), callback_errors="raise")
     assert on_cmdlines == []
     for name in ("users.txt", "observer.credentials"):
         path = run_dir / name
@@ -272,7 +274,7 @@ def test_insecure_hostile_messages_neither_end_the_run_nor_the_dashboard(root, t
             "--clock",
             "paced",
             "--speed",
-            "10",
+            "30",
             "--run-dir",
             str(run_dir),
             "--json",
@@ -604,7 +606,7 @@ def _poison_run(insecure: bool):
             started.append(t)
 
     try:
-        record = run_deployment(launcher, on_tick=start)
+        record = run_deployment(launcher, on_tick=start, callback_errors="raise")
     finally:
         stop.set()
         for t in started:

@@ -71,7 +71,7 @@ def test_robots_and_world_in_separate_namespaces(namespaces):
 
     sc = Scenario(robots=3, arena_m=6.0, resources=4, seed=2)
     launcher = Launcher(sc, deployment=namespaces)
-    record = run_deployment(launcher, on_tick=look)
+    record = run_deployment(launcher, on_tick=look, callback_errors="raise")
     assert record["collected"] == 4
     here = netns_of(os.getpid())
     assert seen["world"] == seen["server"] != here
