@@ -15,13 +15,16 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install -q -e '.[test]'
 	touch $(STAMP)
 
+# Two pytest workers: most of the distributed tests wait on a clock or a socket, so two
+# side by side fill the two cores; tests that share network namespaces run in one worker
+# (their xdist_group). The budget: under ten minutes of pytest here (README).
 test: setup
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 	$(BIN)/lint-imports
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n 2 --dist loadgroup
 
-# the fast subset (no processes, no long trials): under two minutes
+# the fast subset (no processes, no long trials): under a minute
 check: setup
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .

@@ -25,6 +25,10 @@ from protocol.session import config
 pytestmark = pytest.mark.distributed  # real processes, real Zenoh sessions
 
 SMALL = Scenario(robots=4, arena_m=6.0, resources=6)
+# A lockstep tick that gives up on a brain (a stall) changes the run; on a loaded machine
+# (tests side by side) a brain can be starved past the default 2 s. Equality is what these
+# tests check, not the deadline.
+LOCKSTEP_EQUALITY_DEADLINE_S = 30.0
 
 
 def leftovers(run: str) -> list[int]:
@@ -85,7 +89,7 @@ CASES = [
     ("cpfa", "powerlaw", 1, "global", "default"),
     ("gcfa", "random", 4, "spread", "default"),
     ("gcfa_plus", "clustered", 2, "spread", "default"),
-    ("gcfa", "clustered", 5, "global", "argos"),
+    ("cpfa", "random", 5, "global", "argos"),
 ]
 
 
@@ -95,7 +99,7 @@ def test_lockstep_run_gives_the_inprocess_record(algorithm, distribution, seed, 
     if profile == "argos":
         sc = sc.replace(preset="canonical")
     sc = sc.with_overrides(**{"search.gate_phase": phase, "world.profile": profile})
-    _, record = deploy(sc)
+    _, record = deploy(sc, deadline_s=LOCKSTEP_EQUALITY_DEADLINE_S)
     expected = behaviour(run_trial(sc))
     got = {k: record[k] for k in expected}
     assert got == expected
@@ -401,7 +405,7 @@ def test_malformed_and_hostile_messages_are_rejected_and_the_run_carries_on(cloc
     errors: list[str] = []
     # --insecure: no router rules, so this tests the nodes' own checks
     _, record = deploy(
-        sc, on_tick=_later(20.0, lambda launcher: _attack(launcher, errors)), clock=clock, speed=20.0, insecure=True
+        sc, on_tick=_later(20.0, lambda launcher: _attack(launcher, errors)), clock=clock, speed=40.0, insecure=True
     )
     assert record["collected"] == 6
     reach = len(GARBAGE) - 1  # the 70 kB one is dropped below Python (the key's size cap)

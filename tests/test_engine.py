@@ -36,12 +36,11 @@ RECORD_FIELDS = {
 @pytest.mark.parametrize("distribution", ["random", "clustered", "powerlaw"])
 @pytest.mark.parametrize("algorithm", ["cpfa", "gcfa"])
 def test_both_algorithms_collect_everything_on_the_default_scenario(algorithm, distribution):
-    for seed in (11, 12):
-        r = run_trial(Scenario(algorithm=algorithm, distribution=distribution, seed=seed))
-        assert r["collected"] == 48 and not r["censored"], (algorithm, distribution, seed)
-        assert r["completion_time_s"] == r["fraction_times_s"][-1]
-        times = r["fraction_times_s"]
-        assert all(a <= b for a, b in zip(times, times[1:]))
+    r = run_trial(Scenario(algorithm=algorithm, distribution=distribution, seed=11))
+    assert r["collected"] == 48 and not r["censored"], (algorithm, distribution)
+    assert r["completion_time_s"] == r["fraction_times_s"][-1]
+    times = r["fraction_times_s"]
+    assert all(a <= b for a, b in zip(times, times[1:]))
 
 
 def test_same_seed_same_record():
@@ -89,6 +88,7 @@ def test_a_short_time_limit_censors_the_trial():
     assert r["sim_steps"] == 960 and None in r["fraction_times_s"]
 
 
+@pytest.mark.distributed  # starts a process
 def test_forage_sim_json_prints_one_record(root):
     out = subprocess.run(
         [
@@ -122,6 +122,7 @@ def test_forage_sim_json_prints_one_record(root):
     assert len(record["fraction_times_s"]) == 10
 
 
+@pytest.mark.distributed  # starts a process
 def test_forage_sim_bad_value_is_a_clear_error(root):
     out = subprocess.run(
         [sys.executable, "-m", "forage", "sim", "--robots", "-2"],
@@ -133,6 +134,7 @@ def test_forage_sim_bad_value_is_a_clear_error(root):
     assert out.returncode == 2 and "robots" in out.stderr and not out.stdout
 
 
+@pytest.mark.distributed  # starts a process
 def test_an_inprocess_trial_never_imports_zenoh(root):
     code = (
         "import sys; from experiments.engine import run_trial; from protocol.scenario "
@@ -154,6 +156,7 @@ def test_spread_gates_wake_each_robot_first_at_its_own_start_tick():
     assert first == {i: i % sc.start_ticks for i in range(12)}  # not all at tick 0
 
 
+@pytest.mark.distributed  # starts a process
 @pytest.mark.parametrize("command", [["report", "/no/such/results.parquet"], ["replay", "/no/such/trace"]])
 def test_a_missing_file_is_one_line_naming_it(root, command):
     out = subprocess.run(

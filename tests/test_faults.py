@@ -69,8 +69,8 @@ def test_inprocess_faults_keep_every_invariant():
 
 @pytest.mark.distributed
 def test_lockstep_with_link_faults_matches_the_engine_bit_for_bit():
-    sc = Scenario(robots=4, arena_m=6.0, resources=6, seed=1).with_overrides(**LINKS)
-    record = run_deployment(Launcher(sc))
+    sc = Scenario(robots=4, arena_m=6.0, resources=6, seed=1, time_limit_s=400.0).with_overrides(**LINKS)
+    record = run_deployment(Launcher(sc, deadline_s=30.0))  # equality, not the deadline, is tested
     expected = behaviour(run_trial(sc))
     assert {k: record[k] for k in expected} == expected
     assert record["counters"]["observations.lost"] > 0

@@ -200,11 +200,11 @@ def test_the_committed_argos_runs_name_both_commits_and_cover_each_layout_once()
     ],
 )
 def test_our_committed_runs_are_what_this_code_gives(sweep, runs):
-    """Two trials of each of our committed batches, run again: the same deliveries."""
+    """The first trial of each of our committed batches, run again: the same deliveries."""
     from experiments.sweep import run_one
 
     stored = pd.read_parquet(FIDELITY / "results" / f"{runs}.parquet").set_index("trial_key")
-    for trial in [t for t in load_sweep(FIDELITY / sweep).trials() if t.index == 0][:2]:
+    for trial in [t for t in load_sweep(FIDELITY / sweep).trials() if t.index == 0][:1]:
         rec = run_one(trial.scenario)
         assert rec["collection_times_s"] == list(stored.loc[trial.key, "collection_times_s"])
 

@@ -2,6 +2,7 @@
 the sweep really covers a cell, the server's side tiles the arena, and it forages."""
 
 import dataclasses
+import functools
 import math
 
 import numpy as np
@@ -33,11 +34,16 @@ def test_with_every_mechanism_off_it_is_the_faithful_gcfa():
         assert a == b and a["collected"] == 16
 
 
+@functools.cache
+def _all_on() -> dict:
+    return behaviour(run_trial(SMALL.replace(seed=5, time_limit_s=600.0)))
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("mechanism", SWITCHES)
 def test_every_mechanism_changes_what_the_swarm_does(mechanism):
-    on = behaviour(run_trial(SMALL.replace(seed=5)))
-    off = behaviour(run_trial(SMALL.replace(seed=5).with_overrides(**{f"plus.{mechanism}": False})))
-    assert on != off, mechanism
+    off = run_trial(SMALL.replace(seed=5, time_limit_s=600.0).with_overrides(**{f"plus.{mechanism}": False}))
+    assert _all_on() != behaviour(off), mechanism
 
 
 @pytest.mark.slow

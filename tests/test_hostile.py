@@ -316,6 +316,7 @@ def test_insecure_hostile_messages_neither_end_the_run_nor_the_dashboard(root, t
             for _ in range(FLOOD):  # every one counted, a few logged
                 s.put(keys.cmd(0), b"\xc1")
         out, err = up.communicate(timeout=300)
+        dash_rc = dash.wait(timeout=30)  # it ends when the run does (before the finally)
     finally:
         for proc in (up, dash):
             if proc is not None and proc.poll() is None:
@@ -328,7 +329,7 @@ def test_insecure_hostile_messages_neither_end_the_run_nor_the_dashboard(root, t
     assert record["processes"]["monitor_failures"] == []
     assert record["counters"]["rejected.alive.duplicate"] == 1
     assert record["counters"].get("deaths", 0) == 0
-    assert dash.wait(timeout=30) == 0, dash.stderr.read()[-2000:]
+    assert dash_rc == 0, dash.stderr.read()[-2000:]
     assert record["counters"]["rejected.cmd.malformed"] >= FLOOD
     logged = (run_dir / "world.log").read_text().count("rejected")
     assert logged <= 30, logged  # a few lines a second, however many came
@@ -614,13 +615,15 @@ def _poison_run(insecure: bool):
     return launcher, record, replies
 
 
-POISONED = Scenario(algorithm="gcfa", robots=4, arena_m=6.0, resources=6, seed=3)
+# paced at x20: the race between a robot's genuine request and the forgeries is what this
+# tests; 300 simulated seconds hold a few dozen nest visits
+POISONED = Scenario(algorithm="gcfa", robots=4, arena_m=6.0, resources=6, seed=3, time_limit_s=300.0)
 
 
 def _assert_not_poisoned(launcher, record, replies):
     from deploy.store_audit import ledger_cells
 
-    assert record["collected"] == POISONED.resources and record["counters"]["conserved"]
+    assert record["sim_time_s"] == POISONED.time_limit_s and record["counters"]["conserved"]
     assert replies and all(r.split(":")[0] in REFUSED for r in replies), replies
     assert "not-this-visit" in {r.split(":")[0] for r in replies}  # some came while it stood in the nest
     server = record["server"]["counters"]

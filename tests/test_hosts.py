@@ -19,7 +19,8 @@ from experiments.engine import run_trial
 from protocol.record import behaviour
 from protocol.scenario import Scenario
 
-pytestmark = pytest.mark.distributed  # real processes, real Zenoh sessions
+# real processes, real Zenoh sessions; one worker at a time in these namespaces
+pytestmark = [pytest.mark.distributed, pytest.mark.xdist_group("hosts")]
 
 NS = ("forage-h0", "forage-h1", "forage-h2")
 HUB = "10.213.78.1"
@@ -298,18 +299,20 @@ def _after(record: dict, robots: range, tick: int) -> list[int]:
 
 def test_paced_a_host_killed_and_a_host_cut_off_come_back_and_deliver(hosts, tmp_path):
     """Third host (robots 4-7): its agent and all its processes SIGKILLed with at least
-    half the resources out, a new agent started 30 s later. Second host (robots 0-3): its
-    link down for 30 s by the fault plan (partition_host), then up."""
-    speed, scenario = 20.0, SCENARIO.replace(resources=16)
-    cut_at = 200.0  # simulated s: while the third host is away (5 s of wall time after its loss)
-    plan = {"partition_host": "swarm-a", "partition_at_s": cut_at, "partition_s": 30.0 * speed}
+    half the resources out, a new agent started 5 s later (five leases). Second host
+    (robots 0-3): its link down for 5 s by the fault plan (partition_host), then up. Paced,
+    so that the lost host's robots are seen dead by their leases while the clock runs on."""
+    speed, scenario = 40.0, SCENARIO.replace(resources=16)
+    cut_at = 200.0  # simulated s: while the third host is away (2.5 s of wall time after its loss)
+    away_s = 5.0
+    plan = {"partition_host": "swarm-a", "partition_at_s": cut_at, "partition_s": away_s * speed}
     f = deployment_file(tmp_path, scenario, clock="paced", speed=speed, faults=plan)
     agents = agents_of(tmp_path, f)
     try:
         at_kill = _wait_sim(tmp_path, 100.0)
         assert at_kill["delivered"] <= scenario.resources // 2
         assert _kill_host(tmp_path / "swarm-b", agents["swarm-b"]) >= 6  # agent, router, robots
-        time.sleep(30.0)
+        time.sleep(away_s)
         agents["swarm-b"] = start_host(f, "swarm-b", NS[2], tmp_path / "swarm-b")
         records = finish(agents)
     finally:
@@ -344,8 +347,8 @@ def test_paced_a_host_killed_and_a_host_cut_off_come_back_and_deliver(hosts, tmp
 
 def test_paced_a_host_lost_by_the_fault_plan_comes_back_with_new_boot_ids(hosts, tmp_path):
     """faults.host_down, by the lost host's own agent: all it runs, its router too, ends by
-    SIGKILL, and comes back 10 s later (200 simulated s at 20x)."""
-    speed, scenario = 20.0, SCENARIO
+    SIGKILL, and comes back 10 s later (400 simulated s at 40x)."""
+    speed, scenario = 40.0, SCENARIO
     plan = {"host_down": "swarm-b", "host_down_at_s": 60.0, "host_down_s": 10.0 * speed}
     f = deployment_file(tmp_path, scenario, clock="paced", speed=speed, faults=plan)
     records = finish(agents_of(tmp_path, f))

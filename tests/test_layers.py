@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGES = ("protocol", "world", "robot_agent", "central_server", "experiments", "deploy", "dashboard", "forage")
 LINT = Path(sys.executable).with_name("lint-imports")
@@ -32,12 +34,14 @@ def _copy(tmp_path: Path) -> Path:
     return tree
 
 
+@pytest.mark.distributed  # starts a process
 def test_the_tree_keeps_its_layers(tmp_path):
     out = _lint(_copy(tmp_path))
     assert out.returncode == 0, out.stdout[-2000:]
     assert "0 broken" in out.stdout
 
 
+@pytest.mark.distributed  # starts a process
 def test_an_upward_import_breaks_the_build(tmp_path):
     tree = _copy(tmp_path)
     with open(tree / "world" / "core.py", "a") as f:  # a core reaching up to a harness
@@ -63,6 +67,7 @@ sys.exit(pytest.main(["-o", "addopts=", "-q", "-p", "no:cacheprovider", "tests/m
 """
 
 
+@pytest.mark.distributed  # starts a process
 def test_the_node_state_machines_run_their_tests_without_zenoh():
     out = subprocess.run([sys.executable, "-c", BLOCK_ZENOH], cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-2000:]

@@ -13,7 +13,8 @@ from deploy.launcher import Launcher
 from deploy.run import run_deployment
 from protocol.scenario import Scenario
 
-pytestmark = pytest.mark.distributed  # real processes, real Zenoh sessions
+# real processes, real Zenoh sessions; one worker at a time in these namespaces
+pytestmark = [pytest.mark.distributed, pytest.mark.xdist_group("netns")]
 
 NS = ("forage-arena", "forage-swarm")
 

@@ -7,6 +7,8 @@ import subprocess
 import sys
 import time
 
+import pytest
+
 from protocol.process import EXIT_GRACE_S, SIGTERM_EXIT, MachineLoad
 
 NODE = """
@@ -37,6 +39,7 @@ def _start(root, cleanup_s: float) -> subprocess.Popen:
     return proc
 
 
+@pytest.mark.distributed  # starts a process
 def test_a_second_sigterm_does_not_cut_the_unwinding_short(root):
     proc = _start(root, cleanup_s=0.5)
     proc.send_signal(signal.SIGTERM)  # while the first one's clean-up runs
@@ -44,6 +47,7 @@ def test_a_second_sigterm_does_not_cut_the_unwinding_short(root):
     assert proc.wait(timeout=10) == SIGTERM_EXIT
 
 
+@pytest.mark.distributed  # starts a process
 def test_a_sigterm_ends_the_process_even_when_its_unwinding_hangs(root):
     proc = _start(root, cleanup_s=600)
     try:

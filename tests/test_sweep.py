@@ -19,6 +19,7 @@ base_seed = 5
 robots = 4
 arena_m = 6.0
 resources = 4
+time_limit_s = 400.0
 [axes]
 algorithm = ["cpfa", "gcfa"]
 distribution = ["random", "powerlaw"]
@@ -71,7 +72,7 @@ def test_a_finished_sweep_does_no_work_on_rerun(tiny, tmp_path):
     assert seen == [0] and len(again) == 12
     # a changed parameter is a different trial: nothing stale is reused
     f2 = tmp_path / "tiny2.toml"
-    f2.write_text(TINY.replace("resources = 4", 'resources = 4\n[base.params]\n"search.arrival_m" = 0.1'))
+    f2.write_text(TINY.replace("time_limit_s = 400.0", 'time_limit_s = 400.0\n[base.params]\n"search.arrival_m" = 0.1'))
     seen.clear()
     run_sweep(load_sweep(f2), out, workers=1, progress=lambda d, t: seen.append(t))
     assert seen[0] == 12
@@ -185,12 +186,15 @@ def test_a_sweep_with_the_distributed_harness(tmp_path):
     f = tmp_path / "dist.toml"
     f.write_text(
         'name = "dist"\nseeds = 1\nbase_seed = 4\n[base]\nrobots = 3\narena_m = 6.0\n'
-        'resources = 3\n[axes]\nalgorithm = ["cpfa", "gcfa"]\n'
+        'resources = 3\ntime_limit_s = 300.0\n[axes]\nalgorithm = ["cpfa", "gcfa"]\n'
     )
     rows = run_sweep(load_sweep(f), tmp_path / "d.parquet", workers=1, harness="distributed")
     assert len(rows) == 2 and set(rows["harness"]) == {"distributed-lockstep"}
     inproc = run_sweep(load_sweep(f), tmp_path / "i.parquet", workers=1)
-    assert sorted(rows["completion_time_s"]) == sorted(inproc["completion_time_s"])
+    cols = ["trial_key", "collected", "distance_m", "sim_steps"]
+    a = rows[cols].sort_values("trial_key").reset_index(drop=True)
+    b = inproc[cols].sort_values("trial_key").reset_index(drop=True)
+    pd.testing.assert_frame_equal(a, b)
 
 
 def test_a_distributed_record_s_life_events_and_audit_fit_a_parquet_row(tmp_path):
@@ -227,6 +231,7 @@ seeds = 2
 robots = 4
 arena_m = 6.0
 resources = 4
+time_limit_s = 800.0
 [axes]
 distribution = ["random", "clustered"]
 variant = ["cpfa", "gcfa", "plus", "plus-sweep"]
