@@ -301,6 +301,10 @@ def test_insecure_hostile_messages_neither_end_the_run_nor_the_dashboard(root, t
             time.sleep(1.0)  # the dashboard's subscriptions are up
             for kind, fields in HOSTILE_OBSERVED:
                 s.put(keys.procs("local") if kind == "procs" else getattr(keys, kind), _raw(kind, fields))
+            # every one counted, a few logged (sent early and never dropped by our side, so all
+            # of them reach a world that is still running)
+            for _ in range(FLOOD):
+                s.put(keys.cmd(0), b"\xc1", congestion_control=zenoh.CongestionControl.BLOCK)
             # a second token for a live robot, then withdrawn: neither kills it
             token = s.liveliness().declare_token(keys.alive_robot(0, 4242))
             time.sleep(0.5)
@@ -313,8 +317,6 @@ def test_insecure_hostile_messages_neither_end_the_run_nor_the_dashboard(root, t
                 list(s.get(key, payload=big, timeout=1.0))
             time.sleep(1.0)
             after = {pid: _rss_and_peak(pid) for pid in nodes if psutil.pid_exists(pid)}
-            for _ in range(FLOOD):  # every one counted, a few logged
-                s.put(keys.cmd(0), b"\xc1")
         out, err = up.communicate(timeout=300)
         dash_rc = dash.wait(timeout=30)  # it ends when the run does (before the finally)
     finally:
