@@ -13,7 +13,8 @@ from experiments.sweep import load_sweep
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = ROOT / "experiments" / "paper"
 TABLES = ROOT / "docs" / "results"
-BATCHES = ["exp2_tenths", "exp3_arena"]  # experiments/paper/<name>.toml, its runs in results/<name>.parquet
+# experiments/paper/<name>.toml, its runs in experiments/paper/results/<name>.parquet
+BATCHES = ["exp2_tenths", "exp3_arena", "exp1_resources"]
 
 
 @pytest.mark.parametrize("name", BATCHES)
