@@ -31,6 +31,7 @@ from protocol import security
 from protocol.scenario import Scenario
 from protocol.session import free_port
 from protocol.timing import LOCKSTEP_DEADLINE_S, WORLD_GRACE_S, Clock
+from robot_agent.registry import check
 
 STOP_GRACE_S = 3.0
 SAMPLE_PERIOD_S = 1.0  # every child's resident memory once a period, in SLICES turns
@@ -97,6 +98,7 @@ class Launcher:
         world_grace_s: float = WORLD_GRACE_S,
     ):
         self.scenario = scenario
+        self.controller = check(scenario)  # an unusable controller: one line, no process started
         self.plan = host  # one host of several (deploy.host_agent); None: this machine runs it all
         self.host_name = host.name if host else security.LOCAL_HOST
         self.roles = host.roles if host else (security.WORLD, SERVER)
@@ -212,6 +214,8 @@ class Launcher:
     def _spawn(self, child: Child) -> None:
         env = dict(os.environ, FORAGE_PARENT_PID=str(os.getpid()))
         env.pop(security.ENV, None)
+        if self.controller.root:  # a module:Class found in the working directory
+            env["PYTHONPATH"] = os.pathsep.join(filter(None, [self.controller.root, env.get("PYTHONPATH")]))
         if child.name in self.credentials:  # its own identity, by environment, not argv
             env[security.ENV] = self.credentials[child.name].line()
         elif child.name == ROUTER and self.plan.files is not None:  # its login at the world's

@@ -19,7 +19,7 @@ from protocol.messages import ServerRequest
 from protocol.record import build_record
 from protocol.scenario import Scenario
 from protocol.seeds import FIRST_ROBOT, LAYOUT, SERVER, WORLD, robot_rng, streams
-from robot_agent.registry import controller, make_brain
+from robot_agent.registry import check, make_brain
 from world.core import World
 
 Progress = Callable[[int, int], None]  # (tick, delivered)
@@ -29,7 +29,7 @@ class Trial:
     """One trial's parts, stepped tick by tick (``run_trial`` runs it to the end)."""
 
     def __init__(self, scenario: Scenario):
-        controller(scenario.algorithm)  # a clear error before any work
+        self.controller = check(scenario)  # a clear error before any work
         rngs = streams(scenario)
         self.scenario = scenario
         faults = scenario.params.faults
@@ -110,7 +110,14 @@ class Trial:
     def record(self, wall_s: float) -> dict[str, Any]:
         w = self.world
         counters = {"wakes": w.tally.wakes, **self.server.counters, **self.links.counters, **self.fault_counters}
-        return build_record(self.scenario, **w.outcome(), wall_s=wall_s, counters=counters, harness="inprocess")
+        return build_record(
+            self.scenario,
+            **w.outcome(),
+            wall_s=wall_s,
+            counters=counters,
+            harness="inprocess",
+            controller=self.controller.record_fields(self.scenario),
+        )
 
 
 def run_trial(scenario: Scenario, progress: Progress | None = None, progress_every: int = 1600) -> dict[str, Any]:

@@ -34,6 +34,7 @@ from protocol.scenario import (
     read_toml,
     scenario_from_mapping,
 )
+from robot_agent.registry import check, typed
 
 FLUSH_S = 5.0
 
@@ -95,7 +96,7 @@ def apply_coords(base: Scenario, coords, seed: int) -> Scenario:
     params = {k: v for k, v in coords if k not in SCENARIO_FIELDS}
     if "arena_m" in fields:
         fields["arena_m"] = float(fields["arena_m"])
-    return base.replace(**fields, seed=seed, overrides=tuple({**dict(base.overrides), **params}.items()))
+    return typed(base.replace(**fields, seed=seed, overrides=tuple({**dict(base.overrides), **params}.items())))
 
 
 def load_sweep(path: str | Path) -> Sweep:
@@ -130,8 +131,8 @@ def load_sweep(path: str | Path) -> Sweep:
         paired=paired,
         variants=tuple(variants),
     )
-    for values in itertools.product(*(v for _, v in sweep.axes)):
-        apply_coords(base, sweep.expand(tuple(zip([a for a, _ in sweep.axes], values))), 0)
+    for values in itertools.product(*(v for _, v in sweep.axes)):  # every error before any trial
+        check(apply_coords(base, sweep.expand(tuple(zip([a for a, _ in sweep.axes], values))), 0))
     return sweep
 
 

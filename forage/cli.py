@@ -58,9 +58,19 @@ def cmd_sim(args: argparse.Namespace) -> int:
 
 
 def cmd_params(args: argparse.Namespace) -> int:
+    from robot_agent.registry import installed, resolve
+
+    declared = resolve(args.algorithm).declared if args.algorithm else ()
     for name in parameter_names():
         default, doc = parameter_doc(name)
         print(f"{name:34} {default!r:>10}  {doc}")
+    if args.algorithm:
+        for p in declared:
+            bounds = f" [{p.lo}, {p.hi}]" if p.lo is not None else ""
+            choices = f" ({' | '.join(map(str, p.choices))})" if p.choices else ""
+            print(f"{'plugin.' + p.name:34} {p.default!r:>10}  {p.help}{bounds}{choices}")
+    else:
+        print(f"\ncontrollers: {', '.join(installed())} (--algorithm NAME adds a plugin's own plugin.* parameters)")
     return 0
 
 
@@ -125,6 +135,7 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--json", action="store_true", help="print exactly one JSON record")
     sim.set_defaults(func=cmd_sim)
     params = sub.add_parser("params", help="list every parameter with its default")
+    params.add_argument("--algorithm", metavar="NAME", help="also list this controller plugin's own parameters")
     params.set_defaults(func=cmd_params)
     sweep = sub.add_parser("sweep", help="run a sweep file's trials (resumable)")
     sweep.add_argument("file")

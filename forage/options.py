@@ -5,13 +5,13 @@ from __future__ import annotations
 import argparse
 
 from protocol.scenario import DISTRIBUTIONS, PRESETS, Scenario, load_scenario, parse_assignment
-from robot_agent.registry import controller
+from robot_agent.registry import check, typed
 
 
 def add_scenario_options(parser: argparse.ArgumentParser) -> None:
     g = parser.add_argument_group("scenario (default: the paper's Experiment II)")
     g.add_argument("--scenario", metavar="FILE", help="TOML scenario file (options override it)")
-    g.add_argument("--algorithm", help="cpfa | gcfa | gcfa_plus | any registered controller")
+    g.add_argument("--algorithm", help="cpfa | gcfa | gcfa_plus | an installed plugin | package.module:Class")
     g.add_argument("--preset", choices=PRESETS, help="parameter preset")
     g.add_argument("--robots", type=int)
     g.add_argument("--arena", type=float, metavar="M", help="arena side in metres")
@@ -45,6 +45,6 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
     changes = {k: v for k, v in fields.items() if v is not None}
     overrides = dict(base.overrides)
     overrides.update(parse_assignment(a) for a in args.set)
-    scenario = base.replace(**changes, overrides=tuple(overrides.items()))
-    controller(scenario.algorithm)
+    scenario = typed(base.replace(**changes, overrides=tuple(overrides.items())))
+    check(scenario)
     return scenario

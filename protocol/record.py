@@ -31,7 +31,10 @@ def build_record(
     counters: dict[str, int],
     harness: str,
     oracle_s: float,
+    controller: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
+    """The record of one trial; ``controller``: what a plugin's record carries of it
+    (robot_agent.registry; a built-in's record carries nothing more)."""
     dt = scenario.params.world.tick_s
     times = [t * dt for t in delivery_ticks]
     total = scenario.resources
@@ -63,6 +66,7 @@ def build_record(
         "wall_s": wall_s,
         "counters": dict(sorted(counters.items())),
         **provenance(),
+        **(controller or {}),
     }
 
 

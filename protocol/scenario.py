@@ -19,6 +19,7 @@ from typing import Any
 
 DISTRIBUTIONS = ("random", "clustered", "powerlaw")
 PRESETS = ("paper", "canonical")
+PLUGIN = "plugin"  # the group of a controller plugin's own parameters (``plugin.<name>``)
 
 
 class ScenarioError(ValueError):
@@ -325,19 +326,44 @@ def _split(name: str) -> tuple[str, str]:
 
 
 def coerce_param(name: str, value: Any) -> Any:
-    """Check one parameter value against its type, range and choices."""
+    """Check one parameter value against its type, range and choices. A controller
+    plugin's ``plugin.*`` value is only checked for its shape here: the plugin declares
+    the rest, and ``robot_agent.registry`` checks it against that."""
+    if name.startswith(PLUGIN + "."):
+        return _plugin_value(name, value)
     group, key = _split(name)
     f = {f.name: f for f in dataclasses.fields(PARAM_GROUPS[group])}[key]
-    kind = type(f.default)
+    md = f.metadata
+    return check_value(name, value, f.default, md["lo"], md["hi"], md["choices"])
+
+
+def check_value(name: str, value: Any, default: Any, lo=None, hi=None, choices=()) -> Any:
+    """``value`` (or its text) as the type of ``default``, within [lo, hi] and ``choices``."""
+    kind = type(default)
     if isinstance(value, str) and kind is not str:
         value = _parse_text(name, value, kind)
     value = _of_kind(name, value, kind)
-    md = f.metadata
-    if md["choices"] and value not in md["choices"]:
-        raise ScenarioError(f"{name}: {value!r} is not one of {', '.join(map(str, md['choices']))}")
-    if md["lo"] is not None and kind in (int, float) and not md["lo"] <= value <= md["hi"]:
-        raise ScenarioError(f"{name}: {value} is outside [{md['lo']}, {md['hi']}]")
+    if choices and value not in choices:
+        raise ScenarioError(f"{name}: {value!r} is not one of {', '.join(map(str, choices))}")
+    if lo is not None and kind in (int, float) and not lo <= value <= hi:
+        raise ScenarioError(f"{name}: {value} is outside [{lo}, {hi}]")
     return value
+
+
+def _plugin_value(name: str, value: Any) -> Any:
+    key = name[len(PLUGIN) + 1 :]
+    if not key.isidentifier():
+        raise ScenarioError(f"{name}: a plugin parameter's name is a Python identifier")
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ScenarioError(f"{name}: expected a finite number, got {value!r}")
+    if not isinstance(value, (bool, int, float, str)):
+        raise ScenarioError(f"{name}: expected a number, true or false, or text, got {value!r}")
+    return value
+
+
+def plugin_overrides(overrides) -> dict[str, Any]:
+    """The ``plugin.*`` values of a scenario's overrides, by their names in the plugin."""
+    return {k[len(PLUGIN) + 1 :]: v for k, v in dict(overrides).items() if k.startswith(PLUGIN + ".")}
 
 
 def _of_kind(name: str, value: Any, kind: type) -> Any:
@@ -381,6 +407,8 @@ def resolve_params(preset: str, overrides: dict[str, Any]) -> Params:
     values: dict[str, dict[str, Any]] = {g: {} for g in PARAM_GROUPS}
     profile = coerce_param("world.profile", overrides.get("world.profile", "default"))
     for name, value in {**PRESET_VALUES[preset], **PROFILE_VALUES[profile], **overrides}.items():
+        if name.startswith(PLUGIN + "."):
+            continue
         group, key = _split(name)
         values[group][key] = coerce_param(name, value)
     p = Params(**{g: cls(**values[g]) for g, cls in PARAM_GROUPS.items()})
@@ -546,5 +574,8 @@ def parse_assignment(text: str) -> tuple[str, str]:
     if not sep or not name.strip():
         raise ScenarioError(f"--set {text!r}: expected NAME=VALUE, e.g. search.arrival_m=0.05")
     name = name.strip()
-    _split(name)
+    if name.startswith(PLUGIN + "."):
+        _plugin_value(name, value)
+    else:
+        _split(name)
     return name, value.strip()

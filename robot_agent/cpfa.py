@@ -10,14 +10,10 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
-from protocol.messages import Command, Observation, ServerReply, ServerRequest
-from protocol.scenario import Scenario
+from forage_api import NEVER, Command, Observation, ServerReply, ServerRequest, Setup
 from robot_agent import motion
 
 DEPARTING, SEARCHING, SURVEYING, RETURNING, NEST = ("departing", "searching", "surveying", "returning", "nest")
-NEVER = 2**62
 
 
 class CpfaBrain:
@@ -25,10 +21,11 @@ class CpfaBrain:
 
     uses_grid = False
 
-    def __init__(self, robot_id: int, scenario: Scenario, rng: np.random.Generator, boot_id: int = 0):
+    def __init__(self, setup: Setup):
+        robot_id, scenario = setup.robot_id, setup.scenario
         self.robot_id = robot_id
-        self.boot_id = boot_id
-        self.rng = rng
+        self.boot_id = setup.boot_id
+        self.rng = setup.rng
         p = self.p = scenario.params
         self.scenario = scenario
         self.half = scenario.arena_m / 2 - p.world.forage_margin_m
@@ -59,6 +56,10 @@ class CpfaBrain:
         self.survey_end = 0
         self.survey_count = 0  # survey = "turns": how many of its headings the body has faced
         self.to_centre = False  # start = "centre": on its way to the nest centre at time 0
+
+    @property
+    def queue_fill(self) -> int:
+        return 0
 
     # -- the decision loop ---------------------------------------------------
     def step(self, obs: Observation) -> Command:

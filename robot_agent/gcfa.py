@@ -8,12 +8,9 @@ fixed counter-clockwise order with a spiral in each, then the random walk.
 
 from __future__ import annotations
 
-import numpy as np
-
-from protocol.messages import Command, Observation, ServerReply, ServerRequest
-from protocol.scenario import Scenario
+from forage_api import NEVER, Command, Observation, ServerReply, ServerRequest, Setup
 from robot_agent import motion
-from robot_agent.cpfa import DEPARTING, NEVER, SEARCHING, CpfaBrain
+from robot_agent.cpfa import DEPARTING, SEARCHING, CpfaBrain
 from robot_agent.visit_queue import VisitQueue
 
 SPIRAL = "spiral"
@@ -22,8 +19,9 @@ SPIRAL = "spiral"
 class GcfaBrain(CpfaBrain):
     uses_grid = True
 
-    def __init__(self, robot_id: int, scenario: Scenario, rng: np.random.Generator, boot_id: int = 0):
-        super().__init__(robot_id, scenario, rng, boot_id)
+    def __init__(self, setup: Setup):
+        super().__init__(setup)
+        scenario = setup.scenario
         g = self.p.gcfa
         self.queue = VisitQueue(g.queue_max)
         self.pending: tuple[int, tuple] | None = None  # (trip, batch) until acknowledged
@@ -35,6 +33,10 @@ class GcfaBrain(CpfaBrain):
         self.points: list[tuple[float, float]] = []  # this cell's spiral points still to visit
         self.to_block = False
         self.searching_block = False
+
+    @property
+    def queue_fill(self) -> int:
+        return len(self.queue)
 
     # -- the visit queue ---------------------------------------------------------
     def _start_search(self, obs: Observation, informed: bool) -> Command:

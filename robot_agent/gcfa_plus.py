@@ -15,12 +15,9 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
-from protocol.messages import Command, Observation, ServerReply, ServerRequest
-from protocol.scenario import Scenario
+from forage_api import NEVER, Command, Observation, ServerReply, ServerRequest, Setup
 from robot_agent import motion
-from robot_agent.cpfa import DEPARTING, NEVER, SEARCHING
+from robot_agent.cpfa import DEPARTING, SEARCHING
 from robot_agent.gcfa import GcfaBrain
 from robot_agent.lane_sweep import LaneSweep
 
@@ -33,9 +30,9 @@ SHIFT = 0.15  # each sweep shifts its lanes by up to this many spacings, drawn a
 
 
 class GcfaPlusBrain(GcfaBrain):
-    def __init__(self, robot_id: int, scenario: Scenario, rng: np.random.Generator, boot_id: int = 0):
-        super().__init__(robot_id, scenario, rng, boot_id)
-        self.m = scenario.params.plus
+    def __init__(self, setup: Setup):
+        super().__init__(setup)
+        self.m = setup.scenario.params.plus
         reach = self.p.sensing.reach_m
         self.spacing = self.m.lane_fraction * 2 * reach
         # Lanes run past the cell's edge: the arrival tolerance stops a body short of its
@@ -48,7 +45,7 @@ class GcfaPlusBrain(GcfaBrain):
         # reach, so a corner cell ends with a probe towards its corner (there the reflex
         # itself, as in CPFA, brings the body within reach).
         r = self.p.robot.radius_m + self.p.sensing.proximity_m + WALL_CLEARANCE_M
-        self.limit = scenario.arena_m / 2 - r
+        self.limit = self.scenario.arena_m / 2 - r
         # the block in hand, O(1): the cells still to visit are self.cells (<= 9); the
         # sweep of the cell in hand; where a find cut it
         self.sweep: LaneSweep | None = None

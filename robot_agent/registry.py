@@ -1,45 +1,179 @@
-"""The controller registry: algorithm name -> brain class.
+"""Finding controllers: an algorithm name -> the brain class that meets ``forage_api``.
 
-Add a strategy of your own with ``register("mine", MyBrain)``; a brain takes
-``(robot_id, scenario, rng, boot_id)`` and has ``step(observation) -> command``.
+Every process that builds a brain goes through ``make_brain`` here: the in-process
+engine, each robot process, sweep and Dask workers. A name is one of the built-ins,
+an installed plugin's entry point (group ``swarm_forage.controllers``) or
+``package.module:Class``, imported from the Python path or, failing that, from the
+directory forage runs in (the launcher hands that directory to every process it
+starts on ``PYTHONPATH``). ``check`` resolves a scenario's controller before any work:
+a name that is unknown, a plugin that fails to import, a class that does not meet the
+API or a ``plugin.*`` value it does not declare is one ``ControllerError`` line.
 """
 
 from __future__ import annotations
 
-from typing import Protocol
+import functools
+import importlib
+import os
+import sys
+from dataclasses import dataclass
+from importlib import metadata
+from typing import Any
 
 import numpy as np
 
-from protocol.messages import Command, Observation
-from protocol.scenario import Scenario, ScenarioError
+from forage_api import API_VERSION, Brain, Param, Setup
+from forage_api.params import resolve as resolve_params
+from protocol.scenario import PLUGIN, Scenario, ScenarioError, plugin_overrides
 from robot_agent.cpfa import CpfaBrain
 from robot_agent.gcfa import GcfaBrain
 from robot_agent.gcfa_plus import GcfaPlusBrain
 
-
-class Brain(Protocol):
-    robot_id: int
-
-    def step(self, obs: Observation) -> Command: ...
+GROUP = "swarm_forage.controllers"
+BUILT_IN: dict[str, type] = {"cpfa": CpfaBrain, "gcfa": GcfaBrain, "gcfa_plus": GcfaPlusBrain}
 
 
-_CONTROLLERS: dict[str, type] = {"cpfa": CpfaBrain, "gcfa": GcfaBrain, "gcfa_plus": GcfaPlusBrain}
+class ControllerError(ScenarioError):
+    """A controller that cannot be used; the message names it and what is wrong."""
 
 
-def register(name: str, cls: type) -> None:
-    _CONTROLLERS[name] = cls
+@dataclass(frozen=True)
+class Controller:
+    """A resolved controller: its class and where it came from."""
+
+    name: str
+    cls: type
+    dist: str | None = None  # the distribution that installed it (None: built-in or not installed)
+    version: str | None = None
+    root: str | None = None  # a module:Class found in the working directory: that directory
+
+    @property
+    def built_in(self) -> bool:
+        return self.name in BUILT_IN
+
+    @property
+    def declared(self) -> tuple[Param, ...]:
+        return tuple(getattr(self.cls, "PARAMS", ()))
+
+    def params(self, scenario: Scenario):
+        """The plugin's parameters for ``scenario`` (checked), as a named tuple."""
+        return resolve_params(self.declared, plugin_overrides(scenario.overrides), repr(self.name))
+
+    def record_fields(self, scenario: Scenario) -> dict[str, Any]:
+        """What a record carries of a plugin (nothing for a built-in)."""
+        if self.built_in:
+            return {}
+        return {
+            "controller_api": API_VERSION,
+            "controller_dist": self.dist,
+            "controller_version": self.version,
+            "controller_params": self.params(scenario)._asdict(),
+        }
 
 
-def names() -> list[str]:
-    return sorted(_CONTROLLERS)
+def installed() -> list[str]:
+    """The names ``--algorithm`` takes without a module path: built-ins and entry points."""
+    return sorted({*BUILT_IN, *(ep.name for ep in metadata.entry_points(group=GROUP))})
 
 
-def controller(name: str) -> type:
+def _unknown(name: str, what: str) -> ControllerError:
+    return ControllerError(f"algorithm {name!r}: {what} (installed: {', '.join(installed())}; or package.module:Class)")
+
+
+@functools.cache
+def resolve(name: str) -> Controller:
+    """The controller a name stands for (imported once per process)."""
+    if name in BUILT_IN:
+        return Controller(name, BUILT_IN[name])
+    if ":" in name:
+        return _from_path(name)
+    eps = [ep for ep in metadata.entry_points(group=GROUP) if ep.name == name]
+    if not eps:
+        raise _unknown(name, "no such controller")
+    ep = eps[0]
     try:
-        return _CONTROLLERS[name]
-    except KeyError:
-        raise ScenarioError(f"algorithm: unknown {name!r}; choose from {', '.join(names())}") from None
+        cls = ep.load()
+    except Exception as exc:  # a plugin's import may fail in any way: say how, in one line
+        raise _unknown(name, f"plugin {ep.value} failed to import: {type(exc).__name__}: {exc}") from None
+    dist = ep.dist.name if ep.dist else None
+    return Controller(name, _a_class(name, cls), dist, ep.dist.version if ep.dist else None)
+
+
+def _from_path(name: str) -> Controller:
+    module, _, attr = name.partition(":")
+    root = None
+    try:
+        mod = _import(module)
+    except ModuleNotFoundError as exc:
+        if exc.name != module.partition(".")[0] or os.getcwd() in sys.path:
+            raise _unknown(name, f"import failed: {exc}, not on the Python path nor in {os.getcwd()}") from None
+        root = os.getcwd()  # as `python -m` would: the directory forage runs in
+        sys.path.append(root)
+        try:
+            mod = _import(module)
+        except Exception as exc:
+            sys.path.remove(root)
+            raise _unknown(name, f"import failed: {type(exc).__name__}: {exc}") from None
+    except Exception as exc:
+        raise _unknown(name, f"import failed: {type(exc).__name__}: {exc}") from None
+    cls = getattr(mod, attr, None)
+    if cls is None:
+        raise _unknown(name, f"module {module} has no {attr!r}")
+    dist, version = _distribution(module)
+    return Controller(name, _a_class(name, cls), dist, version, root)
+
+
+def _import(module: str):
+    return importlib.import_module(module)
+
+
+def _distribution(module: str) -> tuple[str | None, str | None]:
+    """The installed distribution a module's top-level package comes from, if any."""
+    dists = metadata.packages_distributions().get(module.partition(".")[0], [])
+    if not dists:
+        return None, None
+    return dists[0], metadata.version(dists[0])
+
+
+def _a_class(name: str, cls: Any) -> type:
+    if not isinstance(cls, type):
+        raise _unknown(name, f"{cls!r} is not a class")
+    if not callable(getattr(cls, "step", None)):
+        raise _unknown(name, f"{cls.__name__} has no step(observation) method")
+    declared = getattr(cls, "PARAMS", ())
+    if not isinstance(declared, tuple) or not all(isinstance(p, Param) for p in declared):
+        raise _unknown(name, f"{cls.__name__}.PARAMS must be a tuple of forage_api.Param")
+    return cls
+
+
+def check(scenario: Scenario) -> Controller:
+    """The scenario's controller, its parameters checked and one brain built and checked
+    against the API: every error before any process starts or any trial runs."""
+    c = resolve(scenario.algorithm)
+    params = c.params(scenario)
+    if c.built_in and plugin_overrides(scenario.overrides):
+        first = next(iter(plugin_overrides(scenario.overrides)))
+        raise ControllerError(f"{PLUGIN}.{first}: {c.name} declares no plugin parameters")
+    try:
+        brain = c.cls(Setup(0, 0, scenario, np.random.default_rng(0), params))
+    except Exception as exc:
+        raise _unknown(scenario.algorithm, f"building a brain failed: {type(exc).__name__}: {exc}") from None
+    missing = [m for m in ("robot_id", "trip", "queue_fill", "step") if not hasattr(brain, m)]
+    if missing or not isinstance(brain, Brain):
+        raise _unknown(scenario.algorithm, f"{c.cls.__name__} lacks the API's {', '.join(missing)}")
+    return c
+
+
+def typed(scenario: Scenario) -> Scenario:
+    """``scenario`` with its ``plugin.*`` values as their declared types (so that text from
+    ``--set`` and numbers from a file give the same scenario and hash)."""
+    given = plugin_overrides(scenario.overrides)
+    if not given:
+        return scenario
+    values = check(scenario).params(scenario)._asdict()
+    return scenario.with_overrides(**{f"{PLUGIN}.{k}": values[k] for k in given})
 
 
 def make_brain(scenario: Scenario, robot_id: int, rng: np.random.Generator, boot_id: int = 0) -> Brain:
-    return controller(scenario.algorithm)(robot_id, scenario, rng, boot_id)
+    c = resolve(scenario.algorithm)
+    return c.cls(Setup(robot_id, boot_id, scenario, rng, c.params(scenario)))

@@ -30,6 +30,7 @@ from protocol.rejections import Rejections
 from protocol.scenario import Scenario
 from protocol.seeds import LAYOUT, WORLD, streams
 from protocol.timing import REWAKE_S, Clock
+from robot_agent.registry import resolve
 from world.core import World
 
 log = logging.getLogger("world")
@@ -430,7 +431,10 @@ class WorldMachine:
     def record(self, wall_s: float, paced_figures: dict[str, Any] | None = None) -> dict[str, Any]:
         w = self.world
         counters, harness = dict(self.counters), f"distributed-{self.clock}"
-        record = build_record(self.scenario, **w.outcome(), wall_s=wall_s, counters=counters, harness=harness)
+        plugin = resolve(self.scenario.algorithm).record_fields(self.scenario)
+        record = build_record(
+            self.scenario, **w.outcome(), wall_s=wall_s, counters=counters, harness=harness, controller=plugin
+        )
         record["counters"].update(self.links.counters)
         record["counters"].update(
             {

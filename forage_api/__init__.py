@@ -1,0 +1,33 @@
+"""The public controller API of swarm-forage: everything a controller plugin imports.
+
+A controller is a class built from one ``Setup`` and woken with ``step(observation)
+-> command``. It meets ``Brain``; it may declare its own parameters (``PARAMS``, a
+tuple of ``Param``) and keeps bounded state (``MEMORY_CAP_BYTES``). The built-in
+CPFA, GCFA and GCFA+ are written against this API too. docs/controllers.md is the
+tutorial and the reference.
+"""
+
+from forage_api.brain import NEVER, Brain, Setup
+from forage_api.memory import MEMORY_AFTER_TRIPS, MEMORY_CAP_BYTES, state_bytes
+from forage_api.params import Param
+from protocol.messages import Command, Observation, Point, ServerReply, ServerRequest
+from protocol.scenario import Scenario
+
+API_VERSION = "1.0"  # major.minor: a major change breaks plugins, a minor one adds to the API
+
+__all__ = [
+    "API_VERSION",
+    "MEMORY_AFTER_TRIPS",
+    "MEMORY_CAP_BYTES",
+    "NEVER",
+    "Brain",
+    "Command",
+    "Observation",
+    "Param",
+    "Point",
+    "Scenario",
+    "ServerReply",
+    "ServerRequest",
+    "Setup",
+    "state_bytes",
+]
