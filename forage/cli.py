@@ -127,6 +127,29 @@ def cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_check_controller(args: argparse.Namespace) -> int:
+    from rich.console import Console
+    from rich.table import Table
+
+    from experiments.controller_check import CHAOS, run_checks, small
+
+    sc = small(args.name, args.seed)
+    console = Console()
+    table = Table(title=f"forage check-controller {args.name}", title_justify="left")
+    for col in ("check", "holds", "seen", "s"):
+        table.add_column(col, justify="right" if col == "s" else "left")
+
+    def report(row, seconds: float) -> None:
+        mark = "[green]yes[/]" if row.held else "[bold red]NO[/]"
+        table.add_row(row.check, mark, row.seen, f"{seconds:.0f}")
+        if not args.quiet:
+            console.print(f"{row.check}: {'holds' if row.held else 'DOES NOT HOLD'} ({seconds:.0f} s)", highlight=False)
+
+    rows = run_checks(sc, tuple(args.skip), report, plan=Path(args.faults or CHAOS), speed=args.speed)
+    console.print(table)
+    return 0 if all(r.held for r in rows) else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="forage", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -150,6 +173,20 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--out-dir")
     rep.add_argument("--no-plots", action="store_true")
     rep.set_defaults(func=cmd_report)
+    chk = sub.add_parser("check-controller", help="check a controller before trusting its results")
+    chk.add_argument("name", help="a built-in, an installed plugin or package.module:Class")
+    chk.add_argument("--seed", type=int, default=3)
+    chk.add_argument(
+        "--skip",
+        action="append",
+        default=[],
+        metavar="CHECK",
+        help="leave a check out (repeatable): api, repeatable, observations, memory, lockstep or paced",
+    )
+    chk.add_argument("--faults", metavar="FILE", help="the paced run's fault plan (default: deploy/faults/chaos.toml)")
+    chk.add_argument("--speed", type=float, default=20.0, help="the paced run's K x real time")
+    chk.add_argument("--quiet", action="store_true", help="only the table")
+    chk.set_defaults(func=cmd_check_controller)
     demo = sub.add_parser("demo", help="the main job on built-in defaults")
     demo.set_defaults(func=cmd_demo)
     add_up_command(sub, add_scenario_options)

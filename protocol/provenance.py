@@ -8,6 +8,18 @@ from importlib import metadata
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
+# what says which code produced a record, not what it did: equal records may differ here
+PROVENANCE_FIELDS = (
+    "version",
+    "git_commit",
+    "git_dirty",
+    "zenoh_version",
+    "pymunk_version",
+    "numpy_version",
+    "controller_api",
+    "controller_dist",
+    "controller_version",
+)
 
 
 def _version(dist: str) -> str | None:

@@ -1,0 +1,203 @@
+"""Controllers as plugins: found by name in every harness, refused in one line when unusable,
+their parameters checked, hashed and recorded, and checked by ``forage check-controller``."""
+
+import json
+
+import psutil
+import pytest
+
+from experiments.controller_check import CHECKS, run_checks, small
+from experiments.engine import run_trial
+from forage.cli import main
+from protocol.scenario import Scenario, ScenarioError, load_scenario
+from robot_agent.registry import check, installed, resolve, typed
+
+# A small controller of the API alone: out of the nest in a straight line, home when it
+# finds something or gets there.
+PLUGIN = """
+import math
+
+import forage_api as api
+
+
+class Straight:
+    PARAMS = (api.Param("leg_m", 1.5, "how far it goes out", 0.1, 10.0),)
+
+    def __init__(self, setup):
+        self.robot_id, self.boot_id, self.k, self.rng = setup.robot_id, setup.boot_id, setup.params, setup.rng
+        self.half = setup.scenario.arena_m / 2 - 0.1
+        self.trip, self.out = 0, None
+
+    @property
+    def queue_fill(self):
+        return 0
+
+    def step(self, obs):
+        if obs.in_nest and not obs.carrying and self.out is None:
+            self.trip += 1
+            a, r = self.rng.uniform(-math.pi, math.pi), min(self.half, self.k.leg_m * (1 + self.trip % 3))
+            self.out = (r * math.cos(a), r * math.sin(a))
+            req = api.ServerRequest(self.robot_id, self.boot_id, self.trip)
+            return api.Command(self.out, obs.tick + 8, sense=True, state="out", request=req)
+        if obs.picked_up or (obs.arrived and self.out is not None):
+            self.out = None
+            return api.Command((0.0, 0.0), api.NEVER, state="home")
+        return api.Command(self.out or (0.0, 0.0), obs.tick + 8, sense=self.out is not None, state="walk")
+"""
+
+
+def plugin(tmp_path, module: str, text: str = PLUGIN) -> str:
+    (tmp_path / f"{module}.py").write_text(text)
+    return f"{module}:Straight"
+
+
+def one_line_refusal(capsys, argv) -> str:
+    before = psutil.Process().children(recursive=True)
+    assert main(argv) == 2
+    assert psutil.Process().children(recursive=True) == before  # no process started
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1, err
+    return err
+
+
+@pytest.mark.parametrize("command", [["sim"], ["up", "--json"], ["check-controller"]])
+@pytest.mark.parametrize(
+    "case, head, tail, says",
+    [
+        ("unknown", None, None, "no such controller"),
+        ("import", "import no_such_package_here\n", "", "failed: ModuleNotFoundError: No module named 'no_such"),
+        ("member", "", "del Straight.queue_fill\n", "lacks the API's queue_fill"),
+        ("no_step", "", "Straight.step = None\n", "has no step(observation) method"),
+        ("params", "", "Straight.PARAMS = ('leg_m',)\n", "PARAMS must be a tuple of forage_api.Param"),
+    ],
+)
+def test_an_unusable_controller_is_one_line_before_any_process(
+    tmp_path, monkeypatch, capsys, command, case, head, tail, says
+):
+    monkeypatch.chdir(tmp_path)
+    name = "no_such_controller"
+    if head is not None:
+        name = plugin(tmp_path, f"broken_{case}_{command[0].replace('-', '_')}", text=head + PLUGIN + tail)
+    argv = [command[0], *([] if command[0] == "check-controller" else ["--algorithm"]), name, *command[1:]]
+    err = one_line_refusal(capsys, argv)
+    assert says in err and "installed: cpfa, gcfa, gcfa_plus" in err, err
+
+
+@pytest.mark.parametrize(
+    "setting, says",
+    [
+        ("plugin.leg_m=99", "plugin.leg_m: 99.0 is outside [0.1, 10.0]"),
+        ("plugin.leg_m=far", "plugin.leg_m: expected a number, got 'far'"),
+        (
+            "plugin.legs=2",
+            "plugin.legs: 'straight_params:Straight' declares no such parameter (it declares: plugin.leg_m)",
+        ),
+    ],
+)
+def test_a_bad_plugin_parameter_is_one_line_before_any_process(tmp_path, monkeypatch, capsys, setting, says):
+    monkeypatch.chdir(tmp_path)
+    name = plugin(tmp_path, "straight_params")
+    err = one_line_refusal(capsys, ["up", "--algorithm", name, "--set", setting, "--json"])
+    assert says in err, err
+
+
+def test_a_built_in_takes_no_plugin_parameter(capsys):
+    err = one_line_refusal(capsys, ["sim", "--algorithm", "cpfa", "--set", "plugin.leg_m=2"])
+    assert "plugin.leg_m: 'cpfa' declares no such parameter (it declares: none)" in err
+
+
+def test_plugin_parameters_are_typed_hashed_and_recorded(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    name = plugin(tmp_path, "straight_typed")
+    (tmp_path / "s.toml").write_text(f'algorithm = "{name}"\nrobots = 4\narena_m = 6.0\n[params]\n"plugin.leg_m" = 2\n')
+    from_file = typed(load_scenario(tmp_path / "s.toml"))
+    from_text = typed(Scenario(algorithm=name, robots=4, arena_m=6.0).with_overrides(**{"plugin.leg_m": "2.0"}))
+    assert from_file == from_text and from_file.hash() == from_text.hash()
+    assert dict(from_file.overrides)["plugin.leg_m"] == 2.0
+    record = run_trial(from_file.replace(resources=4, time_limit_s=300.0))
+    assert record["controller_params"] == {"leg_m": 2.0}
+    assert record["controller_api"] == "1.0" and record["controller_dist"] is None
+    builtin = run_trial(Scenario(algorithm="cpfa", robots=4, arena_m=6.0, resources=4, time_limit_s=300.0))
+    assert not [k for k in builtin if k.startswith("controller")]
+
+
+def test_forage_params_lists_a_plugin_s_parameters(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(["params", "--algorithm", plugin(tmp_path, "straight_listed")]) == 0
+    out = capsys.readouterr().out
+    assert "plugin.leg_m" in out and "how far it goes out [0.1, 10.0]" in out
+    assert main(["params"]) == 0
+    assert f"controllers: {', '.join(installed())}" in capsys.readouterr().out
+
+
+def test_a_module_class_in_the_working_directory_runs_in_process_and_is_found_again(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    name = plugin(tmp_path, "straight_here")
+    c = check(small(name))
+    assert c.root == str(tmp_path) and not c.built_in
+    assert resolve(name) is c  # once a process
+    assert run_trial(small(name).replace(time_limit_s=400.0))["collected"] >= 0
+
+
+@pytest.mark.distributed
+def test_a_module_class_that_is_not_installed_runs_in_forage_up_as_in_process(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    name = plugin(tmp_path, "straight_up")
+    args = ["--algorithm", name, "--robots", "4", "--arena", "6", "--resources", "30", "--time-limit", "600"]
+    assert main(["sim", *args, "--json"]) == 0
+    expected = json.loads(capsys.readouterr().out)
+    assert main(["up", *args, "--clock", "lockstep", "--json"]) == 0
+    got = json.loads(capsys.readouterr().out)
+    assert got["harness"] == "distributed-lockstep" and got["collected"] > 0
+    skip = {"wall_s", "harness", "counters", "git_dirty"}
+    assert {k: got[k] for k in expected if k not in skip} == {k: v for k, v in expected.items() if k not in skip}
+
+
+CHECK_NAMES = [name for name, _, _ in CHECKS]
+
+# -- forage check-controller bites: each broken brain fails the check meant for it --------
+
+GROWS = "self.seen = []\n"  # and step appends: state without bound
+STEP_GROWS = "        self.seen.append((obs.x, obs.y, obs.tick))\n"
+GLOBAL_RANDOM = "        import random\n        self.k = self.k._replace(leg_m=random.uniform(0.5, 3.0))\n"
+NAN_ON_LOSS = "        if obs.server_lost:\n            return api.Command((float('nan'), 0.0), obs.tick + 1)\n"
+
+
+def _with_step_prefix(text: str, prefix: str, init: str = "") -> str:
+    text = text.replace(
+        "        self.trip, self.out = 0, None\n", f"        self.trip, self.out = 0, None\n        {init}"
+    )
+    return text.replace("    def step(self, obs):\n", "    def step(self, obs):\n" + prefix)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "case, text, check",
+    [
+        ("grows", _with_step_prefix(PLUGIN, STEP_GROWS, GROWS), "memory"),
+        ("global_random", _with_step_prefix(PLUGIN, GLOBAL_RANDOM), "repeatable"),
+        ("nan", _with_step_prefix(PLUGIN, NAN_ON_LOSS), "observations"),
+    ],
+)
+def test_check_controller_fails_the_brain_broken_for_each_check(tmp_path, monkeypatch, case, text, check):
+    monkeypatch.chdir(tmp_path)
+    name = plugin(tmp_path, f"straight_{case}", text=text)
+    (row,) = run_checks(small(name), skip=tuple(c for c in CHECK_NAMES if c != check))
+    assert not row.held, row
+
+
+@pytest.mark.slow
+def test_check_controller_holds_for_a_sound_plugin_and_the_built_ins(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    name = plugin(tmp_path, "straight_sound")
+    rows = run_checks(small(name), skip=("lockstep", "paced"))
+    assert [r.check for r in rows if not r.held] == [] and len(rows) == 4, rows
+    others = ("repeatable", "memory", "lockstep", "paced")  # tests/test_engine, test_memory, test_distributed
+    for name in ("cpfa", "gcfa", "gcfa_plus"):
+        assert main(["check-controller", name, *(a for c in others for a in ("--skip", c))]) == 0
+    assert "NO" not in capsys.readouterr().out
+
+
+def test_an_unknown_check_is_refused():
+    with pytest.raises(ScenarioError, match="--skip speed: no such check"):
+        run_checks(small("cpfa"), skip=("speed",))
