@@ -3,16 +3,20 @@ PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+EXAMPLE := examples/levy_walk
+TESTS := tests $(EXAMPLE)/tests
 
 .PHONY: setup test check demo bench lint clean
 
 setup: $(STAMP)
 
 # Re-install only when the project's metadata changes, so `make setup` is quick when done.
-$(STAMP): pyproject.toml
+# The example controller plugin is installed too: the tests run it in every harness.
+$(STAMP): pyproject.toml $(EXAMPLE)/pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
 	$(BIN)/python -m pip install -q -e '.[test]'
+	$(BIN)/python -m pip install -q --no-deps -e $(EXAMPLE)
 	touch $(STAMP)
 
 # Two pytest workers: most of the distributed tests wait on a clock or a socket, so two
@@ -22,14 +26,14 @@ test: setup
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 	$(BIN)/lint-imports
-	$(BIN)/python -m pytest -n 2 --dist loadgroup
+	$(BIN)/python -m pytest -n 2 --dist loadgroup $(TESTS)
 
 # the fast subset (no processes, no long trials): under a minute
 check: setup
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 	$(BIN)/lint-imports
-	$(BIN)/python -m pytest -m "not distributed and not slow"
+	$(BIN)/python -m pytest -m "not distributed and not slow" $(TESTS)
 
 demo: setup
 	$(BIN)/forage demo

@@ -17,7 +17,6 @@ import importlib
 import os
 import sys
 from dataclasses import dataclass
-from importlib import metadata
 from typing import Any
 
 import numpy as np
@@ -71,9 +70,16 @@ class Controller:
         }
 
 
+def _entry_points():
+    # imported here: importlib.metadata costs a robot process 2 MiB, and a built-in needs none of it
+    from importlib import metadata
+
+    return metadata.entry_points(group=GROUP)
+
+
 def installed() -> list[str]:
     """The names ``--algorithm`` takes without a module path: built-ins and entry points."""
-    return sorted({*BUILT_IN, *(ep.name for ep in metadata.entry_points(group=GROUP))})
+    return sorted({*BUILT_IN, *(ep.name for ep in _entry_points())})
 
 
 def _unknown(name: str, what: str) -> ControllerError:
@@ -87,7 +93,7 @@ def resolve(name: str) -> Controller:
         return Controller(name, BUILT_IN[name])
     if ":" in name:
         return _from_path(name)
-    eps = [ep for ep in metadata.entry_points(group=GROUP) if ep.name == name]
+    eps = [ep for ep in _entry_points() if ep.name == name]
     if not eps:
         raise _unknown(name, "no such controller")
     ep = eps[0]
@@ -129,6 +135,8 @@ def _import(module: str):
 
 def _distribution(module: str) -> tuple[str | None, str | None]:
     """The installed distribution a module's top-level package comes from, if any."""
+    from importlib import metadata
+
     dists = metadata.packages_distributions().get(module.partition(".")[0], [])
     if not dists:
         return None, None
