@@ -30,7 +30,7 @@ class Brain(Protocol):
     trips and queue columns); ``step`` is all the decision there is.
     """
 
-    robot_id: int
+    robot_id: int  # setup.robot_id
     trip: int  # nest visits so far: the trip number of its newest server request (0: none yet)
 
     @property

@@ -16,11 +16,11 @@ class Param:
     """One parameter a plugin declares: set as ``plugin.<name>`` (``--set``, scenario
     and sweep files), listed by ``forage params --algorithm NAME``."""
 
-    name: str
+    name: str  # a Python identifier: the parameter is plugin.<name>
     default: bool | int | float | str  # its type is the parameter's type
-    help: str
+    help: str  # one line for forage params
     lo: float | None = None  # numbers: the closed range [lo, hi]
-    hi: float | None = None
+    hi: float | None = None  # (both or neither)
     choices: tuple = ()  # text or numbers: the values allowed
 
     def __post_init__(self) -> None:

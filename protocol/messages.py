@@ -17,8 +17,8 @@ Point = tuple[float, float]
 class ServerRequest(NamedTuple):
     """What a brain standing in the nest asks of the server (one per nest visit)."""
 
-    robot_id: int
-    boot_id: int
+    robot_id: int  # its own robot id: the server refuses any other as an impostor
+    boot_id: int  # its own boot id (Setup.boot_id)
     trip: int  # the upload's key with robot_id and boot_id; 0 = nothing to upload
     batch: tuple[Point, ...] = ()  # frozen visit queue (GCFA), uploaded once
     lay_at: Point | None = None  # lay a pheromone waypoint here
@@ -27,10 +27,12 @@ class ServerRequest(NamedTuple):
 
 
 class ServerReply(NamedTuple):
-    robot_id: int
-    trip: int
+    """The server's answer to a request, attached to a later wake (``Observation.reply``)."""
+
+    robot_id: int  # the robot it answers
+    trip: int  # the request's trip
     acked: bool  # the batch (if any) is stored durably
-    waypoint: Point | None = None
+    waypoint: Point | None = None  # a pheromone waypoint to follow (asked with want_waypoint)
     block: tuple[int, int] | None = None  # centre cell (ix, iy) of the assigned block
     error: str | None = None  # a clear reason when the request was refused
 
@@ -47,13 +49,13 @@ class NestTruth(NamedTuple):
 class Observation(NamedTuple):
     """What the world tells a brain when it wakes it."""
 
-    robot_id: int
-    tick: int
-    x: float
-    y: float
-    heading: float
-    in_nest: bool
-    carrying: bool
+    robot_id: int  # whose body this is
+    tick: int  # the world's tick (world.tick_s seconds each) this wake is of
+    x: float  # the body's position, metres from the nest's centre (the arena's centre)
+    y: float  # metres
+    heading: float  # radians, counter-clockwise from +x
+    in_nest: bool  # within the nest disc (world.nest_radius_m), or at its start
+    carrying: bool  # holding a resource
     arrived: bool = False  # reached the set-point since the last command
     picked_up: bool = False  # the gripper took a resource at this wake
     density: int = 0  # 1 + remaining resources within the density radius of the find
@@ -70,5 +72,5 @@ class Command(NamedTuple):
     tolerance_m: float = 0.05  # the set-point counts as reached within this
     sense: bool = False  # pick up a resource within reach when woken
     state: str = ""  # brain state name, for telemetry
-    request: ServerRequest | None = None
+    request: ServerRequest | None = None  # asked of the server (only heard while in the nest)
     stop: bool = False  # the body drops the movement it is making first (the argos body's Stop())

@@ -2,6 +2,7 @@
 their parameters checked, hashed and recorded, and checked by ``forage check-controller``."""
 
 import json
+from pathlib import Path
 
 import psutil
 import pytest
@@ -201,3 +202,12 @@ def test_check_controller_holds_for_a_sound_plugin_and_the_built_ins(tmp_path, m
 def test_an_unknown_check_is_refused():
     with pytest.raises(ScenarioError, match="--skip speed: no such check"):
         run_checks(small("cpfa"), skip=("speed",))
+
+
+def test_the_docs_reference_is_the_code_s_own():
+    from forage_api.reference import TYPES, fields, markdown
+
+    doc = (Path(__file__).parent.parent / "docs" / "controllers.md").read_text()
+    assert markdown() in doc
+    undocumented = [(t.__name__, name) for t in TYPES for name, _, _, comment in fields(t) if not comment]
+    assert undocumented == []  # every field says what it is

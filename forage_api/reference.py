@@ -1,0 +1,70 @@
+"""The API reference of docs/controllers.md, made from the code (a test checks the two agree).
+
+Each type's fields come from its class: name, type, default and the comment on its line.
+"""
+
+from __future__ import annotations
+
+import inspect
+import re
+
+import forage_api as api
+
+TYPES = (api.Setup, api.Observation, api.Command, api.ServerRequest, api.ServerReply, api.Param)
+FIELD = re.compile(r"^\s+(\w+): ([^=#]+?)(?:\s*=\s*([^#]+?))?\s*(?:#\s*(.*))?$")
+
+
+def fields(cls: type) -> list[tuple[str, str, str, str]]:
+    """(name, type, default, comment) of each annotated field, in the order of the source."""
+    out = []
+    for line in inspect.getsource(cls).splitlines()[1:]:
+        m = FIELD.match(line)
+        if m and not line.lstrip().startswith(("def ", "@", "#")):
+            name, kind, default, comment = m.groups()
+            out.append((name, kind.strip(), (default or "").strip(), (comment or "").strip()))
+    return out
+
+
+def _table(cls: type) -> str:
+    doc = (inspect.getdoc(cls) or "").split("\n\n")[0].replace("\n", " ")
+    rows = [f"### `{cls.__name__}`", "", doc, "", "| field | type | default | meaning |", "|---|---|---|---|"]
+    for name, kind, default, comment in fields(cls):
+        shown = f"`{default}`" if default else "required"
+        rows.append(f"| `{name}` | `{_cell(kind)}` | {shown} | {_cell(comment)} |")
+    return "\n".join(rows)
+
+
+def markdown() -> str:
+    """The reference section: constants, the Brain protocol and every type's fields."""
+    brain = [
+        "### `Brain`",
+        "",
+        "What the robot process and the in-process engine need of a controller object:",
+        "",
+        "| member | meaning |",
+        "|---|---|",
+        "| `__init__(setup: Setup)` | built once per robot life (a restart builds a new one with `boot_id` 1) |",
+        f"| `step(obs: Observation) -> Command` | {_first_line(api.Brain.step)} |",
+        *(f"| `{name}: {kind}` | {_cell(comment)} |" for name, kind, _, comment in fields(api.Brain)),
+        f"| `queue_fill: int` | {_first_line(api.Brain.queue_fill.fget)} |",
+        "| `PARAMS: tuple[Param, ...]` | optional, on the class: its own parameters (`plugin.<name>`) |",
+    ]
+    constants = [
+        "### Constants",
+        "",
+        "| name | value | meaning |",
+        "|---|---|---|",
+        f"| `API_VERSION` | `{api.API_VERSION!r}` | major.minor: a major change breaks plugins, a minor one adds |",
+        f"| `NEVER` | `2**62` | a `wake_tick` that never comes: wake me only on an event |",
+        f"| `MEMORY_CAP_BYTES` | `{api.MEMORY_CAP_BYTES:_}` | the most `state_bytes(brain)` may be |",
+        f"| `MEMORY_AFTER_TRIPS` | `{api.MEMORY_AFTER_TRIPS}` | ... once the swarm has made this many trips in all |",
+    ]
+    return "\n\n".join(["\n".join(constants), "\n".join(brain), *(_table(t) for t in TYPES)]) + "\n"
+
+
+def _cell(text: str) -> str:
+    return text.replace("|", "\\|")  # a bar inside a table cell, even in code, ends the cell
+
+
+def _first_line(fn) -> str:
+    return (inspect.getdoc(fn) or "").splitlines()[0]
