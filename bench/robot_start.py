@@ -29,6 +29,9 @@ import robot_agent.node
 from protocol.keys import Keys
 from protocol.scenario import Scenario
 from robot_agent.machine import RobotMachine
+if len(sys.argv) > 2:  # the launcher's --controller: the class, found without a lookup
+    from robot_agent.registry import preload
+    preload(sys.argv[1], sys.argv[2])
 RobotMachine(Scenario(algorithm=sys.argv[1]), Keys("bench"), robot_id=3, boot_id=1)
 elapsed = time.perf_counter() - t0
 import psutil
@@ -36,12 +39,24 @@ print(json.dumps({"s": elapsed, "uss": psutil.Process().memory_full_info().uss})
 """
 
 
-def sample(tree: Path, algorithm: str) -> dict:
+def sample(tree: Path, algorithm: str, ref: str | None) -> dict:
     env = dict(os.environ, PYTHONPATH=str(tree))
-    out = subprocess.run(
-        [sys.executable, "-c", PROBE, algorithm], env=env, cwd=tree, capture_output=True, text=True, check=True
-    )
+    argv = [sys.executable, "-c", PROBE, algorithm, *([ref] if ref else [])]
+    out = subprocess.run(argv, env=env, cwd=tree, capture_output=True, text=True, check=True)
     return json.loads(out.stdout)
+
+
+def variants(algorithms: list[str]) -> list[tuple[str, str, str | None]]:
+    """(label, algorithm, class ref): a plugin both looked up by name and as the launcher
+    hands it to its robots (``--controller module:Class``)."""
+    from robot_agent.registry import BUILT_IN, resolve
+
+    out = []
+    for alg in algorithms:
+        out.append((alg, alg, None))
+        if alg not in BUILT_IN:
+            out.append((f"{alg} (ref)", alg, resolve(alg).ref))
+    return out
 
 
 def main() -> int:
@@ -53,21 +68,23 @@ def main() -> int:
     trees = [("this tree", ROOT)] + ([("reference", args.reference)] if args.reference else [])
     rows: dict[tuple[str, str], list[dict]] = {}
     missing = set()
+    sys.path.insert(0, str(ROOT))
+    kinds = variants(args.algorithms.split(","))
     for _ in range(args.runs):  # interleaved: a drift of the machine's speed hits both alike
         for label, tree in trees:
-            for alg in args.algorithms.split(","):
+            for name, alg, ref in kinds:
                 try:
-                    got = sample(tree, alg)
-                    rows.setdefault((label, alg), []).append(got)
+                    got = sample(tree, alg, ref)
+                    rows.setdefault((label, name), []).append(got)
                 except subprocess.CalledProcessError:
-                    missing.add((label, alg))  # e.g. a plugin the reference cannot find
-    print(f"{'tree':10} {'algorithm':10} {'start ms':>9} {'USS MiB':>8}   (medians of {args.runs})")
+                    missing.add((label, name))  # e.g. a plugin the reference cannot find
+    print(f"{'tree':10} {'algorithm':12} {'start ms':>9} {'USS MiB':>8}   (medians of {args.runs})")
     for label, alg in sorted(missing):
-        print(f"{label:10} {alg:10} {'-':>9} {'-':>8}   (it cannot build this controller)")
+        print(f"{label:10} {alg:12} {'-':>9} {'-':>8}   (it cannot build this controller)")
     for (label, alg), got in rows.items():
         ms = statistics.median(g["s"] for g in got) * 1000
         mib = statistics.median(g["uss"] for g in got) / 2**20
-        print(f"{label:10} {alg:10} {ms:9.1f} {mib:8.2f}")
+        print(f"{label:10} {alg:12} {ms:9.1f} {mib:8.2f}")
     return 0
 
 

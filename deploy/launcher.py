@@ -251,6 +251,8 @@ class Launcher:
             argv += ["--mem-mib", str(self.mem_mib)]
         if self.robot_nice:
             argv += ["--nice", str(self.robot_nice)]
+        if not self.controller.built_in:  # resolved here once, not by a scan in every robot
+            argv += ["--controller", self.controller.ref]
         return argv
 
     def server_argv(self) -> list[str]:

@@ -55,7 +55,7 @@ def markdown() -> str:
         "| name | value | meaning |",
         "|---|---|---|",
         f"| `API_VERSION` | `{api.API_VERSION!r}` | major.minor: a major change breaks plugins, a minor one adds |",
-        f"| `NEVER` | `2**62` | a `wake_tick` that never comes: wake me only on an event |",
+        f"| `NEVER` | `2**{api.NEVER.bit_length() - 1}` | a `wake_tick` that never comes: wake me only on an event |",
         f"| `MEMORY_CAP_BYTES` | `{api.MEMORY_CAP_BYTES:_}` | the most `state_bytes(brain)` may be |",
         f"| `MEMORY_AFTER_TRIPS` | `{api.MEMORY_AFTER_TRIPS}` | ... once the swarm has made this many trips in all |",
     ]

@@ -52,6 +52,7 @@ def main(argv=None) -> int:
     ap.add_argument(
         "--fault-alloc-mib", type=int, default=0, help="fault injection: try to allocate this much at the first wake"
     )
+    ap.add_argument("--controller", metavar="MODULE:CLASS", help="the class the launcher resolved the algorithm to")
     ap.add_argument("--result", metavar="FILE", help="write the robot's counters here at exit ({boot}: its boot id)")
     ap.add_argument("--mode", default="client")
     ap.add_argument("--connect", action="append", default=[])
@@ -75,6 +76,10 @@ def main(argv=None) -> int:
 
         with open(args.scenario_json) as f:
             scenario = scenario_from_mapping(json.load(f))
+        if args.controller:
+            from robot_agent.registry import preload
+
+            preload(scenario.algorithm, args.controller)
         watch_parent()
         session = open_session(args)
         node = RobotNode(

@@ -12,7 +12,6 @@ API or a ``plugin.*`` value it does not declare is one ``ControllerError`` line.
 
 from __future__ import annotations
 
-import functools
 import importlib
 import os
 import sys
@@ -45,6 +44,11 @@ class Controller:
     dist: str | None = None  # the distribution that installed it (None: built-in or not installed)
     version: str | None = None
     root: str | None = None  # a module:Class found in the working directory: that directory
+
+    @property
+    def ref(self) -> str:
+        """Its class as ``module:Class``, which finds it again without a name lookup."""
+        return f"{self.cls.__module__}:{self.cls.__qualname__}"
 
     @property
     def built_in(self) -> bool:
@@ -86,9 +90,26 @@ def _unknown(name: str, what: str) -> ControllerError:
     return ControllerError(f"algorithm {name!r}: {what} (installed: {', '.join(installed())}; or package.module:Class)")
 
 
-@functools.cache
+_RESOLVED: dict[str, Controller] = {}
+
+
 def resolve(name: str) -> Controller:
     """The controller a name stands for (imported once per process)."""
+    if name not in _RESOLVED:
+        _RESOLVED[name] = _resolve(name)
+    return _RESOLVED[name]
+
+
+def preload(name: str, ref: str) -> None:
+    """A robot process: ``name`` is the class the launcher resolved it to, imported by
+    its module path (``Controller.ref``), without a scan of the installed distributions
+    (2 MiB and 25 ms a robot)."""
+    if name not in BUILT_IN and name not in _RESOLVED:
+        c = _from_path(ref, provenance=False)
+        _RESOLVED[name] = Controller(name, c.cls, root=c.root)
+
+
+def _resolve(name: str) -> Controller:
     if name in BUILT_IN:
         return Controller(name, BUILT_IN[name])
     if ":" in name:
@@ -105,7 +126,7 @@ def resolve(name: str) -> Controller:
     return Controller(name, _a_class(name, cls), dist, ep.dist.version if ep.dist else None)
 
 
-def _from_path(name: str) -> Controller:
+def _from_path(name: str, provenance: bool = True) -> Controller:
     module, _, attr = name.partition(":")
     root = None
     try:
@@ -125,7 +146,7 @@ def _from_path(name: str) -> Controller:
     cls = getattr(mod, attr, None)
     if cls is None:
         raise _unknown(name, f"module {module} has no {attr!r}")
-    dist, version = _distribution(module)
+    dist, version = _distribution(module) if provenance else (None, None)
     return Controller(name, _a_class(name, cls), dist, version, root)
 
 

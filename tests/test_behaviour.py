@@ -7,9 +7,11 @@ from pathlib import Path
 
 import pytest
 
+from protocol.provenance import PROVENANCE_FIELDS
+
 ROOT = Path(__file__).resolve().parent.parent
 DATA = ROOT / "tests" / "data" / "behaviour_records.json"
-UNCOMPARED = ("wall_s", "version", "git_commit", "git_dirty", "zenoh_version", "pymunk_version", "numpy_version")
+UNCOMPARED = ("wall_s", *PROVENANCE_FIELDS)
 
 
 def _script():
