@@ -26,6 +26,22 @@ GLYPHS = {  # state -> (glyph, colour); upper case while carrying
     "dead": ("x", "red"),
     "": ("?", "white"),
 }
+OTHER_COLOUR = "bright_white"
+MAX_OTHER_STATES = 6  # a plugin's states in the legend (the robot table names every one)
+
+
+def glyph_of(state: str, others: dict[str, str]) -> tuple[str, str]:
+    """A state's glyph and colour; a state of a plugin's own is drawn as its first letter
+    (``?`` if that is no ASCII letter) and noted in ``others``."""
+    if state in GLYPHS:
+        return GLYPHS[state]
+    first = state[:1].lower()
+    glyph = first if first.isascii() and first.isalpha() else "?"
+    if state and len(others) < 64:  # bounded, whatever states a hostile robot sends
+        others[state] = glyph
+    return glyph, OTHER_COLOUR
+
+
 # control characters (raw ANSI escapes among them) and bidi overrides, escaped wherever a
 # string from the wire is drawn; rich's markup is never parsed in them either (Text, not str)
 UNSAFE = re.compile("[\x00-\x1f\x7f-\x9f\u061c\u200b-\u200f\u202a-\u202e\u2066-\u2069]")
@@ -59,13 +75,18 @@ def render_map(state: DashState, width: int, height: int) -> Panel:
     for x, y in t.get("resources", []):
         r, c = at(x, y)
         cells[r][c] = ("·", "green")
+    others: dict[str, str] = {}  # a plugin's own states: their first letter
     for robot in state.robots():
-        glyph, colour = GLYPHS.get("dead" if not robot["alive"] else robot["state"], GLYPHS[""])
+        glyph, colour = glyph_of("dead" if not robot["alive"] else robot["state"], others)
         if robot["carrying"]:
             glyph = glyph.upper()
         r, c = at(robot["x"], robot["y"])
         cells[r][c] = (glyph, f"bold {colour}")
-    legend = " ".join(f"{v[0]}={k}" for k, v in GLYPHS.items() if k and k != "rebooting")
+    if others:  # a plugin's run: its states, and the world's own
+        own = [f"{g}={plain(s[:16])}" for s, g in sorted(others.items())][:MAX_OTHER_STATES]
+        legend = " ".join([*own, "n=nest", "x=dead"])
+    else:
+        legend = " ".join(f"{v[0]}={k}" for k, v in GLYPHS.items() if k and k != "rebooting")
     title = f"arena {2 * half:.0f} m" + ("  [g] grid on" if state.show_grid else "  [g] grid off")
     return Panel(_drawn(cells, bg), title=title, subtitle=legend if width > 70 else None, height=height)
 

@@ -107,6 +107,18 @@ def test_map_draws_nest_robots_and_resources(recorded, width, height):
     assert "grid off" in text_of(render_map(state, width // 2, height - 5), width // 2)
 
 
+def test_a_plugin_s_own_states_are_drawn_by_their_first_letter_and_named_in_the_legend(recorded):
+    state = replayed(recorded[0], 0.3)
+    rows = state.telemetry["robots"]
+    names = ["walking", "travelling", "\x1b[31mevil", "walking", "", "zoning"]
+    state.telemetry = {**state.telemetry, "robots": [[*r[:3], n, False, True, *r[6:]] for r, n in zip(rows, names)]}
+    text = text_of(render_map(state, 100, 30), 100)
+    assert "w=walking" in text and "t=travelling" in text and "z=zoning" in text
+    assert "\x1b" not in text and "\\u001b[31mevil" in text  # a hostile name, escaped
+    inside = "".join(line[1:-1] for line in text.splitlines()[1:-1])
+    assert {"w", "t", "z"} <= set(inside)
+
+
 def test_server_network_and_events_panels(recorded):
     state = replayed(recorded[0])
     server = text_of(render_server(state), 60)
