@@ -211,3 +211,18 @@ def test_the_docs_reference_is_the_code_s_own():
     assert markdown() in doc
     undocumented = [(t.__name__, name) for t in TYPES for name, _, _, comment in fields(t) if not comment]
     assert undocumented == []  # every field says what it is
+
+
+def test_a_sweep_axis_sets_a_plugin_parameter_and_a_bad_value_stops_it_before_any_trial(tmp_path, monkeypatch):
+    from experiments.sweep import load_sweep
+
+    monkeypatch.chdir(tmp_path)
+    name = plugin(tmp_path, "straight_swept")
+    sweep = tmp_path / "s.toml"
+    sweep.write_text(f'seeds = 2\n[base]\nalgorithm = "{name}"\n[axes]\n"plugin.leg_m" = [1, 2.5]\n')
+    trials = load_sweep(sweep).trials()
+    assert sorted({dict(t.scenario.overrides)["plugin.leg_m"] for t in trials}) == [1.0, 2.5]
+    assert len({t.scenario.hash() for t in trials}) == 2
+    sweep.write_text(f'seeds = 2\n[base]\nalgorithm = "{name}"\n[axes]\n"plugin.leg_m" = [1, 20]\n')
+    with pytest.raises(ScenarioError, match=r"plugin.leg_m: 20.0 is outside \[0.1, 10.0\]"):
+        load_sweep(sweep)
