@@ -1,4 +1,4 @@
-"""The ``forage`` command line: sim, up, demo, params, sweep, report, dash, host, certs."""
+"""The ``forage`` command line: sim, up, demo, params, sweep, report, check-controller, dash, host, certs."""
 
 from __future__ import annotations
 
