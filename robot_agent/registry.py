@@ -147,6 +147,8 @@ def _from_path(name: str, provenance: bool = True) -> Controller:
     if cls is None:
         raise _unknown(name, f"module {module} has no {attr!r}")
     dist, version = _distribution(module) if provenance else (None, None)
+    if dist is None:  # not installed: the module's own version, if it says one
+        version = str(getattr(mod, "__version__", "")) or None
     return Controller(name, _a_class(name, cls), dist, version, root)
 
 

@@ -1,6 +1,7 @@
 """The Lévy-walk plugin in every harness: in process, lockstep (equal to in process), a
 sweep with two workers and on a local Dask cluster, and a report against CPFA."""
 
+import json
 import math
 from pathlib import Path
 
@@ -62,6 +63,10 @@ def test_a_sweep_against_cpfa_in_workers_and_on_dask_and_its_report(tmp_path):
     sweep = load_sweep(HERE / "small_sweep.toml")
     local = run_sweep(sweep, tmp_path / "workers.parquet", workers=2)
     assert len(local) == 8 and set(local["algorithm"]) == {"cpfa", "levy"}
+    levy = local[local["algorithm"] == "levy"]
+    assert {json.loads(p)["mu"] for p in levy["controller_params"]} == {2.0}  # as JSON text, like overrides
+    assert set(levy["controller_dist"]) == {"forage-levy"}
+    assert local.loc[local["algorithm"] == "cpfa", "controller_params"].isna().all()
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cl:
         remote = run_sweep(sweep, tmp_path / "dask.parquet", dask=cl.scheduler_address)
     key = ["trial_key", "axis.algorithm", "axis.distribution"]
