@@ -16,6 +16,7 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import math
 import os
 import time
 from collections.abc import Callable
@@ -166,6 +167,9 @@ def flat_row(trial: Trial, record: dict[str, Any], sweep: str) -> dict[str, Any]
     for field in ("overrides", "counters", "lives", "audit", "controller_params"):
         if field in record:
             row[field] = json.dumps(record[field], sort_keys=True)
+    for field in ("completion_time_s", "last_pickup_s"):  # a float column whatever finishes first
+        if row.get(field) is None:
+            row[field] = math.nan
     row["sweep"] = sweep
     row["seed_index"] = trial.index
     row["trial_key"] = trial.key

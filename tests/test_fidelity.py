@@ -52,7 +52,7 @@ def test_a_committed_argos_log_converts_to_a_record_of_our_format():
         by_index[trial.index] = row
     # index 0 ran out of time with 5 of 6 delivered; index 1 delivered all 6
     censored, complete = by_index[0], by_index[1]
-    assert censored["censored"] and censored["completion_time_s"] is None and censored["collected"] == 5
+    assert censored["censored"] and pd.isna(censored["completion_time_s"]) and censored["collected"] == 5
     assert censored["fraction_times_s"][7:] == [577.0625, None, None]  # 80 %: the fifth of six
     assert not complete["censored"] and complete["completion_time_s"] == 2107.9375
     assert complete["fraction_times_s"][4] == 704.5625  # 50 %: the third of six

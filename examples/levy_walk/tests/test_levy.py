@@ -5,6 +5,7 @@ import json
 import math
 from pathlib import Path
 
+import pandas as pd
 import pytest
 from forage_levy import LevyWalk
 
@@ -71,8 +72,8 @@ def test_a_sweep_against_cpfa_in_workers_and_on_dask_and_its_report(tmp_path):
         remote = run_sweep(sweep, tmp_path / "dask.parquet", dask=cl.scheduler_address)
     key = ["trial_key", "axis.algorithm", "axis.distribution"]
     cols = ["collected", "completion_time_s", "distance_m"]
-    a, b = (f.sort_values(key).reset_index(drop=True) for f in (local, remote))
-    assert a[key + cols].equals(b[key + cols])
+    a, b = (f.sort_values(key).reset_index(drop=True)[key + cols] for f in (local, remote))
+    pd.testing.assert_frame_equal(a, b)
     table, out, _ = report([tmp_path / "workers.parquet"], tmp_path / "report", make_plots=False)
     text = (out / "report.md").read_text()
     assert "levy" in text and "cpfa" in text
