@@ -100,21 +100,65 @@ def apply_coords(base: Scenario, coords, seed: int) -> Scenario:
     return typed(base.replace(**fields, seed=seed, overrides=tuple({**dict(base.overrides), **params}.items())))
 
 
+# a sweep file's top-level keys and the TOML type each must have
+SWEEP_KEYS = {"name": str, "seeds": int, "base_seed": int, "paired": list, "base": dict, "axes": dict, "variants": dict}
+
+
 def load_sweep(path: str | Path) -> Sweep:
+    """A sweep file, every key and every trial's scenario checked: any error is one
+    ScenarioError naming the file and the key, before any trial runs."""
     data = read_toml(path, "sweep file")
-    base = scenario_from_mapping(data.get("base", {}))
+    try:
+        return _sweep(data, Path(path).stem)
+    except ScenarioError as exc:
+        raise ScenarioError(f"sweep file {path}: {exc}") from None
+
+
+def _sweep(data: dict, stem: str) -> Sweep:
+    _check_keys(data)
+    axes = _axes(data)
+    seeds = data.get("seeds", 30)
+    if seeds < 1:
+        raise ScenarioError(f"seeds: expected a positive whole number, got {seeds!r}")
+    if data.get("base_seed", 0) < 0:
+        raise ScenarioError(f"base_seed: expected a whole number >= 0, got {data['base_seed']!r}")
+    paired = tuple(data.get("paired", ["algorithm"]))
+    unknown = [a for a in paired if a not in dict(axes) and a != "algorithm"]
+    if unknown:
+        raise ScenarioError(f"paired: {unknown[0]} is not an axis of this sweep")
+    sweep = Sweep(
+        name=data.get("name", stem),
+        base=scenario_from_mapping(data.get("base", {})),
+        axes=axes,
+        seeds=seeds,
+        base_seed=data.get("base_seed", 0),
+        paired=paired,
+        variants=_variants(data, axes),
+    )
+    _check_trials(sweep)
+    return sweep
+
+
+def _check_keys(data: dict) -> None:
+    for key, value in data.items():
+        kind = SWEEP_KEYS.get(key)
+        if kind is None:
+            raise ScenarioError(f"{key}: unknown key (known: {', '.join(sorted(SWEEP_KEYS))})")
+        if not isinstance(value, kind) or (kind is int and isinstance(value, bool)):
+            what = {str: "text", int: "a whole number", list: "a list", dict: "a table"}[kind]
+            raise ScenarioError(f"{key}: expected {what}, got {value!r}")
+
+
+def _axes(data: dict) -> tuple:
     axes = []
     for name, values in data.get("axes", {}).items():
         if not isinstance(values, list) or not values:
             raise ScenarioError(f"axes.{name}: expected a non-empty list of values")
         axes.append((name, tuple(values)))
-    seeds = data.get("seeds", 30)
-    if not isinstance(seeds, int) or seeds < 1:
-        raise ScenarioError(f"seeds: expected a positive whole number, got {seeds!r}")
-    paired = tuple(data.get("paired", ["algorithm"]))
-    unknown = [a for a in paired if a not in dict(axes) and a != "algorithm"]
-    if unknown:
-        raise ScenarioError(f"paired: {unknown[0]} is not an axis of this sweep")
+    return tuple(axes)
+
+
+def _variants(data: dict, axes: tuple) -> tuple:
     variants = []
     for name, coords in data.get("variants", {}).items():
         if not isinstance(coords, dict):
@@ -123,18 +167,18 @@ def load_sweep(path: str | Path) -> Sweep:
     for v in dict(axes).get("variant", ()):
         if v not in dict(variants):
             raise ScenarioError(f"axes.variant: {v!r} is not defined under [variants]")
-    sweep = Sweep(
-        name=str(data.get("name", Path(path).stem)),
-        base=base,
-        axes=tuple(axes),
-        seeds=seeds,
-        base_seed=int(data.get("base_seed", 0)),
-        paired=paired,
-        variants=tuple(variants),
-    )
-    for values in itertools.product(*(v for _, v in sweep.axes)):  # every error before any trial
-        check(apply_coords(base, sweep.expand(tuple(zip([a for a, _ in sweep.axes], values))), 0))
-    return sweep
+    return tuple(variants)
+
+
+def _check_trials(sweep: Sweep) -> None:
+    """Every coordinate combination's scenario and controller, before any trial runs."""
+    for values in itertools.product(*(v for _, v in sweep.axes)):
+        coords = sweep.expand(tuple(zip([a for a, _ in sweep.axes], values)))
+        try:
+            check(apply_coords(sweep.base, coords, 0))
+        except ScenarioError as exc:
+            where = ", ".join(f"{k} = {v!r}" for k, v in coords)
+            raise ScenarioError(f"{exc} (the trials with {where})" if where else str(exc)) from None
 
 
 def run_one(scenario: Scenario, harness: str = "inprocess") -> dict[str, Any]:

@@ -10,6 +10,7 @@ import pytest
 
 from experiments.report import report, summarise
 from experiments.sweep import derive_seed, load_sweep, run_sweep
+from protocol.scenario import ScenarioError
 
 TINY = """
 name = "tiny"
@@ -286,3 +287,24 @@ def test_a_rerun_restores_a_variant_that_is_the_same_scenario_as_another(tmp_pat
     first.drop(twins.index[:1]).to_parquet(out, index=False)  # stopped before the last one
     again = run_sweep(load_sweep(f), out, workers=1)
     assert len(again) == 16 and len(again[again["axis.variant"] == "twin"]) == 4
+
+
+@pytest.mark.parametrize(
+    "text, says",
+    [
+        ("base_sed = 99\n", "base_sed: unknown key (known: axes, base, base_seed, name, paired, seeds, variants)"),
+        ("bogus = 1\n", "bogus: unknown key"),
+        ('seeds = "ten"\n', "seeds: expected a whole number, got 'ten'"),
+        ("seeds = 0\n", "seeds: expected a positive whole number, got 0"),
+        ("[base]\nbogus = 1\n", "bogus: unknown scenario field"),
+        ('[axes]\nalgorithm = ["cpfa", "foo"]\n', "algorithm 'foo': no such controller"),
+        ('[axes]\n"search.arrival_m" = [0.05, 7]\n', "search.arrival_m: 7.0 is outside"),
+    ],
+)
+def test_a_sweep_file_with_a_typo_is_one_line_naming_the_file_before_any_trial(tmp_path, text, says):
+    f = tmp_path / "typo.toml"
+    f.write_text(text)
+    with pytest.raises(ScenarioError) as err:
+        load_sweep(f)
+    line = str(err.value)
+    assert line.startswith(f"sweep file {f}: ") and says in line and "\n" not in line, line
