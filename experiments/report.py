@@ -10,6 +10,7 @@ Vargha-Delaney A12; and the time of each 10 % interval (the paper's Table III).
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -17,6 +18,7 @@ import numpy as np
 import pandas as pd
 
 from experiments import fidelity, stats
+from experiments.bases import bases, label
 
 BASELINE = "cpfa"
 REFERENCE = "gcfa"  # the faithful GCFA: a second yardstick for strategies built on it
@@ -52,6 +54,12 @@ def intervals(frame: pd.DataFrame) -> np.ndarray:
     return np.diff(np.hstack([np.zeros((len(times), 1)), times]), axis=1)
 
 
+def _median_reached(durations: np.ndarray) -> float:
+    """The median of the trials that reached it; NaN when none did (no warning)."""
+    reached = durations[~np.isnan(durations)]
+    return float(np.median(reached)) if len(reached) else math.nan
+
+
 def summarise(frame: pd.DataFrame) -> pd.DataFrame:
     rng = np.random.default_rng(BOOT_SEED)
     cols = config_columns(frame)
@@ -76,9 +84,9 @@ def summarise(frame: pd.DataFrame) -> pd.DataFrame:
                 "q3_s": float(np.quantile(t, 0.75)),
                 "mean_s": float(np.mean(t)),
                 "oracle_x": float(np.median(a["completion"] / a["oracle_s"])),
-                "i80_90_s": float(np.nanmedian(iv[:, 8])) if len(iv) else math.nan,
-                "i90_100_s": float(np.nanmedian(iv[:, 9])) if len(iv) else math.nan,
-                "intervals_s": [float(np.nanmedian(iv[:, k])) for k in range(10)],
+                "i80_90_s": _median_reached(iv[:, 8]),
+                "i90_100_s": _median_reached(iv[:, 9]),
+                "intervals_s": [_median_reached(iv[:, k]) for k in range(10)],
             }
             if alg != BASELINE and len(base):
                 row.update(_paired(a, base, rng, ""))
@@ -369,8 +377,34 @@ def report(paths, out_dir: str | Path | None = None, make_plots: bool = True):
         (out / "report.md").write_text(fidelity.markdown(table, title))
         table.to_json(out / "summary.json", orient="records", indent=1)
         return table, out, []
+    keys = bases(frame)
+    if keys.nunique() > 1:
+        return _by_base(frame, keys, title, out, make_plots)
     table = summarise(frame)
     (out / "report.md").write_text(markdown(table, title))
     table.to_json(out / "summary.json", orient="records", indent=1)
     made = plots(frame, out) if make_plots else []
+    return table, out, made
+
+
+def _by_base(frame: pd.DataFrame, keys: pd.Series, title: str, out: Path, make_plots: bool):
+    """Runs on different bases: a table (and plots) for each, never one pooled table. The
+    returned table has a ``base`` column naming each one by what sets it apart."""
+    decoded = {k: json.loads(k) for k in dict.fromkeys(keys)}
+    labels = {k: label(b, [o for j, o in decoded.items() if j != k]) for k, b in decoded.items()}
+    note = (
+        f"These runs hold {len(decoded)} different scenarios (beyond the sweeps' axes), "
+        "so they are not pooled: one table each."
+    )
+    parts, tables, made = [note], [], []
+    for i, (k, name) in enumerate(labels.items(), 1):
+        sub = frame[keys == k]
+        table = summarise(sub)
+        parts.append(markdown(table, f"{title}: {name}").replace("# ", "## ", 1))
+        tables.append(table.assign(base=name))
+        if make_plots:
+            made += plots(sub, out / f"base-{i}")
+    table = pd.concat(tables, ignore_index=True)
+    (out / "report.md").write_text(f"# {title}\n\n" + "\n\n".join(parts))
+    table.to_json(out / "summary.json", orient="records", indent=1)
     return table, out, made

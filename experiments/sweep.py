@@ -28,6 +28,7 @@ from typing import Any
 
 import pandas as pd
 
+from experiments.bases import NOT_BASE, SCENARIO_COLUMNS, difference, dropped, row_base
 from protocol.scenario import (
     SCENARIO_FIELDS,
     Scenario,
@@ -224,6 +225,26 @@ def flat_row(trial: Trial, record: dict[str, Any], sweep: str) -> dict[str, Any]
     return row
 
 
+def refuse_other_base(sweep: Sweep, frame: pd.DataFrame, out: Path) -> None:
+    """A results file holds one base: rows of a sweep on another (an edited ``[base]``,
+    another sweep) would be pooled with them by whatever reads the file."""
+    if not len(frame):
+        return
+    overrides = [json.loads(o) if isinstance(o, str) else {} for o in frame.get("overrides", [])]
+    axes = {name for name, _ in sweep.axes}
+    variant_keys = {k for _, coords in sweep.variants for k, _ in coords}
+    drop = dropped(frame, overrides) | NOT_BASE | axes | variant_keys
+    fields = {k: getattr(sweep.base, k) for k in SCENARIO_COLUMNS}
+    ours = row_base(fields, dict(sweep.base.overrides), drop)
+    for row, o in zip(frame.to_dict("records"), overrides):
+        theirs = row_base(row, o, drop)
+        if theirs != ours:
+            raise ScenarioError(
+                f"{out}: holds runs of another scenario ({difference(ours, theirs)}); "
+                "write this sweep elsewhere with --out"
+            )
+
+
 def read_rows(path: Path) -> pd.DataFrame:
     if path.exists():
         return pd.read_parquet(path)
@@ -261,6 +282,7 @@ def run_sweep(
     """Run the trials not yet in ``out``; return all rows."""
     out = Path(out)
     done = read_rows(out)
+    refuse_other_base(sweep, done, out)
     have = _stored(done, [name for name, _ in sweep.axes])
     todo = [t for t in sweep.trials() if _identity(t.key, [v for _, v in t.coords]) not in have]
     rows: list[dict[str, Any]] = []

@@ -122,7 +122,13 @@ def cmd_report(args: argparse.Namespace) -> int:
 
     table, out, made = report(args.results, args.out_dir, make_plots=not args.no_plots)
     show = fidelity.rich_table if "world" in table else rich_table
-    Console().print(show(table, " + ".join(args.results)))
+    title = " + ".join(args.results)
+    if "base" in table:  # unlike runs: a table each
+        print(f"These runs hold {table['base'].nunique()} different scenarios: one table each, never pooled.")
+        for name, sub in table.groupby("base", sort=False):
+            Console().print(show(sub.drop(columns="base"), f"{title}: {name}"))
+    else:
+        Console().print(show(table, title))
     print(f"Markdown: {out / 'report.md'}; {len(made)} plots in {out}")
     return 0
 

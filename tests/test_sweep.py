@@ -71,11 +71,13 @@ def test_a_finished_sweep_does_no_work_on_rerun(tiny, tmp_path):
     seen = []
     again = run_sweep(load_sweep(tiny), out, workers=1, progress=lambda d, t: seen.append(t))
     assert seen == [0] and len(again) == 12
-    # a changed parameter is a different trial: nothing stale is reused
+    # a changed parameter is another scenario: not into this file, and nothing stale is reused
     f2 = tmp_path / "tiny2.toml"
     f2.write_text(TINY.replace("time_limit_s = 400.0", 'time_limit_s = 400.0\n[base.params]\n"search.arrival_m" = 0.1'))
+    with pytest.raises(ScenarioError, match=r"another scenario \(search.arrival_m: 0.1 against 'unset'\)"):
+        run_sweep(load_sweep(f2), out, workers=1)
     seen.clear()
-    run_sweep(load_sweep(f2), out, workers=1, progress=lambda d, t: seen.append(t))
+    run_sweep(load_sweep(f2), tmp_path / "r2.parquet", workers=1, progress=lambda d, t: seen.append(t))
     assert seen[0] == 12
 
 
@@ -308,3 +310,41 @@ def test_a_sweep_file_with_a_typo_is_one_line_naming_the_file_before_any_trial(t
         load_sweep(f)
     line = str(err.value)
     assert line.startswith(f"sweep file {f}: ") and says in line and "\n" not in line, line
+
+
+LIKE = """
+name = "like"
+seeds = 2
+base_seed = 5
+[base]
+robots = {robots}
+arena_m = 6.0
+resources = 3
+time_limit_s = 300.0
+[axes]
+algorithm = ["cpfa", "gcfa"]
+"""
+
+
+@pytest.mark.slow
+def test_a_report_never_pools_runs_of_different_scenarios_and_a_sweep_will_not_mix_them(tmp_path):
+    files = {}
+    for robots in (2, 3):
+        f = tmp_path / f"like{robots}.toml"
+        f.write_text(LIKE.format(robots=robots))
+        files[robots] = f
+        run_sweep(load_sweep(f), tmp_path / f"r{robots}.parquet", workers=2)
+    # an edited [base] into the same file: refused, the file as it was
+    before = (tmp_path / "r2.parquet").read_bytes()
+    with pytest.raises(ScenarioError, match=r"holds runs of another scenario \(robots: 3 against 2\).*--out"):
+        run_sweep(load_sweep(files[3]), tmp_path / "r2.parquet", workers=1)
+    assert (tmp_path / "r2.parquet").read_bytes() == before
+    # two files of different scenarios on one command line: a table each, and a line saying so
+    table, out, _ = report([tmp_path / "r2.parquet", tmp_path / "r3.parquet"], tmp_path / "rep", make_plots=False)
+    text = (out / "report.md").read_text()
+    assert "These runs hold 2 different scenarios" in text
+    assert "## like: robots = 2" in text and "## like: robots = 3" in text
+    assert set(table["base"]) == {"robots = 2", "robots = 3"} and set(table["n"]) == {2}
+    # one scenario's runs: one table, as before
+    table, out, _ = report([tmp_path / "r2.parquet"], tmp_path / "one", make_plots=False)
+    assert "base" not in table and "different scenarios" not in (out / "report.md").read_text()
