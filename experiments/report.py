@@ -369,6 +369,11 @@ def report(paths, out_dir: str | Path | None = None, make_plots: bool = True):
     With ARGoS runs among them, the report compares the simulators (experiments.fidelity)."""
     paths = [Path(p) for p in ([paths] if isinstance(paths, str | Path) else paths)]
     frame = pd.concat([load(p) for p in paths], ignore_index=True)
+    failed = int(frame["error"].notna().sum()) if "error" in frame else 0
+    if failed:
+        frame = frame[frame["error"].isna()].reset_index(drop=True)
+        if frame.empty:
+            raise ValueError(f"{', '.join(map(str, paths))}: every trial failed (see its error column)")
     out = Path(out_dir) if out_dir else paths[0].with_suffix("")
     out.mkdir(parents=True, exist_ok=True)
     title = f"{frame['sweep'].dropna().iloc[0] if 'sweep' in frame else paths[0].stem}"
@@ -377,6 +382,8 @@ def report(paths, out_dir: str | Path | None = None, make_plots: bool = True):
         (out / "report.md").write_text(fidelity.markdown(table, title))
         table.to_json(out / "summary.json", orient="records", indent=1)
         return table, out, []
+    if failed:
+        title += f" ({failed} failed trials left out: see the file's error column)"
     keys = bases(frame)
     if keys.nunique() > 1:
         return _by_base(frame, keys, title, out, make_plots)

@@ -182,6 +182,26 @@ def _check_trials(sweep: Sweep) -> None:
             raise ScenarioError(f"{exc} (the trials with {where})" if where else str(exc)) from None
 
 
+def run_guarded(scenario: Scenario, harness: str = "inprocess") -> dict[str, Any]:
+    """One trial's record or, if it failed, a record of the failure: the sweep keeps the
+    rows that finished, and a rerun retries this one."""
+    try:
+        return run_one(scenario, harness)
+    except Exception as exc:  # any failure of one trial is that trial's row, not the sweep's end
+        return failed(scenario, exc)
+
+
+def failed(scenario: Scenario, exc: BaseException) -> dict[str, Any]:
+    return {
+        **{k: getattr(scenario, k) for k in SCENARIO_FIELDS},
+        "overrides": dict(scenario.overrides),
+        "scenario_hash": scenario.hash(),
+        "collected": 0,
+        "censored": True,
+        "error": f"{type(exc).__name__}: {exc}"[:500],
+    }
+
+
 def run_one(scenario: Scenario, harness: str = "inprocess") -> dict[str, Any]:
     """One trial's row (runs in a worker process)."""
     if harness == "distributed":
@@ -283,6 +303,8 @@ def run_sweep(
     out = Path(out)
     done = read_rows(out)
     refuse_other_base(sweep, done, out)
+    if "error" in done:  # failed trials are run again
+        done = done[done["error"].isna()].reset_index(drop=True)
     have = _stored(done, [name for name, _ in sweep.axes])
     todo = [t for t in sweep.trials() if _identity(t.key, [v for _, v in t.coords]) not in have]
     rows: list[dict[str, Any]] = []
@@ -316,7 +338,7 @@ def _execute(todo: list[Trial], workers: int, harness: str, dask: str | None):
         yield from _on_dask(todo, harness, dask)
     elif workers <= 1:
         for t in todo:
-            yield t, run_one(t.scenario, harness)
+            yield t, run_guarded(t.scenario, harness)
     else:
         yield from _in_workers(todo, workers, harness)
 
@@ -327,9 +349,9 @@ def _on_dask(todo: list[Trial], harness: str, dask: str):
     except ImportError:
         raise ScenarioError("--dask: install the extra first: pip install 'swarm-forage[dask]'") from None
     with Client(dask) as client:
-        futures = {client.submit(run_one, t.scenario, harness, pure=False): t for t in todo}
+        futures = {client.submit(run_guarded, t.scenario, harness, pure=False): t for t in todo}
         for fut in as_completed(futures):
-            yield futures[fut], fut.result()
+            yield futures[fut], _result(fut, futures[fut])
 
 
 def _in_workers(todo: list[Trial], workers: int, harness: str):
@@ -338,12 +360,21 @@ def _in_workers(todo: list[Trial], workers: int, harness: str):
         pending = {}
         it = iter(todo)
         for t in itertools.islice(it, workers * 2):
-            pending[pool.submit(run_one, t.scenario, harness)] = t
+            pending[pool.submit(run_guarded, t.scenario, harness)] = t
         while pending:
             finished, _ = wait(pending, return_when=FIRST_COMPLETED)
             for fut in finished:
                 t = pending.pop(fut)
-                yield t, fut.result()
+                yield t, _result(fut, t)
                 nxt = next(it, None)
                 if nxt is not None:
-                    pending[pool.submit(run_one, nxt.scenario, harness)] = nxt
+                    pending[pool.submit(run_guarded, nxt.scenario, harness)] = nxt
+
+
+def _result(fut, trial: Trial) -> dict[str, Any]:
+    """A finished future's record; a worker that died with it (killed, out of memory) is
+    that trial's failure."""
+    try:
+        return fut.result()
+    except Exception as exc:
+        return failed(trial.scenario, exc)

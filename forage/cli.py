@@ -111,6 +111,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             flush_s=args.flush_s,
         )
     print(f"{len(frame)} rows in {out}")
+    errors = frame["error"].dropna() if "error" in frame else []
+    if len(errors):
+        print(f"forage sweep: {len(errors)} trials failed (rerun to retry them); the first: {errors.iloc[0]}")
+        return 1
     return 0
 
 

@@ -348,3 +348,35 @@ def test_a_report_never_pools_runs_of_different_scenarios_and_a_sweep_will_not_m
     # one scenario's runs: one table, as before
     table, out, _ = report([tmp_path / "r2.parquet"], tmp_path / "one", make_plots=False)
     assert "base" not in table and "different scenarios" not in (out / "report.md").read_text()
+
+
+FAILS_LATE = """
+import forage_api as api
+from robot_agent.cpfa import CpfaBrain
+
+
+class FailsLate(CpfaBrain):
+    def step(self, obs):
+        if self.robot_id == 1 and obs.tick > 400 and self.scenario.seed % 2:
+            raise RuntimeError("the plugin broke")
+        return super().step(obs)
+"""
+
+
+@pytest.mark.slow
+def test_a_trial_that_fails_at_run_time_is_a_row_with_its_error_and_the_rest_are_kept(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "fails_late.py").write_text(FAILS_LATE)
+    f = tmp_path / "s.toml"
+    text = LIKE.format(robots=2).replace('["cpfa", "gcfa"]', '["cpfa", "fails_late:FailsLate"]')
+    f.write_text(text.replace("seeds = 2", "seeds = 4"))
+    rows = run_sweep(load_sweep(f), tmp_path / "r.parquet", workers=2)
+    failed = rows[rows["error"].notna()]
+    assert len(rows) == 8 and 0 < len(failed) < 4
+    assert set(failed["error"]) == {"RuntimeError: the plugin broke"}
+    assert rows.loc[rows["error"].isna(), "sim_steps"].gt(0).all()  # the finished ones, kept
+    table, out, _ = report(tmp_path / "r.parquet", tmp_path / "rep", make_plots=False)
+    assert f"({len(failed)} failed trials left out" in (out / "report.md").read_text()
+    seen = []  # a rerun retries the failed ones only
+    run_sweep(load_sweep(f), tmp_path / "r.parquet", workers=1, progress=lambda d, t: seen.append(t))
+    assert seen[0] == len(failed)
