@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from forage.hosts import add_host_commands
-from forage.options import add_scenario_options, scenario_from_args
+from forage.options import Parser, above, add_scenario_options, scenario_from_args
 from forage.up import add_dash_commands, add_up_command
 from protocol.scenario import ScenarioError, parameter_doc, parameter_names
 
@@ -161,8 +161,13 @@ def cmd_check_controller(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="forage", description=__doc__)
-    sub = parser.add_subparsers(dest="command", required=True)
+    parser = Parser(
+        prog="forage",
+        description="swarm-forage: a foraging robot swarm emulated over Zenoh, one process per robot, "
+        "or simulated in process. `forage demo` runs the main job; README.md and docs/ say the rest.",
+    )
+    parser.add_argument("--version", action="version", version=f"forage {_version()}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     sim = sub.add_parser("sim", help="run one in-process trial and print its record")
     add_scenario_options(sim)
     sim.add_argument("--json", action="store_true", help="print exactly one JSON record")
@@ -173,10 +178,14 @@ def build_parser() -> argparse.ArgumentParser:
     sweep = sub.add_parser("sweep", help="run a sweep file's trials (resumable)")
     sweep.add_argument("file")
     sweep.add_argument("--out", help="Parquet file (default: FILE with .parquet)")
-    sweep.add_argument("--workers", type=int, default=os.cpu_count() or 1)
-    sweep.add_argument("--harness", choices=("inprocess", "distributed"), default="inprocess")
+    sweep.add_argument(
+        "--workers", type=above(1, int, inclusive=True), default=os.cpu_count() or 1, help="trials at once, a process each"
+    )
+    sweep.add_argument(
+        "--harness", choices=("inprocess", "distributed"), default="inprocess", help="where each trial runs"
+    )
     sweep.add_argument("--dask", metavar="tcp://HOST:PORT", help="run on a Dask cluster")
-    sweep.add_argument("--flush-s", type=float, default=5.0, help="write finished rows at least this often")
+    sweep.add_argument("--flush-s", type=above(0), default=5.0, help="write finished rows at least this often")
     sweep.set_defaults(func=cmd_sweep)
     rep = sub.add_parser("report", help="statistics, tables and plots of results files")
     rep.add_argument("results", nargs="+", help="Parquet files read as one; ARGoS runs among them: compare simulators")
@@ -194,7 +203,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="leave a check out (repeatable): api, repeatable, observations, memory, lockstep or paced",
     )
     chk.add_argument("--faults", metavar="FILE", help="the paced run's fault plan (default: deploy/faults/chaos.toml)")
-    chk.add_argument("--speed", type=float, default=20.0, help="the paced run's K x real time")
+    chk.add_argument("--speed", type=above(0), default=20.0, help="the paced run's K x real time")
     chk.add_argument("--quiet", action="store_true", help="only the table")
     chk.set_defaults(func=cmd_check_controller)
     demo = sub.add_parser("demo", help="the main job on built-in defaults")
@@ -203,6 +212,14 @@ def build_parser() -> argparse.ArgumentParser:
     add_dash_commands(sub)
     add_host_commands(sub)
     return parser
+
+
+def _version() -> str:
+    from protocol.provenance import provenance
+
+    p = provenance()
+    commit = f", commit {p['git_commit'][:10]}{' (dirty)' if p['git_dirty'] else ''}" if p["git_commit"] else ""
+    return f"{p['version']}{commit}"
 
 
 def main(argv: list[str] | None = None) -> int:

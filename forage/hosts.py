@@ -12,6 +12,8 @@ import sys
 import time
 from pathlib import Path
 
+from forage.options import MIN_MEM_MIB, above
+
 
 def add_host_commands(sub) -> None:
     host = sub.add_parser("host", help="run one host's share of a deployment (its agent)")
@@ -19,7 +21,12 @@ def add_host_commands(sub) -> None:
     host.add_argument("--host", required=True, metavar="NAME", help="which of its hosts this is")
     host.add_argument("--run-dir", help="where this host's logs and results go")
     host.add_argument("--restart", action="store_true", help="restart crashed robots")
-    host.add_argument("--mem-mib", type=int, default=None, help="each robot's RLIMIT_DATA cap")
+    host.add_argument(
+        "--mem-mib",
+        type=above(MIN_MEM_MIB, int, inclusive=True, unit=" MiB"),
+        default=None,
+        help="each robot's RLIMIT_DATA cap",
+    )
     host.add_argument("--json", action="store_true", help="print exactly one JSON record")
     host.add_argument(
         "--insecure", action="store_true", help="plain TCP between hosts, no certificates, no access rules"

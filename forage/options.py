@@ -3,9 +3,34 @@
 from __future__ import annotations
 
 import argparse
+import math
+from pathlib import Path
 
 from protocol.scenario import DISTRIBUTIONS, PRESETS, Scenario, load_scenario, parse_assignment
 from robot_agent.registry import check, typed
+
+MIN_MEM_MIB = 128  # a robot's --mem-mib: below it, it cannot start its threads (docs/robot_memory.md)
+
+
+class Parser(argparse.ArgumentParser):
+    """Every forage parser: help shows defaults, and a bad argument is its error line
+    first, then where the usage is (not five lines of usage above it)."""
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("formatter_class", DefaultsShown)
+        super().__init__(*args, **kwargs)
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message}\n(usage: {self.prog} --help)\n")
+
+
+class DefaultsShown(argparse.HelpFormatter):
+    """Help with each option's default, where it has one worth saying."""
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        shown = action.default not in (None, False, [], argparse.SUPPRESS) and "%(default)" not in text
+        return f"{text} (default: %(default)s)" if shown and action.option_strings else text
 
 
 def add_scenario_options(parser: argparse.ArgumentParser) -> None:
@@ -48,3 +73,30 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
     scenario = typed(base.replace(**changes, overrides=tuple(overrides.items())))
     check(scenario)
     return scenario
+
+
+def above(lo: float, kind: type = float, inclusive: bool = False, unit: str = ""):
+    """An argparse type: a number of ``kind`` above ``lo`` (or at least ``lo``)."""
+
+    def parse(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"expected a {'whole ' if kind is int else ''}number, got {text!r}"
+            ) from None
+        if not (value >= lo if inclusive else value > lo) or not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"{text}: must be {'at least' if inclusive else 'above'} {lo}{unit}")
+        return value
+
+    return parse
+
+
+def new_file(text: str) -> str:
+    """An argparse type: a file to write, not a directory, in a directory that exists."""
+    path = Path(text)
+    if path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text}: is a directory, not a file to write")
+    if not path.parent.is_dir():
+        raise argparse.ArgumentTypeError(f"{text}: its directory {path.parent} does not exist")
+    return text

@@ -9,24 +9,29 @@ from pathlib import Path
 
 from deploy.launcher import ROBOT_NICE, Launcher
 from deploy.run import run_deployment
-from forage.options import scenario_from_args
+from forage.options import MIN_MEM_MIB, above, new_file, scenario_from_args
 from protocol.timing import LOCKSTEP_DEADLINE_S, Clock
 
 
 def add_up_options(up: argparse.ArgumentParser) -> None:
     up.add_argument("--clock", type=Clock, choices=list(Clock), default=Clock.LOCKSTEP)
-    up.add_argument("--speed", type=float, default=1.0, help="paced: K x real time")
+    up.add_argument("--speed", type=above(0), default=1.0, help="paced: K x real time")
     up.add_argument(
         "--deadline",
-        type=float,
+        type=above(0),
         default=LOCKSTEP_DEADLINE_S,
         help="lockstep: wall seconds a woken brain may take before it is stalled",
     )
     up.add_argument("--restart", action="store_true", help="restart crashed robots")
-    up.add_argument("--mem-mib", type=int, default=None, help="each robot's RLIMIT_DATA cap")
+    up.add_argument(
+        "--mem-mib",
+        type=above(MIN_MEM_MIB, int, inclusive=True, unit=" MiB (a robot reserves about 120 MiB for its threads)"),
+        default=None,
+        help="each robot's RLIMIT_DATA cap",
+    )
     up.add_argument(
         "--robot-nice",
-        type=int,
+        type=above(0, int, inclusive=True),
         default=ROBOT_NICE,
         metavar="N",
         help="robots' CPU priority N steps below the world's and server's (0: the same)",
@@ -35,7 +40,7 @@ def add_up_options(up: argparse.ArgumentParser) -> None:
     up.add_argument("--deploy", metavar="FILE", help="deployment file: hosts (or network namespaces) and endpoints")
     up.add_argument("--no-dash", action="store_true", help="print progress lines instead")
     up.add_argument("--json", action="store_true", help="print exactly one JSON run record")
-    up.add_argument("--trace", metavar="FILE", help="record telemetry and grid for replay")
+    up.add_argument("--trace", metavar="FILE", type=new_file, help="record telemetry and grid for replay")
     up.add_argument("--faults", metavar="FILE", help="fault plan: a [faults] table of faults.*")
     up.add_argument(
         "--insecure",
@@ -152,7 +157,7 @@ def add_dash_commands(sub) -> None:
     dash.set_defaults(func=cmd_dash)
     replay = sub.add_parser("replay", help="play a trace recorded with forage up --trace")
     replay.add_argument("trace")
-    replay.add_argument("--speed", type=float, default=1.0)
+    replay.add_argument("--speed", type=above(0), default=1.0, help="K x the recorded speed")
     replay.set_defaults(func=cmd_replay)
 
 
