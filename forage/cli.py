@@ -179,7 +179,10 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("file")
     sweep.add_argument("--out", help="Parquet file (default: FILE with .parquet)")
     sweep.add_argument(
-        "--workers", type=above(1, int, inclusive=True), default=os.cpu_count() or 1, help="trials at once, a process each"
+        "--workers",
+        type=above(1, int, inclusive=True),
+        default=os.cpu_count() or 1,
+        help="trials at once, a process each",
     )
     sweep.add_argument(
         "--harness", choices=("inprocess", "distributed"), default="inprocess", help="where each trial runs"
