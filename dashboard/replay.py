@@ -5,6 +5,7 @@ Keys: p or space pauses, + and - change the speed, g toggles the grid, q quits.
 
 from __future__ import annotations
 
+import os
 import time
 
 import msgpack
@@ -14,22 +15,46 @@ from dashboard.live import Keyboard, LiveView, apply_message
 from dashboard.state import DashState
 
 
-def frames(path: str):
-    """(seconds since the recording started, kind, payload) frames of a trace file."""
+class TraceError(ValueError):
+    """A file that is not a trace of ``forage up --trace``, or one cut off."""
+
+
+def frames(path: str, cut_off: list | None = None):
+    """(seconds since the recording started, kind, payload) frames of a trace file. A file
+    that is no trace is a TraceError before any frame; one cut off (a run killed while
+    recording) gives its whole frames and, in ``cut_off``, how many bytes were left over."""
+    size = os.path.getsize(path)
     with open(path, "rb") as f:
-        for item in msgpack.Unpacker(f, raw=False, max_buffer_size=8 << 20):
-            if isinstance(item, list) and len(item) == 3 and isinstance(item[1], str) and isinstance(item[2], bytes):
+        unpacker = msgpack.Unpacker(f, raw=False, max_buffer_size=8 << 20, strict_map_key=False)
+        n = 0
+        try:
+            for item in unpacker:
+                if not (isinstance(item, list) and len(item) == 3 and isinstance(item[1], str)):
+                    raise TraceError(f"{path}: not a trace of forage up --trace (item {n} is no frame)")
+                if not isinstance(item[0], int | float) or not isinstance(item[2], bytes):
+                    raise TraceError(f"{path}: not a trace of forage up --trace (item {n} is no frame)")
+                n += 1
                 yield float(item[0]), item[1], item[2]
+        except (ValueError, msgpack.UnpackException) as exc:
+            if isinstance(exc, TraceError):
+                raise
+            raise TraceError(f"{path}: not a trace of forage up --trace ({exc})") from None
+        left = size - unpacker.tell()
+    if n == 0:
+        raise TraceError(f"{path}: no frames: not a trace of forage up --trace, or cut off before its first")
+    if left and cut_off is not None:
+        cut_off.append(left)
 
 
-def replay(path: str, speed: float = 1.0, console=None) -> DashState:
+def replay(path: str, speed: float = 1.0, console=None, cut_off: list | None = None) -> DashState:
+    next(iter(frames(path)))  # a file that is no trace: its error before the screen is taken
     state = DashState(run=path)
     view = LiveView(state, console)
     keyboard = Keyboard()
     with keyboard.active(), Live(console=view.console, screen=console is None, auto_refresh=False) as live:
         clock = 0.0  # trace time shown so far
         last = time.monotonic()
-        for at, kind, payload in frames(path):
+        for at, kind, payload in frames(path, cut_off):
             while clock < at and not view.quit:
                 keys = keyboard.pressed()
                 for k in keys:

@@ -23,7 +23,7 @@ from cryptography.hazmat.primitives import hashes, serialization
 from cryptography.hazmat.primitives.asymmetric import ec
 from cryptography.x509.oid import ExtendedKeyUsageOID, NameOID
 
-from deploy.deployment import Deployment, Host
+from deploy.deployment import Deployment, DeploymentError, Host
 from protocol.security import Credentials, host_common_name, new_credentials, read_credentials, write_private
 
 VALID_DAYS = 365
@@ -122,17 +122,34 @@ def host_certificate(ca_key, ca_cert, common_name: str, names: list[str], days: 
     return key, cert
 
 
+def load_ca(cert_file: str, key_file: str):
+    """A CA's certificate and unencrypted key from PEM files; any file that is not one is
+    a DeploymentError naming it."""
+    try:
+        cert = x509.load_pem_x509_certificate(Path(cert_file).read_bytes())
+    except (OSError, ValueError) as exc:
+        raise DeploymentError(f"--ca-cert {cert_file}: not a PEM certificate ({_why(exc)})") from None
+    try:
+        key = serialization.load_pem_private_key(Path(key_file).read_bytes(), password=None)
+    except (OSError, ValueError, TypeError) as exc:
+        raise DeploymentError(f"--ca-key {key_file}: not an unencrypted PEM private key ({_why(exc)})") from None
+    return cert, key
+
+
+def _why(exc: Exception) -> str:
+    return exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc).split(".")[0][:120]
+
+
 def make_certs(deployment: Deployment, ca_cert_file: str | None = None, ca_key_file: str | None = None) -> list[Path]:
     """The CA (or the user's), each host's key and certificate, each router's login, and
     the world's dictionary of them. Returns the files written."""
+    if ca_cert_file:
+        ca_cert, ca_key = load_ca(ca_cert_file, ca_key_file)
+    else:
+        ca_key, ca_cert = new_ca()
     d = deployment.certs
     d.mkdir(parents=True, exist_ok=True)
     written = []
-    if ca_cert_file:
-        ca_cert = x509.load_pem_x509_certificate(Path(ca_cert_file).read_bytes())
-        ca_key = serialization.load_pem_private_key(Path(ca_key_file).read_bytes(), password=None)
-    else:
-        ca_key, ca_cert = new_ca()
     (d / "ca.pem").write_bytes(ca_cert.public_bytes(serialization.Encoding.PEM))
     written.append(d / "ca.pem")
     logins = new_credentials([host_common_name(h.name) for h in deployment.hosts])

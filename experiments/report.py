@@ -25,10 +25,25 @@ REFERENCE = "gcfa"  # the faithful GCFA: a second yardstick for strategies built
 BOOT_SEED = 20260101  # the bootstrap's own generator, fixed so a report is reproducible
 
 
+# what a results file of forage sweep holds at the least (a report reads these)
+NEEDED = ("algorithm", "seed", "completion_time_s", "time_limit_s", "censored", "fraction_times_s", "oracle_s")
+
+
+class ResultsError(ValueError):
+    """A file that is no results file, or one a report cannot use."""
+
+
 def load(path: str | Path) -> pd.DataFrame:
-    frame = pd.read_parquet(path)
+    try:
+        frame = pd.read_parquet(path)
+    except FileNotFoundError:
+        raise ResultsError(f"{path}: not found") from None
+    except Exception as exc:  # pyarrow's errors for a file that is not Parquet vary by version
+        raise ResultsError(f"{path}: not a Parquet results file ({type(exc).__name__})") from None
     if frame.empty:
-        raise ValueError(f"{path}: no rows")
+        raise ResultsError(f"{path}: no rows")
+    if "completion_time_s" not in frame or "time_limit_s" not in frame:
+        raise ResultsError(f"{path}: not a results file of forage sweep (no completion_time_s or time_limit_s column)")
     frame["completion"] = frame["completion_time_s"].fillna(frame["time_limit_s"])
     if "axis.variant" in frame:  # variants are what is compared: they take the algorithm's place
         frame["controller"] = frame["algorithm"]
@@ -373,7 +388,11 @@ def report(paths, out_dir: str | Path | None = None, make_plots: bool = True):
     if failed:
         frame = frame[frame["error"].isna()].reset_index(drop=True)
         if frame.empty:
-            raise ValueError(f"{', '.join(map(str, paths))}: every trial failed (see its error column)")
+            raise ResultsError(f"{', '.join(map(str, paths))}: every trial failed (see its error column)")
+    missing = [c for c in NEEDED if c not in frame]
+    if missing and not fidelity.has_argos(frame):
+        where = ", ".join(map(str, paths))
+        raise ResultsError(f"{where}: not a results file of forage sweep (no {', '.join(missing)} column)")
     out = Path(out_dir) if out_dir else paths[0].with_suffix("")
     out.mkdir(parents=True, exist_ok=True)
     title = f"{frame['sweep'].dropna().iloc[0] if 'sweep' in frame else paths[0].stem}"

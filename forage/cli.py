@@ -122,9 +122,13 @@ def cmd_report(args: argparse.Namespace) -> int:
     from rich.console import Console
 
     from experiments import fidelity
-    from experiments.report import report, rich_table
+    from experiments.report import ResultsError, report, rich_table
 
-    table, out, made = report(args.results, args.out_dir, make_plots=not args.no_plots)
+    try:
+        table, out, made = report(args.results, args.out_dir, make_plots=not args.no_plots)
+    except ResultsError as exc:
+        print(f"forage report: {exc}", file=sys.stderr)
+        return 2
     show = fidelity.rich_table if "world" in table else rich_table
     title = " + ".join(args.results)
     if "base" in table:  # unlike runs: a table each

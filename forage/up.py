@@ -211,7 +211,16 @@ def cmd_dash(args: argparse.Namespace) -> int:
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
-    from dashboard.replay import replay
+    from dashboard.replay import TraceError, replay
 
-    replay(args.trace, args.speed)
+    cut_off: list[int] = []
+    try:
+        state = replay(args.trace, args.speed, cut_off=cut_off)
+    except TraceError as exc:
+        print(f"forage replay: {exc}", file=sys.stderr)
+        return 2
+    if cut_off:
+        t = state.telemetry.get("time_s", 0) if state.telemetry else 0
+        print(f"forage replay: {args.trace}: cut off after t = {t:,.0f} s ({cut_off[0]} bytes of a frame left)")
+        return 1
     return 0

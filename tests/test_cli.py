@@ -1,6 +1,8 @@
 """The command line checks its values at the door: a bad one is its error line first, exit
 2, and no process started."""
 
+from pathlib import Path
+
 import psutil
 import pytest
 
@@ -47,3 +49,49 @@ def test_version_help_and_defaults(capsys):
     with pytest.raises(SystemExit):
         main(["up", "--help"])
     assert "(default: 1.0)" in capsys.readouterr().out
+
+
+ROOT = Path(__file__).resolve().parent.parent
+TRACE = ROOT / "tests" / "data" / "dashboard" / "run.trace"
+
+
+def _one_line(capsys, argv, code: int) -> str:
+    assert main(argv) == code
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    return err
+
+
+def test_a_file_that_is_not_a_trace_is_one_line(tmp_path, capsys):
+    assert "README.md: not a trace of forage up --trace" in _one_line(capsys, ["replay", str(ROOT / "README.md")], 2)
+    (tmp_path / "empty.trace").write_bytes(b"")
+    assert "no frames" in _one_line(capsys, ["replay", str(tmp_path / "empty.trace")], 2)
+    (tmp_path / "junk.trace").write_bytes(b"\xc1" * 64)  # a byte msgpack never uses
+    assert "not a trace" in _one_line(capsys, ["replay", str(tmp_path / "junk.trace")], 2)
+
+
+def test_a_trace_cut_off_plays_what_it_holds_and_says_so(tmp_path, capsys):
+    data = TRACE.read_bytes()
+    cut = tmp_path / "cut.trace"
+    cut.write_bytes(data[: len(data) // 2])
+    assert main(["replay", str(cut), "--speed", "1e6"]) == 1
+    out = capsys.readouterr().out
+    assert f"forage replay: {cut}: cut off after t = " in out
+
+
+def test_a_file_that_is_not_results_is_one_line(tmp_path, capsys):
+    import pandas as pd
+
+    assert "not a Parquet results file" in _one_line(capsys, ["report", str(ROOT / "README.md")], 2)
+    pd.DataFrame({"a": [1, 2]}).to_parquet(tmp_path / "other.parquet")
+    assert "not a results file of forage sweep" in _one_line(capsys, ["report", str(tmp_path / "other.parquet")], 2)
+    assert "not found" in _one_line(capsys, ["report", str(tmp_path / "none.parquet")], 2)
+
+
+def test_a_ca_that_is_not_pem_is_one_line_and_writes_nothing(tmp_path, capsys):
+    deploy = tmp_path / "d.toml"
+    deploy.write_text((ROOT / "deploy" / "three_hosts.toml").read_text())
+    readme = str(ROOT / "README.md")
+    err = _one_line(capsys, ["certs", "--deploy", str(deploy), "--ca-cert", readme, "--ca-key", readme], 2)
+    assert "--ca-cert" in err and "not a PEM certificate" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["d.toml"]
