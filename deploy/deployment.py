@@ -196,9 +196,64 @@ def _host(i: int, h: dict) -> Host:
     )
 
 
+# every key a deployment file may have, and its TOML type (number: int or float)
+TOP_KEYS = {"hosts": list, "run": dict}
+RUN_KEYS = {
+    "name": str,
+    "scenario": str,
+    "faults": str,
+    "clock": str,
+    "speed": "number",
+    "certs": str,
+    "topology": str,
+    "insecure": bool,
+    "world_grace_s": "number",
+    "run_root": str,
+}
+HOST_KEYS = {
+    "name": str,
+    "runs": list,
+    "robots": str,
+    "netns": str,
+    "link": str,
+    "listen": list,
+    "connect": list,
+    "names": list,
+}
+
+
+def _keys(table: dict, schema: dict, where: str) -> None:
+    """Unknown keys and keys of the wrong type, as a DeploymentError naming the key."""
+    for key, value in table.items():
+        kind = schema.get(key)
+        name = f"{where}{key}"
+        if kind is None:
+            raise DeploymentError(f"{name}: unknown key (known: {', '.join(sorted(schema))})")
+        if kind == "number":
+            if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
+                raise DeploymentError(f"{name}: expected a number above 0, got {value!r}")
+        elif not isinstance(value, kind):
+            what = {str: "text", bool: "true or false", list: "a list", dict: "a table"}[kind]
+            raise DeploymentError(f"{name}: expected {what}, got {value!r}")
+
+
 def load_deployment(path: str | Path) -> Deployment:
+    """A deployment file, every key checked: an error names the file and the key."""
     path = Path(path)
     data = read_toml(path, "deployment file", DeploymentError)
+    try:
+        _keys(data, TOP_KEYS, "")
+        _keys(data.get("run", {}), RUN_KEYS, "run.")
+        for i, h in enumerate(data.get("hosts", [])):
+            if not isinstance(h, dict):
+                raise DeploymentError(f"hosts[{i}]: expected a table ([[hosts]])")
+            _keys(h, HOST_KEYS, f"hosts[{i}].")
+        return _deployment(data, path)
+    except DeploymentError as exc:
+        raise DeploymentError(f"deployment file {path}: {exc}") from None
+
+
+def _deployment(data: dict, path: Path) -> Deployment:
     hosts = tuple(_host(i, h) for i, h in enumerate(data.get("hosts", [])))
     if len({h.name for h in hosts}) != len(hosts):
         raise DeploymentError("hosts: two hosts have the same name")

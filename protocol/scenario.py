@@ -560,7 +560,13 @@ def load_fault_plan(path: str | Path, scenario: Scenario) -> Scenario:
     table = data.get("faults")
     if not isinstance(table, dict):
         raise ScenarioError(f"fault plan {path}: expected a [faults] table")
-    return scenario.with_overrides(**{f"faults.{k}": v for k, v in _flatten(table).items()})
+    others = sorted(set(data) - {"faults"})
+    if others:
+        raise ScenarioError(f"fault plan {path}: {others[0]}: unknown key (a fault plan is one [faults] table)")
+    try:
+        return scenario.with_overrides(**{f"faults.{k}": v for k, v in _flatten(table).items()})
+    except ScenarioError as exc:
+        raise ScenarioError(f"fault plan {path}: {exc}") from None
 
 
 def load_scenario(path: str | Path, base: Scenario | None = None) -> Scenario:
