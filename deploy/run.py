@@ -7,12 +7,14 @@ import os
 import signal
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import psutil
 
 from deploy.faults import Faults
 from deploy.launcher import Launcher
+from protocol.record import write_json
 
 
 def run_deployment(
@@ -58,7 +60,7 @@ def run_deployment(
             time.sleep(poll_s)
         launcher.sample_memory(full=True)  # the run is over: every robot's memory, once more
         if rc != 0:
-            raise RuntimeError(f"the world exited with code {rc}; see {launcher.dir}/world.log")
+            raise RuntimeError(f"the world exited with code {rc}: {failure_cause(launcher.dir)}")
     finally:
         faults.stop()
         launcher.stop()
@@ -69,7 +71,27 @@ def run_deployment(
     mark = launcher.run if launcher.plan is None else str(launcher.dir)
     record["processes"]["orphans"] = len(orphans(mark))
     record["faults"] = {"log": [what for _, what in faults.log], "skipped": faults.skipped}
+    if launcher.plan is None:  # a host of several writes its own (deploy.host_agent)
+        write_json(str(launcher.dir / "record.json"), record)
     return record
+
+
+def failure_cause(run_dir: Path) -> str:
+    """One line on why a run failed: a robot over its memory cap, else the world log's
+    last line (its exception), with where the logs are."""
+    for log in sorted(run_dir.glob("robot-*.log")):
+        for line in _lines(log):
+            if "memory cap" in line:
+                return f"{line} (logs in {run_dir})"
+    last = next((line for line in reversed(_lines(run_dir / "world.log")) if line.strip()), "")
+    return f"{last[:200]} (logs in {run_dir})" if last else f"see {run_dir}/world.log"
+
+
+def _lines(path: Path) -> list[str]:
+    try:
+        return path.read_text(errors="replace").splitlines()
+    except OSError:
+        return []
 
 
 def orphans(mark: str) -> list[int]:

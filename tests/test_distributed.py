@@ -1,10 +1,12 @@
 """The distributed emulation, with real processes and real Zenoh sessions on loopback."""
 
 import json
+import re
 import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import msgpack
 import psutil
@@ -79,6 +81,9 @@ def test_forage_up_runs_one_process_per_robot_and_leaves_nothing(root):
     procs = record["processes"]  # every robot's memory is measured (USS in turns, then all)
     assert len(procs["robot_peak_uss_mib"]) == 8
     assert all(0 < u <= r for u, r in zip(procs["robot_peak_uss_mib"], procs["robot_peak_rss_mib"]))
+    # the record is in the run directory too, as a multi-host run's is
+    run_dir = Path(re.search(r"all of it in (\S+)/connect\.json", out.stderr).group(1))
+    assert json.loads((run_dir / "record.json").read_text()) == record
 
 
 # One lockstep deployment for each brain's messages on the wire: CPFA, GCFA with the

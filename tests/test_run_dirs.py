@@ -169,3 +169,15 @@ def test_a_credentials_file_of_another_user_is_refused(tmp_path):
     shutil.chown(tmp_path / "observer.credentials", user="nobody")
     with pytest.raises(ConnectError, match="is not yours"):
         read_connect(path)
+
+
+def test_a_failed_run_s_cause_is_one_line(tmp_path):
+    from deploy.run import failure_cause
+
+    (tmp_path / "world.log").write_text(
+        "starting\nTraceback (most recent call last):\nZeroDivisionError: division by zero\n"
+    )
+    assert failure_cause(tmp_path) == f"ZeroDivisionError: division by zero (logs in {tmp_path})"
+    (tmp_path / "robot-2.log").write_text("robot 2: memory cap of 130 MiB (RLIMIT_DATA) exceeded\n")
+    assert failure_cause(tmp_path).startswith("robot 2: memory cap of 130 MiB (RLIMIT_DATA) exceeded")
+    assert failure_cause(tmp_path / "none") == f"see {tmp_path / 'none'}/world.log"
