@@ -140,28 +140,62 @@ def _why(exc: Exception) -> str:
     return exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc).split(".")[0][:120]
 
 
-def make_certs(deployment: Deployment, ca_cert_file: str | None = None, ca_key_file: str | None = None) -> list[Path]:
-    """The CA (or the user's), each host's key and certificate, each router's login, and
-    the world's dictionary of them. Returns the files written."""
-    if ca_cert_file:
-        ca_cert, ca_key = load_ca(ca_cert_file, ca_key_file)
-    else:
-        ca_key, ca_cert = new_ca()
+def make_certs(
+    deployment: Deployment, ca_cert_file: str | None = None, ca_key_file: str | None = None, force: bool = False
+) -> tuple[list[Path], list[Path]]:
+    """The CA, each host's key and certificate, each router's login and the world's list
+    of them: (the files written, the files kept).
+
+    A CA this command made keeps its key beside it (``ca.key``, 0600): run again, it signs
+    for hosts new to the deployment file and keeps every host's files that are there, so
+    that adding a host reissues nothing. A CA is never replaced without ``force``; a CA
+    whose key is not here signs only through ``--ca-cert``/``--ca-key``.
+    """
     d = deployment.certs
+    ca_cert, ca_key, fresh = _the_ca(d, ca_cert_file, ca_key_file, force)
     d.mkdir(parents=True, exist_ok=True)
-    written = []
-    (d / "ca.pem").write_bytes(ca_cert.public_bytes(serialization.Encoding.PEM))
-    written.append(d / "ca.pem")
-    logins = new_credentials([host_common_name(h.name) for h in deployment.hosts])
+    written, kept = [], []
+    if fresh:
+        (d / "ca.pem").write_bytes(ca_cert.public_bytes(serialization.Encoding.PEM))
+        written.append(d / "ca.pem")
+        if not ca_cert_file:
+            write_private(d / "ca.key", _pem_key(ca_key).decode())
+            written.append(d / "ca.key")
+    logins = {}
     for host in deployment.hosts:
         files = host_files(deployment, host)
-        names = host.address_names() + [host.name]
-        key, cert = host_certificate(ca_key, ca_cert, host_common_name(host.name), names)
+        cn = host_common_name(host.name)
+        if not fresh and all(p.exists() for p in (files.cert, files.key, files.login)):
+            logins[cn] = read_credentials(files.login)
+            kept += [files.cert, files.key, files.login]
+            continue
+        logins[cn] = new_credentials([cn])[cn]
+        key, cert = host_certificate(ca_key, ca_cert, cn, host.address_names() + [host.name])
         write_private(files.key, _pem_key(key).decode())
         files.cert.write_bytes(cert.public_bytes(serialization.Encoding.PEM))
-        write_private(files.login, logins[host_common_name(host.name)].line() + "\n")
+        write_private(files.login, logins[cn].line() + "\n")
         written += [files.cert, files.key, files.login]
     routers = host_files(deployment, deployment.hub).routers
     others = [logins[host_common_name(h.name)] for h in deployment.hosts if h is not deployment.hub]
     write_private(routers, "".join(c.line() + "\n" for c in others))
-    return [*written, routers]
+    return [*written, routers], kept
+
+
+def _the_ca(d: Path, ca_cert_file: str | None, ca_key_file: str | None, force: bool):
+    """(certificate, key, whether it is new here): the user's, the kept one, or a new one."""
+    here = d / "ca.pem"
+    if ca_cert_file:
+        cert, key = load_ca(ca_cert_file, ca_key_file)
+        same = here.exists() and here.read_bytes() == cert.public_bytes(serialization.Encoding.PEM)
+        if here.exists() and not same and not force:
+            raise DeploymentError(f"{here}: another CA is there; --force replaces it and reissues every host's files")
+        return cert, key, not same
+    if here.exists() and not force:
+        if not (d / "ca.key").exists():
+            raise DeploymentError(
+                f"{here}: its key is not there (your own CA?): sign with --ca-cert/--ca-key, or --force for a new CA"
+            )
+        cert, key = load_ca(str(here), str(d / "ca.key"))
+        return cert, key, False
+    key, cert = new_ca()
+    return cert, key, True

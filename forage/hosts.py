@@ -36,6 +36,9 @@ def add_host_commands(sub) -> None:
     certs.add_argument("--deploy", required=True, metavar="FILE")
     certs.add_argument("--ca-cert", metavar="PEM", help="sign with this CA instead of a new one")
     certs.add_argument("--ca-key", metavar="PEM", help="its private key (unencrypted PEM)")
+    certs.add_argument(
+        "--force", action="store_true", help="replace the CA that is there, and reissue every host's files"
+    )
     certs.set_defaults(func=cmd_certs)
 
 
@@ -47,11 +50,16 @@ def cmd_certs(args: argparse.Namespace) -> int:
         print("forage certs: --ca-cert and --ca-key go together", file=sys.stderr)
         return 2
     try:
-        written = make_certs(load_deployment(args.deploy), args.ca_cert, args.ca_key)
+        written, kept = make_certs(load_deployment(args.deploy), args.ca_cert, args.ca_key, args.force)
     except DeploymentError as exc:
         print(f"forage certs: {exc}", file=sys.stderr)
         return 2
-    print(f"forage certs: {len(written)} files in {written[0].parent} (see docs/deploy.md for which host needs which)")
+    where = written[0].parent
+    new = sorted({p.stem for p in written if p.suffix == ".pem" and p.stem != "ca"})
+    print(
+        f"forage certs: {len(written)} files written in {where}, {len(kept)} kept"
+        f" (new: {', '.join(new) or 'none'}; see docs/deploy.md for which host needs which)"
+    )
     return 0
 
 

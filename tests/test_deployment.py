@@ -85,3 +85,58 @@ def test_a_fault_plan_with_a_typo_is_one_line_naming_the_file(tmp_path, text, sa
     with pytest.raises(ScenarioError) as err:
         load_fault_plan(f, Scenario())
     assert str(err.value).startswith(f"fault plan {f}: ") and says in str(err.value), err.value
+
+
+def _deploy_file(tmp_path, hosts: int) -> Path:
+    text = THREE_HOSTS.read_text()
+    f = tmp_path / "lab.toml"
+    f.write_text(
+        text if hosts == 3 else text + '\n[[hosts]]\nname = "swarm-d"\nrobots = "9-"\nconnect = ["tls/10.0.0.1:7447"]\n'
+    )
+    return f
+
+
+def _cli(capsys, *argv) -> tuple[int, str]:
+    from forage.cli import main
+
+    code = main(["certs", *argv])
+    out = capsys.readouterr()
+    return code, out.out + out.err
+
+
+def test_certs_keep_their_ca_and_its_key_and_sign_a_new_host_with_it(tmp_path, capsys):
+    from cryptography import x509
+
+    f = _deploy_file(tmp_path, 3)
+    assert _cli(capsys, "--deploy", str(f))[0] == 0
+    certs = tmp_path / "certs"
+    ca = (certs / "ca.pem").read_bytes()
+    assert (certs / "ca.key").stat().st_mode & 0o777 == 0o600
+    stamp = {p.name: p.read_bytes() for p in certs.iterdir()}
+    code, said = _cli(capsys, "--deploy", str(f))  # again: nothing replaced
+    assert code == 0 and "9 kept" in said and "new: none" in said
+    assert {p.name: p.read_bytes() for p in certs.iterdir()} == stamp
+    f = _deploy_file(tmp_path, 4)  # a host added: only its files are new, signed by the kept CA
+    code, said = _cli(capsys, "--deploy", str(f))
+    assert code == 0 and "new: swarm-d" in said and (certs / "ca.pem").read_bytes() == ca
+    issued = x509.load_pem_x509_certificate((certs / "swarm-d.pem").read_bytes())
+    issued.verify_directly_issued_by(x509.load_pem_x509_certificate(ca))
+    assert all((certs / n).read_bytes() == b for n, b in stamp.items() if n != "routers.txt")
+
+
+def test_certs_never_replace_a_ca_without_force(tmp_path, capsys):
+    f = _deploy_file(tmp_path, 3)
+    assert _cli(capsys, "--deploy", str(f))[0] == 0
+    certs = tmp_path / "certs"
+    own = tmp_path / "own"
+    own.mkdir()
+    (own / "ca.pem").write_bytes((certs / "ca.pem").read_bytes())
+    (own / "ca.key").write_bytes((certs / "ca.key").read_bytes())
+    (certs / "ca.key").unlink()  # a CA whose key is not here
+    code, said = _cli(capsys, "--deploy", str(f))
+    assert code == 2 and "its key is not there" in said and "--force" in said
+    assert _cli(capsys, "--deploy", str(f), "--ca-cert", str(own / "ca.pem"), "--ca-key", str(own / "ca.key"))[0] == 0
+    code, said = _cli(capsys, "--deploy", str(f), "--force")  # a new CA, every host's files anew
+    assert code == 0 and "0 kept" in said
+    code, said = _cli(capsys, "--deploy", str(f), "--ca-cert", str(own / "ca.pem"), "--ca-key", str(own / "ca.key"))
+    assert code == 2 and "another CA is there" in said
