@@ -28,6 +28,7 @@ class DashState:
     paused: bool = False
     _last: tuple[float, dict[str, int]] | None = None
     _delivered: int = 0
+    _exact: int = 0  # tenths the world has told at their deliveries' ticks
 
     def on_telemetry(self, msg: dict[str, Any]) -> None:
         now = msg["wall_s"]  # the run's own clock: rates are right in a replay too
@@ -39,6 +40,12 @@ class DashState:
             self.events.append((msg["time_s"], f"delivered {msg['delivered']}/{total}"))
             self._delivered = msg["delivered"]
         for tick, what, rid in msg.get("events", []):
+            if what == "tenth":  # the delivery's own time, as the record has it
+                self._exact += 1
+                if self._exact <= 10:
+                    self.tenths[self._exact] = tick * msg["tick_s"]
+                    self.events.append((tick * msg["tick_s"], f"{self._exact * 10} % collected (robot {rid})"))
+                continue
             who = f"robot {rid}" if rid >= 0 else "server"
             self.events.append((tick * msg["tick_s"], f"{who}: {what}"))
         counters = {k: v for k, v in msg.get("counters", {}).items() if isinstance(v, int)}

@@ -38,7 +38,8 @@ MAX_RESOURCES = 10_000
 MAX_EVENTS = 50  # a telemetry message carries the events since the one before, at most these
 MAX_COUNTERS = 256
 MAX_GRID_N = 2000
-EVENTS = ("stall", "died", "replaced", "revive", "server-up", "server-down")
+# "tenth": the delivery that completed the next tenth of the resources, at its own tick
+EVENTS = ("stall", "died", "replaced", "revive", "server-up", "server-down", "tenth")
 
 
 class ProtocolError(ValueError):

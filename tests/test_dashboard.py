@@ -107,6 +107,15 @@ def test_map_draws_nest_robots_and_resources(recorded, width, height):
     assert "grid off" in text_of(render_map(state, width // 2, height - 5), width // 2)
 
 
+def test_live_tenths_are_the_record_s_own(recorded):
+    """The world tells each tenth at its delivery's tick: the dashboard shows the record's
+    times, not the times the telemetry that saw them went out."""
+    trace, record = recorded
+    state = replayed(trace)
+    assert [state.tenths[k] for k in range(1, 11)] == record["fraction_times_s"]
+    assert "10 % collected (robot" in text_of(render_events(replayed(trace, 0.2), 20), 60)
+
+
 def test_a_plugin_s_own_states_are_drawn_by_their_first_letter_and_named_in_the_legend(recorded):
     state = replayed(recorded[0], 0.3)
     rows = state.telemetry["robots"]

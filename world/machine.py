@@ -25,7 +25,7 @@ from protocol.exchange import in_robot_order
 from protocol.keys import Keys
 from protocol.links import LinkLayer
 from protocol.messages import Command, Observation
-from protocol.record import build_record
+from protocol.record import build_record, tenth_thresholds
 from protocol.rejections import Rejections
 from protocol.scenario import Scenario
 from protocol.seeds import LAYOUT, WORLD, streams
@@ -147,6 +147,7 @@ class WorldMachine:
         self.server_up = False
         self.latencies = Latencies(self.dt)
         self.events: list[list[Any]] = []  # for the next telemetry
+        self.tenths_sent = 0  # tenths of the resources told to observers
         self.expect: dict[int, int] = {}  # robot -> tick of the wake it must answer
         self.announced: dict[int, set[int]] = {}  # tick -> robots whose request reaches then
         self.parked: dict[int, tuple[int, Command]] = {}  # robot -> a self-woken answer's tick
@@ -406,6 +407,7 @@ class WorldMachine:
         for i, ((x, y, h), st, c, a) in enumerate(zip(poses, w.states, w.carried.tolist(), w.alive.tolist())):
             trips, fill, heard = self.brain_info.get(i, (0, 0, now))
             robots.append([x, y, h, st, c, a, trips, fill, round(now - heard, 2)])
+        self._tenths(w)
         left = w.resources[w.in_arena]
         msg = {
             "tick": w.tick,
@@ -423,6 +425,16 @@ class WorldMachine:
         }
         self.events = []
         return Publish(self.keys.telemetry, codec.encode("telemetry", msg))
+
+    def _tenths(self, w) -> None:
+        """A "tenth" event for each tenth of the resources completed since the last
+        telemetry, at its delivery's own tick (the record's), not at the telemetry's."""
+        ticks, robots = w.tally.delivery_ticks, w.tally.delivery_robots
+        marks = tenth_thresholds(len(w.resources))
+        while self.tenths_sent < len(marks) and marks[self.tenths_sent] <= len(ticks):
+            n = marks[self.tenths_sent]
+            self.events.append([ticks[n - 1], "tenth", robots[n - 1]])
+            self.tenths_sent += 1
 
     def progress(self, done: bool = False) -> dict[str, Any]:
         w = self.world
