@@ -143,6 +143,7 @@ class LiveView:
         self.console = console or Console()
         self.quit = False
         self.last_draw = 0.0
+        self.dirty = False  # a change the screen must show even while paused
 
     def handle_keys(self, keys: list[str]) -> None:
         for k in keys:
@@ -152,12 +153,14 @@ class LiveView:
                 self.state.show_grid = not self.state.show_grid
             elif k in ("p", "P", " "):
                 self.state.paused = not self.state.paused
+                self.last_draw = 0.0  # drawn at once: the screen says it is paused
+                self.dirty = True
 
     def draw(self, live: Live, force: bool = False) -> None:
         now = time.monotonic()
-        if not force and (self.state.paused or now - self.last_draw < 1 / REFRESH_HZ):
+        if not force and not self.dirty and (self.state.paused or now - self.last_draw < 1 / REFRESH_HZ):
             return
-        self.last_draw = now
+        self.last_draw, self.dirty = now, False
         w, h = self.console.size
         live.update(render_dashboard(self.state, w, h), refresh=True)
 

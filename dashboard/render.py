@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+import textwrap
 from typing import Any
 
 from rich.console import Group
@@ -56,12 +57,18 @@ HEAT = ["grey7", "grey15", "grey23", "grey30", "grey37", "grey46", "grey54", "gr
 
 
 def render_map(state: DashState, width: int, height: int) -> Panel:
-    """The arena: walls (the frame), nest, robots by state, resources, grid heat map."""
+    """The arena: walls (the frame), nest, robots by state, resources, grid heat map, and
+    below it the whole legend, wrapped to the panel's width at every arena size."""
     t = state.telemetry
-    cols, rows = max(8, width - 2), max(4, height - 2)
+    cols = max(8, width - 2)
     if t is None:
         return Panel(Text("waiting for the world ..."), title="arena", height=height)
     half = _arena_half(state)
+    others: dict[str, str] = {}  # a plugin's own states: their first letter
+    robots = [(r, *glyph_of("dead" if not r["alive"] else r["state"], others)) for r in state.robots()]
+    lines = textwrap.wrap(_legend(others, state.show_grid and state.grid is not None), cols)
+    legend = Text("\n".join(lines), style="dim")
+    rows = max(4, height - 2 - len(lines))
     cells = [[(" ", "") for _ in range(cols)] for _ in range(rows)]
 
     def at(x: float, y: float):
@@ -75,20 +82,25 @@ def render_map(state: DashState, width: int, height: int) -> Panel:
     for x, y in t.get("resources", []):
         r, c = at(x, y)
         cells[r][c] = ("·", "green")
-    others: dict[str, str] = {}  # a plugin's own states: their first letter
-    for robot in state.robots():
-        glyph, colour = glyph_of("dead" if not robot["alive"] else robot["state"], others)
-        if robot["carrying"]:
-            glyph = glyph.upper()
+    for robot, glyph, colour in robots:
         r, c = at(robot["x"], robot["y"])
-        cells[r][c] = (glyph, f"bold {colour}")
-    if others:  # a plugin's run: its states, and the world's own
-        own = [f"{g}={plain(s[:16])}" for s, g in sorted(others.items())][:MAX_OTHER_STATES]
-        legend = " ".join([*own, "n=nest", "x=dead"])
-    else:
-        legend = " ".join(f"{v[0]}={k}" for k, v in GLYPHS.items() if k and k != "rebooting")
+        cells[r][c] = (glyph.upper() if robot["carrying"] else glyph, f"bold {colour}")
     title = f"arena {2 * half:.0f} m" + ("  [g] grid on" if state.show_grid else "  [g] grid off")
-    return Panel(_drawn(cells, bg), title=title, subtitle=legend if width > 70 else None, height=height)
+    body = Text("\n").join([_drawn(cells, bg), legend])
+    return Panel(body, title=title, height=height, padding=0)  # the map fills the frame
+
+
+def _legend(others: dict[str, str], heat: bool) -> str:
+    """Every mark the map draws: the nest, resources, each state's letter (upper case while
+    carrying) and, with the grid on, what its shades mean."""
+    if others:  # a plugin's run: its states, and the world's own
+        states = [f"{g}={plain(s[:16])}" for s, g in sorted(others.items())][:MAX_OTHER_STATES] + ["x=dead"]
+    else:
+        states = [f"{v[0]}={k}" for k, v in GLYPHS.items() if k and k != "rebooting"]
+    marks = ["N=nest", "·=resource", *states, "UPPER=carrying"]
+    if heat:
+        marks.append("shade: grid visits + reservations, dark=few light=most")
+    return " ".join(marks)
 
 
 def _heat_map(g: dict, rows: int, cols: int, half: float) -> list[list[str]]:
@@ -127,24 +139,40 @@ def _arena_half(state: DashState) -> float:
     return max([7.0] + pts)
 
 
+# When each tenth of the resources is in, as a share of the run's end: the median over
+# Experiment II's committed runs (experiments/paper/results/exp2_tenths.parquet, 180 runs;
+# tests/test_dashboard.py recomputes it). The last tenth takes a third of a run.
+RUN_SHAPE = (0.06, 0.10, 0.14, 0.19, 0.24, 0.30, 0.38, 0.47, 0.64, 1.0)
+
+
+def expected_end_s(time_s: float, done: int, total: int) -> float | None:
+    """When the run should end: now over the share of a typical run that the resources
+    delivered so far stand for (docs/dashboard.md gives its measured accuracy)."""
+    if not 0 < done < total or time_s <= 0:
+        return None
+    k = done / total * 10  # tenths delivered, interpolated along the typical shape
+    lo = int(k)
+    share = (RUN_SHAPE[lo - 1] if lo else 0.0) + (k - lo) * (RUN_SHAPE[lo] - (RUN_SHAPE[lo - 1] if lo else 0.0))
+    return time_s / share
+
+
 def render_progress(state: DashState) -> Panel:
     t = state.telemetry or {"delivered": 0, "total": 1, "time_s": 0.0, "wall_s": 0.0}
     done, total = t["delivered"], max(1, t["total"])
     factor = t["time_s"] / t["wall_s"] if t.get("wall_s") else 0.0
-    eta = ""
-    if 0 < done < total and factor > 0:
-        remaining = t["time_s"] / done * (total - done)  # a naive, linear estimate
-        eta = f"  ~{remaining:,.0f} sim s to go (linear)"
+    end = expected_end_s(t["time_s"], done, total)
+    eta = f"  ~{end - t['time_s']:,.0f} sim s to go (est.)" if end is not None and not state.done else ""
     tenths = "  ".join(f"{k * 10}%:{state.tenths[k]:.0f}" for k in sorted(state.tenths))
+    pace = f"replay at {state.replay_speed:g}x the recording" if state.replay_speed else f"{factor:,.0f}x real time"
+    status = "   DONE" if state.done else ""
+    paused = "PAUSED (p resumes)   " if state.paused else ""  # first: a long line loses its end
+    keys = "q quit · p pause · g grid" + (" · + / - speed" if state.replay_speed else "")
     body = Group(
-        Text(
-            f"delivered {done}/{total} ({done / total:.0%})   t = {t['time_s']:,.0f} s   "
-            f"{factor:,.0f}x real time{eta}" + ("   DONE" if state.done else "")
-        ),
+        Text(f"{paused}delivered {done}/{total} ({done / total:.0%})   t = {t['time_s']:,.0f} s   {pace}{eta}{status}"),
         Text(tenths or "no tenth reached yet", style="dim"),
         ProgressBar(total=total, completed=done, width=None),
     )
-    return Panel(body, title="collection")
+    return Panel(body, title="replay: " + plain(state.run) if state.replay_speed else "collection", subtitle=keys)
 
 
 def render_robots(state: DashState, max_rows: int, width: int = 80) -> Panel:
@@ -155,7 +183,7 @@ def render_robots(state: DashState, max_rows: int, width: int = 80) -> Panel:
     table = Table(expand=True, box=None, pad_edge=False, padding=(0, 1, 0, 0))
     wide = width >= 60
     cols = (
-        ("id", "pid", "state", "load", "trips", "queue", "MiB", "heard", "up")
+        ("id", "pid", "state", "load", "trips", "queue", "MiB", "heard ago", "up")
         if wide
         else ("id", "state", "load", "trips", "q", "up")
     )
@@ -218,7 +246,7 @@ def render_network(state: DashState) -> Panel:
 
 
 def render_events(state: DashState, max_rows: int) -> Panel:
-    rows = list(state.events)[-max(1, max_rows) :]
+    rows = sorted(list(state.events)[-max(1, max_rows) :], key=lambda e: e[0])  # in simulated time
     text = Text("\n".join(f"{t:7.0f}s  {plain(what)}" for t, what in rows) or "no events yet")
     return Panel(text, title="events")
 

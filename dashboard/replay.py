@@ -48,7 +48,7 @@ def frames(path: str, cut_off: list | None = None):
 
 def replay(path: str, speed: float = 1.0, console=None, cut_off: list | None = None) -> DashState:
     next(iter(frames(path)))  # a file that is no trace: its error before the screen is taken
-    state = DashState(run=path)
+    state = DashState(run=path, replay_speed=speed)
     view = LiveView(state, console)
     keyboard = Keyboard()
     with keyboard.active(), Live(console=view.console, screen=console is None, auto_refresh=False) as live:
@@ -59,6 +59,8 @@ def replay(path: str, speed: float = 1.0, console=None, cut_off: list | None = N
                 keys = keyboard.pressed()
                 for k in keys:
                     speed = speed * 2 if k == "+" else speed / 2 if k == "-" else speed
+                    if k in "+-":
+                        state.replay_speed, view.dirty = speed, True
                 view.handle_keys(keys)
                 now = time.monotonic()
                 if not state.paused:

@@ -26,6 +26,7 @@ class DashState:
     rejected: Counter = field(default_factory=Counter)  # bad messages dropped, by kind.reason
     show_grid: bool = True
     paused: bool = False
+    replay_speed: float | None = None  # a replay: x the recording's speed (None: live)
     _last: tuple[float, dict[str, int]] | None = None
     _delivered: int = 0
     _exact: int = 0  # tenths the world has told at their deliveries' ticks

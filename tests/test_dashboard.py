@@ -107,6 +107,25 @@ def test_map_draws_nest_robots_and_resources(recorded, width, height):
     assert "grid off" in text_of(render_map(state, width // 2, height - 5), width // 2)
 
 
+@pytest.mark.parametrize("width", [40, 80, 160])
+def test_the_map_s_legend_is_whole_at_every_width(recorded, width):
+    state = replayed(recorded[0], 0.5)
+    text = " ".join(text_of(render_map(state, width, 30), width).split())  # the wrapping undone
+    for mark in ("N=nest", "·=resource", "s=searching", "x=dead", "UPPER=carrying", "shade: grid visits"):
+        assert mark in text, (mark, width)
+
+
+def test_the_header_says_paused_replay_and_the_keys(recorded):
+    state = replayed(recorded[0], 0.5)
+    live = text_of(render_progress(state), 100)
+    assert "x real time" in live and "q quit · p pause · g grid" in live and "PAUSED" not in live
+    state.paused = True
+    assert "PAUSED (p resumes)" in text_of(render_progress(state), 100)
+    state.replay_speed, state.run = 8.0, "run.trace"
+    replay = text_of(render_progress(state), 100)
+    assert "replay at 8x the recording" in replay and "replay: run.trace" in replay and "+ / - speed" in replay
+
+
 def test_live_tenths_are_the_record_s_own(recorded):
     """The world tells each tenth at its delivery's tick: the dashboard shows the record's
     times, not the times the telemetry that saw them went out."""
@@ -221,3 +240,45 @@ def test_forage_up_in_tmux_shows_map_progress_and_robots_and_ends_clean(root, tm
         assert replayed(str(trace)).telemetry["delivered"] == 14
     finally:
         subprocess.run(["tmux", "kill-session", "-t", session], capture_output=True)
+
+
+def _end_estimates():
+    """On each committed Experiment II run, at 25, 50 and 75 % of its end: the dashboard's
+    estimate of the end and the linear one, as a share of the true end."""
+    import numpy as np
+    import pandas as pd
+
+    from dashboard.render import expected_end_s
+
+    runs = pd.read_parquet(Path(__file__).parent.parent / "experiments" / "paper" / "results" / "exp2_tenths.parquet")
+    out = {q: ([], []) for q in (0.25, 0.5, 0.75)}
+    for times in runs.loc[~runs["censored"], "collection_times_s"]:
+        times = np.asarray(times)
+        end, n = times[-1], len(times)
+        for q, (ours, linear) in out.items():
+            done = int((times <= q * end).sum())
+            if 0 < done < n:
+                ours.append(expected_end_s(q * end, done, n) / end)
+                linear.append(q * end * n / done / end)
+    return out
+
+
+def test_the_run_shape_is_the_committed_runs_median():
+    import numpy as np
+    import pandas as pd
+
+    from dashboard.render import RUN_SHAPE
+
+    runs = pd.read_parquet(Path(__file__).parent.parent / "experiments" / "paper" / "results" / "exp2_tenths.parquet")
+    done = runs[~runs["censored"]]
+    shares = np.array([np.asarray(f, dtype=float) / f[-1] for f in done["fraction_times_s"]])
+    assert tuple(np.round(np.median(shares, axis=0), 2)) == RUN_SHAPE
+
+
+def test_the_estimated_end_beats_the_linear_one_on_the_committed_runs():
+    import numpy as np
+
+    for q, (ours, linear) in _end_estimates().items():
+        err, lin = np.abs(np.array(ours) - 1), np.abs(np.array(linear) - 1)
+        assert np.median(err) < np.median(lin), q
+        assert np.median(err) < 0.25, (q, np.median(err))  # the typical run: within a quarter
