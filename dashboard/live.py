@@ -165,19 +165,30 @@ class LiveView:
         live.update(render_dashboard(self.state, w, h), refresh=True)
 
 
-def attach(session, run: str) -> int:
-    """`forage dash`: watch a running deployment until q or the run's end."""
+SILENT_S = 10.0  # forage dash: no telemetry for this long from the start is a wrong run name
+
+
+class NoTelemetry(RuntimeError):
+    """Nothing came from the run: it is not running under that name."""
+
+
+def attach(session, run: str, silent_s: float = SILENT_S) -> DashState:
+    """`forage dash`: watch a running deployment until q or the run's end; the last state.
+    NoTelemetry if the run sends nothing for ``silent_s`` from the start."""
     state = DashState(run=run)
     feed = Feed(session, Keys(run))
     view = LiveView(state)
     keyboard = Keyboard()
+    start = time.monotonic()
     try:
         with keyboard.active(), Live(console=view.console, screen=True, auto_refresh=False) as live:
             while not view.quit and not state.done:
                 feed.apply(state)
+                if state.telemetry is None and time.monotonic() - start > silent_s:
+                    raise NoTelemetry(f"no telemetry from run {run!r} in {silent_s:.0f} s: is the name right?")
                 view.handle_keys(keyboard.pressed())
                 view.draw(live)
                 time.sleep(0.05)
     finally:
         feed.close()
-    return 0
+    return state

@@ -179,7 +179,7 @@ def _launcher(args: argparse.Namespace, scenario, deployment) -> Launcher:
 def cmd_dash(args: argparse.Namespace) -> int:
     import zenoh
 
-    from dashboard.live import attach
+    from dashboard.live import NoTelemetry, attach
     from deploy.run_dirs import ConnectError, check_credentials_file, read_connect
     from protocol.security import CredentialsError, read_credentials
     from protocol.session import config
@@ -200,6 +200,13 @@ def cmd_dash(args: argparse.Namespace) -> int:
     except (ConnectError, CredentialsError) as exc:
         print(f"forage dash: {exc}", file=sys.stderr)
         return 2
+    run_dir = Path(args.run_dir) if args.run_dir else None
+    if run_dir is not None and (run_dir / "record.json").exists():
+        print(f"forage dash: run {run} has finished; its record: {run_dir / 'record.json'}", file=sys.stderr)
+        return 1
+    if not any(_listening(e) for e in connect):
+        print(f"forage dash: nothing listens at {', '.join(connect)}: run {run} is not running", file=sys.stderr)
+        return 1
     try:
         session = zenoh.open(config("client", connect=connect, auth=creds))
     except zenoh.ZError:
@@ -207,7 +214,54 @@ def cmd_dash(args: argparse.Namespace) -> int:
         print(f"forage dash: cannot connect to {', '.join(connect)}: {why}", file=sys.stderr)
         return 1
     with session:
-        return attach(session, run)
+        try:
+            state = attach(session, run)
+        except NoTelemetry as exc:
+            print(f"forage dash: {exc} (forage up prints it)", file=sys.stderr)
+            return 1
+    _the_end(state, run_dir)
+    return 0
+
+
+def _listening(endpoint: str) -> bool:
+    """Whether something accepts connections at a tcp/tls endpoint (others: assume so)."""
+    import socket
+
+    proto, _, where = endpoint.partition("/")
+    host, _, port = where.rpartition(":")
+    if proto not in ("tcp", "tls") or not port.isdigit():
+        return True
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=2.0):
+            return True
+    except OSError:
+        return False
+
+
+def _the_end(state, run_dir: Path | None) -> None:
+    """After the run's end: its summary (the record's, once the launcher has written it)."""
+    import time as clock
+
+    from rich.console import Console
+
+    from dashboard.render import render_summary
+
+    if not state.done:
+        return  # q: the run goes on
+    record = None
+    for _ in range(50) if run_dir is not None else ():
+        if (run_dir / "record.json").exists():
+            try:
+                record = json.loads((run_dir / "record.json").read_text())
+                break
+            except ValueError:  # being written
+                pass
+        clock.sleep(0.2)
+    if record is not None:
+        Console().print(render_summary(record))
+    else:
+        t = state.telemetry
+        print(f"run {state.run} finished: {t['delivered']}/{t['total']} delivered at t = {t['time_s']:,.1f} s")
 
 
 def cmd_replay(args: argparse.Namespace) -> int:

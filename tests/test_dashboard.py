@@ -282,3 +282,39 @@ def test_the_estimated_end_beats_the_linear_one_on_the_committed_runs():
         err, lin = np.abs(np.array(ours) - 1), np.abs(np.array(linear) - 1)
         assert np.median(err) < np.median(lin), q
         assert np.median(err) < 0.25, (q, np.median(err))  # the typical run: within a quarter
+
+
+@pytest.mark.distributed
+def test_forage_dash_names_a_wrong_run_and_ends_with_the_record_s_summary(root, tmp_path):
+    import sys
+
+    run_dir = tmp_path / "run"
+    up = subprocess.Popen(
+        [sys.executable, "-m", "forage", "up", "--robots", "3", "--arena", "6", "--resources", "4"]
+        + ["--clock", "paced", "--speed", "20", "--time-limit", "300", "--run-dir", str(run_dir), "--json"],
+        cwd=root,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        deadline = time.monotonic() + 60
+        while not (run_dir / "connect.json").exists() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        info = json.loads((run_dir / "connect.json").read_text())
+        dash = [sys.executable, "-m", "forage", "dash"]
+        right = subprocess.Popen([*dash, "--run-dir", str(run_dir)], cwd=root, stdout=subprocess.PIPE, text=True)
+        wrong = subprocess.run(
+            [*dash, "--run", "no-such-run", "--connect", info["endpoint"], "--credentials", info["credentials"]],
+            cwd=root,
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
+        assert wrong.returncode == 1
+        assert "no telemetry from run 'no-such-run' in 10 s: is the name right?" in wrong.stderr
+        out, _ = right.communicate(timeout=120)
+        assert right.returncode == 0 and "run summary" in out  # not a blank screen at the end
+    finally:
+        up.kill() if up.poll() is None else None
+        up.communicate(timeout=60)

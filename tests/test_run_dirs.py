@@ -181,3 +181,20 @@ def test_a_failed_run_s_cause_is_one_line(tmp_path):
     (tmp_path / "robot-2.log").write_text("robot 2: memory cap of 130 MiB (RLIMIT_DATA) exceeded\n")
     assert failure_cause(tmp_path).startswith("robot 2: memory cap of 130 MiB (RLIMIT_DATA) exceeded")
     assert failure_cause(tmp_path / "none") == f"see {tmp_path / 'none'}/world.log"
+
+
+def test_forage_dash_on_a_finished_run_says_so(tmp_path, capsys):
+    _connect(tmp_path)
+    (tmp_path / "record.json").write_text("{}")
+    assert main(["dash", "--run-dir", str(tmp_path)]) == 1
+    err = capsys.readouterr().err
+    assert err == f"forage dash: run run-1 has finished; its record: {tmp_path / 'record.json'}\n"
+
+
+def test_forage_dash_where_nothing_listens_says_the_run_is_not_running(tmp_path, capsys):
+    from protocol.session import free_port
+
+    _connect(tmp_path, endpoint=f"tcp/127.0.0.1:{free_port()}")
+    assert main(["dash", "--run-dir", str(tmp_path)]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("forage dash: nothing listens at tcp/127.0.0.1:") and "run run-1 is not running" in err
