@@ -3,6 +3,7 @@ finishes, stop everything, and return the run record."""
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import time
@@ -14,7 +15,7 @@ import psutil
 
 from deploy.faults import Faults
 from deploy.launcher import Launcher
-from protocol.record import write_json
+from protocol.security import write_private
 
 
 def run_deployment(
@@ -72,7 +73,9 @@ def run_deployment(
     record["processes"]["orphans"] = len(orphans(mark))
     record["faults"] = {"log": [what for _, what in faults.log], "skipped": faults.skipped}
     if launcher.plan is None:  # a host of several writes its own (deploy.host_agent)
-        write_json(str(launcher.dir / "record.json"), record)
+        tmp = launcher.dir / "record.json.tmp"  # whole or not at all, and its user's alone
+        write_private(tmp, json.dumps(record))
+        tmp.replace(launcher.dir / "record.json")
     return record
 
 

@@ -192,7 +192,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--harness", choices=("inprocess", "distributed"), default="inprocess", help="where each trial runs"
     )
     sweep.add_argument("--dask", metavar="tcp://HOST:PORT", help="run on a Dask cluster")
-    sweep.add_argument("--flush-s", type=above(0), default=5.0, help="write finished rows at least this often")
+    sweep.add_argument(
+        "--flush-s",
+        type=above(0, inclusive=True),
+        default=5.0,
+        help="write finished rows at least this often (0: each as it finishes)",
+    )
     sweep.set_defaults(func=cmd_sweep)
     rep = sub.add_parser("report", help="statistics, tables and plots of results files")
     rep.add_argument("results", nargs="+", help="Parquet files read as one; ARGoS runs among them: compare simulators")
