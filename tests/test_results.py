@@ -49,3 +49,47 @@ def test_today_s_code_gives_the_first_committed_trial(group, name, table):
     trial = load_sweep(ROOT / "experiments" / group / f"{name}.toml").trials()[0]
     rec = run_one(trial.scenario)
     assert rec["collection_times_s"] == list(stored.loc[trial.key, "collection_times_s"])
+
+
+# -- the 100-seed comparison of scripts/paper_effect.py ------------------------------------------
+
+PAPER_EFFECT = ROOT / "experiments" / "paper" / "results" / "paper_effect.csv"
+CONFIGS, DISTS, SEEDS = ["faithful", "switches"], ["random", "clustered", "powerlaw"], 100
+
+
+def _paper_effect():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("paper_effect", ROOT / "scripts" / "paper_effect.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_paper_effect_table_and_output_are_what_the_committed_runs_give():
+    import contextlib
+    import io
+
+    pe = _paper_effect()
+    rows = pe.load(PAPER_EFFECT)
+    assert pe.markdown(rows, CONFIGS, DISTS, SEEDS) in (ROOT / "docs" / "results.md").read_text()
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        pe.report(rows, CONFIGS, DISTS, SEEDS)
+    assert printed.getvalue() == (TABLES / "paper_effect_output.txt").read_text()
+
+
+def test_the_paper_effect_runs_are_one_clean_commit_s_and_complete():
+    runs = pd.read_csv(PAPER_EFFECT)
+    keys = set(zip(runs["config"], runs["distribution"], runs["algorithm"], runs["seed"]))
+    assert len(runs) == len(keys) == len(CONFIGS) * len(DISTS) * 2 * SEEDS
+    assert runs["git_commit"].nunique() == 1 and not runs["git_dirty"].any()
+
+
+@pytest.mark.slow
+def test_today_s_code_gives_the_first_paper_effect_trial():
+    pe = _paper_effect()
+    runs = pd.read_csv(PAPER_EFFECT).sort_values(["config", "distribution", "algorithm", "seed"])
+    first = runs.iloc[0]
+    row = pe.one((first["config"], first["distribution"], first["algorithm"], int(first["seed"])))
+    assert row["completion_time_s"] == first["completion_time_s"] and row["t90_s"] == first["t90_s"]
