@@ -318,3 +318,20 @@ def test_forage_dash_names_a_wrong_run_and_ends_with_the_record_s_summary(root, 
     finally:
         up.kill() if up.poll() is None else None
         up.communicate(timeout=60)
+
+
+def test_on_the_committed_default_run_the_time_to_go_is_within_a_quarter_of_the_end():
+    """tests/data/dashboard/default.trace: forage up on the built-in default (16 robots,
+    48 resources, lockstep), the run docs/dashboard.md's frame is drawn from."""
+    from dashboard.render import expected_end_s
+
+    record = json.loads((RECORDED / "default_record.json").read_text())
+    end = record["completion_time_s"]
+    state, items = DashState(), iter(frames(str(RECORDED / "default.trace")))
+    for q in (0.25, 0.5, 0.75):
+        while state.telemetry is None or state.telemetry["time_s"] < q * end:
+            _, kind, payload = next(items)
+            apply_message(state, kind, payload)
+        t = state.telemetry
+        estimate = expected_end_s(t["time_s"], t["delivered"], t["total"])
+        assert abs(estimate / end - 1) <= 0.25, (q, estimate, end)
