@@ -3,6 +3,7 @@ import signal
 import subprocess
 import sys
 import time
+import warnings
 
 import numpy as np
 import pandas as pd
@@ -340,7 +341,9 @@ def test_a_report_never_pools_runs_of_different_scenarios_and_a_sweep_will_not_m
         run_sweep(load_sweep(files[3]), tmp_path / "r2.parquet", workers=1)
     assert (tmp_path / "r2.parquet").read_bytes() == before
     # two files of different scenarios on one command line: a table each, and a line saying so
-    table, out, _ = report([tmp_path / "r2.parquet", tmp_path / "r3.parquet"], tmp_path / "rep", make_plots=False)
+    with warnings.catch_warnings():  # trials that never reached a tenth: NaN, and no numpy warning
+        warnings.simplefilter("error", RuntimeWarning)
+        table, out, _ = report([tmp_path / "r2.parquet", tmp_path / "r3.parquet"], tmp_path / "rep", make_plots=False)
     text = (out / "report.md").read_text()
     assert "These runs hold 2 different scenarios" in text
     assert "## like: robots = 2" in text and "## like: robots = 3" in text
