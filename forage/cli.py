@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from forage.hosts import add_host_commands
-from forage.options import Parser, above, add_scenario_options, scenario_from_args
+from forage.options import Parser, above, add_scenario_options, new_file, scenario_from_args
 from forage.up import add_dash_commands, add_up_command
 from protocol.scenario import ScenarioError, parameter_doc, parameter_names
 
@@ -181,7 +181,7 @@ def build_parser() -> argparse.ArgumentParser:
     params.set_defaults(func=cmd_params)
     sweep = sub.add_parser("sweep", help="run a sweep file's trials (resumable)")
     sweep.add_argument("file")
-    sweep.add_argument("--out", help="Parquet file (default: FILE with .parquet)")
+    sweep.add_argument("--out", type=new_file, help="Parquet file (default: FILE with .parquet)")
     sweep.add_argument(
         "--workers",
         type=above(1, int, inclusive=True),

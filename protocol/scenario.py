@@ -570,8 +570,12 @@ def load_fault_plan(path: str | Path, scenario: Scenario) -> Scenario:
 
 
 def load_scenario(path: str | Path, base: Scenario | None = None) -> Scenario:
+    """A scenario file; any bad key or value is one ScenarioError naming the file."""
     data = read_toml(path, "scenario file")
-    return scenario_from_mapping(data, base)
+    try:
+        return scenario_from_mapping(data, base)
+    except ScenarioError as exc:
+        raise ScenarioError(f"scenario file {path}: {exc}") from None
 
 
 def parse_assignment(text: str) -> tuple[str, str]:

@@ -23,6 +23,7 @@ BAD = [
     (["check-controller", "cpfa", "--speed", "inf"], "argument --speed: inf: must be above 0"),
     (["host", "--deploy", "d.toml", "--host", "a", "--mem-mib", "64"], "argument --mem-mib: 64: must be at least 128"),
     (["up", "--robots", "many"], "argument --robots: invalid int value: 'many'"),
+    (["sweep", "x.toml", "--out", "no/such/r.parquet"], "argument --out: no/such/r.parquet: its directory no/such"),
 ]
 
 
@@ -96,3 +97,16 @@ def test_a_ca_that_is_not_pem_is_one_line_and_writes_nothing(tmp_path, capsys):
     err = _one_line(capsys, ["certs", "--deploy", str(deploy), "--ca-cert", readme, "--ca-key", readme], 2)
     assert "--ca-cert" in err and "not a PEM certificate" in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["d.toml"]
+
+
+def test_a_scenario_file_with_a_typo_is_one_line_naming_the_file(tmp_path, capsys):
+    f = tmp_path / "s.toml"
+    f.write_text("robots = 4\nrobts = 5\n")
+    err = _one_line(capsys, ["sim", "--scenario", str(f)], 2)
+    assert err.startswith(f"forage: scenario file {f}: robts: unknown scenario field")
+
+
+def test_params_takes_a_built_in_algorithm_too(capsys):
+    assert main(["params", "--algorithm", "cpfa"]) == 0
+    out = capsys.readouterr().out
+    assert "cpfa.p_give_up" in out and "plugin." not in out

@@ -119,6 +119,7 @@ def test_the_header_says_paused_replay_and_the_keys(recorded):
     state = replayed(recorded[0], 0.5)
     live = text_of(render_progress(state), 100)
     assert "x real time" in live and "q quit · p pause · g grid" in live and "PAUSED" not in live
+    assert "heard ago" in text_of(render_robots(state, 10, 100), 100)  # its unit: seconds, since
     state.paused = True
     assert "PAUSED (p resumes)" in text_of(render_progress(state), 100)
     state.replay_speed, state.run = 8.0, "run.trace"
