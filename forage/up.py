@@ -278,3 +278,29 @@ def cmd_replay(args: argparse.Namespace) -> int:
         print(f"forage replay: {args.trace}: cut off after t = {t:,.0f} s ({cut_off[0]} bytes of a frame left)")
         return 1
     return 0
+
+
+def add_plot_command(sub) -> None:
+    plot = sub.add_parser("plot", help="a picture (PNG) and a film (GIF, or MP4 with ffmpeg) of a recorded trace")
+    plot.add_argument("trace", help="a trace of forage up --trace")
+    plot.add_argument("--out", type=new_file, help="the picture (default: TRACE with .png)")
+    plot.add_argument("--film", type=new_file, metavar="FILE", help="also a film: FILE.gif, or FILE.mp4 with ffmpeg")
+    plot.add_argument("--frames", type=above(2, int, inclusive=True), default=100, help="the film's frames")
+    plot.add_argument("--dpi", type=above(20, int, inclusive=True), default=120, help="the picture's dots per inch")
+    plot.set_defaults(func=cmd_plot)
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    from dashboard.plot import film, picture, read
+    from dashboard.replay import TraceError
+
+    try:
+        run = read(args.trace)
+        made = [picture(run, args.out or str(Path(args.trace).with_suffix(".png")), dpi=args.dpi)]
+        if args.film:
+            made.append(film(run, args.film, frames=args.frames))
+    except (TraceError, ValueError) as exc:
+        print(f"forage plot: {exc}", file=sys.stderr)
+        return 2
+    print(f"forage plot: {', '.join(map(str, made))} ({len(run.times)} telemetry frames of {run.times[-1]:,.0f} s)")
+    return 0

@@ -1,0 +1,186 @@
+"""`forage plot`: a trace of `forage up --trace` as a picture and a film of the arena.
+
+The picture holds the whole run: each robot's trajectory, the resources where they lay
+(coloured by when they were collected; hollow if never), the nest, the visitation
+grid's final heat map, a legend and a 1 m scale. The film shows the robots and the
+resources left frame by frame, with the simulated time on each. A long trace renders
+in bounded time and memory: at most ``MAX_SAMPLES`` telemetry frames are kept while it
+is read (every other one is dropped, and the keeping interval doubled, each time that
+many are held), and a film has at most ``frames`` frames, evenly spaced in simulated
+time.
+"""
+
+from __future__ import annotations
+
+import shutil
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from dashboard.replay import frames as trace_frames
+from protocol import codec
+
+MAX_SAMPLES = 4000  # telemetry frames kept of a trace, whatever its length
+NEST_RADIUS_M = 0.25  # the default scenario's (a trace does not carry the scenario)
+ROBOT_COLOURS = "tab20"
+
+
+@dataclass
+class Run:
+    """What a trace shows, sampled: times, poses, the resources left, the last grid."""
+
+    times: list[float] = field(default_factory=list)
+    poses: list[np.ndarray] = field(default_factory=list)  # per sample: robots x (x, y, carrying)
+    left: list[np.ndarray] = field(default_factory=list)  # per sample: the resources still out
+    delivered: list[int] = field(default_factory=list)
+    total: int = 0
+    grid: dict | None = None
+    first_resources: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    gone_at: np.ndarray = field(default_factory=lambda: np.zeros(0))  # each first resource: when it went
+
+    @property
+    def half(self) -> float:
+        if self.grid is not None:
+            return self.grid["n"] * self.grid["cell_m"] / 2
+        pts = [np.abs(p[:, :2]).max() for p in self.poses if len(p)] + [np.abs(self.first_resources).max(initial=1)]
+        return float(max(pts)) + 0.5
+
+
+def read(path: str) -> Run:
+    """A trace, decoded through the codec as the dashboard decodes it, sampled to at most
+    MAX_SAMPLES telemetry frames."""
+    run, gap, last = Run(), 0.0, None  # gap: the least simulated time between two kept frames
+    for kind, msg in _messages(path):
+        if kind == "grid":
+            run.grid = msg
+            continue
+        res = np.array(msg["resources"], dtype=float).reshape(-1, 2)
+        if not run.times:
+            run.first_resources, run.total = res, msg["total"]
+            run.gone_at = np.full(len(res), np.nan)
+        _note_gone(run, res, msg["time_s"])
+        last = msg
+        if len(run.times) and msg["time_s"] - run.times[-1] < gap and not msg["done"]:
+            continue
+        _keep(run, msg, res)
+        if len(run.times) >= MAX_SAMPLES:  # halve what is held, and keep as sparsely from now on
+            for name in ("times", "poses", "left", "delivered"):
+                setattr(run, name, getattr(run, name)[::2])
+            gap = (run.times[-1] - run.times[0]) / (len(run.times) - 1)
+    if last is not None and (not run.times or run.times[-1] != last["time_s"]):
+        _keep(run, last, np.array(last["resources"], dtype=float).reshape(-1, 2))
+    if not run.times:
+        raise ValueError(f"{path}: the trace holds no telemetry")
+    return run
+
+
+def _messages(path: str):
+    """(kind, message) of a trace's telemetry and grid frames, decoded and checked through
+    the codec as the dashboard decodes them (a bad one is skipped: it changes nothing)."""
+    for _, kind, payload in trace_frames(path):
+        if kind in ("telemetry", "grid"):
+            try:
+                yield kind, codec.decode(kind, payload)
+            except codec.ProtocolError:
+                continue
+
+
+def _keep(run: Run, msg: dict, res: np.ndarray) -> None:
+    rows = [(r[0], r[1], float(r[4])) for r in msg["robots"]]
+    run.times.append(msg["time_s"])
+    run.poses.append(np.array(rows, dtype=float).reshape(-1, 3))
+    run.left.append(res)
+    run.delivered.append(msg["delivered"])
+
+
+def _note_gone(run: Run, res: np.ndarray, t: float) -> None:
+    """Mark the first layout's resources no longer among those left (picked up) at ``t``."""
+    waiting = np.isnan(run.gone_at)
+    if not waiting.any():
+        return
+    if len(res) == 0:
+        run.gone_at[waiting] = t
+        return
+    d = np.min(np.linalg.norm(run.first_resources[waiting][:, None, :] - res[None, :, :], axis=2), axis=1)
+    idx = np.flatnonzero(waiting)[d > 1e-3]
+    run.gone_at[idx] = t
+
+
+def picture(run: Run, out: str | Path, size_in: float = 8.0, dpi: int = 120) -> Path:
+    """The whole run in one PNG."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    half = run.half
+    fig, ax = plt.subplots(figsize=(size_in * 1.25, size_in), dpi=dpi, layout="constrained")
+    if run.grid is not None:
+        g = run.grid
+        counts = (np.array(g["visits"]) + np.array(g["reservations"])).reshape(g["n"], g["n"]).T
+        im = ax.imshow(counts, origin="lower", extent=(-half, half, -half, half), cmap="Greys", alpha=0.55)
+        fig.colorbar(im, ax=ax, shrink=0.7, label="grid: visits + reservations")
+    paths = np.stack([p[:, :2] for p in run.poses if len(p) == len(run.poses[0])], axis=1)  # robots x t x 2
+    cmap = plt.get_cmap(ROBOT_COLOURS)
+    for i, track in enumerate(paths):
+        ax.plot(track[:, 0], track[:, 1], lw=0.6, alpha=0.7, color=cmap(i % cmap.N))
+    ax.plot([], [], lw=1, color=cmap(0), label="robot trajectories")
+    res, gone = run.first_resources, run.gone_at
+    took = ~np.isnan(gone)
+    if took.any():
+        sc = ax.scatter(
+            *res[took].T, c=gone[took], cmap="viridis", s=22, marker="o", label="resource (by collection time)"
+        )
+        fig.colorbar(sc, ax=ax, shrink=0.7, label="collected at (simulated s)")
+    if (~took).any():
+        ax.scatter(*res[~took].T, s=26, facecolors="none", edgecolors="green", label="resource never collected")
+    ax.add_patch(plt.Circle((0, 0), NEST_RADIUS_M, color="red", alpha=0.6, label="nest"))
+    ax.plot([half - 1.3, half - 0.3], [-half + 0.3] * 2, color="black", lw=3)
+    ax.text(half - 0.8, -half + 0.45, "1 m", ha="center", fontsize=9)
+    ax.set(xlim=(-half, half), ylim=(-half, half), aspect="equal", xlabel="x (m)", ylabel="y (m)")
+    ax.set_title(f"{run.delivered[-1]}/{run.total} collected by t = {run.times[-1]:,.0f} s (simulated)")
+    ax.legend(loc="upper left", fontsize=8, framealpha=0.85)
+    out = Path(out)
+    fig.savefig(out)
+    plt.close(fig)
+    return out
+
+
+def film(run: Run, out: str | Path, frames: int = 100, fps: int = 10, size_in: float = 6.0) -> Path:
+    """The run frame by frame: GIF, or MP4 when ``out`` ends in .mp4 and ffmpeg exists."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter
+
+    out = Path(out)
+    if out.suffix == ".mp4" and shutil.which("ffmpeg") is None:
+        raise ValueError(f"{out}: an MP4 needs ffmpeg, which is not installed here (write a .gif)")
+    times = np.array(run.times)
+    picks = np.unique(np.searchsorted(times, np.linspace(times[0], times[-1], max(2, frames))))
+    picks = picks[picks < len(times)]
+    half = run.half
+    fig, ax = plt.subplots(figsize=(size_in, size_in), dpi=80)
+    ax.set(xlim=(-half, half), ylim=(-half, half), aspect="equal", xlabel="x (m)", ylabel="y (m)")
+    ax.add_patch(plt.Circle((0, 0), NEST_RADIUS_M, color="red", alpha=0.6))
+    left = ax.scatter([], [], s=14, color="green", label="resources left")
+    bots = ax.scatter([], [], s=30, color="tab:blue", edgecolors="black", label="robots (orange: carrying)")
+    clock = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top", fontsize=11)
+    ax.legend(loc="upper right", fontsize=8)
+
+    def draw(k):
+        i = picks[k]
+        left.set_offsets(run.left[i] if len(run.left[i]) else np.zeros((0, 2)))
+        p = run.poses[i]
+        bots.set_offsets(p[:, :2] if len(p) else np.zeros((0, 2)))
+        bots.set_color(["tab:orange" if c else "tab:blue" for c in p[:, 2]] if len(p) else [])
+        clock.set_text(f"t = {run.times[i]:,.0f} s   {run.delivered[i]}/{run.total} collected")
+        return left, bots, clock
+
+    anim = FuncAnimation(fig, draw, frames=len(picks), blit=False)
+    writer = FFMpegWriter(fps=fps) if out.suffix == ".mp4" else PillowWriter(fps=fps)
+    anim.save(out, writer=writer)
+    plt.close(fig)
+    return out

@@ -1,0 +1,82 @@
+"""forage plot: the committed traces as a picture and a film, read back as images."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from dashboard import plot
+from forage.cli import main
+
+DATA = Path(__file__).parent / "data" / "dashboard"
+
+
+@pytest.fixture(scope="module")
+def small():
+    return plot.read(str(DATA / "run.trace")), json.loads((DATA / "record.json").read_text())
+
+
+def test_a_trace_reads_as_its_record_says(small):
+    run, record = small
+    assert run.delivered[-1] == record["collected"] and run.total == record["resources"]
+    assert run.times[-1] == pytest.approx(record["sim_time_s"], abs=1.0)
+    assert np.count_nonzero(~np.isnan(run.gone_at)) == record["collected"]  # each collected resource, once
+    assert run.grid is not None and run.half == pytest.approx(record["arena_m"] / 2)
+
+
+def test_the_picture_holds_tracks_resources_nest_and_legend(small, tmp_path):
+    run, _ = small
+    png = plot.picture(run, tmp_path / "run.png")
+    img = np.asarray(Image.open(png).convert("RGB"))
+    assert img.shape == (960, 1200, 3)
+    assert len(np.unique(img.reshape(-1, 3), axis=0)) > 200  # not blank: tracks, shades, colour bars
+    nest = np.all(np.abs(img.astype(int) - (255, 102, 102)) <= 12, axis=2)  # red at 0.6 over white
+    assert nest.sum() > 50  # the nest, and its patch in the legend
+    dark_purple = np.all(np.abs(img.astype(int) - (68, 1, 84)) <= 20, axis=2)  # viridis' first colour
+    assert dark_purple.sum() > 20  # the collection-time colour bar
+
+
+def test_the_film_has_its_frames_each_with_its_time(small, tmp_path):
+    run, _ = small
+    gif = plot.film(run, tmp_path / "run.gif", frames=12)
+    with Image.open(gif) as im:
+        assert im.n_frames == 12
+        shots = []
+        for k in (0, im.n_frames - 1):
+            im.seek(k)
+            shots.append(np.asarray(im.convert("L")))
+    assert all(len(np.unique(s)) > 8 for s in shots)  # not blank
+    assert (shots[0] != shots[1]).sum() > 100  # robots moved, the clock changed
+
+
+def test_a_long_trace_is_sampled_to_a_bound_over_its_whole_length(monkeypatch):
+    monkeypatch.setattr(plot, "MAX_SAMPLES", 50)
+    run = plot.read(str(DATA / "default.trace"))
+    assert len(run.times) <= 50 and run.times[0] < 30 and run.times[-1] == pytest.approx(3110.5, abs=1)
+    gaps = np.diff(run.times)
+    assert gaps.max() < 4 * np.median(gaps)  # evenly spread, not the end crowded
+
+
+def test_forage_plot_writes_both_and_refuses_what_is_no_trace(tmp_path, capsys):
+    assert (
+        main(
+            [
+                "plot",
+                str(DATA / "run.trace"),
+                "--out",
+                str(tmp_path / "a.png"),
+                "--film",
+                str(tmp_path / "a.gif"),
+                "--frames",
+                "5",
+            ]
+        )
+        == 0
+    )
+    assert (tmp_path / "a.png").stat().st_size > 10_000 and Image.open(tmp_path / "a.gif").n_frames == 5
+    capsys.readouterr()
+    assert main(["plot", str(Path(__file__).parent.parent / "README.md"), "--out", str(tmp_path / "b.png")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "not a trace of forage up --trace" in err
