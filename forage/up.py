@@ -304,3 +304,29 @@ def cmd_plot(args: argparse.Namespace) -> int:
         return 2
     print(f"forage plot: {', '.join(map(str, made))} ({len(run.times)} telemetry frames of {run.times[-1]:,.0f} s)")
     return 0
+
+
+def add_series_command(sub) -> None:
+    series = sub.add_parser("series", help="a trace's time series as Parquet: one row per robot and frame")
+    series.add_argument("trace", help="a trace of forage up --trace")
+    series.add_argument("--out", type=new_file, help="the Parquet file (default: TRACE with .parquet)")
+    series.add_argument(
+        "--every", type=above(0, inclusive=True), default=1.0, metavar="S", help="at most a frame per S simulated s"
+    )
+    series.set_defaults(func=cmd_series)
+
+
+def cmd_series(args: argparse.Namespace) -> int:
+    from dashboard.replay import TraceError
+    from dashboard.series import robot_series
+
+    try:
+        frame = robot_series(args.trace, args.every)
+    except (TraceError, ValueError) as exc:
+        print(f"forage series: {exc}", file=sys.stderr)
+        return 2
+    out = args.out or str(Path(args.trace).with_suffix(".parquet"))
+    frame.to_parquet(out, index=False)
+    robots, end = frame["robot"].nunique(), frame["time_s"].max()
+    print(f"forage series: {out}: {len(frame):,} rows, {robots} robots, to t = {end:,.0f} s")
+    return 0
