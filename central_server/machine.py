@@ -274,18 +274,4 @@ class ServerMachine:
         return self.world_gone_since is not None and now - self.world_gone_since >= self.world_grace_s
 
     def grid(self) -> Publish:
-        g, ph = self.core.grid, self.core.pheromones
-        return Publish(
-            self.keys.grid,
-            codec.encode(
-                "grid",
-                {
-                    "n": g.n,
-                    "cell_m": g.cell_m,
-                    "visits": g.visits.ravel().tolist(),
-                    "reservations": g.reservations.ravel().tolist(),
-                    "waypoints": [[w.x, w.y, w.laid_s] for w in ph.waypoints],
-                    "counters": self.counters,
-                },
-            ),
-        )
+        return Publish(self.keys.grid, codec.encode("grid", {**self.core.observed(), "counters": self.counters}))

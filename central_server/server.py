@@ -86,6 +86,18 @@ class CentralServer:
     def _positions(req: ServerRequest) -> list[tuple[float, float]]:
         return list(req.batch) + ([req.lay_at] if req.lay_at is not None else [])
 
+    def observed(self) -> dict:
+        """What observers are told of the grid and the pheromones (a "grid" message's fields
+        but the counters), the same from the server process and the in-process engine."""
+        g, ph = self.grid, self.pheromones
+        return {
+            "n": g.n,
+            "cell_m": g.cell_m,
+            "visits": g.visits.ravel().tolist(),
+            "reservations": g.reservations.ravel().tolist(),
+            "waypoints": [[w.x, w.y, w.laid_s] for w in ph.waypoints],
+        }
+
     def handle(self, req: ServerRequest, truth: NestTruth, now_s: float) -> ServerReply:
         return self.handle_all([(req, truth, now_s)])[0]
 

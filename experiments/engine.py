@@ -120,13 +120,29 @@ class Trial:
         )
 
 
-def run_trial(scenario: Scenario, progress: Progress | None = None, progress_every: int = 1600) -> dict[str, Any]:
-    """Run one trial to completion (or the time limit) and return its record."""
+def run_trial(
+    scenario: Scenario, progress: Progress | None = None, progress_every: int = 1600, trace: str | None = None
+) -> dict[str, Any]:
+    """Run one trial to completion (or the time limit) and return its record; ``trace``:
+    also write it as ``forage up --trace`` would (experiments.trace)."""
     t0 = time.perf_counter()
     trial = Trial(scenario)
-    while not trial.finished:
-        trial.tick()
-        if progress is not None and trial.world.tick % progress_every == 0:
-            progress(trial.world.tick, trial.world.delivered)
-    trial.tick()  # the last wakes (e.g. the final delivery's) are answered, as in lockstep
+    writer = None
+    if trace is not None:
+        from experiments.trace import TraceWriter
+
+        writer = TraceWriter(trial, trace)
+    try:
+        while not trial.finished:
+            trial.tick()
+            if progress is not None and trial.world.tick % progress_every == 0:
+                progress(trial.world.tick, trial.world.delivered)
+            if writer is not None:
+                writer.tick()
+        trial.tick()  # the last wakes (e.g. the final delivery's) are answered, as in lockstep
+        if writer is not None:
+            writer.tick(done=True)
+    finally:
+        if writer is not None:
+            writer.close()
     return trial.record(time.perf_counter() - t0)

@@ -34,7 +34,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
 
     scenario = scenario_from_args(args)
     if args.json:
-        print(json.dumps(run_trial(scenario)))
+        print(json.dumps(run_trial(scenario, trace=args.trace)))
         return 0
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
@@ -52,7 +52,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
         def progress(tick: int, delivered: int) -> None:
             bar.update(task, completed=delivered, sim=tick * dt)
 
-        record = run_trial(scenario, progress=progress)
+        record = run_trial(scenario, progress=progress, trace=args.trace)
     print_summary(record)
     return 0
 
@@ -175,6 +175,9 @@ def build_parser() -> argparse.ArgumentParser:
     sim = sub.add_parser("sim", help="run one in-process trial and print its record")
     add_scenario_options(sim)
     sim.add_argument("--json", action="store_true", help="print exactly one JSON record")
+    sim.add_argument(
+        "--trace", metavar="FILE", type=new_file, help="also write the run as forage up --trace does (for replay, plot)"
+    )
     sim.set_defaults(func=cmd_sim)
     params = sub.add_parser("params", help="list every parameter with its default")
     params.add_argument("--algorithm", metavar="NAME", help="also list this controller plugin's own parameters")

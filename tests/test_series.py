@@ -52,3 +52,29 @@ def test_forage_series_writes_parquet_pandas_reads_in_one_line(tmp_path, capsys)
     frame = pd.read_parquet(out)
     assert {"time_s", "robot", "x", "y", "state", "carrying", "delivered"} <= set(frame.columns)
     assert {kind for _, kind, _ in messages(str(DATA / "run.trace"))} == {"telemetry", "grid", "procs"}
+
+
+def test_forage_sim_writes_the_trace_format_that_replay_plot_and_series_read(tmp_path, capsys):
+    from dashboard.live import apply_message
+    from dashboard.plot import picture, read
+    from dashboard.replay import frames
+    from dashboard.state import DashState
+
+    trace = tmp_path / "sim.trace"
+    argv = ["sim", "--robots", "4", "--arena", "6", "--resources", "6", "--seed", "2", "--json", "--trace", str(trace)]
+    assert main(argv) == 0
+    record = json.loads(capsys.readouterr().out)
+    state = DashState()
+    for _, kind, payload in frames(str(trace)):
+        assert apply_message(state, kind, payload)  # every frame passes the codec's checks
+    assert state.done and state.telemetry["delivered"] == record["collected"]
+    assert [state.tenths.get(k) for k in range(1, 11)] == record["fraction_times_s"]
+    series = robot_series(str(trace))
+    assert series["delivered"].max() == record["collected"]
+    assert picture(read(str(trace)), tmp_path / "sim.png").stat().st_size > 10_000
+    # writing the trace changes nothing of the run
+    from experiments.engine import run_trial
+    from protocol.scenario import Scenario
+
+    plain = run_trial(Scenario(robots=4, arena_m=6.0, resources=6, seed=2))
+    assert plain["collection_times_s"] == record["collection_times_s"] and plain["distance_m"] == record["distance_m"]

@@ -25,19 +25,19 @@ from protocol.exchange import in_robot_order
 from protocol.keys import Keys
 from protocol.links import LinkLayer
 from protocol.messages import Command, Observation
-from protocol.record import build_record, tenth_thresholds
+from protocol.record import build_record
 from protocol.rejections import Rejections
 from protocol.scenario import Scenario
 from protocol.seeds import LAYOUT, WORLD, streams
 from protocol.timing import REWAKE_S, Clock
 from robot_agent.registry import resolve
 from world.core import World
+from world.telemetry import Telemetry
 
 log = logging.getLogger("world")
 LATENCY_SAMPLES = 100_000  # a bounded reservoir of wake-to-answer latencies
 LIVE_LATENCY_SAMPLES = 1_000
 MAX_WAITING_TOKENS = 4  # per robot id, whatever is declared
-EVENTS_PER_TELEMETRY = 50
 MAX_LIVES = 10_000  # the record's deaths and returns: a flapping link must not grow it for ever
 
 
@@ -133,6 +133,7 @@ class WorldMachine:
             scenario.params.faults, scenario.seed, scenario.robots, self.dt, ("observations", "commands")
         )
         self.world = World(scenario, rngs[LAYOUT], rngs[WORLD], self.links)
+        self.observed = Telemetry(self.world)  # what observers are told
         self.max_ticks = round(scenario.time_limit_s / self.dt)
         self.counters: Counter[str] = Counter()
         self.rejections = Rejections(log)
@@ -147,7 +148,6 @@ class WorldMachine:
         self.server_up = False
         self.latencies = Latencies(self.dt)
         self.events: list[list[Any]] = []  # for the next telemetry
-        self.tenths_sent = 0  # tenths of the resources told to observers
         self.expect: dict[int, int] = {}  # robot -> tick of the wake it must answer
         self.announced: dict[int, set[int]] = {}  # tick -> robots whose request reaches then
         self.parked: dict[int, tuple[int, Command]] = {}  # robot -> a self-woken answer's tick
@@ -400,41 +400,11 @@ class WorldMachine:
 
     # -- what observers see -------------------------------------------------------------
     def telemetry(self, now: float, wall_s: float, done: bool = False) -> Publish:
-        w = self.world
-        # whole columns at once: this runs on the world's main thread ten times a second
-        poses = np.round(np.column_stack([w.z.real, w.z.imag, w.heading]), 3).tolist()
-        robots = []
-        for i, ((x, y, h), st, c, a) in enumerate(zip(poses, w.states, w.carried.tolist(), w.alive.tolist())):
-            trips, fill, heard = self.brain_info.get(i, (0, 0, now))
-            robots.append([x, y, h, st, c, a, trips, fill, round(now - heard, 2)])
-        self._tenths(w)
-        left = w.resources[w.in_arena]
-        msg = {
-            "tick": w.tick,
-            "tick_s": self.dt,
-            "time_s": w.tick * self.dt,
-            "delivered": w.delivered,
-            "total": len(w.resources),
-            "robots": robots,
-            "resources": np.round(np.column_stack([left.real, left.imag]), 3).tolist(),
-            "events": self.events[-EVENTS_PER_TELEMETRY:],
-            # the live figures are of the latest answers (the record has the whole run's)
-            "counters": {**self.counters, **self.latencies.live()},
-            "done": done,
-            "wall_s": wall_s,
-        }
+        # the live figures are of the latest answers (the record has the whole run's)
+        counters = {**self.counters, **self.latencies.live()}
+        msg = self.observed.message(self.events, self.brain_info, counters, now, wall_s, done)
         self.events = []
         return Publish(self.keys.telemetry, codec.encode("telemetry", msg))
-
-    def _tenths(self, w) -> None:
-        """A "tenth" event for each tenth of the resources completed since the last
-        telemetry, at its delivery's own tick (the record's), not at the telemetry's."""
-        ticks, robots = w.tally.delivery_ticks, w.tally.delivery_robots
-        marks = tenth_thresholds(len(w.resources))
-        while self.tenths_sent < len(marks) and marks[self.tenths_sent] <= len(ticks):
-            n = marks[self.tenths_sent]
-            self.events.append([ticks[n - 1], "tenth", robots[n - 1]])
-            self.tenths_sent += 1
 
     def progress(self, done: bool = False) -> dict[str, Any]:
         w = self.world
