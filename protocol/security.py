@@ -47,7 +47,9 @@ RIGHTS: dict[str, tuple[Right, ...]] = {
         (EGRESS, ("query",), ("server/upload/*", "server/tick")),
         (EGRESS, ("reply",), ("world/truth",)),
         (EGRESS, ("declare_queryable",), ("world/truth",)),
-        (EGRESS, ("declare_subscriber",), ("server/grid",)),
+        # any subscription that takes the grid, an observer's swarm/<run>/** too: a client
+        # sends a put only where the router has told it of a subscriber
+        (EGRESS, ("declare_subscriber",), ("**",)),
         (EGRESS, ("liveliness_token",), ("alive/world",)),
     ),
     # the world is the router: its own session is not a remote face, so these rules
@@ -73,11 +75,14 @@ RIGHTS: dict[str, tuple[Right, ...]] = {
         (INGRESS, ("declare_subscriber",), ("world/telemetry", "server/grid", "launcher/procs/*")),
         (INGRESS, ("declare_liveliness_subscriber", "liveliness_query"), ("alive/robot/*/*", "alive/world")),
         (EGRESS, ("put",), ("world/telemetry", "server/grid", "launcher/procs/*")),
-        (EGRESS, ("declare_subscriber",), ("launcher/procs/*",)),
+        (EGRESS, ("declare_subscriber",), ("**",)),  # as the server's: any that takes its table
         (EGRESS, ("liveliness_token",), ("alive/robot/*/*", "alive/world")),
     ),
-    OBSERVER: (  # forage dash and any outside client: it only listens
-        (INGRESS, ("declare_subscriber",), ("world/telemetry", "server/grid", "launcher/procs/*")),
+    # forage dash and any outside client: it only listens. It may subscribe to anything under
+    # the run (swarm/<run>/** too) and is sent only these three keys; robot liveliness stays
+    # closed to it (its keys carry boot ids)
+    OBSERVER: (
+        (INGRESS, ("declare_subscriber",), ("**",)),
         (EGRESS, ("put",), ("world/telemetry", "server/grid", "launcher/procs/*")),
     ),
 }

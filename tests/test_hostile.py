@@ -455,8 +455,9 @@ def test_the_router_rules_cover_every_key_and_message_the_nodes_use():
         "observer": [("declare_subscriber", k) for k in ("world/telemetry", "server/grid", "launcher/procs/*")],
     }
     for role, uses in used.items():
-        granted = {(m, k) for flow, ms, ks in RIGHTS[role] if flow == "ingress" for m in ms for k in ks}
-        assert set(uses) <= granted, role
+        granted = [(m, k) for flow, ms, ks in RIGHTS[role] if flow == "ingress" for m in ms for k in ks]
+        for m, key in uses:  # a use is granted by a rule whose key expression includes its key
+            assert any(m == gm and zenoh.KeyExpr(gk).includes(zenoh.KeyExpr(key)) for gm, gk in granted), (role, m, key)
     # every key the Keys class builds is in some rule
     built = {
         keys.wake(0),
@@ -655,3 +656,38 @@ def test_without_access_rules_a_stranger_cannot_poison_the_grid_either():
     launcher, record, replies = _poison_run(insecure=True)
     assert record["security"] == {"authentication": False, "access_control": False}
     _assert_not_poisoned(launcher, record, replies)
+
+
+@pytest.mark.distributed
+def test_an_observer_s_wildcard_subscription_gets_exactly_what_it_may_read():
+    """swarm/<run>/** as the observer: telemetry and grid arrive, no wake, no command, and no
+    robot liveliness (its keys carry boot ids)."""
+    import collections
+    import threading
+
+    launcher = Launcher(Scenario(robots=3, arena_m=6.0, resources=4, seed=2, time_limit_s=200.0), "paced", speed=10.0)
+    seen, stop, started = collections.Counter(), threading.Event(), []
+
+    def watch():
+        auth = launcher.own_credentials(OBSERVER)
+        prefix = f"swarm/{launcher.run}/"
+        with _open(launcher.endpoint, auth) as s:
+            sub = s.declare_subscriber(prefix + "**", lambda smp: seen.update([str(smp.key_expr)[len(prefix) :]]))
+            live = s.liveliness().declare_subscriber(prefix + "**", lambda smp: seen.update(["liveliness"]))
+            stop.wait(15)
+            sub.undeclare()
+            live.undeclare()
+
+    def start(launcher):
+        if not started and launcher.sim_time() is not None:
+            started.append(threading.Thread(target=watch))
+            started[0].start()
+
+    try:
+        run_deployment(launcher, on_tick=start, callback_errors="raise")
+    finally:
+        stop.set()
+        for t in started:
+            t.join(timeout=10)
+    assert seen["world/telemetry"] > 5 and seen["server/grid"] > 0
+    assert set(seen) <= {"world/telemetry", "server/grid", "launcher/procs/local"}, seen
