@@ -11,7 +11,7 @@ from typing import Any
 
 from forage.hosts import add_host_commands
 from forage.options import Parser, above, add_scenario_options, new_file, scenario_from_args
-from forage.up import add_dash_commands, add_plot_command, add_series_command, add_up_command
+from forage.up import add_dash_commands, add_echo_command, add_plot_command, add_series_command, add_up_command
 from protocol.scenario import ScenarioError, parameter_doc, parameter_names
 
 
@@ -227,6 +227,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_dash_commands(sub)
     add_plot_command(sub)
     add_series_command(sub)
+    add_echo_command(sub)
     add_host_commands(sub)
     return parser
 

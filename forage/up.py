@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 from pathlib import Path
 
 from deploy.launcher import ROBOT_NICE, Launcher
@@ -240,7 +241,6 @@ def _listening(endpoint: str) -> bool:
 
 def _the_end(state, run_dir: Path | None) -> None:
     """After the run's end: its summary (the record's, once the launcher has written it)."""
-    import time as clock
 
     from rich.console import Console
 
@@ -256,7 +256,7 @@ def _the_end(state, run_dir: Path | None) -> None:
                 break
             except ValueError:  # being written
                 pass
-        clock.sleep(0.2)
+        time.sleep(0.2)
     if record is not None:
         Console().print(render_summary(record))
     else:
@@ -329,4 +329,53 @@ def cmd_series(args: argparse.Namespace) -> int:
     frame.to_parquet(out, index=False)
     robots, end = frame["robot"].nunique(), frame["time_s"].max()
     print(f"forage series: {out}: {len(frame):,} rows, {robots} robots, to t = {end:,.0f} s")
+    return 0
+
+
+def add_echo_command(sub) -> None:
+    echo = sub.add_parser("echo", help="print, decoded, the keys an observer may read in a running deployment")
+    echo.add_argument("--run-dir", metavar="DIR", required=True, help="the run's directory (forage up prints it)")
+    echo.add_argument("--key", default="all", help="telemetry, grid, procs or all (an observer may read nothing else)")
+    echo.add_argument("--json", action="store_true", help="each message whole, as a JSON line")
+    echo.add_argument("--count", type=above(1, int, inclusive=True), help="stop after this many messages")
+    echo.set_defaults(func=cmd_echo)
+
+
+def cmd_echo(args: argparse.Namespace) -> int:
+    import zenoh
+
+    from dashboard.echo import READABLE, echo
+    from deploy.run_dirs import ConnectError, check_credentials_file, read_connect
+    from protocol.security import CredentialsError, read_credentials
+    from protocol.session import config
+
+    if args.key not in (*READABLE, "all"):
+        print(f"forage echo: an observer may read {', '.join(READABLE)} only, not {args.key!r}", file=sys.stderr)
+        return 2
+    try:
+        info = read_connect(Path(args.run_dir) / "connect.json")
+        if info.get("credentials"):
+            check_credentials_file(Path(info["credentials"]))
+        creds = read_credentials(info["credentials"]) if info.get("credentials") else None
+    except (ConnectError, CredentialsError) as exc:
+        print(f"forage echo: {exc}", file=sys.stderr)
+        return 2
+    if (Path(args.run_dir) / "record.json").exists():
+        print(f"forage echo: run {info['run']} has finished; its record: {args.run_dir}/record.json", file=sys.stderr)
+        return 1
+    session = None
+    for _ in range(10):  # a run just started may not listen yet
+        try:
+            session = zenoh.open(config("client", connect=[info["endpoint"]], auth=creds))
+            break
+        except zenoh.ZError:
+            time.sleep(0.5)
+    if session is None:
+        print(f"forage echo: cannot connect to {info['endpoint']}: is the run still going?", file=sys.stderr)
+        return 1
+    with session:
+        try:
+            echo(session, info["run"], args.key, args.json, args.count, out=lambda line: print(line, flush=True))
+        except KeyboardInterrupt:
+            return 130
     return 0

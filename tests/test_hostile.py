@@ -691,3 +691,36 @@ def test_an_observer_s_wildcard_subscription_gets_exactly_what_it_may_read():
             t.join(timeout=10)
     assert seen["world/telemetry"] > 5 and seen["server/grid"] > 0
     assert set(seen) <= {"world/telemetry", "server/grid", "launcher/procs/local"}, seen
+
+
+@pytest.mark.distributed
+def test_forage_echo_prints_what_an_observer_may_read_decoded(root, tmp_path):
+    run_dir = tmp_path / "run"
+    up = subprocess.Popen(
+        [sys.executable, "-m", "forage", "up", "--robots", "3", "--arena", "6", "--resources", "4", "--clock", "paced"]
+        + ["--speed", "10", "--time-limit", "200", "--run-dir", str(run_dir), "--json"],
+        cwd=root,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        _wait_for(lambda: json.loads((run_dir / "connect.json").read_text()))
+        _wait_for(lambda: json.loads((run_dir / "progress.json").read_text())["time_s"] >= 0)
+        echo = [sys.executable, "-m", "forage", "echo", "--run-dir", str(run_dir)]
+        lines = subprocess.run([*echo, "--json", "--count", "6"], cwd=root, capture_output=True, text=True, timeout=60)
+        assert lines.returncode == 0, lines.stderr
+        got = [json.loads(line) for line in lines.stdout.splitlines()]
+        assert len(got) == 6 and {g["key"].rsplit("/", 2)[-2] for g in got} <= {"world", "server", "procs"}
+        telemetry = [g["message"] for g in got if g["key"].endswith("world/telemetry")]
+        assert telemetry and {"time_s", "delivered", "robots"} <= set(telemetry[0])
+        table = subprocess.run(
+            [*echo, "--key", "grid", "--count", "1"], cwd=root, capture_output=True, text=True, timeout=60
+        )
+        assert table.returncode == 0 and "6x6 grid" in table.stdout
+        wake = subprocess.run([*echo, "--key", "robot/0/wake"], cwd=root, capture_output=True, text=True, timeout=60)
+        assert wake.returncode == 2 and wake.stderr.count("\n") == 1
+        assert "an observer may read telemetry, grid, procs only" in wake.stderr
+    finally:
+        up.kill() if up.poll() is None else None
+        up.communicate(timeout=60)
