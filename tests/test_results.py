@@ -18,6 +18,7 @@ BATCHES = [
     ("paper", "exp2_tenths", "exp2_tenths.md"),
     ("paper", "exp3_arena", "exp3_arena.md"),
     ("paper", "exp1_resources", "exp1_resources.md"),
+    ("gcfa_plus", "headline", "gcfa_plus/headline.md"),
 ]
 IDS = [name for _, name, _ in BATCHES]
 
