@@ -19,6 +19,10 @@ BATCHES = [
     ("paper", "exp3_arena", "exp3_arena.md"),
     ("paper", "exp1_resources", "exp1_resources.md"),
     ("gcfa_plus", "headline", "gcfa_plus/headline.md"),
+    ("faults", "upload_loss", "faults_upload_loss.md"),
+    ("faults", "observation_loss", "faults_observation_loss.md"),
+    ("faults", "crashes", "faults_crashes.md"),
+    ("faults", "server_down", "faults_server_down.md"),
 ]
 IDS = [name for _, name, _ in BATCHES]
 
