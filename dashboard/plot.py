@@ -18,8 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dashboard.replay import frames as trace_frames
-from protocol import codec
+from dashboard.series import messages
 
 MAX_SAMPLES = 4000  # telemetry frames kept of a trace, whatever its length
 NEST_RADIUS_M = 0.25  # the default scenario's (a trace does not carry the scenario)
@@ -51,9 +50,10 @@ def read(path: str) -> Run:
     """A trace, decoded through the codec as the dashboard decodes it, sampled to at most
     MAX_SAMPLES telemetry frames."""
     run, gap, last = Run(), 0.0, None  # gap: the least simulated time between two kept frames
-    for kind, msg in _messages(path):
+    for _, kind, msg in messages(path):
         if kind == "grid":
             run.grid = msg
+        if kind != "telemetry":
             continue
         res = np.array(msg["resources"], dtype=float).reshape(-1, 2)
         if not run.times:
@@ -73,17 +73,6 @@ def read(path: str) -> Run:
     if not run.times:
         raise ValueError(f"{path}: the trace holds no telemetry")
     return run
-
-
-def _messages(path: str):
-    """(kind, message) of a trace's telemetry and grid frames, decoded and checked through
-    the codec as the dashboard decodes them (a bad one is skipped: it changes nothing)."""
-    for _, kind, payload in trace_frames(path):
-        if kind in ("telemetry", "grid"):
-            try:
-                yield kind, codec.decode(kind, payload)
-            except codec.ProtocolError:
-                continue
 
 
 def _keep(run: Run, msg: dict, res: np.ndarray) -> None:

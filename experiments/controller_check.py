@@ -175,7 +175,8 @@ def check_observations(sc: Scenario, every: int = 40) -> Row:
         t.tick()
     for p in t.brains:
         tried += p.tried if isinstance(p, _Probe) else 0
-    seen = f"{tried:,} answers checked: every wake, and every {every}th of each robot's in 11 kinds"
+    kinds = len(list(observation_kinds(Observation(0, 0, 0.0, 0.0, 0.0, False, False), 0)))
+    seen = f"{tried:,} answers checked: every wake, and every {every}th of each robot's in {kinds} kinds"
     return Row("every kind of observation", not failures, seen if not failures else "; ".join(failures[:3]))
 
 
