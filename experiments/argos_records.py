@@ -49,9 +49,12 @@ def delivery_times(log: Any, resources: int, time_limit_s: float) -> list[float]
     return sorted(times)
 
 
-def record_from_log(sc: Scenario, log: Any, versions: dict[str, str], wall_s: float) -> dict[str, Any]:
+def record_from_log(
+    sc: Scenario, log: Any, versions: dict[str, str], wall_s: float, controller: str = "CPFA-ARGoS"
+) -> dict[str, Any]:
     """One ARGoS run as a record (protocol.record.build_record's fields that ARGoS gives:
-    no distances, no counters, no grid)."""
+    no distances, no counters, no grid); ``controller`` names what ran it
+    (scripts/argos/run.py: CPFA-ARGoS's own, or ours with the grid off or on)."""
     times = delivery_times(log, sc.resources, sc.time_limit_s)
     sim_time_s = log.get("sim_time_s")
     if isinstance(sim_time_s, bool) or not isinstance(sim_time_s, int | float) or sim_time_s < 0:
@@ -69,6 +72,8 @@ def record_from_log(sc: Scenario, log: Any, versions: dict[str, str], wall_s: fl
         "sim_time_s": float(sim_time_s),
         "wall_s": float(wall_s),
         "argos_commit": versions.get("argos3"),
+        "argos_version": versions.get("argos3-version"),
         "cpfa_argos_commit": versions.get("cpfa-argos"),
+        "argos_controller": controller,
         **provenance(),
     }

@@ -14,8 +14,8 @@
 # github.com/BCLab-UNM/CPFA-ARGoS. On Debian the compilers and libraries come from
 #   apt-get install cmake g++ pkg-config libfreeimage-dev libfreeimageplus-dev liblua5.2-dev lua5.2
 # BUILD_DIR gets prefix/ (ARGoS installed: bin/argos3, lib/, share/), cpfa/ (CPFA-ARGoS's
-# controller and loop-function libraries), loop/ (ours, scripts/argos/loop) and
-# versions.txt with both commits.
+# controller and loop-function libraries), loop/ (ours, scripts/argos/loop), gcfa/ (our GCFA
+# controller, scripts/argos/gcfa), probe/ and versions.txt with both commits.
 set -euo pipefail
 
 if [ $# -ne 3 ]; then
@@ -70,12 +70,17 @@ here=$(dirname "$(realpath "$0")")
 step loop-cmake cmake -S "$here/loop" -B "$out/loop" -DCPFA_SRC="$cpfa_src" -DCPFA_BUILD="$out/cpfa"
 step loop-make make -C "$out/loop"
 
+echo "== our GCFA controller and its loop functions (scripts/argos/gcfa)"
+step gcfa-cmake cmake -S "$here/gcfa" -B "$out/gcfa" -DCPFA_SRC="$cpfa_src" -DCPFA_BUILD="$out/cpfa" -DLOOP_BUILD="$out/loop"
+step gcfa-make make -C "$out/gcfa"
+
 echo "== the motion probe (scripts/argos/probe)"
 step probe-cmake cmake -S "$here/probe" -B "$out/probe"
 step probe-make make -C "$out/probe"
 
 {
   echo "argos3 $(git -C "$argos_src" rev-parse HEAD 2>/dev/null || echo unknown)"
+  echo "argos3-version $(git -C "$argos_src" describe --tags 2>/dev/null || echo unknown)"
   echo "cpfa-argos $(git -C "$cpfa_src" rev-parse HEAD 2>/dev/null || echo unknown)"
 } >"$out/versions.txt"
-echo "== built: $prefix/bin/argos3, $out/cpfa, $out/loop and $out/probe; versions in $out/versions.txt"
+echo "== built: $prefix/bin/argos3, $out/cpfa, $out/loop, $out/gcfa and $out/probe; versions in $out/versions.txt"

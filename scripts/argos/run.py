@@ -1,15 +1,17 @@
-"""Run CPFA-ARGoS in ARGoS on our layouts and write the runs as records of our format.
+"""Run CPFA and GCFA in ARGoS on our layouts and write the runs as records of our format.
 
 For each trial of a sweep file, our engine's own layout for that scenario and seed (world.core's
 place_resources on the trial's layout stream) goes to a layout file, the foot-bots start
-on our start lattice with heading 0, and CPFA-ARGoS runs with our scenario's CPFA
-parameters (the canonical preset is CPFA-ARGoS's own set) through our loop functions
-(scripts/argos/loop). The runs go to Parquet as records like ours: scenario fields,
-per-resource times, completion, the fraction times, and provenance naming both ARGoS
-commits beside ours.
+on our start lattice with heading 0, and the trial's algorithm runs with our scenario's
+parameters through our loop functions (scripts/argos/loop). A CPFA trial runs CPFA-ARGoS's
+own controller when its set is one CPFA-ARGoS can run (Ps and Pr drawn every 0.5 s, the
+spread informed turn: the canonical preset); otherwise, and with --ours, it runs our
+controller (scripts/argos/gcfa) with the grid off. A GCFA trial runs our controller. The
+runs go to Parquet as records like ours: scenario fields, per-resource times, completion,
+the fraction times, the controller, and provenance naming both ARGoS commits beside ours.
 
     python scripts/argos/run.py --build ~/argos-build --sweep experiments/fidelity/cpfa_argos.toml \\
-        --out results/cpfa_argos.parquet [--indices 0-49] [--jobs 2] [--keep DIR]
+        --out results/cpfa_argos.parquet [--indices 0-49] [--jobs 2] [--keep DIR] [--ours]
 """
 
 from __future__ import annotations
@@ -49,9 +51,82 @@ def layout(sc: Scenario) -> np.ndarray:
     return place_resources(sc, streams(sc)[LAYOUT])
 
 
-def experiment_xml(sc: Scenario, build: Path, layout_file: Path, out_file: Path) -> str:
+CPFA_ARGOS, OURS_CPFA, OURS_GCFA = "CPFA-ARGoS", "ours, grid off", "ours, grid on"
+
+
+def controller_for(sc: Scenario, ours: bool = False) -> str:
+    """Which controller runs a trial: CPFA-ARGoS for a CPFA set it can run, else ours."""
+    if sc.algorithm == "gcfa":
+        return OURS_GCFA
+    if sc.algorithm != "cpfa":
+        raise ValueError(f"ARGoS runs cpfa and gcfa, not {sc.algorithm}")
+    c = sc.params.cpfa
+    runnable = c.switch_gate_s == 0.5 and c.give_up_gate_s == 0.5 and c.informed_turn == "spread"
+    return CPFA_ARGOS if runnable and not ours else OURS_CPFA
+
+
+def controller_xml(sc: Scenario, build: Path, controller: str) -> str:
+    p, c, g = sc.params, sc.params.cpfa, sc.params.gcfa
+    settings = f"""<settings TargetDistanceTolerance="{p.robot.arrival_m}"
+                  TargetAngleTolerance="{p.robot.turn_tolerance_rad}" FoodDistanceTolerance="{p.sensing.reach_m}"
+                  NestDistanceTolerance="{p.robot.arrival_m}"
+                  NestAngleTolerance="{p.robot.turn_tolerance_rad}" SearchStepSize="{p.search.step_m}"
+                  RobotForwardSpeed="{p.robot.speed_mps * 100}" RobotRotationSpeed="8.0"
+                  DestinationNoiseStdev="0.0" PositionNoiseStdev="0.0" ResultsDirectoryPath="results/"/>"""
+    sensors = """<actuators><differential_steering implementation="default"/></actuators>
+      <sensors>
+        <footbot_proximity implementation="default" show_rays="false"/>
+        <positioning implementation="default"/>
+        <footbot_motor_ground implementation="rot_z_only"/>
+      </sensors>"""
+    if controller == CPFA_ARGOS:
+        return f"""<CPFA_controller id="CPFA" library="{build}/cpfa/source/CPFA/libCPFA_controller">
+      {sensors}
+      <params>
+        {settings}
+      </params>
+    </CPFA_controller>"""
+    grid = "true" if controller == OURS_GCFA else "false"
+    return f"""<gcfa_controller id="CPFA" library="{build}/gcfa/libforage_gcfa">
+      {sensors}
+      <params>
+        {settings}
+        <gcfa grid="{grid}" queue_max="{g.queue_max}" log_interval_s="{g.log_interval_s}"
+              spiral_radius_m="{g.spiral_radius_m}" spiral_give_up="{str(g.spiral_give_up).lower()}"
+              spiral_arrival_m="{p.search.arrival_m}" switch_gate_s="{c.switch_gate_s}"
+              give_up_gate_s="{c.give_up_gate_s}" informed_turn="{c.informed_turn}"/>
+      </params>
+    </gcfa_controller>"""
+
+
+def loop_xml(sc: Scenario, build: Path, controller: str, layout_file: Path, out_file: Path) -> str:
+    p, c, g = sc.params, sc.params.cpfa, sc.params.gcfa
+    if controller == CPFA_ARGOS:
+        library, label, grid = f"{build}/loop/libforage_layout_loop_functions", "forage_layout_loop_functions", ""
+    else:
+        library, label = f"{build}/gcfa/libforage_gcfa", "gcfa_loop_functions"
+        grid = (
+            f'\n    <gcfa cell_m="{sc.cell_m}" block_cells="{g.block_cells}" '
+            f'reserve_block="{str(g.reserve_block).lower()}" out="{out_file.parent / "grid.json"}"/>'
+        )
+    head = f'<loop_functions library="{library}" label="{label}">'
+    return f"""{head}
+    <layout file="{layout_file}" out="{out_file}"/>{grid}
+    <CPFA ProbabilityOfSwitchingToSearching="{c.p_switch_search}" ProbabilityOfReturningToNest="{c.p_give_up}"
+          UninformedSearchVariation="{c.uninformed_sigma_deg}" RateOfInformedSearchDecay="{c.informed_decay}"
+          RateOfSiteFidelity="{c.site_fidelity_rate}" RateOfLayingPheromone="{c.lay_pheromone_rate}"
+          RateOfPheromoneDecay="{c.pheromone_decay}" PrintFinalScore="0"/>
+    <settings MaxSimTimeInSeconds="{math.ceil(sc.time_limit_s)}" MaxSimCounter="1" VariableFoodPlacement="0"
+              OutputData="0" DrawDensityRate="4" DrawIDs="0" DrawTrails="0" DrawTargetRays="0"
+              FoodDistribution="0" FoodItemCount="{sc.resources}" NumberOfClusters="4" ClusterWidthX="8"
+              ClusterLengthY="8" PowerRank="4" FoodRadius="0.05" NestRadius="{p.world.nest_radius_m}"
+              NestElevation="0.01"/>
+  </loop_functions>"""
+
+
+def experiment_xml(sc: Scenario, build: Path, layout_file: Path, out_file: Path, controller: str = CPFA_ARGOS) -> str:
     """An ARGoS experiment file for one trial: our arena, start lattice and parameters."""
-    p, c = sc.params, sc.params.cpfa
+    p = sc.params
     half = sc.arena_m / 2
     robots = "\n".join(
         f'    <foot-bot id="fb{i}"><body position="{x:.6f},{y:.6f},0" orientation="0,0,0"/>'
@@ -78,34 +153,9 @@ def experiment_xml(sc: Scenario, build: Path, layout_file: Path, out_file: Path)
     <experiment length="0" ticks_per_second="{ticks}" random_seed="{argos_seed(sc.seed)}"/>
   </framework>
   <controllers>
-    <CPFA_controller id="CPFA" library="{build}/cpfa/source/CPFA/libCPFA_controller">
-      <actuators><differential_steering implementation="default"/></actuators>
-      <sensors>
-        <footbot_proximity implementation="default" show_rays="false"/>
-        <positioning implementation="default"/>
-        <footbot_motor_ground implementation="rot_z_only"/>
-      </sensors>
-      <params>
-        <settings TargetDistanceTolerance="{p.robot.arrival_m}" TargetAngleTolerance="{p.robot.turn_tolerance_rad}"
-                  FoodDistanceTolerance="{p.sensing.reach_m}" NestDistanceTolerance="{p.robot.arrival_m}"
-                  NestAngleTolerance="{p.robot.turn_tolerance_rad}" SearchStepSize="{p.search.step_m}"
-                  RobotForwardSpeed="{p.robot.speed_mps * 100}" RobotRotationSpeed="8.0"
-                  DestinationNoiseStdev="0.0" PositionNoiseStdev="0.0" ResultsDirectoryPath="results/"/>
-      </params>
-    </CPFA_controller>
+    {controller_xml(sc, build, controller)}
   </controllers>
-  <loop_functions library="{build}/loop/libforage_layout_loop_functions" label="forage_layout_loop_functions">
-    <layout file="{layout_file}" out="{out_file}"/>
-    <CPFA ProbabilityOfSwitchingToSearching="{c.p_switch_search}" ProbabilityOfReturningToNest="{c.p_give_up}"
-          UninformedSearchVariation="{c.uninformed_sigma_deg}" RateOfInformedSearchDecay="{c.informed_decay}"
-          RateOfSiteFidelity="{c.site_fidelity_rate}" RateOfLayingPheromone="{c.lay_pheromone_rate}"
-          RateOfPheromoneDecay="{c.pheromone_decay}" PrintFinalScore="0"/>
-    <settings MaxSimTimeInSeconds="{math.ceil(sc.time_limit_s)}" MaxSimCounter="1" VariableFoodPlacement="0"
-              OutputData="0" DrawDensityRate="4" DrawIDs="0" DrawTrails="0" DrawTargetRays="0"
-              FoodDistribution="0" FoodItemCount="{sc.resources}" NumberOfClusters="4" ClusterWidthX="8"
-              ClusterLengthY="8" PowerRank="4" FoodRadius="0.05" NestRadius="{p.world.nest_radius_m}"
-              NestElevation="0.01"/>
-  </loop_functions>
+  {loop_xml(sc, build, controller, layout_file, out_file)}
   <arena size="{sc.arena_m},{sc.arena_m},1" center="0,0,0.5">
     <floor id="floor" source="loop_functions" pixels_per_meter="10"/>
 {walls}
@@ -118,9 +168,11 @@ def experiment_xml(sc: Scenario, build: Path, layout_file: Path, out_file: Path)
 """
 
 
-def run_one(sc: Scenario, build: Path, versions: dict[str, str], keep: Path | None = None) -> dict:
-    """One trial in ARGoS, in a directory of its own, as a record. With ``keep``, the
-    trial's files (layout, experiment, ARGoS's log and deliveries) stay in keep/<seed>/."""
+def run_one(sc: Scenario, build: Path, versions: dict[str, str], keep: Path | None = None, ours: bool = False) -> dict:
+    """One trial in ARGoS, in a directory of its own, as a record. With ``keep`` (an
+    absolute path), the trial's files (layout, experiment, ARGoS's log and deliveries)
+    stay in keep/<seed>/."""
+    controller = controller_for(sc, ours)
     with tempfile.TemporaryDirectory(prefix="forage-argos-") as tmp:
         work = Path(tmp)
         if keep is not None:
@@ -128,7 +180,7 @@ def run_one(sc: Scenario, build: Path, versions: dict[str, str], keep: Path | No
             work.mkdir(parents=True, exist_ok=True)
         layout_file, out_file, xml = work / "layout.txt", work / "deliveries.json", work / "experiment.xml"
         layout_file.write_text("".join(f"{x:.9f} {y:.9f}\n" for x, y in layout(sc)))
-        xml.write_text(experiment_xml(sc, build, layout_file, out_file))
+        xml.write_text(experiment_xml(sc, build, layout_file, out_file, controller))
         lib = build / "prefix" / "lib" / "argos3"
         env = dict(os.environ, LD_LIBRARY_PATH=str(lib), ARGOS_PLUGIN_PATH=str(lib))
         t0 = time.perf_counter()
@@ -139,7 +191,7 @@ def run_one(sc: Scenario, build: Path, versions: dict[str, str], keep: Path | No
         (work / "argos.log").write_bytes(done.stdout + done.stderr)
         if done.returncode != 0 or not out_file.exists():
             raise RuntimeError(f"argos3 failed on seed {sc.seed}: {done.stderr.decode(errors='replace')[-2000:]}")
-        return record_from_log(sc, json.loads(out_file.read_text()), versions, wall_s)
+        return record_from_log(sc, json.loads(out_file.read_text()), versions, wall_s, controller)
 
 
 def indices(text: str) -> range:
@@ -154,6 +206,7 @@ def main() -> int:
     ap.add_argument("--indices", default=None, help="seed indices to run, e.g. 0-49 (default: all)")
     ap.add_argument("--jobs", type=int, default=1, help="ARGoS runs at once (each uses one core)")
     ap.add_argument("--keep", type=Path, help="keep each trial's files in KEEP/<seed>/")
+    ap.add_argument("--ours", action="store_true", help="run CPFA trials with our controller, grid off")
     ap.add_argument("--out", required=True, type=Path)
     args = ap.parse_args()
     build = args.build.expanduser().resolve()
@@ -161,15 +214,16 @@ def main() -> int:
     sweep = load_sweep(args.sweep)
     wanted = indices(args.indices) if args.indices else range(sweep.seeds)
     todo = [t for t in sweep.trials() if t.index in wanted]
-    if any(t.scenario.algorithm != "cpfa" for t in todo):
-        sys.exit(f"{args.sweep}: ARGoS runs CPFA-ARGoS only; every trial's algorithm must be cpfa")
+    if any(t.scenario.algorithm not in ("cpfa", "gcfa") for t in todo):
+        sys.exit(f"{args.sweep}: ARGoS runs CPFA and GCFA only; every trial's algorithm must be cpfa or gcfa")
+    keep = args.keep.expanduser().resolve() if args.keep else None  # ARGoS runs inside the trial's directory
     frame = read_rows(args.out)
     have = set(frame["trial_key"]) if len(frame) else set()
     todo = [t for t in todo if t.key not in have]
     print(f"{len(todo)} trials to run, {len(have)} already in {args.out}", flush=True)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     with ThreadPoolExecutor(max_workers=args.jobs) as pool:
-        futures = {pool.submit(run_one, t.scenario, build, versions, args.keep): t for t in todo}
+        futures = {pool.submit(run_one, t.scenario, build, versions, keep, args.ours): t for t in todo}
         for fut in as_completed(futures):
             trial, rec = futures[fut], fut.result()
             frame = pd.concat([frame, pd.DataFrame([flat_row(trial, rec, sweep.name)])], ignore_index=True)

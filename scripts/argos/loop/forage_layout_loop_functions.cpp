@@ -29,6 +29,7 @@ void ForageLayoutLoopFunctions::ReadLayout(const std::string& path) {
     // the base class counts its run done at this many collected
     FoodItemCount = total_;
     NumDistributedFood = total_;
+    currNumCollectedFood = 0;  // the base class never sets it
 }
 
 void ForageLayoutLoopFunctions::CountDeliveries() {

@@ -1,0 +1,58 @@
+#include "gcfa_loop_functions.h"
+
+#include <fstream>
+
+void GcfaLoopFunctions::Init(argos::TConfigurationNode& node) {
+    ForageLayoutLoopFunctions::Init(node);
+    argos::TConfigurationNode gcfa = argos::GetNode(node, "gcfa");
+    argos::Real cell_m = 1.0;
+    argos::GetNodeAttribute(gcfa, "cell_m", cell_m);
+    argos::GetNodeAttribute(gcfa, "block_cells", block_cells_);
+    argos::GetNodeAttribute(gcfa, "reserve_block", reserve_);
+    argos::GetNodeAttributeOrDefault(gcfa, "out", grid_out_, std::string());
+    grid_.reset(new VisitGrid(GetSpace().GetArenaSize().GetX(), cell_m));
+    // the server's own generator, apart from every robot's
+    server_rng_ = argos::CRandom::CreateRNG("argos");
+}
+
+void GcfaLoopFunctions::Upload(const std::vector<argos::CVector2>& visits) {
+    for (const auto& v : visits) {
+        grid_->AddVisit(v.GetX(), v.GetY());
+    }
+    uploads_ += visits.size();
+}
+
+VisitGrid::Cell GcfaLoopFunctions::AssignBlock() {
+    auto pick = [this](size_t k) {
+        return static_cast<size_t>(server_rng_->Uniform(argos::CRange<argos::UInt32>(0, static_cast<argos::UInt32>(k))));
+    };
+    const VisitGrid::Cell centre = grid_->LeastVisitedBlock(block_cells_, pick);
+    if (reserve_) {
+        grid_->Reserve(centre);  // so that robots leaving together spread out
+    }
+    ++blocks_;
+    return centre;
+}
+
+void GcfaLoopFunctions::LayPheromone(const argos::CVector2& site, argos::Real time_s) {
+    // CPFA-ARGoS's pheromone: weight 1 at time_s, decaying at its rate (the trail only draws)
+    PheromoneList.push_back(Pheromone(site, {site, NestPosition}, time_s, RateOfPheromoneDecay));
+}
+
+void GcfaLoopFunctions::PostExperiment() {
+    ForageLayoutLoopFunctions::PostExperiment();
+    if (grid_out_.empty()) {
+        return;
+    }
+    std::ofstream out(grid_out_);
+    out << "{\"n\": " << grid_->n() << ", \"blocks\": " << blocks_ << ", \"visits\": " << grid_->Visits()
+        << ", \"reservations\": " << grid_->Reservations() << ", \"counts\": [";
+    for (int ix = 0; ix < grid_->n(); ++ix) {
+        for (int iy = 0; iy < grid_->n(); ++iy) {
+            out << (ix || iy ? ", " : "") << grid_->Count({ix, iy});
+        }
+    }
+    out << "]}\n";
+}
+
+REGISTER_LOOP_FUNCTIONS(GcfaLoopFunctions, "gcfa_loop_functions")
