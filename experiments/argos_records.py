@@ -50,11 +50,17 @@ def delivery_times(log: Any, resources: int, time_limit_s: float) -> list[float]
 
 
 def record_from_log(
-    sc: Scenario, log: Any, versions: dict[str, str], wall_s: float, controller: str = "CPFA-ARGoS"
+    sc: Scenario,
+    log: Any,
+    versions: dict[str, str],
+    wall_s: float,
+    controller: str = "CPFA-ARGoS",
+    placed: str | None = None,
 ) -> dict[str, Any]:
     """One ARGoS run as a record (protocol.record.build_record's fields that ARGoS gives:
     no distances, no counters, no grid); ``controller`` names what ran it
-    (scripts/argos/run.py: CPFA-ARGoS's own, or ours with the grid off or on)."""
+    (scripts/argos/run.py: CPFA-ARGoS's own, or ours with the grid off or on); ``placed``
+    is the layout CPFA-ARGoS's generator placed (``world.layout``'s text), when it did."""
     times = delivery_times(log, sc.resources, sc.time_limit_s)
     sim_time_s = log.get("sim_time_s")
     if isinstance(sim_time_s, bool) or not isinstance(sim_time_s, int | float) or sim_time_s < 0:
@@ -75,5 +81,6 @@ def record_from_log(
         "argos_version": versions.get("argos3-version"),
         "cpfa_argos_commit": versions.get("cpfa-argos"),
         "argos_controller": controller,
+        **({"placed_layout": placed} if placed is not None else {}),
         **provenance(),
     }

@@ -9,6 +9,11 @@ trial whose key (scenario hash + seed) and coordinates are already there.
 A ``variant`` axis names sets of coordinates from the file's ``[variants]``
 table (e.g. an algorithm with some of its parameters), for comparisons that are
 not a grid, such as ablations; variants are always paired.
+
+``layouts`` names a Parquet file of runs that recorded the layout they were given
+(``placed_layout``: ARGoS runs whose resources CPFA-ARGoS's generator placed,
+scripts/argos/run.py): each trial replays the layout of the run with its distribution and
+seed (``world.layout``), so the two are paired on the same resources.
 """
 
 from __future__ import annotations
@@ -62,6 +67,7 @@ class Sweep:
     base_seed: int
     paired: tuple[str, ...] = ("algorithm",)  # axes left out of the seed: same layouts
     variants: tuple[tuple[str, tuple[tuple[str, Any], ...]], ...] = ()  # name -> coordinates
+    layouts: tuple[tuple[tuple[str, int], str], ...] = ()  # (distribution, seed) -> world.layout
 
     def trials(self) -> list[Trial]:
         names = [a for a, _ in self.axes]
@@ -71,10 +77,19 @@ class Sweep:
             for values in itertools.product(*(v for _, v in self.axes)):
                 coords = tuple(zip(names, values))
                 seed = derive_seed(self.base_seed, coords, index, self.paired + ("variant",))
-                scenario = apply_coords(self.base, self.expand(coords), seed)
+                scenario = self.replayed(apply_coords(self.base, self.expand(coords), seed))
                 rank = dict(self.axes)["variant"].index(dict(coords)["variant"]) if "variant" in names else 0
                 out.append(Trial(coords, index, scenario, rank))
         return out
+
+    def replayed(self, scenario: Scenario) -> Scenario:
+        """The scenario with the layout it replays, when the sweep has ``layouts``."""
+        if not self.layouts:
+            return scenario
+        text = dict(self.layouts).get((scenario.distribution, scenario.seed))
+        if text is None:
+            raise ScenarioError(f"layouts: no {scenario.distribution} layout for seed {scenario.seed}")
+        return scenario.with_overrides(**{"world.layout": text})
 
     def expand(self, coords):
         """The coordinates with a variant replaced by what it names."""
@@ -102,7 +117,16 @@ def apply_coords(base: Scenario, coords, seed: int) -> Scenario:
 
 
 # a sweep file's top-level keys and the TOML type each must have
-SWEEP_KEYS = {"name": str, "seeds": int, "base_seed": int, "paired": list, "base": dict, "axes": dict, "variants": dict}
+SWEEP_KEYS = {
+    "name": str,
+    "seeds": int,
+    "base_seed": int,
+    "paired": list,
+    "base": dict,
+    "axes": dict,
+    "variants": dict,
+    "layouts": str,
+}
 
 
 def load_sweep(path: str | Path) -> Sweep:
@@ -110,12 +134,12 @@ def load_sweep(path: str | Path) -> Sweep:
     ScenarioError naming the file and the key, before any trial runs."""
     data = read_toml(path, "sweep file")
     try:
-        return _sweep(data, Path(path).stem)
+        return _sweep(data, Path(path).stem, Path(path).parent)
     except ScenarioError as exc:
         raise ScenarioError(f"sweep file {path}: {exc}") from None
 
 
-def _sweep(data: dict, stem: str) -> Sweep:
+def _sweep(data: dict, stem: str, here: Path = Path(".")) -> Sweep:
     _check_keys(data)
     axes = _axes(data)
     seeds = data.get("seeds", 30)
@@ -135,9 +159,28 @@ def _sweep(data: dict, stem: str) -> Sweep:
         base_seed=data.get("base_seed", 0),
         paired=paired,
         variants=_variants(data, axes),
+        layouts=_layouts(here / data["layouts"]) if "layouts" in data else (),
     )
     _check_trials(sweep)
+    if sweep.layouts:
+        sweep.trials()  # every trial has its layout
     return sweep
+
+
+def _layouts(path: Path) -> tuple:
+    """``layouts``: each recorded ``placed_layout`` by (distribution, seed)."""
+    if not path.exists():
+        raise ScenarioError(f"layouts: {path} not found")
+    frame = pd.read_parquet(path)
+    if "placed_layout" not in frame:
+        raise ScenarioError(f"layouts: {path} has no placed_layout column (no run in it placed its own layout)")
+    rows = frame.dropna(subset=["placed_layout"])
+    keys = zip(rows["distribution"].astype(str), rows["seed"].astype(int))
+    found: dict[tuple[str, int], str] = {}
+    for key, text in zip(keys, rows["placed_layout"]):
+        if found.setdefault(key, str(text)) != text:
+            raise ScenarioError(f"layouts: {path} holds two layouts for the {key[0]} seed {key[1]}")
+    return tuple(found.items())
 
 
 def _check_keys(data: dict) -> None:

@@ -41,9 +41,17 @@ class WorldParams:
     )
     profile: str = _p(
         "default",
-        "argos: the items of ARGoS's foot-bot and CPFA-ARGoS's controller (docs/model.md) under the preset",
-        choices=("default", "argos"),
+        "argos: the items of ARGoS's foot-bot and CPFA-ARGoS's controller (docs/model.md) under the preset; "
+        "argos_shipped: the same in CPFA-ARGoS's example's setup (no walls, its start grid and placement)",
+        choices=("default", "argos", "argos_shipped"),
     )
+    walls: bool = _p(True, "walls at the arena's edge; false: none, bodies kept in by their targets' forage range")
+    placement: str = _p(
+        "ours",
+        "how a distribution is laid out: ours (docs/model.md) | cpfa_argos: CPFA-ARGoS's generator's rules",
+        choices=("ours", "cpfa_argos"),
+    )
+    layout: str = _p("", "a layout to replay instead: one 'x y' pair (metres) a resource, ';' between")
 
 
 @dataclass(frozen=True)
@@ -286,6 +294,14 @@ PROFILE_VALUES: dict[str, dict[str, Any]] = {
         "world.wall_inset_m": 0.05 - 0.01,
     },
 }
+# CPFA-ARGoS's example as it ships (experiments/CPFAExample.xml): no walls, the foot-bots on
+# a grid 0.2 m apart around the nest, resources where its own generator puts them
+PROFILE_VALUES["argos_shipped"] = {
+    **{k: v for k, v in PROFILE_VALUES["argos"].items() if k != "world.wall_inset_m"},
+    "world.walls": False,
+    "world.placement": "cpfa_argos",
+    "robot.start_spacing_m": 0.2,
+}
 
 
 @dataclass(frozen=True)
@@ -448,6 +464,12 @@ class Scenario:
         typed = {name: coerce_param(name, v) for name, v in dict(self.overrides).items()}
         object.__setattr__(self, "overrides", tuple(sorted(typed.items())))
         object.__setattr__(self, "_params", resolve_params(self.preset, dict(self.overrides)))
+        if self.params.world.layout:
+            points = layout_points(self.params.world.layout)
+            if len(points) != self.resources:
+                raise ScenarioError(f"world.layout: {len(points)} positions for {self.resources} resources")
+            if any(abs(c) > self.arena_m / 2 for xy in points for c in xy):
+                raise ScenarioError(f"world.layout: a position lies outside the {self.arena_m} m arena")
         lattice = math.ceil(math.sqrt(self.robots)) * self.params.robot.start_spacing_m
         if lattice > self.arena_m - 1.0:
             raise ScenarioError(
@@ -492,6 +514,26 @@ class Scenario:
         d.pop("seed")
         blob = json.dumps(d, sort_keys=True, default=str).encode()
         return hashlib.sha256(blob).hexdigest()[:16]
+
+
+def layout_points(text: str) -> list[tuple[float, float]]:
+    """``world.layout``'s positions: 'x y' pairs separated by ';'."""
+    points = []
+    for pair in text.split(";"):
+        parts = pair.split()
+        try:
+            x, y = (float(v) for v in parts)
+        except ValueError:
+            raise ScenarioError(f"world.layout: {pair.strip()!r} is not an 'x y' pair of numbers") from None
+        if not (math.isfinite(x) and math.isfinite(y)):
+            raise ScenarioError(f"world.layout: {pair.strip()!r} is not a finite position")
+        points.append((x, y))
+    return points
+
+
+def layout_text(points) -> str:
+    """Positions as ``world.layout`` writes them (to the micrometre)."""
+    return ";".join(f"{x:.6f} {y:.6f}" for x, y in points)
 
 
 SCENARIO_FIELDS = tuple(f.name for f in dataclasses.fields(Scenario) if f.name != "overrides")

@@ -295,7 +295,10 @@ def test_a_rerun_restores_a_variant_that_is_the_same_scenario_as_another(tmp_pat
 @pytest.mark.parametrize(
     "text, says",
     [
-        ("base_sed = 99\n", "base_sed: unknown key (known: axes, base, base_seed, name, paired, seeds, variants)"),
+        (
+            "base_sed = 99\n",
+            "base_sed: unknown key (known: axes, base, base_seed, layouts, name, paired, seeds, variants)",
+        ),
         ("bogus = 1\n", "bogus: unknown key"),
         ('seeds = "ten"\n', "seeds: expected a whole number, got 'ten'"),
         ("seeds = 0\n", "seeds: expected a positive whole number, got 0"),

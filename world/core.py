@@ -17,14 +17,15 @@ import numpy as np
 from central_server.grid import VisitationGrid
 from protocol.links import LinkLayer
 from protocol.messages import Command, NestTruth, Observation
-from protocol.scenario import Scenario
+from protocol.scenario import Scenario, layout_points
 from robot_agent.argos_body import ArgosBody
 from robot_agent.firmware import Firmware
-from world import distributions, sensing
+from world import cpfa_argos_layouts, distributions, sensing
 from world.physics import WALL_RADIUS_M, Physics
 from world.trails import Trails
 
 NEVER = 2**62
+NO_WALLS_M = 1e6
 FAR = complex(1e9, 1e9)
 DROP_AHEAD_M = 0.15  # a dead body's load lands this far ahead of its centre (decided)
 
@@ -50,9 +51,22 @@ def start_lattice(n: int, spacing: float) -> np.ndarray:
 
 def place_resources(scenario: Scenario, layout_rng: np.random.Generator) -> np.ndarray:
     """The resources' positions (an N x 2 array, metres): the world's layout for this
-    stream, and any other simulator's that is to be compared on the same layout."""
-    half = scenario.arena_m / 2 - scenario.params.world.forage_margin_m
+    stream, and any other simulator's that is to be compared on the same layout; or the
+    layout the scenario replays (``world.layout``)."""
+    w = scenario.params.world
+    if w.layout:
+        return np.array(layout_points(w.layout), dtype=float)
+    half = scenario.arena_m / 2 - w.forage_margin_m
+    if w.placement == "cpfa_argos":
+        return cpfa_argos_layouts.place(scenario.distribution, scenario.resources, half, w.nest_radius_m, layout_rng)
     return distributions.place(scenario.distribution, scenario.resources, half, layout_rng)
+
+
+def wall_side(scenario: Scenario) -> float:
+    """The side of the square the walls make; with ``world.walls`` off, a side so large that
+    nothing meets it (bodies stay in as their targets do, inside the forage range)."""
+    p = scenario.params.world
+    return scenario.arena_m - 2 * p.wall_inset_m if p.walls else NO_WALLS_M
 
 
 class World:
@@ -76,8 +90,8 @@ class World:
         # nearest-resource search needs no mask
         self._sensed = self.resources.copy()
         starts = start_lattice(self.n, p.robot.start_spacing_m)
-        walls = scenario.arena_m - 2 * p.world.wall_inset_m
-        self.physics = Physics(walls, p.robot.radius_m, starts)
+        walls = wall_side(scenario)
+        self.physics = Physics(walls, p.robot.radius_m, starts, with_walls=p.world.walls)
         self.z = self.physics.read()
         self.heading = np.zeros(self.n)  # start heading 0 (docs/model.md)
         if p.robot.body == "argos":

@@ -34,9 +34,10 @@ import pandas as pd  # noqa: E402
 
 from experiments.argos_records import record_from_log, versions_of  # noqa: E402
 from experiments.sweep import flat_row, load_sweep, read_rows, write_rows  # noqa: E402
-from protocol.scenario import Scenario  # noqa: E402
+from protocol.scenario import Scenario, layout_text  # noqa: E402
 from protocol.seeds import LAYOUT, streams  # noqa: E402
 from world.core import place_resources, start_lattice  # noqa: E402
+from world.cpfa_argos_layouts import cluster_shape  # noqa: E402
 
 WALL_M = 0.05  # thickness of the four walls, inside the arena's edge
 
@@ -44,6 +45,15 @@ WALL_M = 0.05  # thickness of the four walls, inside the arena's edge
 def argos_seed(seed: int) -> int:
     """ARGoS's random seed from ours: a 32-bit number, never 0 (0 seeds ARGoS from the clock)."""
     return seed % 0xFFFFFFFF + 1
+
+
+FOOD_DISTRIBUTION = {"random": 0, "clustered": 1, "powerlaw": 2}  # CPFA-ARGoS's codes
+
+
+def own_placement(sc: Scenario) -> bool:
+    """Whether CPFA-ARGoS's generator places the resources (world.placement = cpfa_argos,
+    the argos_shipped profile), rather than our engine's layout file."""
+    return sc.params.world.placement == "cpfa_argos"
 
 
 def layout(sc: Scenario) -> np.ndarray:
@@ -110,22 +120,28 @@ def loop_xml(sc: Scenario, build: Path, controller: str, layout_file: Path, out_
             f'reserve_block="{str(g.reserve_block).lower()}" out="{out_file.parent / "grid.json"}"/>'
         )
     head = f'<loop_functions library="{library}" label="{label}">'
+    kind, (cols, rows), where = 0, (8, 8), f'file="{layout_file}"'
+    if own_placement(sc):  # CPFA-ARGoS places them, and the loop functions write them out
+        kind, where = FOOD_DISTRIBUTION[sc.distribution], f'placed="{layout_file}"'
+        cols, rows = cluster_shape(sc.resources) if sc.distribution == "clustered" else (8, 8)
+    food = f'FoodDistribution="{kind}" FoodItemCount="{sc.resources}" NumberOfClusters="4" '
+    food += f'ClusterWidthX="{cols}" ClusterLengthY="{rows}"'
     return f"""{head}
-    <layout file="{layout_file}" out="{out_file}"/>{grid}
+    <layout {where} out="{out_file}"/>{grid}
     <CPFA ProbabilityOfSwitchingToSearching="{c.p_switch_search}" ProbabilityOfReturningToNest="{c.p_give_up}"
           UninformedSearchVariation="{c.uninformed_sigma_deg}" RateOfInformedSearchDecay="{c.informed_decay}"
           RateOfSiteFidelity="{c.site_fidelity_rate}" RateOfLayingPheromone="{c.lay_pheromone_rate}"
           RateOfPheromoneDecay="{c.pheromone_decay}" PrintFinalScore="0"/>
     <settings MaxSimTimeInSeconds="{math.ceil(sc.time_limit_s)}" MaxSimCounter="1" VariableFoodPlacement="0"
               OutputData="0" DrawDensityRate="4" DrawIDs="0" DrawTrails="0" DrawTargetRays="0"
-              FoodDistribution="0" FoodItemCount="{sc.resources}" NumberOfClusters="4" ClusterWidthX="8"
-              ClusterLengthY="8" PowerRank="4" FoodRadius="0.05" NestRadius="{p.world.nest_radius_m}"
+              {food} PowerRank="4" FoodRadius="0.05" NestRadius="{p.world.nest_radius_m}"
               NestElevation="0.01"/>
   </loop_functions>"""
 
 
 def experiment_xml(sc: Scenario, build: Path, layout_file: Path, out_file: Path, controller: str = CPFA_ARGOS) -> str:
-    """An ARGoS experiment file for one trial: our arena, start lattice and parameters."""
+    """An ARGoS experiment file for one trial: our arena (with walls unless world.walls is
+    off), start lattice and parameters."""
     p = sc.params
     half = sc.arena_m / 2
     robots = "\n".join(
@@ -133,15 +149,19 @@ def experiment_xml(sc: Scenario, build: Path, layout_file: Path, out_file: Path,
         f'<controller config="CPFA"/></foot-bot>'
         for i, (x, y) in enumerate(start_lattice(sc.robots, p.robot.start_spacing_m))
     )
-    walls = "\n".join(
-        f'    <box id="wall{k}" size="{sx},{sy},0.5" movable="false">'
-        f'<body position="{px},{py},0" orientation="0,0,0"/></box>'
-        for k, (sx, sy, px, py) in enumerate(
-            (
-                (sc.arena_m, WALL_M, 0, half - WALL_M / 2),
-                (sc.arena_m, WALL_M, 0, -half + WALL_M / 2),
-                (WALL_M, sc.arena_m, half - WALL_M / 2, 0),
-                (WALL_M, sc.arena_m, -half + WALL_M / 2, 0),
+    walls = (
+        ""
+        if not p.world.walls
+        else "\n".join(
+            f'    <box id="wall{k}" size="{sx},{sy},0.5" movable="false">'
+            f'<body position="{px},{py},0" orientation="0,0,0"/></box>'
+            for k, (sx, sy, px, py) in enumerate(
+                (
+                    (sc.arena_m, WALL_M, 0, half - WALL_M / 2),
+                    (sc.arena_m, WALL_M, 0, -half + WALL_M / 2),
+                    (WALL_M, sc.arena_m, half - WALL_M / 2, 0),
+                    (WALL_M, sc.arena_m, -half + WALL_M / 2, 0),
+                )
             )
         )
     )
@@ -179,7 +199,8 @@ def run_one(sc: Scenario, build: Path, versions: dict[str, str], keep: Path | No
             work = keep / str(sc.seed)
             work.mkdir(parents=True, exist_ok=True)
         layout_file, out_file, xml = work / "layout.txt", work / "deliveries.json", work / "experiment.xml"
-        layout_file.write_text("".join(f"{x:.9f} {y:.9f}\n" for x, y in layout(sc)))
+        if not own_placement(sc):
+            layout_file.write_text("".join(f"{x:.9f} {y:.9f}\n" for x, y in layout(sc)))
         xml.write_text(experiment_xml(sc, build, layout_file, out_file, controller))
         lib = build / "prefix" / "lib" / "argos3"
         env = dict(os.environ, LD_LIBRARY_PATH=str(lib), ARGOS_PLUGIN_PATH=str(lib))
@@ -191,7 +212,8 @@ def run_one(sc: Scenario, build: Path, versions: dict[str, str], keep: Path | No
         (work / "argos.log").write_bytes(done.stdout + done.stderr)
         if done.returncode != 0 or not out_file.exists():
             raise RuntimeError(f"argos3 failed on seed {sc.seed}: {done.stderr.decode(errors='replace')[-2000:]}")
-        return record_from_log(sc, json.loads(out_file.read_text()), versions, wall_s, controller)
+        placed = layout_text(np.loadtxt(layout_file, ndmin=2)) if own_placement(sc) else None
+        return record_from_log(sc, json.loads(out_file.read_text()), versions, wall_s, controller, placed)
 
 
 def indices(text: str) -> range:

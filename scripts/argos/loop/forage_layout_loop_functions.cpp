@@ -3,12 +3,32 @@
 #include <fstream>
 
 void ForageLayoutLoopFunctions::Init(argos::TConfigurationNode& node) {
-    CPFA_loop_functions::Init(node);  // its parameters, and a layout of its own, replaced below
+    CPFA_loop_functions::Init(node);  // its parameters, and a layout of its own
     argos::TConfigurationNode layout = argos::GetNode(node, "layout");
-    std::string path;
-    argos::GetNodeAttribute(layout, "file", path);
+    std::string path, placed;
+    argos::GetNodeAttributeOrDefault(layout, "file", path, std::string());
+    argos::GetNodeAttributeOrDefault(layout, "placed", placed, std::string());
     argos::GetNodeAttribute(layout, "out", out_path_);
-    ReadLayout(path);
+    if (!path.empty()) {
+        ReadLayout(path);  // ours, in place of CPFA-ARGoS's
+    } else {
+        KeepLayout(placed);  // CPFA-ARGoS's own, written out for our world to replay
+    }
+}
+
+void ForageLayoutLoopFunctions::KeepLayout(const std::string& placed) {
+    total_ = FoodList.size();
+    FoodItemCount = total_;
+    NumDistributedFood = total_;
+    currNumCollectedFood = 0;  // the base class never sets it
+    if (placed.empty()) {
+        return;
+    }
+    std::ofstream out(placed);
+    out.precision(10);
+    for (const auto& p : FoodList) {
+        out << p.GetX() << " " << p.GetY() << "\n";
+    }
 }
 
 void ForageLayoutLoopFunctions::ReadLayout(const std::string& path) {

@@ -1,6 +1,6 @@
 // Loop functions of our own for the ARGoS reference runs (scripts/argos/README.md): the
-// resources where a layout file written by our engine puts them, and the time of each
-// delivery written out. They subclass CPFA-ARGoS's loop functions, on which its
+// resources where a layout file written by our engine puts them (or where CPFA-ARGoS's own
+// generator does, written out), and the time of each delivery written out. They subclass CPFA-ARGoS's loop functions, on which its
 // controller depends; nothing of CPFA-ARGoS is copied here.
 #ifndef FORAGE_LAYOUT_LOOP_FUNCTIONS_H
 #define FORAGE_LAYOUT_LOOP_FUNCTIONS_H
@@ -19,6 +19,7 @@ public:
 
 private:
     void ReadLayout(const std::string& path);
+    void KeepLayout(const std::string& placed);
     void CountDeliveries();
 
     std::string out_path_;
