@@ -34,6 +34,10 @@ def has_argos(frame: pd.DataFrame) -> bool:
     return "harness" in frame and bool((frame["harness"] == ARGOS).any())
 
 
+def only_argos(frame: pd.DataFrame) -> bool:
+    return "harness" in frame and bool((frame["harness"] == ARGOS).all())
+
+
 def world_of(overrides) -> str:
     """A row's world profile, from its overrides (a map, or a sweep row's JSON text)."""
     if isinstance(overrides, str):

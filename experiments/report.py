@@ -66,6 +66,7 @@ def algorithms(frame: pd.DataFrame) -> list[str]:
 def intervals(frame: pd.DataFrame) -> np.ndarray:
     """Per row, the ten 10 % interval durations (NaN where not reached)."""
     times = np.array([[np.nan if t is None else t for t in row] for row in frame["fraction_times_s"]], dtype=float)
+    times = times.reshape(len(frame), 10)  # (0, 10) for no rows: an algorithm absent from a configuration
     return np.diff(np.hstack([np.zeros((len(times), 1)), times]), axis=1)
 
 
@@ -73,6 +74,10 @@ def _median_reached(durations: np.ndarray) -> float:
     """The median of the trials that reached it; NaN when none did (no warning)."""
     reached = durations[~np.isnan(durations)]
     return float(np.median(reached)) if len(reached) else math.nan
+
+
+def _x(value: float) -> str:
+    return "–" if math.isnan(value) else f"{value:.1f}"
 
 
 def summarise(frame: pd.DataFrame) -> pd.DataFrame:
@@ -173,7 +178,7 @@ def markdown(table: pd.DataFrame, title: str) -> str:
             f"{r['median_s']:.0f}",
             f"{r['q1_s']:.0f}-{r['q3_s']:.0f}",
             f"{r['mean_s']:.0f}",
-            f"{r['oracle_x']:.1f}",
+            _x(r["oracle_x"]),
         ]
         if isinstance(r.get("ratio"), float) and not math.isnan(r.get("ratio")):
             cells += [
@@ -244,7 +249,7 @@ def rich_table(table: pd.DataFrame, title: str):
             str(r["censored"]),
             f"{r['median_s']:.0f}",
             f"{r['q1_s']:.0f}-{r['q3_s']:.0f}",
-            f"{r['oracle_x']:.1f}",
+            _x(r["oracle_x"]),
             f"{r['ratio']:.2f} [{r['ratio_lo']:.2f}-{r['ratio_hi']:.2f}]" if has else "",
             f"{r['p_holm']:.2g}" if has else "",
             f"{r['a12']:.2f}" if has else "",
@@ -279,7 +284,7 @@ def plots(frame: pd.DataFrame, out_dir: Path) -> list[Path]:
         conf = conf if isinstance(conf, tuple) else (conf,)
         tag = "_".join(f"{v:g}" if isinstance(v, float) else str(v) for v in conf)
         made.append(_intervals_plot(plt, sub, keys, conf, algs, out_dir / f"intervals_{tag}.png"))
-        grids = {alg: sub[(sub["algorithm"] == alg)]["final_visits"].dropna() for alg in algs}
+        grids = {alg: sub[(sub["algorithm"] == alg)].get("final_visits", pd.Series()).dropna() for alg in algs}
         if all(len(g) for g in grids.values()):
             made.append(_grid_plot(plt, grids, algs, out_dir / f"grid_{tag}.png"))
     return made
@@ -381,7 +386,8 @@ def _grid_plot(plt, grids, algs, path: Path) -> Path:
 
 def report(paths, out_dir: str | Path | None = None, make_plots: bool = True):
     """Report one results file, or several read as one (e.g. ours beside ARGoS's runs).
-    With ARGoS runs among them, the report compares the simulators (experiments.fidelity)."""
+    With ARGoS runs among ours, the report compares the simulators (experiments.fidelity);
+    ARGoS runs alone are reported as any sweep's, algorithm against algorithm."""
     paths = [Path(p) for p in ([paths] if isinstance(paths, str | Path) else paths)]
     frame = pd.concat([load(p) for p in paths], ignore_index=True)
     failed = int(frame["error"].notna().sum()) if "error" in frame else 0
@@ -389,14 +395,17 @@ def report(paths, out_dir: str | Path | None = None, make_plots: bool = True):
         frame = frame[frame["error"].isna()].reset_index(drop=True)
         if frame.empty:
             raise ResultsError(f"{', '.join(map(str, paths))}: every trial failed (see its error column)")
+    simulators = fidelity.has_argos(frame) and not fidelity.only_argos(frame)
+    if fidelity.only_argos(frame) and "oracle_s" not in frame:
+        frame["oracle_s"] = math.nan  # ARGoS's records have no oracle bound: its column is empty
     missing = [c for c in NEEDED if c not in frame]
-    if missing and not fidelity.has_argos(frame):
+    if missing and not simulators:
         where = ", ".join(map(str, paths))
         raise ResultsError(f"{where}: not a results file of forage sweep (no {', '.join(missing)} column)")
     out = Path(out_dir) if out_dir else paths[0].with_suffix("")
     out.mkdir(parents=True, exist_ok=True)
     title = f"{frame['sweep'].dropna().iloc[0] if 'sweep' in frame else paths[0].stem}"
-    if fidelity.has_argos(frame):
+    if simulators:
         table = fidelity.compare(frame)
         (out / "report.md").write_text(fidelity.markdown(table, title))
         table.to_json(out / "summary.json", orient="records", indent=1)

@@ -246,3 +246,16 @@ def test_identical_runs_meet_the_target_in_every_draw_and_a_wide_spread_in_few()
     assert noise.share_meeting(ref, ref.copy(), shares, shares.copy(), 40, 20, rng) == 1.0
     wide = ref * rng.lognormal(0, 0.6, 60)  # the same layouts, runs that differ by about 60 %
     assert noise.share_meeting(ref, wide, shares, shares * (wide / ref)[:, None], 40, 20, rng) < 0.5
+
+
+def test_argos_runs_alone_are_reported_algorithm_against_algorithm(tmp_path):
+    t = list(np.linspace(2000, 4000, 10))
+    runs = pd.concat(
+        [rows("argos", t).assign(algorithm="cpfa"), rows("argos", [x * 0.5 for x in t]).assign(algorithm="gcfa")]
+    )
+    runs.to_parquet(tmp_path / "argos.parquet")
+    table, out, _ = report(tmp_path / "argos.parquet", tmp_path / "rep", make_plots=False)
+    md = (out / "report.md").read_text()
+    assert "| gcfa | 10 | 0 | 1500 |" in md and "our world against ARGoS" not in md
+    assert table.set_index("algorithm").loc["gcfa", "ratio"] == pytest.approx(0.5)
+    assert "| – |" in md  # no oracle bound in ARGoS's records, and none made up
