@@ -19,6 +19,7 @@ BATCHES = [
     ("paper", "exp3_arena", "exp3_arena.md"),
     ("paper", "exp1_resources", "exp1_resources.md"),
     ("gcfa_plus", "headline", "gcfa_plus/headline.md"),
+    ("gcfa_plus", "arena", "gcfa_plus/arena.md"),
     ("faults", "upload_loss", "faults_upload_loss.md"),
     ("faults", "observation_loss", "faults_observation_loss.md"),
     ("faults", "crashes", "faults_crashes.md"),
