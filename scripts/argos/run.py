@@ -213,7 +213,12 @@ def run_one(sc: Scenario, build: Path, versions: dict[str, str], keep: Path | No
         if done.returncode != 0 or not out_file.exists():
             raise RuntimeError(f"argos3 failed on seed {sc.seed}: {done.stderr.decode(errors='replace')[-2000:]}")
         placed = layout_text(np.loadtxt(layout_file, ndmin=2)) if own_placement(sc) else None
-        return record_from_log(sc, json.loads(out_file.read_text()), versions, wall_s, controller, placed)
+        rec = record_from_log(sc, json.loads(out_file.read_text()), versions, wall_s, controller, placed)
+        if (work / "grid.json").exists():  # GCFA's server: the grid it kept
+            grid = json.loads((work / "grid.json").read_text())
+            rec["final_visits"] = grid["visits_by_cell"]
+            rec["counters"] = {k: v for k, v in grid.items() if k not in ("n", "visits_by_cell")}
+        return rec
 
 
 def indices(text: str) -> range:

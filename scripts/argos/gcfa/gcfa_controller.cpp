@@ -110,6 +110,7 @@ void GcfaController::FirstDecision() {
         SetRandomSearchLocation();
     } else if (SetTargetPheromone()) {
         isInformed = true;
+        server_->Count("waypoints");
     } else {
         DepartToBlock(server_->AssignBlock());
     }
@@ -134,6 +135,7 @@ void GcfaController::Search() {
 void GcfaController::SearchGate() {
     SetHoldingFood();  // CPFA-ARGoS's sensing: a find turns to SURVEYING, towards the nest
     if (isHoldingFood) {
+        server_->Count(in_block_ ? "finds_in_block" : "finds_walking");
         in_block_ = false;
         return;
     }
@@ -189,6 +191,7 @@ void GcfaController::InformedStep() {
 }
 
 void GcfaController::GiveUp() {
+    server_->Count(in_block_ ? "give_ups_in_block" : "give_ups_walking");
     SetFidelityList();
     TrailToShare.clear();
     SetIsHeadingToNest(true);
@@ -255,6 +258,7 @@ void GcfaController::NextInBlock() {
         SetTarget(points_.front());
         points_.erase(points_.begin());
     } else if (!NextCell()) {  // after the block's last point: CPFA's uninformed walk
+        server_->Count("blocks_finished");
         in_block_ = false;
         isInformed = false;
         UninformedStep(false);
@@ -284,13 +288,16 @@ void GcfaController::Return() {
         server_->Upload(std::vector<CVector2>(queue_.begin(), queue_.end()));
         queue_.clear();
     }
+    server_->Count("requests");
     if (updateFidelity && follow > r2) {  // site fidelity, only after a find
         SetIsHeadingToNest(false);
         SetTarget(SiteFidelityPosition);
         isInformed = true;
+        server_->Count("site_fidelity");
     } else if (SetTargetPheromone()) {  // a waypoint, after a give-up too
         isInformed = true;
         isUsingSiteFidelity = false;
+        server_->Count("waypoints");
     } else if (grid_) {
         DepartToBlock(server_->AssignBlock());
     } else {

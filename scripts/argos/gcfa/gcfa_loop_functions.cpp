@@ -30,13 +30,14 @@ VisitGrid::Cell GcfaLoopFunctions::AssignBlock() {
     if (reserve_) {
         grid_->Reserve(centre);  // so that robots leaving together spread out
     }
-    ++blocks_;
+    Count("blocks");
     return centre;
 }
 
 void GcfaLoopFunctions::LayPheromone(const argos::CVector2& site, argos::Real time_s) {
     // CPFA-ARGoS's pheromone: weight 1 at time_s, decaying at its rate (the trail only draws)
     PheromoneList.push_back(Pheromone(site, {site, NestPosition}, time_s, RateOfPheromoneDecay));
+    Count("laid");
 }
 
 void GcfaLoopFunctions::PostExperiment() {
@@ -45,11 +46,14 @@ void GcfaLoopFunctions::PostExperiment() {
         return;
     }
     std::ofstream out(grid_out_);
-    out << "{\"n\": " << grid_->n() << ", \"blocks\": " << blocks_ << ", \"visits\": " << grid_->Visits()
-        << ", \"reservations\": " << grid_->Reservations() << ", \"counts\": [";
-    for (int ix = 0; ix < grid_->n(); ++ix) {
+    out << "{\"n\": " << grid_->n() << ", \"visits\": " << grid_->Visits() << ", \"reservations\": " << grid_->Reservations();
+    for (const auto& c : counters_) {
+        out << ", \"" << c.first << "\": " << c.second;
+    }
+    out << ", \"visits_by_cell\": [";
+    for (int ix = 0; ix < grid_->n(); ++ix) {  // x-major, as our records' final_visits
         for (int iy = 0; iy < grid_->n(); ++iy) {
-            out << (ix || iy ? ", " : "") << grid_->Count({ix, iy});
+            out << (ix || iy ? ", " : "") << grid_->CellVisits({ix, iy});
         }
     }
     out << "]}\n";

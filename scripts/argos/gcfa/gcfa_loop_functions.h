@@ -8,6 +8,7 @@
 
 #include <forage_layout_loop_functions.h>
 
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -36,6 +37,8 @@ public:
     std::vector<Pheromone>& Pheromones() { return PheromoneList; }
     void LayPheromone(const argos::CVector2& site, argos::Real time_s);
     void Deliver() { ++currNumCollectedFood; }
+    // what the robots did, by our records' counter names where ours has one
+    void Count(const std::string& what) { ++counters_[what]; }
 
 private:
     std::unique_ptr<VisitGrid> grid_;
@@ -43,7 +46,8 @@ private:
     int block_cells_ = 3;
     bool reserve_ = true;
     std::string grid_out_;
-    long blocks_ = 0, uploads_ = 0;
+    long uploads_ = 0;
+    std::map<std::string, long> counters_;
 };
 
 #endif

@@ -23,6 +23,7 @@ public:
     void AddVisit(double x, double y);
     void Reserve(Cell c) { ++reservations_[Index(c)]; }
     long Count(Cell c) const { return visits_[Index(c)] + reservations_[Index(c)]; }
+    long CellVisits(Cell c) const { return visits_[Index(c)]; }
     long Visits() const;
     long Reservations() const;
     // the centre of a side x side block inside the grid with the fewest counts; among
