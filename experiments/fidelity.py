@@ -22,7 +22,10 @@ from experiments import stats
 
 ARGOS = "argos"
 BOOT_SEED = 20261219  # the bootstrap's own generator: a report is reproducible
-PAIR_KEY = ["distribution", "robots", "arena_m", "resources", "seed"]
+PAIR_KEY = ["ran", "distribution", "robots", "arena_m", "resources", "seed"]  # ran: the algorithm
+# the one layout set split into a calibration and a held-out half (the argos profile was
+# checked on CPFA there); every other comparison is a check of all its layouts
+CALIBRATION_SWEEP = "cpfa_argos"
 FRACTIONS = {"50": 4, "80": 7, "90": 8}  # share collected -> index into fraction_times_s
 # The target for a calibrated profile on the held-out half.
 RATIO_WITHIN = (0.9, 1.1)
@@ -49,6 +52,10 @@ def world_of(overrides) -> str:
 
 def _prepare(frame: pd.DataFrame) -> pd.DataFrame:
     frame = frame.copy()
+    if "algorithm" not in frame:
+        frame["algorithm"] = "cpfa"
+    # the algorithm a run ran (a report puts a sweep's variant names in its algorithm column)
+    frame["ran"] = frame["controller"].fillna(frame["algorithm"]) if "controller" in frame else frame["algorithm"]
     frame["completion"] = frame["completion_time_s"].fillna(frame["time_limit_s"])
     over = frame["overrides"] if "overrides" in frame else pd.Series([None] * len(frame), index=frame.index)
     frame["is_argos"] = frame["harness"] == ARGOS
@@ -56,6 +63,8 @@ def _prepare(frame: pd.DataFrame) -> pd.DataFrame:
     if "axis.variant" in frame:  # a sweep's variants of one world (an item switched, say)
         frame["world"] = [w if pd.isna(v) else f"{w} {v}" for w, v in zip(frame["world"], frame["axis.variant"])]
     seeds = int(frame["seed_index"].max()) + 1 if "seed_index" in frame else 0
+    if "sweep" in frame and not (frame.loc[frame["is_argos"], "sweep"] == CALIBRATION_SWEEP).all():
+        seeds = 0
     frame["half"] = [
         "all" if not seeds or math.isnan(i) else ("calibration" if i < seeds // 2 else "held-out")
         for i in frame.get("seed_index", pd.Series([math.nan] * len(frame), index=frame.index))
@@ -74,7 +83,7 @@ def compare(frame: pd.DataFrame) -> pd.DataFrame:
     argos = frame[frame["is_argos"]].drop_duplicates(PAIR_KEY).set_index(PAIR_KEY)
     ours = frame[~frame["is_argos"]]
     out = []
-    for (dist, world, half), g in ours.groupby(["distribution", "world", "half"], sort=True):
+    for (dist, world, half, alg), g in ours.groupby(["distribution", "world", "half", "ran"], sort=True):
         g = g.drop_duplicates(PAIR_KEY).set_index(PAIR_KEY)
         common = g.index.intersection(argos.index)
         if not len(common):
@@ -84,7 +93,7 @@ def compare(frame: pd.DataFrame) -> pd.DataFrame:
         ratio, lo, hi = stats.paired_ratio_ci(x, y, rng)
         row = {
             "distribution": dist,
-            "world": world,
+            "world": world if alg == "cpfa" else f"{world} ({alg})",
             "half": half,
             "pairs": len(common),
             "censored_ours": int(a["censored"].sum()),

@@ -259,3 +259,13 @@ def test_argos_runs_alone_are_reported_algorithm_against_algorithm(tmp_path):
     assert "| gcfa | 10 | 0 | 1500 |" in md and "our world against ARGoS" not in md
     assert table.set_index("algorithm").loc["gcfa", "ratio"] == pytest.approx(0.5)
     assert "| – |" in md  # no oracle bound in ARGoS's records, and none made up
+
+
+def test_a_run_pairs_only_with_argos_s_run_of_its_algorithm_and_a_check_has_no_halves():
+    t = list(np.linspace(2000, 4000, 20))
+    argos_cpfa = rows("argos", [x * 3 for x in t]).assign(algorithm="cpfa", sweep="gcfa_argos")
+    argos_gcfa = rows("argos", t).assign(algorithm="gcfa", sweep="gcfa_argos")
+    ours = rows("inprocess", [x * 1.1 for x in t], profile="argos").assign(algorithm="gcfa", sweep="gcfa_profile")
+    table = fidelity.compare(pd.concat([argos_cpfa, argos_gcfa, ours], ignore_index=True))
+    assert table[["world", "half", "pairs"]].values.tolist() == [["argos (gcfa)", "all", 20]]
+    assert table["ratio"].tolist() == pytest.approx([1.1])
