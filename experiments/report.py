@@ -412,6 +412,9 @@ def report(paths, out_dir: str | Path | None = None, make_plots: bool = True):
         return table, out, []
     if failed:
         title += f" ({failed} failed trials left out: see the file's error column)"
+    frame, unpaired = common_seeds(frame)
+    if unpaired:
+        title += f" (only the seeds every algorithm of a configuration ran: {unpaired} runs of other seeds left out)"
     keys = bases(frame)
     if keys.nunique() > 1:
         return _by_base(frame, keys, title, out, make_plots)
@@ -420,6 +423,18 @@ def report(paths, out_dir: str | Path | None = None, make_plots: bool = True):
     table.to_json(out / "summary.json", orient="records", indent=1)
     made = plots(frame, out) if make_plots else []
     return table, out, made
+
+
+def common_seeds(frame: pd.DataFrame) -> tuple[pd.DataFrame, int]:
+    """The runs of the seeds that every algorithm of their configuration ran, and how many
+    runs were left out: medians over different layouts would not compare the algorithms."""
+    cols = config_columns(frame)
+    keep = pd.Series(True, index=frame.index)
+    for _, g in frame.groupby(cols, dropna=False) if cols else [((), frame)]:
+        seeds = [set(a["seed"]) for _, a in g.groupby("algorithm")]
+        common = set.intersection(*seeds)
+        keep[g.index] = g["seed"].isin(common)
+    return frame[keep].reset_index(drop=True), int((~keep).sum())
 
 
 def _by_base(frame: pd.DataFrame, keys: pd.Series, title: str, out: Path, make_plots: bool):

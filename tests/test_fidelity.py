@@ -269,3 +269,13 @@ def test_a_run_pairs_only_with_argos_s_run_of_its_algorithm_and_a_check_has_no_h
     table = fidelity.compare(pd.concat([argos_cpfa, argos_gcfa, ours], ignore_index=True))
     assert table[["world", "half", "pairs"]].values.tolist() == [["argos (gcfa)", "all", 20]]
     assert table["ratio"].tolist() == pytest.approx([1.1])
+
+
+def test_a_report_compares_algorithms_on_the_seeds_both_ran_and_says_what_it_left_out(tmp_path):
+    t = list(np.linspace(2000, 4000, 10))
+    cpfa, gcfa = rows("argos", t).assign(algorithm="cpfa"), rows("argos", t[:4]).assign(algorithm="gcfa")
+    pd.concat([cpfa, gcfa]).to_parquet(tmp_path / "runs.parquet")
+    table, out, _ = report(tmp_path / "runs.parquet", tmp_path / "rep", make_plots=False)
+    assert "6 runs of other seeds left out" in (out / "report.md").read_text()
+    assert table.set_index("algorithm")["n"].to_dict() == {"cpfa": 4, "gcfa": 4}
+    assert table.set_index("algorithm").loc["cpfa", "median_s"] == pytest.approx(np.median(t[:4]))
