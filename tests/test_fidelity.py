@@ -171,6 +171,18 @@ TABLE = Path(__file__).resolve().parent.parent / "docs" / "results" / "cpfa_argo
             [FIDELITY / "results" / f for f in ("profile_candidates.parquet", "profile.parquet", "argos.parquet")],
             TABLE.parent / "profile_candidates.md",
         ),
+        (
+            [FIDELITY / "results" / f for f in ("gcfa_profile.parquet", "gcfa_argos.parquet")],
+            TABLE.parent / "gcfa_argos.md",
+        ),
+        (
+            [FIDELITY / "results" / f for f in ("argos.parquet", "gcfa_argos.parquet")],
+            TABLE.parent / "gcfa_in_argos.md",
+        ),
+        (
+            [FIDELITY / "results" / f for f in ("profile.parquet", "gcfa_profile.parquet")],
+            TABLE.parent / "gcfa_in_profile.md",
+        ),
     ],
 )
 def test_the_committed_runs_rebuild_the_published_comparison(tmp_path, runs, table):
@@ -180,12 +192,20 @@ def test_the_committed_runs_rebuild_the_published_comparison(tmp_path, runs, tab
     assert (out / "report.md").read_text() == table.read_text()
 
 
-def test_the_committed_argos_runs_name_both_commits_and_cover_each_layout_once():
-    argos = pd.read_parquet(RUNS[2])
+@pytest.mark.parametrize(
+    "runs, sweep, controller",
+    [("argos", "cpfa_argos", None), ("gcfa_argos", "gcfa_argos", "ours, grid on")],
+)
+def test_the_committed_argos_runs_name_both_commits_and_cover_each_layout_once(runs, sweep, controller):
+    argos = pd.read_parquet(FIDELITY / "results" / f"{runs}.parquet")
     assert set(argos["harness"]) == {"argos"}
     assert set(argos["argos_commit"]) == {versions()["argos3"]}
     assert set(argos["cpfa_argos_commit"]) == {versions()["cpfa-argos"]}
-    assert not argos.duplicated(["distribution", "seed"]).any()
+    assert argos["git_commit"].nunique() == 1  # the harness's commit
+    assert set(argos["trial_key"]) == {t.key for t in load_sweep(FIDELITY / f"{sweep}.toml").trials()}
+    if controller:  # (the first runs, from a tree with changes, predate these fields)
+        assert set(argos["argos_controller"]) == {controller} and set(argos["argos_version"]) == {"3.0.0-beta53"}
+        assert not argos["git_dirty"].any()
 
 
 @pytest.mark.slow
@@ -197,16 +217,19 @@ def test_the_committed_argos_runs_name_both_commits_and_cover_each_layout_once()
         ("exp2_profile.toml", "exp2_profile"),
         ("profile_items.toml", "profile_items"),
         ("profile_replicate.toml", "profile_replicate"),
+        ("gcfa_argos_profile.toml", "gcfa_profile"),
     ],
 )
 def test_our_committed_runs_are_what_this_code_gives(sweep, runs):
-    """The first trial of each of our committed batches, run again: the same deliveries."""
+    """A trial of each of our committed batches, run again (of seed index 0, the one that
+    ran the shortest): the same deliveries."""
     from experiments.sweep import run_one
 
     stored = pd.read_parquet(FIDELITY / "results" / f"{runs}.parquet").set_index("trial_key")
-    for trial in [t for t in load_sweep(FIDELITY / sweep).trials() if t.index == 0][:1]:
-        rec = run_one(trial.scenario)
-        assert rec["collection_times_s"] == list(stored.loc[trial.key, "collection_times_s"])
+    first = [t for t in load_sweep(FIDELITY / sweep).trials() if t.index == 0]
+    trial = min(first, key=lambda t: stored.loc[t.key, "sim_time_s"])
+    rec = run_one(trial.scenario)
+    assert rec["collection_times_s"] == list(stored.loc[trial.key, "collection_times_s"])
 
 
 def script(name):
