@@ -194,7 +194,11 @@ def test_the_committed_runs_rebuild_the_published_comparison(tmp_path, runs, tab
 
 @pytest.mark.parametrize(
     "runs, sweep, controller",
-    [("argos", "cpfa_argos", None), ("gcfa_argos", "gcfa_argos", "ours, grid on")],
+    [
+        ("argos", "cpfa_argos", None),
+        ("gcfa_argos", "gcfa_argos", "ours, grid on"),
+        ("shipped_argos", "shipped_argos", "CPFA-ARGoS"),
+    ],
 )
 def test_the_committed_argos_runs_name_both_commits_and_cover_each_layout_once(runs, sweep, controller):
     argos = pd.read_parquet(FIDELITY / "results" / f"{runs}.parquet")
@@ -218,6 +222,7 @@ def test_the_committed_argos_runs_name_both_commits_and_cover_each_layout_once(r
         ("profile_items.toml", "profile_items"),
         ("profile_replicate.toml", "profile_replicate"),
         ("gcfa_argos_profile.toml", "gcfa_profile"),
+        ("shipped_profile.toml", "shipped_profile"),
     ],
 )
 def test_our_committed_runs_are_what_this_code_gives(sweep, runs):

@@ -1,6 +1,8 @@
 """CPFA-ARGoS's example as it ships, in our world: an arena without walls, CPFA-ARGoS's
 placement rules, and layouts replayed from the ARGoS runs that placed them."""
 
+from pathlib import Path
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -113,3 +115,19 @@ def test_a_sweep_replays_each_seed_s_recorded_layout_and_names_what_it_lacks(tmp
     pd.concat([rows, rows.assign(placed_layout="0 1;0 2;0 3")]).to_parquet(tmp_path / "placed.parquet")
     with pytest.raises(ScenarioError, match="two layouts"):
         load_sweep(tmp_path / "r.toml")
+
+
+def test_the_layouts_cpfa_argos_placed_in_its_runs_keep_the_rules_we_read_from_its_generator():
+    runs = pd.read_parquet(
+        Path(__file__).resolve().parent.parent / "experiments/fidelity/results/shipped_argos.parquet"
+    )
+    assert len(runs) == 90 and runs["placed_layout"].notna().all()
+    for dist, text in zip(runs["distribution"], runs["placed_layout"]):
+        pts = np.array(layout_points(text))
+        assert pts.shape == (48, 2)
+        obeys_cpfa_argos_rules(pts)
+        if dist == "clustered":  # four 4 x 3 lattices, row by row
+            for c in range(4):
+                cl = pts[c * 12 : (c + 1) * 12] - pts[c * 12]
+                assert np.allclose(cl[:, 0], np.tile([0, 0.15, 0.30, 0.45], 3), atol=1e-6)
+                assert np.allclose(cl[:, 1], np.repeat([0, 0.15, 0.30], 4), atol=1e-6)
