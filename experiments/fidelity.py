@@ -52,8 +52,6 @@ def world_of(overrides) -> str:
 
 def _prepare(frame: pd.DataFrame) -> pd.DataFrame:
     frame = frame.copy()
-    if "algorithm" not in frame:
-        frame["algorithm"] = "cpfa"
     # the algorithm a run ran (a report puts a sweep's variant names in its algorithm column)
     frame["ran"] = frame["controller"].fillna(frame["algorithm"]) if "controller" in frame else frame["algorithm"]
     frame["completion"] = frame["completion_time_s"].fillna(frame["time_limit_s"])

@@ -84,6 +84,7 @@ def rows(harness, completions, seeds=None, profile=None, fractions=None):
     return pd.DataFrame(
         {
             "harness": harness,
+            "algorithm": "cpfa",
             "distribution": "random",
             "robots": 16,
             "arena_m": 14.0,

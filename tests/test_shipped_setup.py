@@ -11,7 +11,7 @@ from experiments.sweep import load_sweep
 from protocol.scenario import Scenario, ScenarioError, layout_points, layout_text
 from protocol.seeds import LAYOUT, streams
 from world import cpfa_argos_layouts as C
-from world.core import place_resources
+from world.core import place_resources, wall_side
 from world.physics import Physics
 
 SHIPPED = {"world.profile": "argos_shipped"}
@@ -60,8 +60,9 @@ def test_the_shipped_profile_is_the_argos_profile_without_walls_on_the_example_s
 
 
 def test_without_walls_a_body_drives_out_of_the_arena_and_with_them_it_stops():
-    def furthest(with_walls: bool) -> float:
-        body = Physics(14.0, 0.085, np.array([[6.8, 0.0]]), with_walls=with_walls)
+    def furthest(walls: bool) -> float:
+        sc = Scenario(arena_m=14.0).with_overrides(**{"world.walls": walls})
+        body = Physics(wall_side(sc), 0.085, np.array([[6.8, 0.0]]))
         z = body.read()
         for _ in range(40):
             z = body.step(np.array([0.16 + 0j]), 1 / 16)

@@ -25,7 +25,7 @@ from world.physics import WALL_RADIUS_M, Physics
 from world.trails import Trails
 
 NEVER = 2**62
-NO_WALLS_M = 1e6
+NO_WALLS_M = 1e6  # world.walls off: the walls stand so far out that nothing meets them
 FAR = complex(1e9, 1e9)
 DROP_AHEAD_M = 0.15  # a dead body's load lands this far ahead of its centre (decided)
 
@@ -91,7 +91,7 @@ class World:
         self._sensed = self.resources.copy()
         starts = start_lattice(self.n, p.robot.start_spacing_m)
         walls = wall_side(scenario)
-        self.physics = Physics(walls, p.robot.radius_m, starts, with_walls=p.world.walls)
+        self.physics = Physics(walls, p.robot.radius_m, starts)
         self.z = self.physics.read()
         self.heading = np.zeros(self.n)  # start heading 0 (docs/model.md)
         if p.robot.body == "argos":

@@ -24,12 +24,12 @@ FIELDS = batch.BodyFields.POSITION  # read; VELOCITY is written (same packing: x
 
 
 class Physics:
-    def __init__(self, side: float, radius: float, starts: np.ndarray, with_walls: bool = True):
+    def __init__(self, side: float, radius: float, starts: np.ndarray):
         self.space = pymunk.Space()
         self.space.collision_slop = COLLISION_SLOP_M
         self.space.iterations = SOLVER_ITERATIONS
         h = side / 2
-        corners = [(-h, -h), (h, -h), (h, h), (-h, h)] if with_walls else []
+        corners = [(-h, -h), (h, -h), (h, h), (-h, h)]
         for a, b in zip(corners, corners[1:] + corners[:1]):
             wall = pymunk.Segment(self.space.static_body, a, b, WALL_RADIUS_M)
             wall.friction = 0.0
