@@ -19,7 +19,6 @@ void GcfaLoopFunctions::Upload(const std::vector<argos::CVector2>& visits) {
     for (const auto& v : visits) {
         grid_->AddVisit(v.GetX(), v.GetY());
     }
-    uploads_ += visits.size();
 }
 
 VisitGrid::Cell GcfaLoopFunctions::AssignBlock() {

@@ -46,7 +46,6 @@ private:
     int block_cells_ = 3;
     bool reserve_ = true;
     std::string grid_out_;
-    long uploads_ = 0;
     std::map<std::string, long> counters_;
 };
 
