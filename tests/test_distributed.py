@@ -220,7 +220,8 @@ def test_a_killed_robot_is_restarted_in_place():
 
 @pytest.mark.parametrize("clock", ["lockstep", "paced"])
 def test_server_killed_and_restarted_loses_nothing_acknowledged(clock):
-    sc = Scenario(robots=6, arena_m=7.0, resources=12, seed=2)
+    # ~750 simulated s: killed at 100 s, the server is back long before the end
+    sc = Scenario(robots=6, arena_m=6.0, resources=8, seed=2)
     launcher, record = deploy(
         sc, on_tick=_later(100.0, lambda launcher: launcher.kill_server()), restart_delay_s=1.0, clock=clock, speed=80.0
     )

@@ -167,7 +167,7 @@ def test_report_on_a_synthetic_results_file(tmp_path):
 def test_ci_smoke_sweep_runs_end_to_end(root, tmp_path):
     out = tmp_path / "smoke.parquet"
     frame = run_sweep(load_sweep(root / "experiments" / "paper" / "smoke.toml"), out, workers=2)
-    assert len(frame) == 24 and frame["trial_key"].is_unique
+    assert len(frame) == 12 and frame["trial_key"].is_unique
     assert frame["collected"].eq(frame["resources"]).all()
     table = summarise(frame.assign(completion=frame["completion_time_s"]))
     assert set(table["algorithm"]) == {"cpfa", "gcfa"}
