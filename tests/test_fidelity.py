@@ -2,6 +2,7 @@
 ran on our own layouts and start lattice, and the simulator comparison pairs and reports them."""
 
 import json
+import os
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -193,14 +194,14 @@ def test_the_committed_runs_rebuild_the_published_comparison(tmp_path, runs, tab
     assert (out / "report.md").read_text() == table.read_text()
 
 
-@pytest.mark.parametrize(
-    "runs, sweep, controller",
-    [
-        ("argos", "cpfa_argos", None),
-        ("gcfa_argos", "gcfa_argos", "ours, grid on"),
-        ("shipped_argos", "shipped_argos", "CPFA-ARGoS"),
-    ],
-)
+ARGOS_BATCHES = [  # (committed runs, their sweep file, the controller each algorithm ran)
+    ("argos", "cpfa_argos", None),
+    ("gcfa_argos", "gcfa_argos", {"gcfa": "ours, grid on"}),
+    ("shipped_argos", "shipped_argos", {"cpfa": "CPFA-ARGoS"}),
+]
+
+
+@pytest.mark.parametrize("runs, sweep, controller", ARGOS_BATCHES)
 def test_the_committed_argos_runs_name_both_commits_and_cover_each_layout_once(runs, sweep, controller):
     argos = pd.read_parquet(FIDELITY / "results" / f"{runs}.parquet")
     assert set(argos["harness"]) == {"argos"}
@@ -209,7 +210,9 @@ def test_the_committed_argos_runs_name_both_commits_and_cover_each_layout_once(r
     assert argos["git_commit"].nunique() == 1  # the harness's commit
     assert set(argos["trial_key"]) == {t.key for t in load_sweep(FIDELITY / f"{sweep}.toml").trials()}
     if controller:  # (the first runs, from a tree with changes, predate these fields)
-        assert set(argos["argos_controller"]) == {controller} and set(argos["argos_version"]) == {"3.0.0-beta53"}
+        ran = argos.groupby("algorithm")["argos_controller"].unique().map(set).to_dict()
+        assert ran == {alg: {c} for alg, c in controller.items()}
+        assert set(argos["argos_version"]) == {"3.0.0-beta53"}
         assert not argos["git_dirty"].any()
 
 
@@ -238,11 +241,34 @@ def test_our_committed_runs_are_what_this_code_gives(sweep, runs):
     assert rec["collection_times_s"] == list(stored.loc[trial.key, "collection_times_s"])
 
 
+ARGOS_BUILD = os.environ.get("FORAGE_ARGOS_BUILD")
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not ARGOS_BUILD, reason="needs an ARGoS build (scripts/argos/build.sh) in FORAGE_ARGOS_BUILD")
+@pytest.mark.parametrize("runs, sweep", [(r, s) for r, s, c in ARGOS_BATCHES if c])
+def test_the_committed_argos_runs_are_what_this_harness_gives(runs, sweep):
+    """A trial of each committed ARGoS batch, run again in ARGoS with today's harness and
+    controller (of seed index 0, the one that ran the shortest): the same deliveries, on a
+    build of the commits the runs name."""
+    run = script("argos/run")
+    build = Path(ARGOS_BUILD).expanduser().resolve()
+    built = versions_of((build / "versions.txt").read_text())
+    stored = pd.read_parquet(FIDELITY / "results" / f"{runs}.parquet").set_index("trial_key")
+    assert set(stored["argos_commit"]) == {built["argos3"]}
+    assert set(stored["cpfa_argos_commit"]) == {built["cpfa-argos"]}
+    first = [t for t in load_sweep(FIDELITY / f"{sweep}.toml").trials() if t.index == 0]
+    trial = min(first, key=lambda t: stored.loc[t.key, "sim_time_s"])
+    rec = run.run_one(trial.scenario, build, built)
+    assert rec["argos_controller"] == stored.loc[trial.key, "argos_controller"]
+    assert rec["collection_times_s"] == list(stored.loc[trial.key, "collection_times_s"])
+
+
 def script(name):
     import importlib.util
 
     spec = importlib.util.spec_from_file_location(
-        name, Path(__file__).resolve().parent.parent / "scripts" / f"{name}.py"
+        Path(name).name, Path(__file__).resolve().parent.parent / "scripts" / f"{name}.py"
     )
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
