@@ -208,8 +208,8 @@ def _thread_names(pid: int) -> list[str]:
 
 
 def test_a_killed_robot_is_restarted_in_place():
-    # long enough (~2,000 simulated s) that a restarted process is up before the end
-    sc = Scenario(robots=4, arena_m=8.0, resources=16, seed=6)
+    # long enough (~730 simulated s, killed at 150 s) that a restarted process is up before the end
+    sc = Scenario(robots=4, arena_m=6.0, resources=12, seed=1)
     _, record = deploy(
         sc, on_tick=_later(150.0, lambda launcher: launcher.kill_robot(0)), restart=True, restart_delay_s=0.5
     )
