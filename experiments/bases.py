@@ -1,10 +1,10 @@
 """What a results row was run on apart from its sweep's axes, so that unlike rows are never pooled.
 
 A row's base is its scenario's fields and parameters less the sweep's axes, the
-algorithm and the seed. Rows of one base are one comparison; ``forage report`` gives each
-base a table of its own, and ``forage sweep`` will not add a different base's rows to a
-file. In a sweep of variants, the parameters that differ between variants are theirs,
-not the base's.
+algorithm and the seed (with the layout a sweep's ``layouts`` replays for that seed).
+Rows of one base are one comparison; ``forage report`` gives each base a table of its
+own, and ``forage sweep`` will not add a different base's rows to a file. In a sweep of
+variants, the parameters that differ between variants are theirs, not the base's.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from typing import Any
 import pandas as pd
 
 SCENARIO_COLUMNS = ("preset", "robots", "arena_m", "resources", "distribution", "cell_m", "time_limit_s")
-NOT_BASE = {"algorithm", "seed"}
+NOT_BASE = {"algorithm", "seed", "world.layout"}  # a replayed layout is its seed's, as the seed is
 
 
 def row_base(fields: dict[str, Any], overrides: dict[str, Any], drop: set[str]) -> dict[str, Any]:

@@ -7,7 +7,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from experiments.sweep import load_sweep
+from experiments.report import report
+from experiments.sweep import load_sweep, run_sweep
 from protocol.scenario import Scenario, ScenarioError, layout_points, layout_text
 from protocol.seeds import LAYOUT, streams
 from world import cpfa_argos_layouts as C
@@ -132,3 +133,24 @@ def test_the_layouts_cpfa_argos_placed_in_its_runs_keep_the_rules_we_read_from_i
                 cl = pts[c * 12 : (c + 1) * 12] - pts[c * 12]
                 assert np.allclose(cl[:, 0], np.tile([0, 0.15, 0.30, 0.45], 3), atol=1e-6)
                 assert np.allclose(cl[:, 1], np.repeat([0, 0.15, 0.30], 4), atol=1e-6)
+
+
+@pytest.mark.slow
+def test_a_replay_sweep_stopped_part_way_resumes_and_reports_as_one_comparison(tmp_path):
+    """Each seed's replayed layout differs, as its seed does: neither a rerun nor the
+    report takes it for another base."""
+    (tmp_path / "s.toml").write_text(SWEEP.replace('layouts = "placed.parquet"\n', ""))
+    seeds = [t.scenario.seed for t in load_sweep(tmp_path / "s.toml").trials()]
+    placed = ["1 1;2 2;3 3", "-1 -1;-2 -2;-3 -3"]
+    pd.DataFrame({"distribution": ["random"] * 2, "seed": seeds, "placed_layout": placed}).to_parquet(
+        tmp_path / "placed.parquet"
+    )
+    text = SWEEP.replace('algorithm = "cpfa"\n', "").replace("[axes]\n", '[axes]\nalgorithm = ["cpfa", "gcfa"]\n')
+    (tmp_path / "r.toml").write_text(text)
+    (tmp_path / "first.toml").write_text(text.replace("seeds = 2", "seeds = 1"))  # its first seed
+    out = tmp_path / "runs.parquet"
+    assert len(run_sweep(load_sweep(tmp_path / "first.toml"), out, workers=1)) == 2
+    again = run_sweep(load_sweep(tmp_path / "r.toml"), out, workers=1)
+    assert len(again) == 4 and again["trial_key"].is_unique
+    table, _, _ = report(out, tmp_path / "rep", make_plots=False)
+    assert list(table["algorithm"]) == ["cpfa", "gcfa"] and list(table["n"]) == [2, 2]
