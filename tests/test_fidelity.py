@@ -185,6 +185,16 @@ TABLE = Path(__file__).resolve().parent.parent / "docs" / "results" / "cpfa_argo
             [FIDELITY / "results" / f for f in ("profile.parquet", "gcfa_profile.parquet")],
             TABLE.parent / "gcfa_in_profile.md",
         ),
+        ([FIDELITY / "results" / "exp2_argos.parquet"], TABLE.parent / "exp2_argos.md"),
+        ([FIDELITY / "results" / "exp2_argos_shipped.parquet"], TABLE.parent / "exp2_argos_shipped.md"),
+        (
+            [FIDELITY / "results" / f for f in ("exp2_profile.parquet", "exp2_argos.parquet")],
+            TABLE.parent / "exp2_profile_vs_argos.md",
+        ),
+        (
+            [FIDELITY / "results" / f for f in ("exp2_shipped_profile.parquet", "exp2_argos_shipped.parquet")],
+            TABLE.parent / "exp2_shipped_vs_argos.md",
+        ),
     ],
 )
 def test_the_committed_runs_rebuild_the_published_comparison(tmp_path, runs, table):
@@ -198,6 +208,8 @@ ARGOS_BATCHES = [  # (committed runs, their sweep file, the controller each algo
     ("argos", "cpfa_argos", None),
     ("gcfa_argos", "gcfa_argos", {"gcfa": "ours, grid on"}),
     ("shipped_argos", "shipped_argos", {"cpfa": "CPFA-ARGoS"}),
+    ("exp2_argos", "exp2_argos", {"cpfa": "ours, grid off", "gcfa": "ours, grid on"}),
+    ("exp2_argos_shipped", "exp2_argos_shipped", {"cpfa": "ours, grid off", "gcfa": "ours, grid on"}),
 ]
 
 
@@ -227,6 +239,7 @@ def test_the_committed_argos_runs_name_both_commits_and_cover_each_layout_once(r
         ("profile_replicate.toml", "profile_replicate"),
         ("gcfa_argos_profile.toml", "gcfa_profile"),
         ("shipped_profile.toml", "shipped_profile"),
+        ("exp2_shipped_profile.toml", "exp2_shipped_profile"),
     ],
 )
 def test_our_committed_runs_are_what_this_code_gives(sweep, runs):
@@ -262,6 +275,14 @@ def test_the_committed_argos_runs_are_what_this_harness_gives(runs, sweep):
     rec = run.run_one(trial.scenario, build, built)
     assert rec["argos_controller"] == stored.loc[trial.key, "argos_controller"]
     assert rec["collection_times_s"] == list(stored.loc[trial.key, "collection_times_s"])
+
+
+def test_the_committed_runs_rebuild_the_experiment_ii_table_in_every_world():
+    """docs/results/exp2_worlds.md is what scripts/exp2_worlds.py makes of the committed
+    runs, and docs/results.md shows that very table."""
+    table = script("exp2_worlds").table()
+    assert (TABLE.parent / "exp2_worlds.md").read_text() == table
+    assert table in (TABLE.parent.parent / "results.md").read_text()
 
 
 def script(name):
