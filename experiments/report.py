@@ -45,6 +45,8 @@ def load(path: str | Path) -> pd.DataFrame:
     if "completion_time_s" not in frame or "time_limit_s" not in frame:
         raise ResultsError(f"{path}: not a results file of forage sweep (no completion_time_s or time_limit_s column)")
     frame["completion"] = frame["completion_time_s"].fillna(frame["time_limit_s"])
+    if fidelity.only_argos(frame) and "oracle_s" not in frame:
+        frame["oracle_s"] = math.nan  # ARGoS's records have no oracle bound: its column is empty
     if "axis.variant" in frame:  # variants are what is compared: they take the algorithm's place
         frame["controller"] = frame["algorithm"]
         frame["algorithm"] = frame["axis.variant"]
@@ -396,8 +398,6 @@ def report(paths, out_dir: str | Path | None = None, make_plots: bool = True):
         if frame.empty:
             raise ResultsError(f"{', '.join(map(str, paths))}: every trial failed (see its error column)")
     simulators = fidelity.has_argos(frame) and not fidelity.only_argos(frame)
-    if fidelity.only_argos(frame) and "oracle_s" not in frame:
-        frame["oracle_s"] = math.nan  # ARGoS's records have no oracle bound: its column is empty
     missing = [c for c in NEEDED if c not in frame]
     if missing and not simulators:
         where = ", ".join(map(str, paths))

@@ -13,7 +13,6 @@ algorithms ran; the 10 % intervals are medians over the runs.
 
 from __future__ import annotations
 
-import math
 import os
 import sys
 from pathlib import Path
@@ -45,9 +44,7 @@ DISTRIBUTIONS = ("random", "powerlaw", "clustered")
 def world_rows(label: str, path: Path) -> dict[str, str]:
     """One world's row text per distribution, from its committed runs."""
     frame = load(path)
-    frame = frame[frame["algorithm"].isin(["cpfa", "gcfa"])].copy()
-    if "oracle_s" not in frame:  # ARGoS's records have no oracle bound
-        frame["oracle_s"] = math.nan
+    frame = frame[frame["algorithm"].isin(["cpfa", "gcfa"])]
     frame, _ = common_seeds(frame)
     table = summarise(frame).set_index(["distribution", "algorithm"])
     rows = {}

@@ -228,6 +228,14 @@ def test_the_committed_argos_runs_name_both_commits_and_cover_each_layout_once(r
         assert not argos["git_dirty"].any()
 
 
+def shortest_first(runs: str, sweep: Path):
+    """A committed batch's runs by trial key, and its seed-index-0 trial that ran the
+    shortest (the cheapest to run again)."""
+    stored = pd.read_parquet(FIDELITY / "results" / f"{runs}.parquet").set_index("trial_key")
+    first = [t for t in load_sweep(sweep).trials() if t.index == 0]
+    return stored, min(first, key=lambda t: stored.loc[t.key, "sim_time_s"])
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize(
     "sweep, runs",
@@ -247,9 +255,7 @@ def test_our_committed_runs_are_what_this_code_gives(sweep, runs):
     ran the shortest): the same deliveries."""
     from experiments.sweep import run_one
 
-    stored = pd.read_parquet(FIDELITY / "results" / f"{runs}.parquet").set_index("trial_key")
-    first = [t for t in load_sweep(FIDELITY / sweep).trials() if t.index == 0]
-    trial = min(first, key=lambda t: stored.loc[t.key, "sim_time_s"])
+    stored, trial = shortest_first(runs, FIDELITY / sweep)
     rec = run_one(trial.scenario)
     assert rec["collection_times_s"] == list(stored.loc[trial.key, "collection_times_s"])
 
@@ -267,11 +273,9 @@ def test_the_committed_argos_runs_are_what_this_harness_gives(runs, sweep):
     run = script("argos/run")
     build = Path(ARGOS_BUILD).expanduser().resolve()
     built = versions_of((build / "versions.txt").read_text())
-    stored = pd.read_parquet(FIDELITY / "results" / f"{runs}.parquet").set_index("trial_key")
+    stored, trial = shortest_first(runs, FIDELITY / f"{sweep}.toml")
     assert set(stored["argos_commit"]) == {built["argos3"]}
     assert set(stored["cpfa_argos_commit"]) == {built["cpfa-argos"]}
-    first = [t for t in load_sweep(FIDELITY / f"{sweep}.toml").trials() if t.index == 0]
-    trial = min(first, key=lambda t: stored.loc[t.key, "sim_time_s"])
     rec = run.run_one(trial.scenario, build, built)
     assert rec["argos_controller"] == stored.loc[trial.key, "argos_controller"]
     assert rec["collection_times_s"] == list(stored.loc[trial.key, "collection_times_s"])
