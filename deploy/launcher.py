@@ -145,9 +145,9 @@ class Launcher:
             security.write_private(self.observer_file, self.credentials[security.OBSERVER].line() + "\n")
         if host is not None:
             self._write_router_config(host)
-        # how an outside client finds this run (no secret in it: a path to one)
+        # how an outside client finds this run (no secret in it: a path to one); written by
+        # start() once the run listens, so a client that finds it can connect
         self.connect_file = self.dir / "connect.json"
-        security.write_private(self.connect_file, json.dumps(self.connect_info(), indent=1) + "\n")
         self.world: Child | None = None
         self.server: Child | None = None
         self.router: Child | None = None  # the host's own router, where the world is not
@@ -272,13 +272,16 @@ class Launcher:
         ]
 
     def start(self) -> None:
-        # a --run-dir used before keeps the last run's progress: not this world's count or time
-        (self.dir / "progress.json").unlink(missing_ok=True)
+        # a --run-dir used before keeps the last run's files: not this run's count, time,
+        # endpoint or end
+        for old in ("progress.json", "record.json", self.connect_file.name):
+            (self.dir / old).unlink(missing_ok=True)
         if security.WORLD in self.roles:
             self._start_world()
         else:
             self.router = Child(ROUTER, self.router_argv())
             self._spawn(self.router)
+        security.write_private(self.connect_file, json.dumps(self.connect_info(), indent=1) + "\n")
         if self.on_router_up is not None:  # (a host's agent attaches to its router here)
             self.on_router_up(self)
         if SERVER in self.roles:
