@@ -87,34 +87,23 @@ def left_behind(tmp_path: Path) -> list[str]:
     return found
 
 
-def test_three_hosts_each_with_its_own_agent_give_the_inprocess_record_and_name_each_robot_s_host(hosts, tmp_path):
+def test_forage_up_starts_each_host_s_agent_in_its_namespace_and_gives_the_inprocess_record(hosts, tmp_path):
     f = deployment_file(tmp_path, SCENARIO)
-    records = finish(agents_of(tmp_path, f))
-    record = records["arena"]
+    argv = [sys.executable, "-m", "forage", "up", "--deploy", str(f), "--run-dir", str(tmp_path / "up"), "--json"]
+    out = subprocess.run(argv, capture_output=True, text=True, timeout=600, cwd=Path(__file__).parent.parent)
+    assert out.returncode == 0, out.stderr[-2000:]
+    record = json.loads(out.stdout)
     assert record["collected"] == SCENARIO.resources
     assert record["robot_hosts"] == {str(r): "swarm-a" if r < 4 else "swarm-b" for r in range(8)}
     for name, ids in (("swarm-a", [0, 1, 2, 3]), ("swarm-b", [4, 5, 6, 7])):
-        assert records[name]["processes"]["robot_ids"] == ids
-        assert records[name]["processes"]["orphans"] == 0
+        host = json.loads((tmp_path / "up" / name / "host.json").read_text())
+        assert host["processes"]["robot_ids"] == ids
+        assert host["processes"]["orphans"] == 0
     assert record["counters"]["conserved"] and record["audit"]["ok"]
     assert record["security"] == {"authentication": True, "access_control": True}
     expected = behaviour(run_trial(SCENARIO))  # lockstep over three hosts: the in-process record
     assert {k: record[k] for k in expected} == expected
     assert record["counters"].get("stalls", 0) == 0
-    time.sleep(0.5)
-    assert left_behind(tmp_path) == []
-
-
-def test_forage_up_starts_each_host_s_agent_in_its_namespace(hosts, tmp_path):
-    f = deployment_file(tmp_path, SCENARIO.replace(resources=4))
-    argv = [sys.executable, "-m", "forage", "up", "--deploy", str(f), "--run-dir", str(tmp_path / "up"), "--json"]
-    out = subprocess.run(argv, capture_output=True, text=True, timeout=600, cwd=Path(__file__).parent.parent)
-    assert out.returncode == 0, out.stderr[-2000:]
-    record = json.loads(out.stdout)
-    assert record["collected"] == 4 and record["counters"]["conserved"]
-    assert set(record["robot_hosts"].values()) == {"swarm-a", "swarm-b"}
-    for host in ("swarm-a", "swarm-b"):
-        assert json.loads((tmp_path / "up" / host / "host.json").read_text())["processes"]["orphans"] == 0
     time.sleep(0.5)
     assert left_behind(tmp_path) == []
 

@@ -94,7 +94,8 @@ def test_partition_and_real_packet_loss_between_namespaces(namespaces):
 
 
 def test_network_faults_without_namespaces_say_why_they_are_skipped():
-    sc = Scenario(robots=2, arena_m=6.0, resources=2, seed=1).with_overrides(**{"faults.partition_s": 10.0})
-    record = run_deployment(Launcher(sc))
-    assert record["collected"] == 2
+    # the plan is judged at the start: a short run shows it
+    sc = Scenario(robots=2, arena_m=6.0, resources=2, seed=1, time_limit_s=100.0)
+    record = run_deployment(Launcher(sc.with_overrides(**{"faults.partition_s": 10.0})))
+    assert record["sim_time_s"] >= 100.0 and record["counters"]["conserved"]
     assert "network-namespace deployment" in record["faults"]["skipped"][0]
