@@ -286,19 +286,30 @@ def _after(record: dict, robots: range, tick: int) -> list[int]:
     return [r for t, r in zip(record["collection_times_s"], record["collected_by"]) if r in robots and t / dt > tick]
 
 
-def test_paced_a_host_killed_and_a_host_cut_off_come_back_and_deliver(hosts, tmp_path):
-    """Third host (robots 4-7): its agent and all its processes SIGKILLed with at least
-    half the resources out, a new agent started 5 s later (five leases). Second host
-    (robots 0-3): its link down for 5 s by the fault plan (partition_host), then up. Paced,
-    so that the lost host's robots are seen dead by their leases while the clock runs on."""
-    speed, scenario = 40.0, SCENARIO.replace(resources=16)
-    cut_at = 200.0  # simulated s: while the third host is away (2.5 s of wall time after its loss)
-    away_s = 5.0
-    plan = {"partition_host": "swarm-a", "partition_at_s": cut_at, "partition_s": away_s * speed}
+def test_paced_hosts_cut_off_killed_and_lost_come_back_and_deliver(hosts, tmp_path):
+    """Three losses in one paced run (paced, so that a lost host's robots are seen dead by
+    their leases while the clock runs on):
+
+    * second host (robots 0-3), by the fault plan: its link down for 5 s (five leases) at
+      100 s (partition_host), then up: the same processes come back; then at 500 s lost by
+      its own agent (all it runs, its router too, SIGKILLed: faults.host_down), and started
+      again 5 s later with new boot ids;
+    * third host (robots 4-7): its agent and all its processes SIGKILLed at 150 s, with at
+      least half the resources out, and a new agent started 5 s later."""
+    speed, scenario = 40.0, SCENARIO.replace(resources=24)
+    away_s, cut_at, down_at = 5.0, 100.0, 500.0
+    plan = {
+        "partition_host": "swarm-a",
+        "partition_at_s": cut_at,
+        "partition_s": away_s * speed,
+        "host_down": "swarm-a",
+        "host_down_at_s": down_at,
+        "host_down_s": away_s * speed,
+    }
     f = deployment_file(tmp_path, scenario, clock="paced", speed=speed, faults=plan)
     agents = agents_of(tmp_path, f)
     try:
-        at_kill = _wait_sim(tmp_path, 100.0)
+        at_kill = _wait_sim(tmp_path, 150.0)
         assert at_kill["delivered"] <= scenario.resources // 2
         assert _kill_host(tmp_path / "swarm-b", agents["swarm-b"]) >= 6  # agent, router, robots
         time.sleep(away_s)
@@ -308,7 +319,7 @@ def test_paced_a_host_killed_and_a_host_cut_off_come_back_and_deliver(hosts, tmp
         for proc in agents.values():
             if proc.poll() is None:
                 proc.kill()
-    record = records["arena"]
+    record, a = records["arena"], records["swarm-a"]
     assert record["collected"] == scenario.resources and not record["censored"]
     counters = record["counters"]
     assert counters["conserved"] and counters.get("conservation_violations", 0) == 0
@@ -316,40 +327,28 @@ def test_paced_a_host_killed_and_a_host_cut_off_come_back_and_deliver(hosts, tmp
     assert record["audit"]["ok"] and record["audit"]["duplicate_uploads"] == 0
     acked = sum(records[h]["robot_counters"]["acked_visits"] for h in ("swarm-a", "swarm-b"))
     assert acked <= record["store"]["visits"]
-    lives = record["lives"]
+    lives, tick = record["lives"], scenario.params.world.tick_s
     died_b = [t for t, what, r in lives if what == "died" and r >= 4]
     back_b = [t for t, what, r in lives if what == "revive" and r >= 4]
     assert len(died_b) >= 4 and len(back_b) >= 4  # the killed host's robots died, then came back
     assert _after(record, range(4, 8), min(back_b)), "no robot of the returned host delivered"
-    boots = {rid: {b for r, b in record["bound_boots"] if r == rid} for rid in range(8)}
-    assert all(len(boots[r]) == 2 for r in range(4, 8))  # new processes, new boot ids
-    assert all(len(boots[r]) == 1 for r in range(4))  # cut off and back: the same processes
-    cut = [t for t, what, r in lives if what == "died" and r < 4 and t >= cut_at / scenario.params.world.tick_s - 1]
-    healed = [t for t, what, r in lives if what == "revive" and r < 4 and t >= cut_at / scenario.params.world.tick_s]
+    # the cut: robots 0-3 seen dead, then alive again, and delivering, before their host's loss
+    cut = [t for t, what, r in lives if what == "died" and r < 4 and cut_at / tick - 1 <= t < down_at / tick]
+    healed = [t for t, what, r in lives if what == "revive" and r < 4 and cut_at / tick <= t < down_at / tick]
     assert cut and healed, f"the cut-off host's robots: died {cut}, back {healed}"
     assert _after(record, range(0, 4), min(healed)), "no robot of the healed host delivered after the heal"
-    assert "link fh1 down" in records["swarm-a"]["faults"]["log"]
-    assert "link fh1 up" in records["swarm-a"]["faults"]["log"]
-    time.sleep(0.5)
-    assert left_behind(tmp_path) == []
-
-
-def test_paced_a_host_lost_by_the_fault_plan_comes_back_with_new_boot_ids(hosts, tmp_path):
-    """faults.host_down, by the lost host's own agent: all it runs, its router too, ends by
-    SIGKILL, and comes back 10 s later (400 simulated s at 40x)."""
-    speed, scenario = 40.0, SCENARIO
-    plan = {"host_down": "swarm-b", "host_down_at_s": 60.0, "host_down_s": 10.0 * speed}
-    f = deployment_file(tmp_path, scenario, clock="paced", speed=speed, faults=plan)
-    records = finish(agents_of(tmp_path, f))
-    record, lost = records["arena"], records["swarm-b"]
-    assert record["collected"] == scenario.resources and record["counters"]["conserved"]
-    assert record["audit"]["ok"]
-    assert lost["faults"]["log"] == ["host swarm-b lost", "host swarm-b back"]
-    assert lost["processes"]["robot_ids"] == [4, 5, 6, 7] and lost["processes"]["orphans"] == 0
-    assert len(set(lost["processes"]["robot_pids_seen"])) == 8  # each robot twice: before and after
-    lives = record["lives"]
-    assert sorted(r for _, what, r in lives if what == "died") == [4, 5, 6, 7]
-    assert sorted(r for _, what, r in lives if what == "revive") == [4, 5, 6, 7]
-    assert records["swarm-a"]["faults"]["log"] == []
+    # the loss: each of robots 0-3 dead once more and back once more
+    assert sorted(r for t, what, r in lives if what == "died" and r < 4 and t >= down_at / tick) == [0, 1, 2, 3]
+    assert sorted(r for t, what, r in lives if what == "revive" and r < 4 and t >= down_at / tick) == [0, 1, 2, 3]
+    # each robot of both hosts: a process before its host's loss and one after (the cut and
+    # the heal keep the processes)
+    boots = {rid: {b for r, b in record["bound_boots"] if r == rid} for rid in range(8)}
+    assert all(len(boots[r]) == 2 for r in range(8)), boots
+    assert a["processes"]["robot_ids"] == [0, 1, 2, 3] and a["processes"]["orphans"] == 0
+    assert len(set(a["processes"]["robot_pids_seen"])) == 8
+    log = a["faults"]["log"]
+    assert [e for e in log if e.startswith("link")] == ["link fh1 down", "link fh1 up"]
+    assert [e for e in log if e.startswith("host")] == ["host swarm-a lost", "host swarm-a back"]
+    assert records["swarm-b"]["faults"]["log"] == []
     time.sleep(0.5)
     assert left_behind(tmp_path) == []
