@@ -68,13 +68,13 @@ def test_resources_are_conserved_at_every_tick():
 def test_a_replicate_keeps_the_layout_and_draws_the_rest_afresh():
     from protocol.seeds import LAYOUT, streams
 
-    sc = Scenario(seed=5)
+    sc = Scenario(seed=5, robots=4, arena_m=6.0, resources=8)
     again = sc.with_overrides(**{"world.replicate": 1})
     own, other = streams(sc), streams(again)
     assert (own[LAYOUT].random(4) == other[LAYOUT].random(4)).all()
     assert all((a.random(4) != b.random(4)).all() for a, b in zip(own[1:], other[1:]))
     a, b = run_trial(sc), run_trial(again)
-    assert a["completion_time_s"] != b["completion_time_s"]
+    assert a["collection_times_s"] != b["collection_times_s"]
 
 
 def test_tenths_are_integer_ceilings():
