@@ -1,4 +1,4 @@
-"""Statistics for paired algorithm comparisons: bootstrap CIs, Mann-Whitney U, A12, Holm."""
+"""Statistics for algorithm comparisons, paired and not: bootstrap CIs, Mann-Whitney U, A12, Holm."""
 
 from __future__ import annotations
 
@@ -20,6 +20,16 @@ def paired_ratio_ci(a, b, rng: np.random.Generator, n_boot: int = 5000, level: f
     idx = rng.integers(0, len(a), size=(n_boot, len(a)))
     ratios = np.median(a[idx], axis=1) / np.median(b[idx], axis=1)
     q = (1 - level) / 2
+    return float(np.median(a) / np.median(b)), float(np.quantile(ratios, q)), float(np.quantile(ratios, 1 - q))
+
+
+def ratio_ci(a, b, rng: np.random.Generator, n_boot: int = 5000, level: float = 0.95):
+    """Ratio of medians median(a) / median(b) of independent samples, each resampled on its own."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    meds_a = np.median(a[rng.integers(0, len(a), size=(n_boot, len(a)))], axis=1)
+    meds_b = np.median(b[rng.integers(0, len(b), size=(n_boot, len(b)))], axis=1)
+    q = (1 - level) / 2
+    ratios = meds_a / meds_b
     return float(np.median(a) / np.median(b)), float(np.quantile(ratios, q)), float(np.quantile(ratios, 1 - q))
 
 

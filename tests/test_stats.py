@@ -34,3 +34,14 @@ def test_bootstrap_cis_cover_the_truth():
     assert lo < 100 < hi and hi - lo < 5
     ratio, lo, hi = stats.paired_ratio_ci(x * 0.8, x, np.random.default_rng(2))
     assert ratio == pytest.approx(0.8) and lo <= 0.8 <= hi
+
+
+def test_the_unpaired_ratio_ci_covers_the_truth_and_is_wider_than_the_paired_one():
+    x = np.random.default_rng(0).normal(100, 10, 400)
+    y = np.random.default_rng(3).normal(125, 12.5, 300)  # another sample: medians 100 and 125
+    ratio, lo, hi = stats.ratio_ci(x, y, np.random.default_rng(4))
+    assert ratio == pytest.approx(np.median(x) / np.median(y)) and lo < 0.8 < hi and hi - lo < 0.1
+    # the same samples paired would keep their common noise out of the interval
+    _, p_lo, p_hi = stats.paired_ratio_ci(x * 0.8, x, np.random.default_rng(5))
+    _, u_lo, u_hi = stats.ratio_ci(x * 0.8, x, np.random.default_rng(5))
+    assert p_hi - p_lo < u_hi - u_lo
