@@ -205,7 +205,7 @@ def cmd_dash(args: argparse.Namespace) -> int:
     if run_dir is not None and (run_dir / "record.json").exists():
         print(f"forage dash: run {run} has finished; its record: {run_dir / 'record.json'}", file=sys.stderr)
         return 1
-    if not any(_listening(e) for e in connect):
+    if not _listens_soon(connect):
         print(f"forage dash: nothing listens at {', '.join(connect)}: run {run} is not running", file=sys.stderr)
         return 1
     try:
@@ -222,6 +222,17 @@ def cmd_dash(args: argparse.Namespace) -> int:
             return 1
     _the_end(state, run_dir)
     return 0
+
+
+def _listens_soon(connect: list[str], wait_s: float = 3.0) -> bool:
+    """Whether one of the endpoints accepts connections within ``wait_s`` (a deployment's
+    world, in its own namespace, may not listen yet when its connect.json appears)."""
+    deadline = time.monotonic() + wait_s
+    while not any(_listening(e) for e in connect):
+        if time.monotonic() >= deadline:
+            return False
+        time.sleep(0.2)
+    return True
 
 
 def _listening(endpoint: str) -> bool:
