@@ -1,7 +1,8 @@
 """The paper's Experiment II in every world we run it in, as one table: GCFA against CPFA
 (16 robots, 14 m, 48 resources, the paper's parameter set) in ARGoS in the harness's
-setup and as CPFA-ARGoS ships, in our default world, and in our world under the argos
-and argos_shipped profiles, beside the paper's own figures.
+setup, in that setup without its walls and as CPFA-ARGoS ships, in our default world,
+and in our world under the argos profile (with and without walls) and the argos_shipped
+profile, beside the paper's own figures.
 
     python scripts/exp2_worlds.py > docs/results/exp2_worlds.md
 
@@ -25,9 +26,11 @@ ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "experiments" / "fidelity" / "results"
 WORLDS = (  # (label, committed runs)
     ("ARGoS, harness setup", RESULTS / "exp2_argos.parquet"),
+    ("ARGoS, harness setup without walls", RESULTS / "exp2_argos_nowalls.parquet"),
     ("ARGoS as shipped", RESULTS / "exp2_argos_shipped.parquet"),
     ("ours, default world", ROOT / "experiments" / "paper" / "results" / "exp2_tenths.parquet"),
     ("ours, argos profile", RESULTS / "exp2_profile.parquet"),
+    ("ours, argos profile without walls", RESULTS / "exp2_profile_nowalls.parquet"),
     ("ours, argos_shipped profile", RESULTS / "exp2_shipped_profile.parquet"),
 )
 # The paper's Experiment II (ARGoS): overall "-33 %" (random), "-14 %" (power-law) and no

@@ -195,6 +195,11 @@ TABLE = Path(__file__).resolve().parent.parent / "docs" / "results" / "cpfa_argo
             [FIDELITY / "results" / f for f in ("exp2_shipped_profile.parquet", "exp2_argos_shipped.parquet")],
             TABLE.parent / "exp2_shipped_vs_argos.md",
         ),
+        ([FIDELITY / "results" / "exp2_argos_nowalls.parquet"], TABLE.parent / "exp2_argos_nowalls.md"),
+        (
+            [FIDELITY / "results" / f for f in ("exp2_profile_nowalls.parquet", "exp2_argos_nowalls.parquet")],
+            TABLE.parent / "exp2_nowalls_vs_argos.md",
+        ),
     ],
 )
 def test_the_committed_runs_rebuild_the_published_comparison(tmp_path, runs, table):
@@ -210,6 +215,7 @@ ARGOS_BATCHES = [  # (committed runs, their sweep file, the controller each algo
     ("shipped_argos", "shipped_argos", {"cpfa": "CPFA-ARGoS"}),
     ("exp2_argos", "exp2_argos", {"cpfa": "ours, grid off", "gcfa": "ours, grid on"}),
     ("exp2_argos_shipped", "exp2_argos_shipped", {"cpfa": "ours, grid off", "gcfa": "ours, grid on"}),
+    ("exp2_argos_nowalls", "exp2_argos_nowalls", {"cpfa": "ours, grid off", "gcfa": "ours, grid on"}),
 ]
 
 
@@ -228,12 +234,12 @@ def test_the_committed_argos_runs_name_both_commits_and_cover_each_layout_once(r
         assert not argos["git_dirty"].any()
 
 
-def shortest_first(runs: str, sweep: Path):
-    """A committed batch's runs by trial key, and its seed-index-0 trial that ran the
-    shortest (the cheapest to run again)."""
+def shortest_first(runs: str, sweep: Path, count: int = 1):
+    """A committed batch's runs by trial key, and its ``count`` seed-index-0 trials that
+    ran the shortest (the cheapest to run again), shortest first."""
     stored = pd.read_parquet(FIDELITY / "results" / f"{runs}.parquet").set_index("trial_key")
     first = [t for t in load_sweep(sweep).trials() if t.index == 0]
-    return stored, min(first, key=lambda t: stored.loc[t.key, "sim_time_s"])
+    return stored, sorted(first, key=lambda t: stored.loc[t.key, "sim_time_s"])[:count]
 
 
 @pytest.mark.slow
@@ -248,6 +254,7 @@ def shortest_first(runs: str, sweep: Path):
         ("gcfa_argos_profile.toml", "gcfa_profile"),
         ("shipped_profile.toml", "shipped_profile"),
         ("exp2_shipped_profile.toml", "exp2_shipped_profile"),
+        ("exp2_profile_nowalls.toml", "exp2_profile_nowalls"),
     ],
 )
 def test_our_committed_runs_are_what_this_code_gives(sweep, runs):
@@ -255,7 +262,7 @@ def test_our_committed_runs_are_what_this_code_gives(sweep, runs):
     ran the shortest): the same deliveries."""
     from experiments.sweep import run_one
 
-    stored, trial = shortest_first(runs, FIDELITY / sweep)
+    stored, (trial,) = shortest_first(runs, FIDELITY / sweep)
     rec = run_one(trial.scenario)
     assert rec["collection_times_s"] == list(stored.loc[trial.key, "collection_times_s"])
 
@@ -267,18 +274,19 @@ ARGOS_BUILD = os.environ.get("FORAGE_ARGOS_BUILD")
 @pytest.mark.skipif(not ARGOS_BUILD, reason="needs an ARGoS build (scripts/argos/build.sh) in FORAGE_ARGOS_BUILD")
 @pytest.mark.parametrize("runs, sweep", [(r, s) for r, s, c in ARGOS_BATCHES if c])
 def test_the_committed_argos_runs_are_what_this_harness_gives(runs, sweep):
-    """A trial of each committed ARGoS batch, run again in ARGoS with today's harness and
-    controller (of seed index 0, the one that ran the shortest): the same deliveries, on a
-    build of the commits the runs name."""
+    """Two trials of each committed ARGoS batch, run again in ARGoS with today's harness
+    and controller (of seed index 0, the two that ran the shortest): the same deliveries,
+    on a build of the commits the runs name."""
     run = script("argos/run")
     build = Path(ARGOS_BUILD).expanduser().resolve()
     built = versions_of((build / "versions.txt").read_text())
-    stored, trial = shortest_first(runs, FIDELITY / f"{sweep}.toml")
+    stored, trials = shortest_first(runs, FIDELITY / f"{sweep}.toml", count=2)
     assert set(stored["argos_commit"]) == {built["argos3"]}
     assert set(stored["cpfa_argos_commit"]) == {built["cpfa-argos"]}
-    rec = run.run_one(trial.scenario, build, built)
-    assert rec["argos_controller"] == stored.loc[trial.key, "argos_controller"]
-    assert rec["collection_times_s"] == list(stored.loc[trial.key, "collection_times_s"])
+    for trial in trials:
+        rec = run.run_one(trial.scenario, build, built)
+        assert rec["argos_controller"] == stored.loc[trial.key, "argos_controller"]
+        assert rec["collection_times_s"] == list(stored.loc[trial.key, "collection_times_s"]), trial.key
 
 
 def test_the_committed_runs_rebuild_the_experiment_ii_table_in_every_world():
@@ -287,6 +295,23 @@ def test_the_committed_runs_rebuild_the_experiment_ii_table_in_every_world():
     table = script("exp2_worlds").table()
     assert (TABLE.parent / "exp2_worlds.md").read_text() == table
     assert table in (TABLE.parent.parent / "results.md").read_text()
+
+
+def test_the_committed_runs_rebuild_the_setup_table_and_its_pairs_are_the_same_layouts():
+    """docs/results/exp2_setups.md is what scripts/exp2_setups.py makes of the committed
+    runs, docs/results.md shows it, and each wall-less batch ran the same layouts as the
+    first seed indices of its harness-setup batch, without walls."""
+    setups = script("exp2_setups")
+    table = setups.table()
+    assert (TABLE.parent / "exp2_setups.md").read_text() == table
+    assert table in (TABLE.parent.parent / "results.md").read_text()
+    for _, harness, nowalls, _ in setups.WORLDS:
+        walled = load_sweep(FIDELITY / f"{harness}.toml").trials()
+        bare = load_sweep(FIDELITY / f"{nowalls}.toml").trials()
+        seeds = {(t.index, t.scenario.distribution): t.scenario.seed for t in walled}
+        assert all(seeds[(t.index, t.scenario.distribution)] == t.scenario.seed for t in bare)
+        assert {t.scenario.params.world.walls for t in bare} == {False}
+        assert {t.scenario.params.world.walls for t in walled} == {True}
 
 
 def script(name):
