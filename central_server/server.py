@@ -72,7 +72,7 @@ class CentralServer:
         points = self._positions(req)
         if not points or len(req.batch) > self.queue_max:
             return ()
-        if not all(math.isfinite(x) and math.isfinite(y) and self.grid.inside(x, y) for x, y in points):
+        if not all(math.isfinite(x) and math.isfinite(y) and self._reachable(x, y) for x, y in points):
             return ()
         xs, ys = np.array(points).T
         return tuple(sorted(set(self._near(xs, ys).ravel().tolist())))
@@ -212,9 +212,20 @@ class CentralServer:
         if len(req.batch) > self.queue_max:
             return Refused("batch-too-long", f"{len(req.batch)} positions, at most {self.queue_max}")
         for x, y in self._positions(req):
-            if not (math.isfinite(x) and math.isfinite(y) and self.grid.inside(x, y)):
+            if not (math.isfinite(x) and math.isfinite(y) and self._reachable(x, y)):
                 return Refused("out-of-arena", f"position ({x}, {y}) lies outside the arena")
         return self._check_visit(req, truth) or self._check_plausible(req, truth)
+
+    def _reachable(self, x: float, y: float) -> bool:
+        """Whether a body can be at (x, y): inside the walls; with none, within a cell of
+        the arena's edge, which a body kept in by its targets' forage range overshoots by
+        centimetres; its visit counts in the edge cell, as the ARGoS harness's GCFA grid
+        counts it (scripts/argos/gcfa/visit_grid.cpp, CellOf). Refused, the robot's batch
+        would be resent, and refused, at each of its later nest visits."""
+        if self.scenario.params.world.walls:
+            return self.grid.inside(x, y)
+        h = self.scenario.arena_m / 2 + self.scenario.cell_m
+        return -h <= x <= h and -h <= y <= h
 
     def _check_visit(self, req: ServerRequest, truth: NestTruth) -> Refused | None:
         """One request served per nest visit and boot, and its trips never go back."""

@@ -123,6 +123,21 @@ def test_the_window_is_since_the_last_served_request(server):
     assert server.handle(upload(boot=8, trip=1, batch=((2.0, 2.0),)), nest(5, 500, passed=older), 1.0).acked
 
 
+def test_without_walls_a_position_just_past_the_edge_counts_in_the_edge_cell_and_one_far_out_is_refused():
+    # a body kept in by its targets' forage range overshoots the edge by centimetres; its
+    # batch, refused, would come back at every later nest visit
+    sc = Scenario(robots=4, arena_m=8.0)
+    walled = CentralServer(sc, np.random.default_rng(0))
+    bare = CentralServer(sc.with_overrides(**{"world.walls": False}), np.random.default_rng(0))
+    just_out = upload(batch=((-4.02, 1.5),))
+    assert walled.handle(just_out, nest(), 1.0).error.startswith("out-of-arena")
+    passed = _passed(bare, [(-4.02, 1.5)], tick=0)  # (the world's trail clamps it to that cell)
+    assert bare.cells_to_check(just_out) and bare.handle(just_out, nest(passed=passed), 1.0).acked
+    assert bare.grid.visits[0, 5] == 1 and bare.audit()
+    far = upload(trip=2, batch=((-5.5, 1.5),))
+    assert bare.handle(far, nest(visit=1), 1.0).error.startswith("out-of-arena")
+
+
 @pytest.mark.parametrize(
     "req, in_nest, reason",
     [
