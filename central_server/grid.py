@@ -48,8 +48,9 @@ class VisitationGrid:
         }
         return tuple(sorted(near))
 
-    def inside(self, x: float, y: float) -> bool:
-        h = self.arena_m / 2
+    def inside(self, x: float, y: float, margin_m: float = 0.0) -> bool:
+        """Whether (x, y) lies in the arena, or within ``margin_m`` past its edge."""
+        h = self.arena_m / 2 + margin_m
         return -h <= x <= h and -h <= y <= h
 
     def add_visits(self, cells) -> None:

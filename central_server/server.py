@@ -222,10 +222,7 @@ class CentralServer:
         centimetres; its visit counts in the edge cell, as the ARGoS harness's GCFA grid
         counts it (scripts/argos/gcfa/visit_grid.cpp, CellOf). Refused, the robot's batch
         would be resent, and refused, at each of its later nest visits."""
-        if self.scenario.params.world.walls:
-            return self.grid.inside(x, y)
-        h = self.scenario.arena_m / 2 + self.scenario.cell_m
-        return -h <= x <= h and -h <= y <= h
+        return self.grid.inside(x, y, 0.0 if self.scenario.params.world.walls else self.grid.cell_m)
 
     def _check_visit(self, req: ServerRequest, truth: NestTruth) -> Refused | None:
         """One request served per nest visit and boot, and its trips never go back."""

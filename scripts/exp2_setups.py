@@ -4,8 +4,8 @@ harness's setup, in that setup without its walls, and as CPFA-ARGoS ships.
 
     python scripts/exp2_setups.py > docs/results/exp2_setups.md
 
-The harness's setup and its wall-less variant run on the same layouts (the first 30 seed
-indices of exp2_argos.toml), so the walls' cost is a paired ratio of medians with a
+The harness's setup and its wall-less variant run on the same layouts (seed index i is
+the same layout in exp2_argos.toml and exp2_argos_nowalls.toml), so the walls' cost is a paired ratio of medians with a
 paired bootstrap 95 % CI. The shipped setup places its own resources, so what is left
 (CPFA-ARGoS's placement and its 0.2 m start grid together) is a ratio of medians of
 different layouts, its CI from resampling each batch on its own.
