@@ -41,9 +41,11 @@ def _put_sizes(sender, receiver, key, sizes):
     sub = receiver.declare_subscriber(key, lambda s: got.append(len(s.payload.to_bytes())))
     end = receiver.declare_subscriber(f"{key}/end", lambda s: done.set())
     time.sleep(0.3)
+    # BLOCK: a full transmit queue on a loaded machine must not drop a message the cap lets by
+    block = zenoh.CongestionControl.BLOCK
     for n in sizes:
-        sender.put(key, b"\0" * n)
-    sender.put(f"{key}/end", b"")  # after the others on the same link
+        sender.put(key, b"\0" * n, congestion_control=block)
+    sender.put(f"{key}/end", b"", congestion_control=block)  # after the others on the same link
     done.wait(5.0)
     time.sleep(0.1)
     sub.undeclare()
