@@ -19,15 +19,16 @@ $(STAMP): pyproject.toml $(EXAMPLE)/pyproject.toml
 	$(BIN)/python -m pip install -q --no-deps -e $(EXAMPLE)
 	touch $(STAMP)
 
-# Three pytest workers on two cores: most of the distributed tests wait on a clock or a
-# socket, and two workers leave the cores idle for part of the time (README, "The test
-# suite", has the measured figures); tests that share network namespaces run in one
-# worker (their xdist_group). The budget: under ten minutes of pytest here (README).
+# Two pytest workers: most of the distributed tests wait on a clock or a socket, so two
+# side by side nearly fill the two cores (three were faster, but loaded the machine past
+# what some timing-bound distributed tests allow: README, "The test suite"); tests that
+# share network namespaces run in one worker (their xdist_group). The budget: under ten
+# minutes of pytest here (README).
 test: setup
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 	$(BIN)/lint-imports
-	$(BIN)/python -m pytest -n 3 --dist loadgroup $(TESTS)
+	$(BIN)/python -m pytest -n 2 --dist loadgroup $(TESTS)
 
 # the fast subset (no processes, no long trials): under a minute; its tests keep a core
 # busy each, so two workers
