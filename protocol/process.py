@@ -98,25 +98,54 @@ def exit_on_sigterm() -> None:
     """SIGTERM unwinds the main thread once (sessions close, results are written).
 
     A repeated SIGTERM is ignored, so it cannot cut that unwinding short; and should the
-    unwinding hang or go astray anyway, the process still ends ``EXIT_GRACE_S`` later: a
-    robot whose launcher had been SIGKILLed was once found orphaned, its main thread in
-    the interpreter's shutdown waiting for zenoh-python's callback thread (how it got
-    past ``exit_now`` we did not find out)."""
+    unwinding hang, or never start, the process still ends ``EXIT_GRACE_S`` after the
+    signal (``_end_after_grace``)."""
 
     def on_sigterm(signum, frame):
         signal.signal(signum, signal.SIG_IGN)
-        deadline = threading.Timer(EXIT_GRACE_S, os._exit, (SIGTERM_EXIT,))
-        deadline.daemon = True  # it must not hold the exit up itself
-        try:
-            deadline.start()
-        except RuntimeError:  # no thread to be had (a robot at its memory cap): unwind anyway
-            pass
         sys.exit(SIGTERM_EXIT)
 
     signal.signal(signal.SIGTERM, on_sigterm)
+    _end_after_grace(signal.SIGTERM)
     # ``kill -USR1 <pid>`` writes every thread's Python stack to the node's log: how a
     # stalled node is looked into without stopping it
     faulthandler.register(signal.SIGUSR1, all_threads=True)
+
+
+DEADLINE_STACK = 256 * 1024  # RLIMIT_DATA counts a thread's stack: not the default 8 MiB
+
+
+def _end_after_grace(signum: int) -> None:
+    """A thread that ends the process ``EXIT_GRACE_S`` after ``signum`` arrives, whatever
+    the main thread is doing then.
+
+    Python runs a signal's handler on the main thread, between two bytecodes: a main thread
+    inside a native call runs none until the call returns. A robot whose launcher had been
+    SIGKILLed outlived it by 9-11 s, in ``zenoh.open``'s handshake with a router that did
+    not answer (tests/test_process.py). So the deadline does not wait for the handler:
+    Python's C-level handler writes the signal's number to the wakeup pipe at once, and
+    this thread, blocked on the pipe until then (no wake-ups), starts counting. It also
+    covers an unwinding that hangs: a robot was once found orphaned in the interpreter's
+    shutdown, waiting for zenoh-python's callback thread."""
+    r, w = os.pipe()
+    os.set_blocking(w, False)  # the C handler must never block on a full pipe
+    signal.set_wakeup_fd(w, warn_on_full_buffer=False)
+
+    def wait() -> None:
+        while signum not in os.read(r, 64):  # one byte a signal: SIGINT's too
+            pass
+        time.sleep(EXIT_GRACE_S)
+        faulthandler.dump_traceback(all_threads=True)  # where it hung, into the node's log
+        os._exit(SIGTERM_EXIT)
+
+    previous = threading.stack_size(DEADLINE_STACK)
+    try:
+        # a daemon: it must not hold the exit up itself
+        threading.Thread(target=wait, name="sigterm-deadline", daemon=True).start()
+    except RuntimeError:  # no thread to be had (a robot at its memory cap): the handler alone
+        pass
+    finally:
+        threading.stack_size(previous)
 
 
 def exit_now(main: Callable[[], int]) -> None:

@@ -17,7 +17,7 @@ from protocol.process import MEMORY_EXIT, exit_on_sigterm, lower_priority  # (im
 from protocol.timing import LEASE_MS, SERVER_TIMEOUT_S, WORLD_GRACE_S, Clock  # (nor this)
 
 # RLIMIT_DATA counts reserved private address space, thread stacks included: a robot
-# reserves ~110-120 MiB (7 threads) of which ~20 MiB is really used (docs/robot_memory.md)
+# reserves ~110-120 MiB (8 threads) of which ~20 MiB is really used (docs/robot_memory.md)
 DEFAULT_CAP_MIB = 192
 # read by Zenoh's runtime when it starts (a user's own ZENOH_RUNTIME wins): one receiving
 # worker thread a robot, not a pool; at 256 robots on two cores that lowers the start-up

@@ -3,6 +3,7 @@ and what it measures of its machine."""
 
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -54,6 +55,48 @@ def test_a_sigterm_ends_the_process_even_when_its_unwinding_hangs(root):
         assert proc.wait(timeout=EXIT_GRACE_S + 10) == SIGTERM_EXIT
     finally:
         proc.kill()
+
+
+STUCK = """
+import threading, time, zenoh
+from protocol.process import exit_now, exit_on_sigterm
+
+def main():
+    exit_on_sigterm()
+    # "ready" once the main thread is well inside the native call below
+    threading.Timer(1.0, print, ("ready",), {{"flush": True}}).start()
+    c = zenoh.Config()
+    c.insert_json5("mode", '"client"')
+    c.insert_json5("connect/endpoints", '["tcp/127.0.0.1:{port}"]')
+    c.insert_json5("scouting/multicast/enabled", "false")
+    c.insert_json5("transport/unicast/open_timeout", "600000")
+    try:
+        zenoh.open(c)  # a listener that never answers: the handshake waits its timeout
+    finally:
+        print("unwinding", flush=True)
+
+exit_now(main)
+"""
+
+
+@pytest.mark.distributed  # starts a process
+def test_a_sigterm_ends_the_process_while_its_main_thread_is_inside_a_native_call(root):
+    silent = socket.socket()
+    silent.bind(("127.0.0.1", 0))
+    silent.listen(1)
+    port = silent.getsockname()[1]
+    proc = subprocess.Popen(
+        [sys.executable, "-c", STUCK.format(port=port)], cwd=root, stdout=subprocess.PIPE, text=True
+    )
+    try:
+        assert proc.stdout.readline().strip() == "ready"
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=EXIT_GRACE_S + 10) == SIGTERM_EXIT
+        # ended by the deadline: the main thread never got to run the handler
+        assert proc.stdout.read() == ""
+    finally:
+        proc.kill()
+        silent.close()
 
 
 def test_the_machine_load_is_a_share_of_all_cores_and_finds_its_busiest_window():
