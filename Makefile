@@ -20,10 +20,9 @@ $(STAMP): pyproject.toml $(EXAMPLE)/pyproject.toml
 	touch $(STAMP)
 
 # Two pytest workers: most of the distributed tests wait on a clock or a socket, so two
-# side by side nearly fill the two cores (three were faster, but loaded the machine past
-# what some timing-bound distributed tests allow: README, "The test suite"); tests that
-# share network namespaces run in one worker (their xdist_group). The budget: under ten
-# minutes of pytest here (README).
+# side by side nearly fill the two cores (three were no faster, and took more CPU time:
+# README); tests that share network namespaces run in one worker (their xdist_group).
+# The budget: under ten minutes of pytest here (README).
 test: setup
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
