@@ -30,7 +30,20 @@ def main() -> int:
     ap.add_argument("--plot", help="also draw one box plot per distribution into this PNG")
     args = ap.parse_args()
     frame = load(args.parquet)
-    order = frame.groupby("algorithm")["variant_rank"].min().sort_values().index.tolist()
+    print(table(frame), end="")
+    if args.plot:
+        plot(frame, variants(frame), sorted(frame["axis.distribution"].unique()), args.plot)
+    return 0
+
+
+def variants(frame) -> list[str]:
+    """The variants in the sweep's order."""
+    return frame.groupby("algorithm")["variant_rank"].min().sort_values().index.tolist()
+
+
+def table(frame) -> str:
+    """The step table of a loaded ablation sweep (``experiments.report.load``), as Markdown."""
+    order = variants(frame)
     dists = sorted(frame["axis.distribution"].unique())
     rng = np.random.default_rng(BOOT_SEED)
     cells, tests = {}, []
@@ -55,8 +68,8 @@ def main() -> int:
     for s, h in zip(tests, holm):
         s.append(h)
     n = {d: cells[("cpfa", d)][5] for d in dists}
-    print("| variant | " + " | ".join(f"{d} (n={n[d]}): median, / CPFA, step [95 % CI] p Â12" for d in dists) + " |")
-    print("|---|" + "---|" * len(dists))
+    lines = ["| variant | " + " | ".join(f"{d} (n={n[d]}): median, / CPFA, step [95 % CI] p Â12" for d in dists) + " |"]
+    lines.append("|---|" + "---|" * len(dists))
     for v in order:
         row = []
         for d in dists:
@@ -66,10 +79,8 @@ def main() -> int:
                 ref, s, slo, shi, _p, a12, ph = step
                 text += f", vs {ref}: {s:.2f} [{slo:.2f}–{shi:.2f}] p={ph:.2g} Â12={a12:.2f}"
             row.append(text)
-        print(f"| {v} | " + " | ".join(row) + " |")
-    if args.plot:
-        plot(frame, order, dists, args.plot)
-    return 0
+        lines.append(f"| {v} | " + " | ".join(row) + " |")
+    return "\n".join(lines) + "\n"
 
 
 def plot(frame, order, dists, path) -> None:
