@@ -121,8 +121,8 @@ def _end_after_grace(signum: int) -> None:
 
     Python runs a signal's handler on the main thread, between two bytecodes: a main thread
     inside a native call runs none until the call returns. A robot whose launcher had been
-    SIGKILLed outlived it by 9-11 s, in ``zenoh.open``'s handshake with a router that did
-    not answer (tests/test_process.py). So the deadline does not wait for the handler:
+    SIGKILLed outlived it by 9-11 s, in ``zenoh.open``'s handshake with a listener that
+    did not answer (tests/test_process.py). So the deadline does not wait for the handler:
     Python's C-level handler writes the signal's number to the wakeup pipe at once, and
     this thread, blocked on the pipe until then (no wake-ups), starts counting. It also
     covers an unwinding that hangs: a robot was once found orphaned in the interpreter's
