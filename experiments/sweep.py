@@ -34,6 +34,7 @@ from typing import Any
 import pandas as pd
 
 from experiments.bases import NOT_BASE, SCENARIO_COLUMNS, difference, dropped, row_base
+from protocol.provenance import provenance
 from protocol.scenario import (
     SCENARIO_FIELDS,
     Scenario,
@@ -308,6 +309,21 @@ def refuse_other_base(sweep: Sweep, frame: pd.DataFrame, out: Path) -> None:
             )
 
 
+def refuse_other_code(frame: pd.DataFrame, out: Path) -> None:
+    """A results file holds one tree's runs: a sweep resumed from another commit (or with
+    other library versions) would leave a file whose rows no single tree reproduces."""
+    ours = provenance()
+    for field, value in ours.items():
+        if field not in frame or not len(frame):
+            continue
+        theirs = sorted({None if pd.isna(v) else v for v in frame[field]}, key=str)
+        if theirs != [value]:
+            raise ScenarioError(
+                f"{out}: holds runs of {field} {', '.join(map(str, theirs))}, and this tree is {value}; "
+                "resume it from a checkout of that tree (git worktree add DIR COMMIT), or write elsewhere with --out"
+            )
+
+
 def read_rows(path: Path) -> pd.DataFrame:
     if path.exists():
         return pd.read_parquet(path)
@@ -348,6 +364,7 @@ def run_sweep(
     refuse_other_base(sweep, done, out)
     if "error" in done:  # failed trials are run again
         done = done[done["error"].isna()].reset_index(drop=True)
+    refuse_other_code(done, out)
     have = _stored(done, [name for name, _ in sweep.axes])
     todo = [t for t in sweep.trials() if _identity(t.key, [v for _, v in t.coords]) not in have]
     rows: list[dict[str, Any]] = []

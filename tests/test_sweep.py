@@ -65,7 +65,7 @@ def test_bad_sweep_values_are_refused(tmp_path):
 
 
 @pytest.mark.slow
-def test_a_finished_sweep_does_no_work_on_rerun(tiny, tmp_path):
+def test_a_finished_sweep_does_no_work_on_rerun_and_takes_no_other_scenario_or_tree(tiny, tmp_path):
     out = tmp_path / "r.parquet"
     first = run_sweep(load_sweep(tiny), out, workers=1)
     assert len(first) == 12 and first["trial_key"].is_unique
@@ -80,6 +80,13 @@ def test_a_finished_sweep_does_no_work_on_rerun(tiny, tmp_path):
     seen.clear()
     run_sweep(load_sweep(f2), tmp_path / "r2.parquet", workers=1, progress=lambda d, t: seen.append(t))
     assert seen[0] == 12
+    # rows of another commit: resuming would mix two trees in one file, so it is refused
+    other = first.assign(git_commit="0" * 40)
+    other.iloc[6:].to_parquet(out, index=False)
+    before = out.read_bytes()
+    with pytest.raises(ScenarioError, match=r"holds runs of git_commit 0{40}, and this tree is .*git worktree add"):
+        run_sweep(load_sweep(tiny), out, workers=1)
+    assert out.read_bytes() == before
 
 
 @pytest.mark.slow
