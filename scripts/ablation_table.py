@@ -49,8 +49,7 @@ def table(frame) -> str:
     cells, tests = {}, []
     for d in dists:
         sub = frame[frame["axis.distribution"] == d]
-        complete = sub.groupby("seed")["algorithm"].nunique()
-        seeds = complete[complete == len(order)].index
+        seeds = paired_seeds(sub, order)
         t = {v: sub[sub["algorithm"] == v].set_index("seed").loc[seeds, "completion"] for v in order}
         for k, v in enumerate(order):
             x = t[v].to_numpy()
@@ -83,6 +82,12 @@ def table(frame) -> str:
     return "\n".join(lines) + "\n"
 
 
+def paired_seeds(sub, order):
+    """The seeds of one distribution's runs that every variant ran."""
+    complete = sub.groupby("seed")["algorithm"].nunique()
+    return complete[complete == len(order)].index
+
+
 def plot(frame, order, dists, path) -> None:
     import matplotlib
 
@@ -92,6 +97,7 @@ def plot(frame, order, dists, path) -> None:
     fig, axes = plt.subplots(len(dists), 1, figsize=(12, 3.2 * len(dists)), sharex=True)
     for ax, d in zip(np.atleast_1d(axes), dists):
         sub = frame[frame["axis.distribution"] == d]
+        sub = sub[sub["seed"].isin(paired_seeds(sub, order))]
         data = [sub[sub["algorithm"] == v]["completion"].to_numpy() for v in order]
         ax.boxplot(data, widths=0.6)
         ax.axhline(np.median(data[0]), color="#d62728", ls="--", lw=1, label="CPFA median")
