@@ -25,14 +25,20 @@ BATCHES = [
     ("faults", "crashes", "faults_crashes.md"),
     ("faults", "server_down", "faults_server_down.md"),
 ]
+# batches whose committed runs hold their sweep's first seeds, each seed's every trial:
+# sweeps too long for one sitting, resumed seed by seed from the committed file
+UNDER_WAY = [
+    ("gcfa_plus", "ablation", "gcfa_plus/ablation.md"),
+]
 IDS = [name for _, name, _ in BATCHES]
+ALL, ALL_IDS = BATCHES + UNDER_WAY, IDS + [name for _, name, _ in UNDER_WAY]
 
 
 def runs_of(group: str, name: str) -> Path:
     return ROOT / "experiments" / group / "results" / f"{name}.parquet"
 
 
-@pytest.mark.parametrize("group, name, table", BATCHES, ids=IDS)
+@pytest.mark.parametrize("group, name, table", ALL, ids=ALL_IDS)
 def test_the_committed_runs_rebuild_the_published_table(tmp_path, group, name, table):
     _, out, _ = report(runs_of(group, name), tmp_path / "rep", make_plots=False)
     assert (out / "report.md").read_text() == (TABLES / table).read_text()
@@ -46,8 +52,25 @@ def test_the_committed_runs_are_one_clean_commit_s_and_cover_the_sweep(group, na
     assert set(runs["trial_key"]) == {t.key for t in sweep.trials()}
 
 
+@pytest.mark.parametrize("group, name, table", UNDER_WAY, ids=[n for _, n, _ in UNDER_WAY])
+def test_runs_under_way_are_one_clean_commit_s_and_whole_seeds_of_the_sweep(group, name, table):
+    runs = pd.read_parquet(runs_of(group, name))
+    assert runs["git_commit"].nunique() == 1 and not runs["git_dirty"].any()
+    trials = load_sweep(ROOT / "experiments" / group / f"{name}.toml").trials()
+    index = {t.key: t.index for t in trials}
+    seeds = len({index[k] for k in runs["trial_key"]})
+    assert set(runs["trial_key"]) == {t.key for t in trials if t.index < seeds}
+
+
+def test_the_ablation_step_table_is_what_the_committed_runs_give():
+    from experiments.report import load
+
+    table = _script("ablation_table").table(load(runs_of("gcfa_plus", "ablation")))
+    assert table in (ROOT / "docs" / "gcfa_plus.md").read_text()
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("group, name, table", BATCHES, ids=IDS)
+@pytest.mark.parametrize("group, name, table", ALL, ids=ALL_IDS)
 def test_today_s_code_gives_the_first_committed_trial(group, name, table):
     from experiments.sweep import run_one
 
@@ -63,10 +86,10 @@ PAPER_EFFECT = ROOT / "experiments" / "paper" / "results" / "paper_effect.csv"
 CONFIGS, DISTS, SEEDS = ["faithful", "switches"], ["random", "clustered", "powerlaw"], 100
 
 
-def _paper_effect():
+def _script(name):
     import importlib.util
 
-    spec = importlib.util.spec_from_file_location("paper_effect", ROOT / "scripts" / "paper_effect.py")
+    spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{name}.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
@@ -76,7 +99,7 @@ def test_the_paper_effect_table_and_output_are_what_the_committed_runs_give():
     import contextlib
     import io
 
-    pe = _paper_effect()
+    pe = _script("paper_effect")
     rows = pe.load(PAPER_EFFECT)
     assert pe.markdown(rows, CONFIGS, DISTS, SEEDS) in (ROOT / "docs" / "results.md").read_text()
     printed = io.StringIO()
@@ -94,7 +117,7 @@ def test_the_paper_effect_runs_are_one_clean_commit_s_and_complete():
 
 @pytest.mark.slow
 def test_today_s_code_gives_the_first_paper_effect_trial():
-    pe = _paper_effect()
+    pe = _script("paper_effect")
     runs = pd.read_csv(PAPER_EFFECT).sort_values(["config", "distribution", "algorithm", "seed"])
     first = runs.iloc[0]
     row = pe.one((first["config"], first["distribution"], first["algorithm"], int(first["seed"])))
