@@ -312,15 +312,18 @@ def refuse_other_base(sweep: Sweep, frame: pd.DataFrame, out: Path) -> None:
 def refuse_other_code(frame: pd.DataFrame, out: Path) -> None:
     """A results file holds one tree's runs: a sweep resumed from another commit (or with
     other library versions) would leave a file whose rows no single tree reproduces."""
-    ours = provenance()
-    for field, value in ours.items():
-        if field not in frame or not len(frame):
+    if not len(frame):
+        return
+    for field, value in provenance().items():
+        if field not in frame:
             continue
         theirs = sorted({None if pd.isna(v) else v for v in frame[field]}, key=str)
         if theirs != [value]:
+            tree = field.startswith("git")
+            how = "a checkout of that tree (git worktree add DIR COMMIT)" if tree else "those versions"
             raise ScenarioError(
                 f"{out}: holds runs of {field} {', '.join(map(str, theirs))}, and this tree is {value}; "
-                "resume it from a checkout of that tree (git worktree add DIR COMMIT), or write elsewhere with --out"
+                f"resume it with {how}, or write elsewhere with --out"
             )
 
 
