@@ -1,7 +1,6 @@
 """The behaviour does not change: the 22-trial check's records, committed once, are
 produced again field for field (all but provenance and wall time)."""
 
-import importlib.util
 import json
 from pathlib import Path
 
@@ -9,19 +8,14 @@ import pytest
 
 from protocol.provenance import PROVENANCE_FIELDS
 
+from script_loader import script
+
 ROOT = Path(__file__).resolve().parent.parent
 DATA = ROOT / "tests" / "data" / "behaviour_records.json"
 UNCOMPARED = ("wall_s", *PROVENANCE_FIELDS)
 
 
-def _script():
-    spec = importlib.util.spec_from_file_location("behaviour_records", ROOT / "scripts" / "behaviour_records.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-SCRIPT = _script()
+SCRIPT = script("behaviour_records")
 EXPECTED = json.loads(DATA.read_text())
 
 

@@ -17,6 +17,8 @@ from experiments.sweep import flat_row, load_sweep
 from protocol.seeds import LAYOUT, streams
 from world.core import place_resources, start_lattice
 
+from script_loader import script
+
 ARGOS_LOGS = Path(__file__).parent / "data" / "argos"
 
 
@@ -312,17 +314,6 @@ def test_the_committed_runs_rebuild_the_setup_table_and_its_pairs_are_the_same_l
         assert all(seeds[(t.index, t.scenario.distribution)] == t.scenario.seed for t in bare)
         assert {t.scenario.params.world.walls for t in bare} == {False}
         assert {t.scenario.params.world.walls for t in walled} == {True}
-
-
-def script(name):
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location(
-        Path(name).name, Path(__file__).resolve().parent.parent / "scripts" / f"{name}.py"
-    )
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def test_the_cluster_figures_follow_each_cluster_by_its_own_deliveries():

@@ -10,6 +10,8 @@ import pytest
 from experiments.report import report
 from experiments.sweep import load_sweep
 
+from script_loader import script
+
 ROOT = Path(__file__).resolve().parent.parent
 TABLES = ROOT / "docs" / "results"
 # (experiments/<group>/<name>.toml, its runs in experiments/<group>/results/<name>.parquet,
@@ -65,7 +67,7 @@ def test_runs_under_way_are_one_clean_commit_s_and_whole_seeds_of_the_sweep(grou
 def test_the_ablation_step_table_is_what_the_committed_runs_give():
     from experiments.report import load
 
-    table = _script("ablation_table").table(load(runs_of("gcfa_plus", "ablation")))
+    table = script("ablation_table").table(load(runs_of("gcfa_plus", "ablation")))
     assert table in (ROOT / "docs" / "gcfa_plus.md").read_text()
 
 
@@ -86,20 +88,11 @@ PAPER_EFFECT = ROOT / "experiments" / "paper" / "results" / "paper_effect.csv"
 CONFIGS, DISTS, SEEDS = ["faithful", "switches"], ["random", "clustered", "powerlaw"], 100
 
 
-def _script(name):
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 def test_the_paper_effect_table_and_output_are_what_the_committed_runs_give():
     import contextlib
     import io
 
-    pe = _script("paper_effect")
+    pe = script("paper_effect")
     rows = pe.load(PAPER_EFFECT)
     assert pe.markdown(rows, CONFIGS, DISTS, SEEDS) in (ROOT / "docs" / "results.md").read_text()
     printed = io.StringIO()
@@ -117,7 +110,7 @@ def test_the_paper_effect_runs_are_one_clean_commit_s_and_complete():
 
 @pytest.mark.slow
 def test_today_s_code_gives_the_first_paper_effect_trial():
-    pe = _script("paper_effect")
+    pe = script("paper_effect")
     runs = pd.read_csv(PAPER_EFFECT).sort_values(["config", "distribution", "algorithm", "seed"])
     first = runs.iloc[0]
     row = pe.one((first["config"], first["distribution"], first["algorithm"], int(first["seed"])))
