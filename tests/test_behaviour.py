@@ -27,6 +27,15 @@ def test_the_check_has_its_22_trials():
     assert len(EXPECTED) == len(SCRIPT.scenarios()) == 22
 
 
+def test_every_committed_trial_collects_everything_and_its_fractions_rise_to_its_completion():
+    """Of the three algorithms on each distribution; the test below shows that today's code
+    gives these very records."""
+    for r in EXPECTED:
+        assert r["collected"] == r["resources"] and not r["censored"], (r["algorithm"], r["distribution"])
+        times = r["fraction_times_s"]
+        assert r["completion_time_s"] == times[-1] and times == sorted(times)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("index", range(22))
 def test_a_trial_gives_its_committed_record(index):

@@ -327,8 +327,10 @@ def _attack(launcher, errors):
         for payload in GARBAGE:
             s.put(keys.cmd(0), payload)  # the world listens
             s.put(keys.wake(1), payload)  # a robot listens
+            # the oversized one is dropped before any queryable: no answer to wait for
+            wait_s = 0.5 if len(payload) > 65_536 else 2.0
             for key in (keys.upload(0), keys.tick, keys.truth):  # queryables
-                for r in s.get(key, payload=payload, timeout=2.0):
+                for r in s.get(key, payload=payload, timeout=wait_s):
                     errors.append(r.err.payload.to_bytes().decode() if r.err else "ok?")
         # a robot's own boot, but an answer to no wake with a far-future tick: lockstep
         # refuses it, paced holds it until that robot's next answer replaces it

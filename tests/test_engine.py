@@ -32,17 +32,6 @@ RECORD_FIELDS = {
 }
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("distribution", ["random", "clustered", "powerlaw"])
-@pytest.mark.parametrize("algorithm", ["cpfa", "gcfa"])
-def test_both_algorithms_collect_everything_on_the_default_scenario(algorithm, distribution):
-    r = run_trial(Scenario(algorithm=algorithm, distribution=distribution, seed=11))
-    assert r["collected"] == 48 and not r["censored"], (algorithm, distribution)
-    assert r["completion_time_s"] == r["fraction_times_s"][-1]
-    times = r["fraction_times_s"]
-    assert all(a <= b for a, b in zip(times, times[1:]))
-
-
 def test_same_seed_same_record():
     sc = Scenario(robots=8, arena_m=8.0, resources=12, seed=3)
     a, b = run_trial(sc), run_trial(sc)

@@ -46,15 +46,6 @@ def test_every_mechanism_changes_what_the_swarm_does(mechanism):
     assert _all_on() != behaviour(off), mechanism
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("distribution", ["random", "clustered", "powerlaw"])
-def test_it_collects_everything_and_is_deterministic(distribution):
-    sc = Scenario(algorithm="gcfa_plus", distribution=distribution, seed=21)
-    a = run_trial(sc)
-    assert a["collected"] == 48 and not a["censored"]
-    assert behaviour(a) == behaviour(run_trial(sc))
-
-
 def sensed_points(waypoints, arrival, step):
     """Where a body following the waypoints senses: it stops ``arrival`` short of each
     waypoint (the arrival tolerance) and senses every ``step`` metres (every 0.5 s)."""

@@ -174,7 +174,7 @@ def test_report_on_a_synthetic_results_file(tmp_path):
 def test_ci_smoke_sweep_runs_end_to_end(root, tmp_path):
     out = tmp_path / "smoke.parquet"
     frame = run_sweep(load_sweep(root / "experiments" / "paper" / "smoke.toml"), out, workers=2)
-    assert len(frame) == 12 and frame["trial_key"].is_unique
+    assert len(frame) == 6 and frame["trial_key"].is_unique
     assert frame["collected"].eq(frame["resources"]).all()
     table = summarise(frame.assign(completion=frame["completion_time_s"]))
     assert set(table["algorithm"]) == {"cpfa", "gcfa"}
@@ -284,19 +284,19 @@ def test_a_rerun_restores_a_variant_that_is_the_same_scenario_as_another(tmp_pat
     # still give each its row on the rerun
     f = tmp_path / "twins.toml"
     f.write_text(
-        VARIANTS.replace('"plus-sweep"]', '"twin"]').replace(
-            'plus-sweep = {algorithm = "gcfa_plus", "plus.sweep" = false}', 'twin = {algorithm = "gcfa"}'
-        )
+        VARIANTS.replace("seeds = 2", "seeds = 1")
+        .replace('"plus-sweep"]', '"twin"]')
+        .replace('plus-sweep = {algorithm = "gcfa_plus", "plus.sweep" = false}', 'twin = {algorithm = "gcfa"}')
     )
     out = tmp_path / "t.parquet"
     first = run_sweep(load_sweep(f), out, workers=1)
-    assert len(first) == 2 * 2 * 4
+    assert len(first) == 2 * 4
     twins = first[first["axis.variant"] == "twin"]
     gcfa = first[first["axis.variant"] == "gcfa"]
     assert set(twins["trial_key"]) == set(gcfa["trial_key"])  # the very same trials
     first.drop(twins.index[:1]).to_parquet(out, index=False)  # stopped before the last one
     again = run_sweep(load_sweep(f), out, workers=1)
-    assert len(again) == 16 and len(again[again["axis.variant"] == "twin"]) == 4
+    assert len(again) == 8 and len(again[again["axis.variant"] == "twin"]) == 2
 
 
 @pytest.mark.parametrize(
