@@ -21,7 +21,7 @@ base_seed = 5
 robots = 4
 arena_m = 6.0
 resources = 4
-time_limit_s = 400.0
+time_limit_s = 200.0
 [axes]
 algorithm = ["cpfa", "gcfa"]
 distribution = ["random", "powerlaw"]
@@ -74,7 +74,7 @@ def test_a_finished_sweep_does_no_work_on_rerun_and_takes_no_other_scenario_or_t
     assert seen == [0] and len(again) == 12
     # a changed parameter is another scenario: not into this file, and nothing stale is reused
     f2 = tmp_path / "tiny2.toml"
-    f2.write_text(TINY.replace("time_limit_s = 400.0", 'time_limit_s = 400.0\n[base.params]\n"search.arrival_m" = 0.1'))
+    f2.write_text(TINY.replace("time_limit_s = 200.0", 'time_limit_s = 200.0\n[base.params]\n"search.arrival_m" = 0.1'))
     with pytest.raises(ScenarioError, match=r"another scenario \(search.arrival_m: 0.1 against 'unset'\)"):
         run_sweep(load_sweep(f2), out, workers=1)
     seen.clear()
