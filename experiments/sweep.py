@@ -381,15 +381,23 @@ def run_sweep(
             write_rows(out, frame)
         return frame
 
+    # twins (variants that are the very same scenario, as an ablation's "-m" may be a "+m")
+    # run once and give each its row
+    twins: dict[str, list[Trial]] = {}
+    for t in todo:
+        twins.setdefault(t.key, []).append(t)
     if progress:
         progress(0, total)
-    for k, (trial, record) in enumerate(_execute(todo, workers, harness, dask), 1):
-        rows.append(flat_row(trial, record, sweep.name))
+    k = 0
+    for trial, record in _execute([ts[0] for ts in twins.values()], workers, harness, dask):
+        for twin in twins[trial.key]:
+            rows.append(flat_row(twin, record, sweep.name))
+            k += 1
+            if progress:
+                progress(k, total)
         if time.monotonic() - last_flush >= flush_s:
             done = flush(done)
             last_flush = time.monotonic()
-        if progress:
-            progress(k, total)
     return flush(done)
 
 

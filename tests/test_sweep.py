@@ -294,6 +294,8 @@ def test_a_rerun_restores_a_variant_that_is_the_same_scenario_as_another(tmp_pat
     twins = first[first["axis.variant"] == "twin"]
     gcfa = first[first["axis.variant"] == "gcfa"]
     assert set(twins["trial_key"]) == set(gcfa["trial_key"])  # the very same trials
+    walls = first.groupby("trial_key")["wall_s"].nunique()
+    assert walls[list(twins["trial_key"])].eq(1).all()  # each run once, for both rows
     first.drop(twins.index[:1]).to_parquet(out, index=False)  # stopped before the last one
     again = run_sweep(load_sweep(f), out, workers=1)
     assert len(again) == 8 and len(again[again["axis.variant"] == "twin"]) == 2
