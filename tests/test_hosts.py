@@ -43,7 +43,7 @@ def deployment_file(
 ) -> Path:
     """The example deployment (deploy/three_hosts.toml) with this test's scenario, clock
     and fault plan."""
-    fields = ("algorithm", "robots", "arena_m", "resources", "distribution", "seed", "time_limit_s")
+    fields = ("algorithm", "robots", "arena_m", "resources", "distribution", "seed")
     (tmp_path / "scenario.toml").write_text("".join(f"{k} = {json.dumps(getattr(scenario, k))}\n" for k in fields))
     run = f'name = "t{os.getpid()}"\nscenario = "scenario.toml"\nclock = "{clock}"\nspeed = {speed}'
     if faults:
@@ -295,11 +295,8 @@ def test_paced_hosts_cut_off_killed_and_lost_come_back_and_deliver(hosts, tmp_pa
       its own agent (all it runs, its router too, SIGKILLed: faults.host_down), and started
       again 5 s later with new boot ids;
     * third host (robots 4-7): its agent and all its processes SIGKILLed at 150 s, with at
-      least half the resources out, and a new agent started 5 s later.
-
-    It ends at 1,000 s, 300 s after the last return: the last few resources would take as
-    long again, and what follows a return is seen by then."""
-    speed, scenario = 40.0, SCENARIO.replace(resources=24, time_limit_s=1000.0)
+      least half the resources out, and a new agent started 5 s later."""
+    speed, scenario = 40.0, SCENARIO.replace(resources=24)
     away_s, cut_at, down_at = 5.0, 100.0, 500.0
     plan = {
         "partition_host": "swarm-a",
@@ -323,7 +320,7 @@ def test_paced_hosts_cut_off_killed_and_lost_come_back_and_deliver(hosts, tmp_pa
             if proc.poll() is None:
                 proc.kill()
     record, a = records["arena"], records["swarm-a"]
-    assert record["sim_time_s"] == scenario.time_limit_s or record["collected"] == scenario.resources
+    assert record["collected"] == scenario.resources and not record["censored"]
     counters = record["counters"]
     assert counters["conserved"] and counters.get("conservation_violations", 0) == 0
     # every acknowledged upload stored once, and only of bound (robot, boot)s
