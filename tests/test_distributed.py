@@ -296,13 +296,14 @@ def test_the_world_shows_the_arena_before_its_first_wake():
 
 # -- hostile input ----------------------------------------------------------------------------
 
+OVERSIZED = b"\x00" * 70_000  # over every key's size cap: dropped below Python
 GARBAGE = [
     b"",
     b"\xc1",
     b"\x93\x01\x02",
     msgpack.packb({"v": codec.PROTOCOL_VERSION, "k": "cmd"}),
     msgpack.packb({"v": 99, "k": "wake"}),
-    b"\x00" * 70_000,
+    OVERSIZED,
     msgpack.packb(
         {
             "v": codec.PROTOCOL_VERSION,
@@ -327,8 +328,7 @@ def _attack(launcher, errors):
         for payload in GARBAGE:
             s.put(keys.cmd(0), payload)  # the world listens
             s.put(keys.wake(1), payload)  # a robot listens
-            # the oversized one is dropped before any queryable: no answer to wait for
-            wait_s = 0.5 if len(payload) > 65_536 else 2.0
+            wait_s = 0.5 if payload is OVERSIZED else 2.0  # no queryable sees it: no answer comes
             for key in (keys.upload(0), keys.tick, keys.truth):  # queryables
                 for r in s.get(key, payload=payload, timeout=wait_s):
                     errors.append(r.err.payload.to_bytes().decode() if r.err else "ok?")
