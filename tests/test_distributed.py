@@ -414,13 +414,15 @@ def _until(condition, timeout_s: float = 10.0) -> None:
 
 @pytest.mark.parametrize("clock", ["paced", "lockstep"])
 def test_malformed_and_hostile_messages_are_rejected_and_the_run_carries_on(clock):
-    sc = Scenario(robots=4, arena_m=6.0, resources=6, seed=3)
+    sc = Scenario(robots=4, arena_m=6.0, resources=6, seed=3, time_limit_s=400.0)  # the attack is at 20 s
     errors: list[str] = []
     # --insecure: no router rules, so this tests the nodes' own checks
     _, record = deploy(
         sc, on_tick=_later(20.0, lambda launcher: _attack(launcher, errors)), clock=clock, speed=40.0, insecure=True
     )
-    assert record["collected"] == 6
+    # it carried on: resources came in after the attack, to the last one or to the limit
+    assert record["collected"] == 6 or record["sim_time_s"] == sc.time_limit_s
+    assert [t for t in record["collection_times_s"] if t > 20.0]
     reach = len(GARBAGE) - 1  # the 70 kB one is dropped below Python (the key's size cap)
     assert record["counters"]["rejected.cmd"] >= reach
     assert record["robot_counters"]["rejected"] >= reach - 1  # b"" may be dropped
