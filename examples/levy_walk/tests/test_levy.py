@@ -17,7 +17,7 @@ from protocol.scenario import Scenario
 from robot_agent.registry import check, installed
 
 HERE = Path(__file__).parent
-SMALL = Scenario(algorithm="levy", robots=4, arena_m=6.0, resources=10, seed=2, time_limit_s=1500.0)
+SMALL = Scenario(algorithm="levy", robots=4, arena_m=6.0, resources=10, seed=2, time_limit_s=600.0)
 
 
 def test_the_installed_plugin_is_found_by_its_entry_point():
