@@ -108,19 +108,25 @@ def fault_horizon_s(sc: Scenario) -> float:
 
 
 def check_memory(sc: Scenario) -> Row:
-    """Many resources keep the swarm foraging: the largest brain, sampled as it runs."""
+    """Many resources keep the swarm foraging: the largest brain, sampled as it runs (a
+    brain over the cap ends the run: the check has failed)."""
     long = sc.replace(arena_m=8.0, robots=16, resources=400, time_limit_s=4000.0)
     t = Trial(long)
     largest, every = 0, round(500 / long.params.world.tick_s)
-    while not t.finished:
+    while not t.finished and largest < MEMORY_CAP_BYTES:
         t.tick()
         if t.world.tick % every == 0:
             largest = max(largest, *(state_bytes(b) for b in t.brains))
     trips = sum(b.trip for b in t.brains)
     largest = max(largest, *(state_bytes(b) for b in t.brains))
-    held = trips > MEMORY_AFTER_TRIPS and largest < MEMORY_CAP_BYTES
-    seen = f"largest brain {largest:,} B < {MEMORY_CAP_BYTES:,} B after {trips} trips (at least {MEMORY_AFTER_TRIPS})"
-    return Row("bounded memory", held, seen if held else "NOT: " + seen)
+    under, enough = largest < MEMORY_CAP_BYTES, trips > MEMORY_AFTER_TRIPS
+    cap = f"{'<' if under else 'over'} {MEMORY_CAP_BYTES:,} B"
+    seen = f"largest brain {largest:,} B {cap} after {trips} trips (at least {MEMORY_AFTER_TRIPS})"
+    if under and not enough:
+        seen += f" by {t.world.tick * t.dt:,.0f} s: too few trips to judge"
+    elif not under:
+        seen += f", at {t.world.tick * t.dt:,.0f} s"
+    return Row("bounded memory", under and enough, seen if under and enough else "NOT: " + seen)
 
 
 def observation_kinds(obs: Observation, trip: int) -> Iterator[tuple[str, Observation]]:
