@@ -466,10 +466,13 @@ def test_a_reused_run_dir_starts_from_this_run_s_progress(tmp_path):
     (tmp_path / "progress.json").write_text(
         json.dumps({"robots_up": 99, "server_up": True, "tick": 10**6, "time_s": 1e6})
     )
-    launcher = Launcher(Scenario(robots=3, arena_m=6.0, resources=3, seed=1), run_dir=str(tmp_path), starting_max=1)
+    sc = Scenario(robots=3, arena_m=6.0, resources=3, seed=1, time_limit_s=200.0)
+    launcher = Launcher(sc, run_dir=str(tmp_path), starting_max=1)
     record = run_deployment(launcher)
     assert record["processes"]["robot_starts_held"] == 2  # each waited for the one before
-    assert record["collected"] == 3 and leftovers(launcher.run) == []
+    # the stale clock neither ended the run nor cut it short: it ran its own 200 s
+    assert record["sim_time_s"] == sc.time_limit_s and record["counters"]["conserved"]
+    assert leftovers(launcher.run) == []
 
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT, signal.SIGKILL])  # KILL: on their own
