@@ -146,6 +146,8 @@ def test_a_replay_sweep_stopped_part_way_resumes_and_reports_as_one_comparison(t
         tmp_path / "placed.parquet"
     )
     text = SWEEP.replace('algorithm = "cpfa"\n', "").replace("[axes]\n", '[axes]\nalgorithm = ["cpfa", "gcfa"]\n')
+    # keys, pairs and the report are tested, not foraging: short runs
+    text = text.replace("resources = 3\n", "resources = 3\ntime_limit_s = 300.0\n")
     (tmp_path / "r.toml").write_text(text)
     (tmp_path / "first.toml").write_text(text.replace("seeds = 2", "seeds = 1"))  # its first seed
     out = tmp_path / "runs.parquet"
