@@ -242,7 +242,7 @@ seeds = 2
 robots = 4
 arena_m = 6.0
 resources = 4
-time_limit_s = 800.0
+time_limit_s = 400.0
 [axes]
 distribution = ["random", "clustered"]
 variant = ["cpfa", "gcfa", "plus", "plus-sweep"]
