@@ -1,6 +1,6 @@
 """The published results as committed: each table is what `forage report` (or its script)
 makes of the committed runs, the runs say which commit made them and cover their sweep,
-and today's code still gives their first trial."""
+and today's code still gives one trial of each."""
 
 from pathlib import Path
 
@@ -73,11 +73,14 @@ def test_the_ablation_step_table_is_what_the_committed_runs_give():
 
 @pytest.mark.slow
 @pytest.mark.parametrize("group, name, table", ALL, ids=ALL_IDS)
-def test_today_s_code_gives_the_first_committed_trial(group, name, table):
+def test_today_s_code_gives_a_committed_trial(group, name, table):
+    """Of seed index 0, the trial that ran the shortest simulated time (the cheapest to
+    run again): the same deliveries."""
     from experiments.sweep import run_one
 
-    stored = pd.read_parquet(runs_of(group, name)).set_index("trial_key")
-    trial = load_sweep(ROOT / "experiments" / group / f"{name}.toml").trials()[0]
+    stored = pd.read_parquet(runs_of(group, name)).drop_duplicates("trial_key").set_index("trial_key")
+    first = [t for t in load_sweep(ROOT / "experiments" / group / f"{name}.toml").trials() if t.index == 0]
+    trial = min(first, key=lambda t: stored.loc[t.key, "sim_time_s"])
     rec = run_one(trial.scenario)
     assert rec["collection_times_s"] == list(stored.loc[trial.key, "collection_times_s"])
 
@@ -109,9 +112,10 @@ def test_the_paper_effect_runs_are_one_clean_commit_s_and_complete():
 
 
 @pytest.mark.slow
-def test_today_s_code_gives_the_first_paper_effect_trial():
+def test_today_s_code_gives_a_paper_effect_trial():
+    """The trial that ran the shortest simulated time: the same end and 90 % time."""
     pe = script("paper_effect")
-    runs = pd.read_csv(PAPER_EFFECT).sort_values(["config", "distribution", "algorithm", "seed"])
+    runs = pd.read_csv(PAPER_EFFECT).sort_values(["completion_time_s", "config", "distribution", "algorithm", "seed"])
     first = runs.iloc[0]
     row = pe.one((first["config"], first["distribution"], first["algorithm"], int(first["seed"])))
     assert row["completion_time_s"] == first["completion_time_s"] and row["t90_s"] == first["t90_s"]
