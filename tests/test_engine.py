@@ -33,7 +33,7 @@ RECORD_FIELDS = {
 
 
 def test_same_seed_same_record():
-    sc = Scenario(robots=8, arena_m=8.0, resources=12, seed=3)
+    sc = Scenario(robots=8, arena_m=8.0, resources=12, seed=3, time_limit_s=400.0)  # 8 of 12 in by then
     a, b = run_trial(sc), run_trial(sc)
     assert behaviour(a) == behaviour(b)
     assert behaviour(a) != behaviour(run_trial(sc.replace(seed=4)))
@@ -57,7 +57,7 @@ def test_resources_are_conserved_at_every_tick():
 def test_a_replicate_keeps_the_layout_and_draws_the_rest_afresh():
     from protocol.seeds import LAYOUT, streams
 
-    sc = Scenario(seed=5, robots=4, arena_m=6.0, resources=8)
+    sc = Scenario(seed=5, robots=4, arena_m=6.0, resources=8, time_limit_s=600.0)  # 3 and 5 in by then
     again = sc.with_overrides(**{"world.replicate": 1})
     own, other = streams(sc), streams(again)
     assert (own[LAYOUT].random(4) == other[LAYOUT].random(4)).all()
