@@ -77,9 +77,7 @@ def test_a_finished_sweep_does_no_work_on_rerun_and_takes_no_other_scenario_or_t
     f2.write_text(TINY.replace("time_limit_s = 200.0", 'time_limit_s = 200.0\n[base.params]\n"search.arrival_m" = 0.1'))
     with pytest.raises(ScenarioError, match=r"another scenario \(search.arrival_m: 0.1 against 'unset'\)"):
         run_sweep(load_sweep(f2), out, workers=1)
-    seen.clear()
-    run_sweep(load_sweep(f2), tmp_path / "r2.parquet", workers=1, progress=lambda d, t: seen.append(t))
-    assert seen[0] == 12
+    assert not {t.key for t in load_sweep(f2).trials()} & {t.key for t in load_sweep(tiny).trials()}
     # rows of another commit: resuming would mix two trees in one file, so it is refused
     other = first.assign(git_commit="0" * 40)
     other.iloc[6:].to_parquet(out, index=False)
