@@ -45,7 +45,8 @@ def test_no_faults_is_the_fault_free_record():
 
 @pytest.mark.slow
 def test_inprocess_faults_keep_every_invariant():
-    sc = Scenario(robots=8, arena_m=8.0, resources=12, seed=2).with_overrides(
+    # to 800 s, 300 s after the last fault: the faults' every effect, not the endgame
+    sc = Scenario(robots=8, arena_m=8.0, resources=12, seed=2, time_limit_s=800.0).with_overrides(
         **LINKS,
         **{
             "faults.crash_robots": 2,
@@ -60,7 +61,8 @@ def test_inprocess_faults_keep_every_invariant():
         t.tick()
         assert t.world.resources_conserved()
     record = t.record(0.0)
-    assert record["collected"] == 12
+    assert record["sim_time_s"] == sc.time_limit_s
+    assert [s for s in record["collection_times_s"] if s > 500.0]  # deliveries after the server's return
     assert t.server.audit()
     c = record["counters"]
     assert c["crashes"] == 2 and c["restarts"] == 2 and c["uploads.lost"] > 0
