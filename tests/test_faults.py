@@ -92,13 +92,16 @@ def test_chaos_upload_loss_a_crash_and_a_server_restart_keep_every_invariant(roo
     """The CI chaos test: a small distributed run through the chaos plan."""
     sc = load_fault_plan(
         root / "deploy" / "faults" / "chaos.toml",
-        Scenario(robots=6, arena_m=7.0, resources=12, seed=4, time_limit_s=500.0),  # the plan's faults end at 300 s
+        # the plan's faults end at 300 s; a restart takes wall seconds, in which the
+        # lockstep world runs on without the one restarting (robot 3 was back at 180-360 s)
+        Scenario(robots=6, arena_m=7.0, resources=12, seed=4, time_limit_s=800.0),
     )
     launcher = Launcher(sc)
     record = run_deployment(launcher)
     seen = {k: record[k] for k in ("censored", "sim_time_s", "counters", "faults", "processes", "collection_times_s")}
     assert record["collected"] == 12 or record["sim_time_s"] == sc.time_limit_s, seen
     assert [t for t in record["collection_times_s"] if t > 300.0], seen  # deliveries after the server came back
+    assert record["server"]["counters"]["requests"] > 0, seen  # the restarted server served the swarm
     c, p, server = record["counters"], record["processes"], record["server"]
     assert c["conserved"] and c.get("conservation_violations", 0) == 0
     assert c["deaths"] >= 1 and c.get("revives", 0) >= 1, (c, record["faults"])
