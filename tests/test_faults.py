@@ -93,7 +93,7 @@ def test_chaos_upload_loss_a_crash_and_a_server_restart_keep_every_invariant(roo
     sc = load_fault_plan(
         root / "deploy" / "faults" / "chaos.toml",
         # the plan's faults end at 300 s; a restart takes wall seconds, in which the
-        # lockstep world runs on without the one restarting (robot 3 was back at 180-360 s)
+        # lockstep world runs on without the one restarting (robot 3 was back at 178-359 s)
         Scenario(robots=6, arena_m=7.0, resources=12, seed=4, time_limit_s=800.0),
     )
     launcher = Launcher(sc)
