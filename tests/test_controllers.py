@@ -2,6 +2,7 @@
 their parameters checked, hashed and recorded, and checked by ``forage check-controller``."""
 
 import json
+import re
 from pathlib import Path
 
 import psutil
@@ -185,6 +186,9 @@ def test_check_controller_fails_the_brain_broken_for_each_check(tmp_path, monkey
     name = plugin(tmp_path, f"straight_{case}", text=text)
     (row,) = run_checks(small(name), skip=tuple(c for c in CHECK_NAMES if c != check))
     assert not row.held, row
+    if check == "memory":  # it says what it saw, and ends at the sample that broke the cap
+        said = r"NOT: largest brain [\d,]+ B over 12,000 B after \d+ trips \(at least 150\), at 500 s"
+        assert re.fullmatch(said, row.seen), row.seen
 
 
 @pytest.mark.slow
