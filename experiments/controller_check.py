@@ -119,14 +119,15 @@ def check_memory(sc: Scenario) -> Row:
             largest = max(largest, *(state_bytes(b) for b in t.brains))
     trips = sum(b.trip for b in t.brains)
     largest = max(largest, *(state_bytes(b) for b in t.brains))
-    under, enough = largest < MEMORY_CAP_BYTES, trips > MEMORY_AFTER_TRIPS
+    under, enough, ended_s = largest < MEMORY_CAP_BYTES, trips > MEMORY_AFTER_TRIPS, t.world.tick * t.dt
     cap = f"{'<' if under else 'over'} {MEMORY_CAP_BYTES:,} B"
     seen = f"largest brain {largest:,} B {cap} after {trips} trips (at least {MEMORY_AFTER_TRIPS})"
-    if under and not enough:
-        seen += f" by {t.world.tick * t.dt:,.0f} s: too few trips to judge"
-    elif not under:
-        seen += f", at {t.world.tick * t.dt:,.0f} s"
-    return Row("bounded memory", under and enough, seen if under and enough else "NOT: " + seen)
+    if not under:
+        seen += f", at {ended_s:,.0f} s"
+    elif not enough:
+        seen += f" by {ended_s:,.0f} s: too few trips to judge"
+    held = under and enough
+    return Row("bounded memory", held, seen if held else "NOT: " + seen)
 
 
 def observation_kinds(obs: Observation, trip: int) -> Iterator[tuple[str, Observation]]:

@@ -11,6 +11,7 @@ import pytest
 from experiments.controller_check import CHECKS, run_checks, small
 from experiments.engine import run_trial
 from forage.cli import main
+from forage_api import MEMORY_AFTER_TRIPS, MEMORY_CAP_BYTES
 from protocol.scenario import Scenario, ScenarioError, load_scenario
 from robot_agent.registry import check, installed, resolve, typed
 
@@ -187,7 +188,8 @@ def test_check_controller_fails_the_brain_broken_for_each_check(tmp_path, monkey
     (row,) = run_checks(small(name), skip=tuple(c for c in CHECK_NAMES if c != check))
     assert not row.held, row
     if check == "memory":  # it says what it saw, and ends at the sample that broke the cap
-        said = r"NOT: largest brain [\d,]+ B over 12,000 B after \d+ trips \(at least 150\), at 500 s"
+        cap, trips = f"{MEMORY_CAP_BYTES:,}", MEMORY_AFTER_TRIPS
+        said = rf"NOT: largest brain [\d,]+ B over {cap} B after \d+ trips \(at least {trips}\), at 500 s"
         assert re.fullmatch(said, row.seen), row.seen
 
 
