@@ -319,8 +319,12 @@ def refuse_other_code(frame: pd.DataFrame, out: Path) -> None:
             continue
         theirs = sorted({None if pd.isna(v) else v for v in frame[field]}, key=str)
         if theirs != [value]:
-            tree = field.startswith("git")
-            how = "a checkout of that tree (git worktree add DIR COMMIT)" if tree else "those versions"
+            if field == "git_commit":
+                how = "a checkout of that tree (git worktree add DIR COMMIT)"
+            elif field.startswith("git"):  # git_dirty, git_diff: what was uncommitted
+                how = "that commit and the same uncommitted changes"
+            else:
+                how = "those versions"
             raise ScenarioError(
                 f"{out}: holds runs of {field} {', '.join(map(str, theirs))}, and this tree is {value}; "
                 f"resume it with {how}, or write elsewhere with --out"

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import hashlib
 import subprocess
 from importlib import metadata
 from pathlib import Path
@@ -13,6 +14,7 @@ PROVENANCE_FIELDS = (
     "version",
     "git_commit",
     "git_dirty",
+    "git_diff",
     "zenoh_version",
     "pymunk_version",
     "numpy_version",
@@ -38,26 +40,22 @@ def provenance() -> dict[str, str | None]:
             ).stdout.strip()
             or None
         )
-        # uncommitted changes to tracked files: the commit alone does not say what ran
-        dirty = (
-            bool(
-                subprocess.run(
-                    ["git", "status", "--porcelain", "--untracked-files=no"],
-                    cwd=ROOT,
-                    capture_output=True,
-                    text=True,
-                    timeout=5,
-                ).stdout.strip()
-            )
+        # uncommitted changes to tracked files: the commit alone does not say what ran, the
+        # diff's hash tells two dirty trees at one commit apart
+        diff = (
+            subprocess.run(["git", "diff", "HEAD", "--binary"], cwd=ROOT, capture_output=True, timeout=5).stdout
             if commit
             else None
         )
+        dirty = bool(diff) if commit else None
+        diff_hash = hashlib.sha256(diff).hexdigest()[:16] if diff else None
     except (OSError, subprocess.SubprocessError):
-        commit = dirty = None
+        commit = dirty = diff_hash = None
     return {
         "version": _version("swarm-forage"),
         "git_commit": commit,
         "git_dirty": dirty,
+        "git_diff": diff_hash,
         "zenoh_version": _version("eclipse-zenoh"),
         "pymunk_version": _version("pymunk"),
         "numpy_version": _version("numpy"),

@@ -85,6 +85,10 @@ def test_a_finished_sweep_does_no_work_on_rerun_and_takes_no_other_scenario_or_t
     with pytest.raises(ScenarioError, match=r"holds runs of git_commit 0{40}, and this tree is .*git worktree add"):
         run_sweep(load_sweep(tiny), out, workers=1)
     assert out.read_bytes() == before
+    # this commit with other uncommitted changes is another tree too
+    first.assign(git_diff="0" * 16).iloc[6:].to_parquet(out, index=False)
+    with pytest.raises(ScenarioError, match=r"holds runs of git_diff 0{16}, .*same uncommitted changes"):
+        run_sweep(load_sweep(tiny), out, workers=1)
 
 
 @pytest.mark.slow
