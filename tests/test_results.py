@@ -26,21 +26,15 @@ BATCHES = [
     ("faults", "observation_loss", "faults_observation_loss.md"),
     ("faults", "crashes", "faults_crashes.md"),
     ("faults", "server_down", "faults_server_down.md"),
-]
-# batches whose committed runs hold their sweep's first seeds, each seed's every trial:
-# sweeps too long for one sitting, resumed seed by seed from the committed file
-UNDER_WAY = [
     ("gcfa_plus", "ablation", "gcfa_plus/ablation.md"),
 ]
 IDS = [name for _, name, _ in BATCHES]
-ALL, ALL_IDS = BATCHES + UNDER_WAY, IDS + [name for _, name, _ in UNDER_WAY]
-
 
 def runs_of(group: str, name: str) -> Path:
     return ROOT / "experiments" / group / "results" / f"{name}.parquet"
 
 
-@pytest.mark.parametrize("group, name, table", ALL, ids=ALL_IDS)
+@pytest.mark.parametrize("group, name, table", BATCHES, ids=IDS)
 def test_the_committed_runs_rebuild_the_published_table(tmp_path, group, name, table):
     _, out, _ = report(runs_of(group, name), tmp_path / "rep", make_plots=False)
     assert (out / "report.md").read_text() == (TABLES / table).read_text()
@@ -54,16 +48,6 @@ def test_the_committed_runs_are_one_clean_commit_s_and_cover_the_sweep(group, na
     assert set(runs["trial_key"]) == {t.key for t in sweep.trials()}
 
 
-@pytest.mark.parametrize("group, name, table", UNDER_WAY, ids=[n for _, n, _ in UNDER_WAY])
-def test_runs_under_way_are_one_clean_commit_s_and_whole_seeds_of_the_sweep(group, name, table):
-    runs = pd.read_parquet(runs_of(group, name))
-    assert runs["git_commit"].nunique() == 1 and not runs["git_dirty"].any()
-    trials = load_sweep(ROOT / "experiments" / group / f"{name}.toml").trials()
-    index = {t.key: t.index for t in trials}
-    seeds = len({index[k] for k in runs["trial_key"]})
-    assert set(runs["trial_key"]) == {t.key for t in trials if t.index < seeds}
-
-
 def test_the_ablation_step_table_is_what_the_committed_runs_give():
     from experiments.report import load
 
@@ -72,7 +56,7 @@ def test_the_ablation_step_table_is_what_the_committed_runs_give():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("group, name, table", ALL, ids=ALL_IDS)
+@pytest.mark.parametrize("group, name, table", BATCHES, ids=IDS)
 def test_today_s_code_gives_a_committed_trial(group, name, table):
     """Of seed index 0, the trial that ran the shortest simulated time (the cheapest to
     run again): the same deliveries."""
