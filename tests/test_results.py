@@ -30,6 +30,7 @@ BATCHES = [
 ]
 IDS = [name for _, name, _ in BATCHES]
 
+
 def runs_of(group: str, name: str) -> Path:
     return ROOT / "experiments" / group / "results" / f"{name}.parquet"
 
