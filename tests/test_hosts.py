@@ -43,7 +43,7 @@ def deployment_file(
 ) -> Path:
     """The example deployment (deploy/three_hosts.toml) with this test's scenario, clock
     and fault plan."""
-    fields = ("algorithm", "robots", "arena_m", "resources", "distribution", "seed")
+    fields = ("algorithm", "robots", "arena_m", "resources", "distribution", "seed", "time_limit_s")
     (tmp_path / "scenario.toml").write_text("".join(f"{k} = {json.dumps(getattr(scenario, k))}\n" for k in fields))
     run = f'name = "t{os.getpid()}"\nscenario = "scenario.toml"\nclock = "{clock}"\nspeed = {speed}'
     if faults:
