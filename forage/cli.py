@@ -236,7 +236,8 @@ def _version() -> str:
     from protocol.provenance import provenance
 
     p = provenance()
-    commit = f", commit {p['git_commit'][:10]}{' (dirty)' if p['git_dirty'] else ''}" if p["git_commit"] else ""
+    dirty = f" (dirty, diff {p['git_diff'][:8]})" if p["git_dirty"] else ""
+    commit = f", commit {p['git_commit'][:10]}{dirty}" if p["git_commit"] else ""
     return f"{p['version']}{commit}"
 
 
