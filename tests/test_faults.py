@@ -78,6 +78,24 @@ def test_lockstep_with_link_faults_matches_the_engine_bit_for_bit():
     assert record["counters"]["observations.lost"] > 0
 
 
+CRASHES = {"faults.crash_robots": 2, "faults.crash_at_s": 100.0, "faults.crash_restart_s": 50.0}
+
+
+@pytest.mark.distributed
+def test_lockstep_crashes_and_restarts_land_on_their_ticks_and_match_the_engine():
+    """The lockstep world waits at the crash and the restart tick for the processes to go
+    and come back: the deaths and returns fall on the plan's ticks, as in process."""
+    sc = Scenario(robots=6, arena_m=8.0, resources=12, seed=3, time_limit_s=600.0).with_overrides(**CRASHES)
+    record = run_deployment(Launcher(sc))
+    expected = behaviour(run_trial(sc))
+    assert {k: record[k] for k in expected if k != "counters"} == {k: v for k, v in expected.items() if k != "counters"}
+    crash, back = round(100.0 / sc.params.world.tick_s), round(150.0 / sc.params.world.tick_s)
+    assert sorted(record["lives"]) == sorted(
+        [[crash, "died", r] for r in crash_set(sc)] + [[back, "revive", r] for r in crash_set(sc)]
+    )
+    assert "fault_hold_timeouts" not in record["counters"]
+
+
 def test_fault_plan_files(tmp_path, root):
     sc = load_fault_plan(root / "deploy" / "faults" / "chaos.toml", Scenario())
     assert sc.params.faults.uploads_loss == 0.2 and sc.params.faults.crash_robots == 1
@@ -92,12 +110,14 @@ def test_chaos_upload_loss_a_crash_and_a_server_restart_keep_every_invariant(roo
     """The CI chaos test: a small distributed run through the chaos plan."""
     sc = load_fault_plan(
         root / "deploy" / "faults" / "chaos.toml",
-        # the plan's faults end at 300 s; a restart takes wall seconds, in which the
-        # lockstep world runs on without the one restarting (robot 3 was back at 178-359 s)
         Scenario(robots=6, arena_m=7.0, resources=12, seed=4, time_limit_s=800.0),
     )
     launcher = Launcher(sc)
     record = run_deployment(launcher)
+    # the lockstep world holds its clock for each fault: until the restarted server's first
+    # random choice (it takes a fresh stream) the run is the in-process one
+    inprocess = run_trial(sc)["collection_times_s"]
+    assert [t for t in record["collection_times_s"] if t <= 300.0] == [t for t in inprocess if t <= 300.0]
     seen = {k: record[k] for k in ("censored", "sim_time_s", "counters", "faults", "processes", "collection_times_s")}
     assert record["collected"] == 12 or record["sim_time_s"] == sc.time_limit_s, seen
     assert [t for t in record["collection_times_s"] if t > 300.0], seen  # deliveries after the server came back
@@ -111,6 +131,8 @@ def test_chaos_upload_loss_a_crash_and_a_server_restart_keep_every_invariant(roo
     assert record["robot_counters"]["acked_visits"] <= server["stored"][0]
     assert record["robot_counters"]["uploads.lost"] > 0
     crashed = crash_set(sc)
+    dt = sc.params.world.tick_s
+    assert record["lives"] == [[round(100.0 / dt), "died", *crashed], [round(150.0 / dt), "revive", *crashed]]
     assert record["faults"]["log"] == [
         f"killed robots {crashed}",
         f"restarted robots {crashed}",

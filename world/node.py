@@ -25,7 +25,7 @@ import zenoh
 
 from protocol import codec
 from protocol.actions import Publish
-from protocol.exchange import in_robot_order
+from protocol.exchange import FaultSchedule, in_robot_order
 from protocol.keys import Keys
 from protocol.messages import Command
 from protocol.process import MachineLoad, settle_heap
@@ -44,6 +44,9 @@ from world.machine import LATENCY_SAMPLES, CmdArrived, RobotToken, ServerToken, 
 log = logging.getLogger("world")
 
 SERVER_RETRY_S = 0.05  # between end-of-tick queries to a server that is down or restarting
+# lockstep: how long a crash or restart tick of the fault plan waits for its processes
+# to go or come (a robot process starts in 1-3 s on two busy cores)
+FAULT_HOLD_S = 30.0
 
 
 class WorldNode:
@@ -69,6 +72,7 @@ class WorldNode:
         self.server_wait_s = server_wait_s
         self.progress_path = progress_path
         self.machine = WorldMachine(scenario, keys, self.clock)
+        self.schedule = FaultSchedule.of(scenario)
         self.dt = self.machine.dt
         self.inbox: queue.Queue = queue.Queue()
         # paced: how late each tick's wakes went out against the clock's schedule (the
@@ -237,6 +241,40 @@ class WorldNode:
         if requesters and m.server_up:  # a down server: the requests are lost
             self._end_of_tick(tick, requesters)
 
+    def _hold_for_faults(self) -> None:
+        """Lockstep, at the end of the fault plan's crash and restart ticks: the clock waits
+        until the crashed robots' processes are gone, or back, as the in-process engine
+        crashes and restarts them at the end of those ticks. Without the wait a kill lands
+        when the launcher next reads the clock, and a restart when the new process is up:
+        wall seconds in which the world would run on."""
+        s, boots = self.schedule, self.machine.boots
+        if self.world.tick == s.crash_tick:
+            self._hold(lambda: not any(r in boots for r in s.crashed), "the crashed robots to go")
+        if self.world.tick == s.restart_tick:
+            self._hold(lambda: all(r in boots for r in s.crashed), "the crashed robots to restart")
+
+    def _hold_for_outage(self) -> None:
+        """Lockstep, at the start of the outage's first tick and of the first tick after it:
+        the clock waits until the server is down, or up again, so that the requests lost
+        are those of the ticks [down_from, down_until), as in the in-process engine."""
+        s, m = self.schedule, self.machine
+        if self.world.tick == s.down_from:
+            self._hold(lambda: not m.server_up, "the server to go down")
+        if self.world.tick == s.down_until:
+            self._hold(lambda: m.server_up, "the server to come back")
+
+    def _hold(self, done, what: str) -> None:
+        deadline = time.perf_counter() + FAULT_HOLD_S
+        self._telemetry(force=True)  # the launcher (or a host's agent) reads the clock here
+        while not done():
+            left = deadline - time.perf_counter()
+            if left <= 0:
+                self.counters["fault_hold_timeouts"] += 1
+                log.warning("tick %d: waited %.0f s for %s; running on", self.world.tick, FAULT_HOLD_S, what)
+                return
+            self._take(min(left, TELEMETRY_PERIOD_S))
+            self._telemetry()
+
     def _paced_tick(self, observations, load: MachineLoad) -> None:
         lag = max(0.0, time.perf_counter() - self._due(self.world.tick))
         self.tick_lags.append(lag)
@@ -270,6 +308,7 @@ class WorldNode:
         while True:
             tick = self.world.tick
             if lockstep:
+                self._hold_for_outage()
                 self._lockstep_tick(observations)
             else:
                 self._paced_tick(observations, load)
@@ -280,6 +319,8 @@ class WorldNode:
             if not lockstep:
                 self._until(self._due(tick + 1))
             self.machine.rewake_overdue(time.perf_counter())
+            if lockstep:
+                self._hold_for_faults()
             observations = self.world.step()
         record = self.machine.record(time.perf_counter() - self.t0, None if lockstep else self._paced_figures(load))
         self._telemetry(force=True, done=True)
