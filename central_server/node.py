@@ -59,10 +59,11 @@ class ServerNode:
         self.store = SqliteStore(
             db_path, scenario.hash() + f"/{scenario.seed}", scenario.params.pheromone.max_waypoints
         )
-        # a restarted server cannot know how far its stream had got: it takes a fresh one
         rng = streams(scenario)[SERVER]
         self.core = CentralServer(scenario, rng, self.store)
-        if self.core.served or self.core.grid.counts.any():  # restarted
+        restarted = self.core.served or self.core.grid.counts.any()
+        if restarted and not self.core.rng_restored:
+            # a store that does not say how far the stream had got: a fresh one, not a replay
             self.core.rng = np.random.default_rng([scenario.seed, int(time.time_ns() % 2**32)])
         self.machine = ServerMachine(self.core, keys, scenario, world_grace_s)
         self.inbox: queue.Queue = queue.Queue()

@@ -11,6 +11,7 @@ upload is acknowledged only after the store has committed it.
 
 from __future__ import annotations
 
+import json
 import math
 from collections import Counter
 from typing import NamedTuple
@@ -52,6 +53,7 @@ class CentralServer:
         self.served: dict[int, Served] = {}  # robot -> its last served request: O(robots)
         self.counters: Counter[str] = Counter()
         self._restored = (0, 0)
+        self.rng_restored = False
         self._restore()
 
     def _restore(self) -> None:
@@ -65,6 +67,19 @@ class CentralServer:
         self.served = dict(snap.served)
         self.pheromones.waypoints = list(snap.waypoints)[-self.pheromones.capacity :]
         self._restored = (int(self.grid.visits.sum()), int(self.grid.reservations.sum()))
+        self.rng_restored = self._restore_rng(snap.rng)
+
+    def _restore_rng(self, state: str | None) -> bool:
+        """The random stream where the last commit left it; False if the file has none
+        that this generator takes (then the caller decides)."""
+        if state is None:
+            return False
+        try:
+            self.rng.bit_generator.state = json.loads(state)
+        except (ValueError, TypeError, KeyError):
+            self.counters["rng_state_unreadable"] += 1
+            return False
+        return True
 
     def cells_to_check(self, req: ServerRequest) -> tuple[int, ...]:
         """The grid cells the world must say a request's robot passed (``NestTruth.passed``);
@@ -112,6 +127,7 @@ class CentralServer:
         """
         saved_waypoints = list(self.pheromones.waypoints)
         saved_served = dict(self.served)
+        saved_rng = self.rng.bit_generator.state
         staged: list[tuple[ServerRequest, ServerReply | Change, tuple]] = []
         for req, truth, now_s in requests:
             repeat = self._repeat(req, truth)
@@ -138,6 +154,7 @@ class CentralServer:
                     self.grid.reservations[cell] -= 1
             self.pheromones.waypoints = saved_waypoints
             self.served = saved_served
+            self.rng.bit_generator.state = saved_rng
             failed = f"store-failed: {type(exc).__name__}: {exc}"[:200]
             self.counters["rejected.store-failed"] += len(changes)
             return [
@@ -184,7 +201,10 @@ class CentralServer:
         earlier = self._earlier_tick(req)
         served = Served(req.boot_id, truth.visit, req.trip, truth.tick, earlier, _digest(req), waypoint, block)
         self.served[req.robot_id] = served
-        change = Change(upload=upload, visits=visits, reservations=reserved, laid=laid, served=(req.robot_id, served))
+        rng = json.dumps(self.rng.bit_generator.state)
+        change = Change(
+            upload=upload, visits=visits, reservations=reserved, laid=laid, served=(req.robot_id, served), rng=rng
+        )
         return change, (block, waypoint)
 
     def _stored_already(self, req: ServerRequest) -> bool:

@@ -2,7 +2,8 @@
 
 The server acknowledges a request only after ``commit_all`` returned, so a crash
 loses nothing acknowledged; ``load`` rebuilds the grid, the reservations, each
-robot's last served request and the pheromone waypoints. ``upload_log`` is the
+robot's last served request, the pheromone waypoints and where the server's random
+stream had got (so a restarted server draws what it would have drawn). ``upload_log`` is the
 ledger the audit reads: one row per stored batch, with how many visits it added
 and to which cells. Only counters, keys, cells and waypoints are kept, never raw
 positions.
@@ -62,6 +63,7 @@ class SqliteStore:
             reservations={(ix, iy): c for ix, iy, c in q("SELECT ix, iy, count FROM reservations")},
             served={r: _served(row, reply) for r, *row, reply in q("SELECT * FROM served")},
             waypoints=[Waypoint(x, y, t) for x, y, t in q("SELECT x, y, laid_s FROM waypoints ORDER BY id")],
+            rng=next(iter(q("SELECT value FROM meta WHERE key='rng'").fetchone() or ()), None),
         )
         empty = not (snap.visits or snap.reservations or snap.served or snap.waypoints)
         return None if empty else snap
@@ -73,6 +75,9 @@ class SqliteStore:
         try:
             for change in changes:
                 self._write(change)
+            rng = next((c.rng for c in reversed(changes) if c.rng is not None), None)
+            if rng is not None:
+                db.execute("INSERT OR REPLACE INTO meta VALUES ('rng', ?)", (rng,))
             db.execute("COMMIT")
         except BaseException:
             db.execute("ROLLBACK")

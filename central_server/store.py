@@ -36,6 +36,7 @@ class Change:
     reservations: tuple[tuple[int, int], ...] = ()  # cells reserved, each +1
     laid: Waypoint | None = None
     served: tuple[int, Served] | None = None  # (robot_id, its served request)
+    rng: str | None = None  # the server's random stream after the request (JSON of its state)
 
 
 @dataclass
@@ -44,6 +45,7 @@ class Snapshot:
     reservations: dict[tuple[int, int], int] = field(default_factory=dict)
     served: dict[int, Served] = field(default_factory=dict)  # robot -> its last served request
     waypoints: list[Waypoint] = field(default_factory=list)
+    rng: str | None = None  # where the random stream had got, as of the last commit
 
 
 class Store(Protocol):

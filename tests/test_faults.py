@@ -114,8 +114,8 @@ def test_chaos_upload_loss_a_crash_and_a_server_restart_keep_every_invariant(roo
     )
     launcher = Launcher(sc)
     record = run_deployment(launcher)
-    # the lockstep world holds its clock for each fault: until the restarted server's first
-    # random choice (it takes a fresh stream) the run is the in-process one
+    # the lockstep world holds its clock for each fault: through the outage the run is the
+    # in-process one
     inprocess = run_trial(sc)["collection_times_s"]
     assert [t for t in record["collection_times_s"] if t <= 300.0] == [t for t in inprocess if t <= 300.0]
     seen = {k: record[k] for k in ("censored", "sim_time_s", "counters", "faults", "processes", "collection_times_s")}

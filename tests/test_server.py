@@ -256,3 +256,20 @@ def test_a_restarted_server_keeps_each_robots_served_request_and_its_reply(tmp_p
     assert again.handle(upload(robot=2, boot=5, trip=3, want_block=True), nest(visit=4, tick=91), 2.0) == got
     refused = again.handle(upload(robot=2, boot=5, trip=4), nest(visit=4, tick=92), 2.0)
     assert refused.error.startswith("not-this-visit")
+
+
+def test_a_restarted_server_draws_on_where_its_random_stream_had_got(tmp_path):
+    """GCFA's blocks are drawn among the least-visited ties: a server restarted from its
+    file hands out the blocks the one that never stopped would have."""
+    from central_server.sqlite_store import SqliteStore
+
+    sc = Scenario(algorithm="gcfa", robots=8, arena_m=14.0)
+    asks = [upload(robot=r, boot=0, trip=1, batch=(), want_block=True) for r in range(8)]
+    steady = CentralServer(sc, np.random.default_rng(5))
+    want = [steady.handle(a, nest(), 1.0).block for a in asks]
+    first = CentralServer(sc, np.random.default_rng(5), SqliteStore(tmp_path / "s.sqlite", sc.hash()))
+    got = [first.handle(a, nest(), 1.0).block for a in asks[:4]]
+    again = CentralServer(sc, np.random.default_rng(99), SqliteStore(tmp_path / "s.sqlite", sc.hash()))
+    assert again.rng_restored
+    got += [again.handle(a, nest(), 1.0).block for a in asks[4:]]
+    assert got == want and len(set(want)) > 1
