@@ -66,6 +66,9 @@ class ServerNode:
             # a store that does not say how far the stream had got: a fresh one, not a replay
             self.core.rng = np.random.default_rng([scenario.seed, int(time.time_ns() % 2**32)])
         self.machine = ServerMachine(self.core, keys, scenario, world_grace_s)
+        if restarted:  # its assignments' link decisions: a new process's, as in process
+            for rid in range(scenario.robots):
+                self.machine.links.restart("assignments", rid, 1)
         self.inbox: queue.Queue = queue.Queue()
         self.last_grid = 0.0
         s = session

@@ -95,6 +95,9 @@ class Trial:
             for rid in s.crashed:
                 self.restart(rid)
             self.fault_counters["restarts"] = len(s.crashed)
+        if tick == s.down_from:  # the server process that comes back makes fresh decisions
+            for rid in range(self.scenario.robots):
+                self.links.restart("assignments", rid, 1)
 
     def crash(self, rid: int) -> None:
         self.world.kill(rid)
@@ -105,6 +108,7 @@ class Trial:
         """A new brain process takes the body over: empty memory, a new boot id."""
         sc = self.scenario
         self.brains[rid] = make_brain(sc, rid, robot_rng(sc, rid, 1), boot_id=1)
+        self.links.restart("uploads", rid, 1)
         self.world.revive(rid)
 
     def record(self, wall_s: float) -> dict[str, Any]:

@@ -63,6 +63,7 @@ class RobotMachine:
         self.links = LinkLayer(
             scenario.params.faults, scenario.seed, scenario.robots, scenario.params.world.tick_s, ("uploads",)
         )
+        self.links.restart("uploads", robot_id, restarts)
         self.outstanding: Outstanding | None = None
         self.stash: Due | None = None  # a reply not due yet
         self.last_wake: dict | None = None  # the newest wake's fields, for a reply's wake

@@ -34,6 +34,15 @@ def test_link_layer_is_seeded_and_per_robot():
     assert not LinkLayer(FaultParams(), 7, 4, 1 / 16).active("uploads")
 
 
+def test_a_restarted_process_draws_a_link_stream_of_its_own_the_same_in_every_harness():
+    f = FaultParams(uploads_loss=0.5)
+    fresh, restarted, again = (LinkLayer(f, 7, 4, 1 / 16) for _ in range(3))
+    restarted.restart("uploads", 2, 1)
+    again.restart("uploads", 2, 1)
+    draws = [[layer.decide("uploads", 2) for _ in range(64)] for layer in (fresh, restarted, again)]
+    assert draws[1] == draws[2] != draws[0]
+
+
 def test_no_faults_is_the_fault_free_record():
     sc = Scenario(robots=6, arena_m=7.0, resources=8, seed=3)
     zero = sc.with_overrides(**{"faults.uploads_loss": 0.0})
@@ -88,7 +97,7 @@ def test_lockstep_crashes_and_restarts_land_on_their_ticks_and_match_the_engine(
     sc = Scenario(robots=6, arena_m=8.0, resources=12, seed=3, time_limit_s=600.0).with_overrides(**CRASHES)
     record = run_deployment(Launcher(sc))
     expected = behaviour(run_trial(sc))
-    assert {k: record[k] for k in expected if k != "counters"} == {k: v for k, v in expected.items() if k != "counters"}
+    assert {k: record[k] for k in expected} == expected
     crash, back = round(100.0 / sc.params.world.tick_s), round(150.0 / sc.params.world.tick_s)
     assert sorted(record["lives"]) == sorted(
         [[crash, "died", r] for r in crash_set(sc)] + [[back, "revive", r] for r in crash_set(sc)]
@@ -114,10 +123,10 @@ def test_chaos_upload_loss_a_crash_and_a_server_restart_keep_every_invariant(roo
     )
     launcher = Launcher(sc)
     record = run_deployment(launcher)
-    # the lockstep world holds its clock for each fault: through the outage the run is the
-    # in-process one
-    inprocess = run_trial(sc)["collection_times_s"]
-    assert [t for t in record["collection_times_s"] if t <= 300.0] == [t for t in inprocess if t <= 300.0]
+    # the lockstep world holds its clock for each fault, and a restarted process draws its
+    # link decisions as in process: the run is the in-process one
+    expected = behaviour(run_trial(sc))
+    assert {k: record[k] for k in expected} == expected
     seen = {k: record[k] for k in ("censored", "sim_time_s", "counters", "faults", "processes", "collection_times_s")}
     assert record["collected"] == 12 or record["sim_time_s"] == sc.time_limit_s, seen
     assert [t for t in record["collection_times_s"] if t > 300.0], seen  # deliveries after the server came back
