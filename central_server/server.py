@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import math
 from collections import Counter
+from dataclasses import replace
 from typing import NamedTuple
 
 import numpy as np
@@ -143,6 +144,8 @@ class CentralServer:
             else:
                 staged.append((req, *self._apply(req, truth, now_s)))
         changes = [c for _, c, _ in staged if isinstance(c, Change)]
+        if changes:  # where the stream got to, with the batch's last change
+            changes[-1] = replace(changes[-1], rng=json.dumps(self.rng.bit_generator.state))
         try:
             if changes:
                 self.store.commit_all(changes)
@@ -201,10 +204,7 @@ class CentralServer:
         earlier = self._earlier_tick(req)
         served = Served(req.boot_id, truth.visit, req.trip, truth.tick, earlier, _digest(req), waypoint, block)
         self.served[req.robot_id] = served
-        rng = json.dumps(self.rng.bit_generator.state)
-        change = Change(
-            upload=upload, visits=visits, reservations=reserved, laid=laid, served=(req.robot_id, served), rng=rng
-        )
+        change = Change(upload=upload, visits=visits, reservations=reserved, laid=laid, served=(req.robot_id, served))
         return change, (block, waypoint)
 
     def _stored_already(self, req: ServerRequest) -> bool:

@@ -75,9 +75,9 @@ class SqliteStore:
         try:
             for change in changes:
                 self._write(change)
-            rng = next((c.rng for c in reversed(changes) if c.rng is not None), None)
-            if rng is not None:
-                db.execute("INSERT OR REPLACE INTO meta VALUES ('rng', ?)", (rng,))
+            rng = [c.rng for c in changes if c.rng is not None]
+            if rng:
+                db.execute("INSERT OR REPLACE INTO meta VALUES ('rng', ?)", (rng[-1],))
             db.execute("COMMIT")
         except BaseException:
             db.execute("ROLLBACK")

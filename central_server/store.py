@@ -36,7 +36,7 @@ class Change:
     reservations: tuple[tuple[int, int], ...] = ()  # cells reserved, each +1
     laid: Waypoint | None = None
     served: tuple[int, Served] | None = None  # (robot_id, its served request)
-    rng: str | None = None  # the server's random stream after the request (JSON of its state)
+    rng: str | None = None  # the server's random stream after it (JSON of its state), if stored
 
 
 @dataclass

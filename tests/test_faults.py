@@ -5,7 +5,7 @@ import pytest
 from deploy.launcher import Launcher
 from deploy.run import run_deployment
 from experiments.engine import Trial, run_trial
-from protocol.exchange import crash_set
+from protocol.exchange import FaultSchedule, crash_set
 from protocol.links import LinkLayer
 from protocol.record import behaviour
 from protocol.scenario import FaultParams, Scenario, ScenarioError, load_fault_plan
@@ -98,9 +98,9 @@ def test_lockstep_crashes_and_restarts_land_on_their_ticks_and_match_the_engine(
     record = run_deployment(Launcher(sc))
     expected = behaviour(run_trial(sc))
     assert {k: record[k] for k in expected} == expected
-    crash, back = round(100.0 / sc.params.world.tick_s), round(150.0 / sc.params.world.tick_s)
+    s = FaultSchedule.of(sc)
     assert sorted(record["lives"]) == sorted(
-        [[crash, "died", r] for r in crash_set(sc)] + [[back, "revive", r] for r in crash_set(sc)]
+        [[s.crash_tick, "died", r] for r in s.crashed] + [[s.restart_tick, "revive", r] for r in s.crashed]
     )
     assert "fault_hold_timeouts" not in record["counters"]
 
@@ -140,8 +140,8 @@ def test_chaos_upload_loss_a_crash_and_a_server_restart_keep_every_invariant(roo
     assert record["robot_counters"]["acked_visits"] <= server["stored"][0]
     assert record["robot_counters"]["uploads.lost"] > 0
     crashed = crash_set(sc)
-    dt = sc.params.world.tick_s
-    assert record["lives"] == [[round(100.0 / dt), "died", *crashed], [round(150.0 / dt), "revive", *crashed]]
+    s = FaultSchedule.of(sc)
+    assert record["lives"] == [[s.crash_tick, "died", *crashed], [s.restart_tick, "revive", *crashed]]
     assert record["faults"]["log"] == [
         f"killed robots {crashed}",
         f"restarted robots {crashed}",

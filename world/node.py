@@ -44,8 +44,8 @@ from world.machine import LATENCY_SAMPLES, CmdArrived, RobotToken, ServerToken, 
 log = logging.getLogger("world")
 
 SERVER_RETRY_S = 0.05  # between end-of-tick queries to a server that is down or restarting
-# lockstep: how long a crash or restart tick of the fault plan waits for its processes
-# to go or come (a robot process starts in 1-3 s on two busy cores)
+# lockstep: how long a tick of the fault plan (a crash, a restart, the outage's ends) waits
+# for its processes to go or come (a robot process starts in 1-3 s on two busy cores)
 FAULT_HOLD_S = 30.0
 
 
