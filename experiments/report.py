@@ -45,6 +45,7 @@ def load(path: str | Path) -> pd.DataFrame:
     if "completion_time_s" not in frame or "time_limit_s" not in frame:
         raise ResultsError(f"{path}: not a results file of forage sweep (no completion_time_s or time_limit_s column)")
     frame["completion"] = frame["completion_time_s"].fillna(frame["time_limit_s"])
+    frame["source"] = Path(path).name
     if fidelity.only_argos(frame) and "oracle_s" not in frame:
         frame["oracle_s"] = math.nan  # ARGoS's records have no oracle bound: its column is empty
     if "axis.variant" in frame:  # variants are what is compared: they take the algorithm's place
@@ -82,6 +83,13 @@ def _x(value: float) -> str:
     return "–" if math.isnan(value) else f"{value:.1f}"
 
 
+def _s(value: float) -> str:
+    return "–" if math.isnan(value) else f"{value:.0f}"
+
+
+NONE_FINISHED = "none finished: every trial censored at the time limit"
+
+
 def summarise(frame: pd.DataFrame) -> pd.DataFrame:
     rng = np.random.default_rng(BOOT_SEED)
     cols = config_columns(frame)
@@ -90,8 +98,8 @@ def summarise(frame: pd.DataFrame) -> pd.DataFrame:
     for key, g in groups:
         key = key if isinstance(key, tuple) else (key,)
         conf = dict(zip(cols, key))
-        base = g[g["algorithm"] == BASELINE].set_index("seed")
-        ref = g[g["algorithm"] == REFERENCE].set_index("seed")
+        base = _finishing(g[g["algorithm"] == BASELINE].set_index("seed"))
+        ref = _finishing(g[g["algorithm"] == REFERENCE].set_index("seed"))
         for alg in algorithms(g):
             a = g[g["algorithm"] == alg].set_index("seed")
             t = a["completion"].to_numpy()
@@ -101,6 +109,7 @@ def summarise(frame: pd.DataFrame) -> pd.DataFrame:
                 "algorithm": alg,
                 "n": len(a),
                 "censored": int(a["censored"].sum()),
+                "finished": int((~a["censored"].astype(bool)).sum()),
                 "median_s": float(np.median(t)),
                 "q1_s": float(np.quantile(t, 0.25)),
                 "q3_s": float(np.quantile(t, 0.75)),
@@ -110,9 +119,9 @@ def summarise(frame: pd.DataFrame) -> pd.DataFrame:
                 "i90_100_s": _median_reached(iv[:, 9]),
                 "intervals_s": [_median_reached(iv[:, k]) for k in range(10)],
             }
-            if alg != BASELINE and len(base):
+            if alg != BASELINE and len(base) and row["finished"]:
                 row.update(_paired(a, base, rng, ""))
-            if alg not in (BASELINE, REFERENCE) and len(ref):
+            if alg not in (BASELINE, REFERENCE) and len(ref) and row["finished"]:
                 row.update(_paired(a, ref, rng, "_ref"))
             out.append(row)
     table = pd.DataFrame(out)
@@ -121,6 +130,12 @@ def summarise(frame: pd.DataFrame) -> pd.DataFrame:
             mask = table[p].notna()
             table.loc[mask, holm] = stats.holm(table.loc[mask, p].tolist())
     return table
+
+
+def _finishing(runs: pd.DataFrame) -> pd.DataFrame:
+    """``runs``, or none of them when not one finished: times that are all the time
+    limit say nothing of how fast an algorithm is, so nothing is compared with them."""
+    return runs if (~runs["censored"].astype(bool)).any() else runs.iloc[:0]
 
 
 def _paired(a: pd.DataFrame, other: pd.DataFrame, rng, suffix: str) -> dict:
@@ -173,6 +188,10 @@ def markdown(table: pd.DataFrame, title: str) -> str:
     lines.append("| " + " | ".join(head) + " |")
     lines.append("|" + "---|" * len(head))
     for _, r in table.iterrows():
+        if not r["finished"]:
+            cells = [str(r[c]) for c in conf] + [r["algorithm"], str(r["n"]), str(r["censored"]), NONE_FINISHED]
+            lines.append("| " + " | ".join(cells + [""] * (len(head) - len(cells))) + " |")
+            continue
         cells = [str(r[c]) for c in conf] + [
             r["algorithm"],
             str(r["n"]),
@@ -199,7 +218,7 @@ def markdown(table: pd.DataFrame, title: str) -> str:
             ]
         elif with_ref:
             cells += ["", "", ""]
-        cells += [f"{r['i80_90_s']:.0f}", f"{r['i90_100_s']:.0f}"]
+        cells += [_s(r["i80_90_s"]), _s(r["i90_100_s"])]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
@@ -232,6 +251,7 @@ SUMMARY_COLUMNS = {
     "p_ref_holm",
     "saved_ref_s",
     "pairs_ref",
+    "finished",
 }
 
 
@@ -243,6 +263,9 @@ def rich_table(table: pd.DataFrame, title: str):
     for c in conf + ["alg", "n", "cens", "median", "IQR", "oracle x", "ratio [CI]", "p Holm", "A12", "90-100%"]:
         t.add_column(c, justify="right")
     for _, r in table.iterrows():
+        if not r["finished"]:
+            t.add_row(*[str(r[c]) for c in conf], r["algorithm"], str(r["n"]), str(r["censored"]), NONE_FINISHED)
+            continue
         has = isinstance(r.get("ratio"), float) and not math.isnan(r.get("ratio"))
         t.add_row(
             *[str(r[c]) for c in conf],
@@ -255,7 +278,7 @@ def rich_table(table: pd.DataFrame, title: str):
             f"{r['ratio']:.2f} [{r['ratio_lo']:.2f}-{r['ratio_hi']:.2f}]" if has else "",
             f"{r['p_holm']:.2g}" if has else "",
             f"{r['a12']:.2f}" if has else "",
-            f"{r['i90_100_s']:.0f}",
+            _s(r["i90_100_s"]),
         )
     return t
 
@@ -391,7 +414,7 @@ def report(paths, out_dir: str | Path | None = None, make_plots: bool = True):
     With ARGoS runs among ours, the report compares the simulators (experiments.fidelity);
     ARGoS runs alone are reported as any sweep's, algorithm against algorithm."""
     paths = [Path(p) for p in ([paths] if isinstance(paths, str | Path) else paths)]
-    frame = pd.concat([load(p) for p in paths], ignore_index=True)
+    frame, twice = once_each(pd.concat([load(p) for p in paths], ignore_index=True))
     failed = int(frame["error"].notna().sum()) if "error" in frame else 0
     if failed:
         frame = frame[frame["error"].isna()].reset_index(drop=True)
@@ -410,6 +433,8 @@ def report(paths, out_dir: str | Path | None = None, make_plots: bool = True):
         (out / "report.md").write_text(fidelity.markdown(table, title))
         table.to_json(out / "summary.json", orient="records", indent=1)
         return table, out, []
+    if twice:
+        title += f" ({twice} runs given more than once, the same trial key, counted once)"
     if failed:
         title += f" ({failed} failed trials left out: see the file's error column)"
     frame, unpaired = common_seeds(frame)
@@ -423,6 +448,18 @@ def report(paths, out_dir: str | Path | None = None, make_plots: bool = True):
     table.to_json(out / "summary.json", orient="records", indent=1)
     made = plots(frame, out) if make_plots else []
     return table, out, made
+
+
+def once_each(frame: pd.DataFrame) -> tuple[pd.DataFrame, int]:
+    """Each trial once, and how many runs were repeats of one already read: the same
+    results file given twice (or a copy of it) would otherwise count every trial twice.
+    A trial is its key in its harness, and in a sweep of variants its variant (twin
+    variants of one scenario share a run's key)."""
+    if "trial_key" not in frame:
+        return frame, 0
+    identity = [c for c in ("trial_key", "harness", "axis.variant") if c in frame]
+    repeat = frame.duplicated(identity)
+    return frame[~repeat].reset_index(drop=True), int(repeat.sum())
 
 
 def common_seeds(frame: pd.DataFrame) -> tuple[pd.DataFrame, int]:
@@ -450,9 +487,11 @@ def _by_base(frame: pd.DataFrame, keys: pd.Series, title: str, out: Path, make_p
     for i, (k, name) in enumerate(labels.items(), 1):
         sub = frame[keys == k]
         table = summarise(sub)
-        parts.append(markdown(table, f"{title}: {name}").replace("# ", "## ", 1))
-        tables.append(table.assign(base=name))
+        files = " + ".join(dict.fromkeys(sub["source"]))
+        parts.append(markdown(table, f"{title}: {name} (from {files})").replace("# ", "## ", 1))
+        tables.append(table.assign(base=name, files=files))
         if make_plots:
+            (out / f"base-{i}").mkdir(exist_ok=True)
             made += plots(sub, out / f"base-{i}")
     table = pd.concat(tables, ignore_index=True)
     (out / "report.md").write_text(f"# {title}\n\n" + "\n\n".join(parts))

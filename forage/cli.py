@@ -134,7 +134,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     if "base" in table:  # unlike runs: a table each
         print(f"These runs hold {table['base'].nunique()} different scenarios: one table each, never pooled.")
         for name, sub in table.groupby("base", sort=False):
-            Console().print(show(sub.drop(columns="base"), f"{title}: {name}"))
+            Console().print(show(sub.drop(columns=["base", "files"]), f"{sub['files'].iloc[0]}: {name}"))
     else:
         Console().print(show(table, title))
     print(f"Markdown: {out / 'report.md'}; {len(made)} plots in {out}")
