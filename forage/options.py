@@ -75,8 +75,9 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
     return scenario
 
 
-def above(lo: float, kind: type = float, inclusive: bool = False, unit: str = ""):
-    """An argparse type: a number of ``kind`` above ``lo`` (or at least ``lo``)."""
+def above(lo: float, kind: type = float, inclusive: bool = False, unit: str = "", most: float | None = None):
+    """An argparse type: a finite number of ``kind`` above ``lo`` (or at least ``lo``),
+    and at most ``most`` where a larger one would fail far from the argument."""
 
     def parse(text: str):
         try:
@@ -85,8 +86,12 @@ def above(lo: float, kind: type = float, inclusive: bool = False, unit: str = ""
             raise argparse.ArgumentTypeError(
                 f"expected a {'whole ' if kind is int else ''}number, got {text!r}"
             ) from None
-        if not (value >= lo if inclusive else value > lo) or not math.isfinite(value):
+        if not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"{text}: must be a finite number")
+        if not (value >= lo if inclusive else value > lo):
             raise argparse.ArgumentTypeError(f"{text}: must be {'at least' if inclusive else 'above'} {lo}{unit}")
+        if most is not None and value > most:
+            raise argparse.ArgumentTypeError(f"{text}: must be at most {most}{unit}")
         return value
 
     return parse

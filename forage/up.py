@@ -13,6 +13,9 @@ from deploy.run import run_deployment
 from forage.options import MIN_MEM_MIB, above, new_file, scenario_from_args
 from protocol.timing import LOCKSTEP_DEADLINE_S, Clock
 
+MAX_NICE = 19  # the lowest priority Unix has: a larger step would be clamped to it without a word
+MAX_DPI = 1200  # a 10 x 8 inch picture at 1,200 dpi is already about 450 MB of pixels
+
 
 def add_up_options(up: argparse.ArgumentParser) -> None:
     up.add_argument("--clock", type=Clock, choices=list(Clock), default=Clock.LOCKSTEP)
@@ -32,7 +35,7 @@ def add_up_options(up: argparse.ArgumentParser) -> None:
     )
     up.add_argument(
         "--robot-nice",
-        type=above(0, int, inclusive=True),
+        type=above(0, int, inclusive=True, most=MAX_NICE),
         default=ROBOT_NICE,
         metavar="N",
         help="robots' CPU priority N steps below the world's and server's (0: the same)",
@@ -297,7 +300,12 @@ def add_plot_command(sub) -> None:
     plot.add_argument("--out", type=new_file, help="the picture (default: TRACE with .png)")
     plot.add_argument("--film", type=new_file, metavar="FILE", help="also a film: FILE.gif, or FILE.mp4 with ffmpeg")
     plot.add_argument("--frames", type=above(2, int, inclusive=True), default=100, help="the film's frames")
-    plot.add_argument("--dpi", type=above(20, int, inclusive=True), default=120, help="the picture's dots per inch")
+    plot.add_argument(
+        "--dpi",
+        type=above(20, int, inclusive=True, most=MAX_DPI),
+        default=120,
+        help="the picture's dots per inch",
+    )
     plot.set_defaults(func=cmd_plot)
 
 
