@@ -332,9 +332,23 @@ def refuse_other_code(frame: pd.DataFrame, out: Path) -> None:
 
 
 def read_rows(path: Path) -> pd.DataFrame:
-    if path.exists():
-        return pd.read_parquet(path)
-    return pd.DataFrame()
+    """The rows of a results file to resume, or none for a new one: a file that is not one
+    is refused before anything runs, so that it is never overwritten."""
+    if not path.exists():
+        return pd.DataFrame()
+    try:
+        frame = pd.read_parquet(path)
+    except Exception as exc:  # pyarrow's errors for a file that is not Parquet vary by version
+        raise ScenarioError(
+            f"{path}: not a whole Parquet file ({type(exc).__name__}), so not a results file to resume; "
+            "move it aside, or give --out a new file"
+        ) from None
+    if "trial_key" not in frame:
+        raise ScenarioError(
+            f"{path}: a Parquet file, but not a results file of forage sweep (no trial_key column); "
+            "give --out a new file"
+        )
+    return frame
 
 
 def write_rows(path: Path, frame: pd.DataFrame) -> None:
@@ -356,6 +370,24 @@ def _stored(frame: pd.DataFrame, axes: list[str]) -> set[tuple[str, ...]]:
     return {_identity(key, values) for key, *values in zip(frame["trial_key"], *cols)}
 
 
+def resumable(sweep: Sweep, out: Path) -> pd.DataFrame:
+    """The rows of ``out`` this sweep keeps: its finished trials, of this scenario and tree."""
+    done = read_rows(out)
+    refuse_other_base(sweep, done, out)
+    if "error" in done:  # failed trials are run again
+        done = done[done["error"].isna()].reset_index(drop=True)
+    refuse_other_code(done, out)
+    return done
+
+
+class SweepInterrupted(Exception):
+    """Ctrl-C in a sweep: ``kept`` of the ``total`` trials it had to run were written."""
+
+    def __init__(self, kept: int, total: int, out: Path):
+        super().__init__(f"interrupted: {kept} of {total} trials kept in {out}; run it again to go on")
+        self.kept, self.total, self.out = kept, total, out
+
+
 def run_sweep(
     sweep: Sweep,
     out: str | Path,
@@ -367,11 +399,7 @@ def run_sweep(
 ) -> pd.DataFrame:
     """Run the trials not yet in ``out``; return all rows."""
     out = Path(out)
-    done = read_rows(out)
-    refuse_other_base(sweep, done, out)
-    if "error" in done:  # failed trials are run again
-        done = done[done["error"].isna()].reset_index(drop=True)
-    refuse_other_code(done, out)
+    done = resumable(sweep, out)
     have = _stored(done, [name for name, _ in sweep.axes])
     todo = [t for t in sweep.trials() if _identity(t.key, [v for _, v in t.coords]) not in have]
     rows: list[dict[str, Any]] = []
@@ -393,15 +421,19 @@ def run_sweep(
     if progress:
         progress(0, total)
     k = 0
-    for trial, record in _execute([ts[0] for ts in twins.values()], workers, harness, dask):
-        for twin in twins[trial.key]:
-            rows.append(flat_row(twin, record, sweep.name))
-            k += 1
-            if progress:
-                progress(k, total)
-        if time.monotonic() - last_flush >= flush_s:
-            done = flush(done)
-            last_flush = time.monotonic()
+    try:
+        for trial, record in _execute([ts[0] for ts in twins.values()], workers, harness, dask):
+            for twin in twins[trial.key]:
+                rows.append(flat_row(twin, record, sweep.name))
+                k += 1
+                if progress:
+                    progress(k, total)
+            if time.monotonic() - last_flush >= flush_s:
+                done = flush(done)
+                last_flush = time.monotonic()
+    except KeyboardInterrupt:
+        flush(done)  # the trials that finished are kept: a rerun goes on from them
+        raise SweepInterrupted(k, total, out) from None
     return flush(done)
 
 

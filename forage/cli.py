@@ -89,28 +89,35 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         TimeRemainingColumn,
     )
 
-    from experiments.sweep import load_sweep, run_sweep
+    from experiments.sweep import SweepInterrupted, load_sweep, run_sweep
 
     sweep = load_sweep(args.file)
     out = args.out or str(Path(args.file).with_suffix(".parquet"))
+    ran = [0]
     with Progress(
         "[bold]{task.description}", BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), "ETA", TimeRemainingColumn()
     ) as bar:
         task = bar.add_task(sweep.name, total=None)
 
         def progress(done: int, total: int) -> None:
-            bar.update(task, completed=done, total=total)
+            ran[0] = total
+            bar.update(task, completed=done, total=total, visible=total > 0)
 
-        frame = run_sweep(
-            sweep,
-            out,
-            workers=args.workers,
-            harness=args.harness,
-            dask=args.dask,
-            progress=progress,
-            flush_s=args.flush_s,
-        )
-    print(f"{len(frame)} rows in {out}")
+        try:
+            frame = run_sweep(
+                sweep,
+                out,
+                workers=args.workers,
+                harness=args.harness,
+                dask=args.dask,
+                progress=progress,
+                flush_s=args.flush_s,
+            )
+        except SweepInterrupted as stop:
+            bar.stop()
+            print(f"forage sweep: {stop}", file=sys.stderr)
+            return 130
+    print(f"{len(frame)} rows in {out}" + ("" if ran[0] else " (every trial was there already: nothing to run)"))
     errors = frame["error"].dropna() if "error" in frame else []
     if len(errors):
         print(f"forage sweep: {len(errors)} trials failed (rerun to retry them); the first: {errors.iloc[0]}")

@@ -123,6 +123,48 @@ def test_killed_half_way_and_rerun_gives_every_row_once(tiny, tmp_path, root):
     assert len(rows) == 12 and set(rows["trial_key"]) == expected
 
 
+@pytest.mark.slow
+def test_ctrl_c_keeps_the_finished_trials_says_how_many_and_a_finished_rerun_says_nothing_ran(tiny, tmp_path, root):
+    out = tmp_path / "i.parquet"
+    cmd = [sys.executable, "-m", "forage", "sweep", str(tiny), "--out", str(out), "--workers", "1", "--flush-s", "0"]
+    proc = subprocess.Popen(cmd, cwd=root, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not (out.exists() and len(pd.read_parquet(out)) >= 2):
+        time.sleep(0.1)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    kept = len(pd.read_parquet(out))
+    assert proc.returncode == 130
+    assert f"forage sweep: interrupted: {kept} of 12 trials kept in {out}; run it again to go on" in err
+    assert 2 <= kept < 12 and "Traceback" not in err
+    subprocess.run(cmd, cwd=root, check=True, capture_output=True, timeout=300)
+    again = subprocess.run(cmd, cwd=root, check=True, capture_output=True, text=True, timeout=120)
+    assert f"12 rows in {out} (every trial was there already: nothing to run)" in again.stdout
+    assert "0/0" not in again.stdout
+
+
+@pytest.mark.parametrize("kind", ["markdown", "truncated", "other parquet"])
+def test_an_out_file_that_is_not_results_is_refused_in_one_line_and_left_as_it_was(tiny, tmp_path, capsys, kind):
+    from forage.cli import main
+
+    out = tmp_path / "out.parquet"
+    if kind == "markdown":
+        out = tmp_path / "README.md"
+        out.write_text("# notes\n")
+    elif kind == "truncated":
+        pd.DataFrame({"trial_key": ["a:1"] * 50, "x": range(50)}).to_parquet(out)
+        out.write_bytes(out.read_bytes()[:-40])
+    else:
+        pd.DataFrame({"a": [1, 2]}).to_parquet(out)
+    before = out.read_bytes()
+    assert main(["sweep", str(tiny), "--out", str(out), "--workers", "1"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    says = "a Parquet file, but not a results file" if kind == "other parquet" else "not a whole Parquet file"
+    assert f"forage: {out}: {says}" in err
+    assert out.read_bytes() == before
+
+
 def synthetic(tmp_path):
     rows = []
     rng = np.random.default_rng(0)
