@@ -6,13 +6,17 @@ Keys: p or space pauses, + and - change the speed, g toggles the grid, q quits.
 from __future__ import annotations
 
 import os
+import sys
 import time
 
 import msgpack
 from rich.live import Live
 
 from dashboard.live import Keyboard, LiveView, apply_message
+from dashboard.render import render_dashboard
 from dashboard.state import DashState
+
+PRINTED_HEIGHT = 40  # the lines of the one screen a replay into a pipe or file prints
 
 
 class TraceError(ValueError):
@@ -49,6 +53,8 @@ def frames(path: str, cut_off: list | None = None):
 def replay(path: str, speed: float = 1.0, console=None, cut_off: list | None = None) -> DashState:
     next(iter(frames(path)))  # a file that is no trace: its error before the screen is taken
     state = DashState(run=path, replay_speed=speed)
+    if console is None and not sys.stdout.isatty():
+        return _printed(path, state, cut_off)
     view = LiveView(state, console)
     keyboard = Keyboard()
     with keyboard.active(), Live(console=view.console, screen=console is None, auto_refresh=False) as live:
@@ -72,4 +78,15 @@ def replay(path: str, speed: float = 1.0, console=None, cut_off: list | None = N
                 break
             apply_message(state, kind, payload)
         view.draw(live, force=True)
+    return state
+
+
+def _printed(path: str, state: DashState, cut_off: list | None) -> DashState:
+    """Into a pipe or a file there is no screen to play on: the run's last state, once."""
+    from rich.console import Console
+
+    for _, kind, payload in frames(path, cut_off):
+        apply_message(state, kind, payload)
+    console = Console()
+    console.print(render_dashboard(state, console.width, PRINTED_HEIGHT), height=PRINTED_HEIGHT)
     return state

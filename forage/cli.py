@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import sys
 from pathlib import Path
 from typing import Any
@@ -251,7 +252,15 @@ def _version() -> str:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        return args.func(args)
+        code = args.func(args)
+        sys.stdout.flush()  # a reader gone before the last line: its BrokenPipeError here
+        return code
+    except BrokenPipeError:
+        # the reader stopped (forage params | head): as Unix tools do, stop without a word,
+        # with the status of a process that SIGPIPE ended; stdout goes nowhere so that
+        # Python's own flush at exit does not complain either
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 128 + signal.SIGPIPE
     except ScenarioError as exc:
         print(f"forage: {exc}", file=sys.stderr)
         return 2

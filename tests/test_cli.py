@@ -1,6 +1,7 @@
 """The command line checks its values at the door: a bad one is its error line first, exit
 2, and no process started."""
 
+import sys
 from pathlib import Path
 
 import psutil
@@ -113,3 +114,18 @@ def test_params_takes_a_built_in_algorithm_too(capsys):
     assert main(["params", "--algorithm", "cpfa"]) == 0
     out = capsys.readouterr().out
     assert "cpfa.p_give_up" in out and "plugin." not in out
+
+
+def test_a_reader_that_stops_early_ends_the_command_without_a_word(root):
+    import subprocess
+
+    done = subprocess.run(
+        f"{sys.executable} -m forage params | head -1", shell=True, cwd=root, capture_output=True, text=True
+    )
+    assert done.stdout.count("\n") == 1 and done.stderr == ""
+
+
+def test_a_replay_into_a_pipe_prints_the_run_s_last_screen(capsys):
+    assert main(["replay", str(TRACE)]) == 0
+    out = capsys.readouterr().out
+    assert "replay: " in out and "delivered 10/10" in out and "DONE" in out
