@@ -58,6 +58,15 @@ class HostFiles:
         return read_credentials(self.login)
 
 
+@dataclass(frozen=True)
+class Issued:
+    """What ``make_certs`` did in the deployment's certificate folder."""
+
+    written: list[Path]
+    kept: list[Path]
+    removed: list[Path]  # a dropped host's files, under a new CA
+
+
 def host_files(deployment: Deployment, host: Host) -> HostFiles:
     d = deployment.certs
     return HostFiles(
@@ -133,7 +142,14 @@ def load_ca(cert_file: str, key_file: str):
         key = serialization.load_pem_private_key(Path(key_file).read_bytes(), password=None)
     except (OSError, ValueError, TypeError) as exc:
         raise DeploymentError(f"--ca-key {key_file}: not an unencrypted PEM private key ({_why(exc)})") from None
+    if _public(key.public_key()) != _public(cert.public_key()):
+        # certificates signed with it would name this CA as issuer and fail every check
+        raise DeploymentError(f"--ca-key {key_file}: not the key of the certificate {cert_file} (their public keys differ)")
     return cert, key
+
+
+def _public(public_key) -> bytes:
+    return public_key.public_bytes(serialization.Encoding.DER, serialization.PublicFormat.SubjectPublicKeyInfo)
 
 
 def _why(exc: Exception) -> str:
@@ -142,9 +158,9 @@ def _why(exc: Exception) -> str:
 
 def make_certs(
     deployment: Deployment, ca_cert_file: str | None = None, ca_key_file: str | None = None, force: bool = False
-) -> tuple[list[Path], list[Path]]:
+) -> Issued:
     """The CA, each host's key and certificate, each router's login and the world's list
-    of them: (the files written, the files kept).
+    of them: which files were written, which kept, and which removed.
 
     A CA this command made keeps its key beside it (``ca.key``, 0600): run again, it signs
     for hosts new to the deployment file and keeps every host's files that are there, so
@@ -177,8 +193,25 @@ def make_certs(
         written += [files.cert, files.key, files.login]
     routers = host_files(deployment, deployment.hub).routers
     others = [logins[host_common_name(h.name)] for h in deployment.hosts if h is not deployment.hub]
-    write_private(routers, "".join(c.line() + "\n" for c in others))
-    return [*written, routers], kept
+    text = "".join(c.line() + "\n" for c in others)
+    if not routers.exists() or routers.read_text() != text:
+        write_private(routers, text)
+        written.append(routers)
+    else:
+        kept.append(routers)
+    return Issued(written, kept, _drop_stale(deployment) if fresh else [])
+
+
+def _drop_stale(deployment: Deployment) -> list[Path]:
+    """Under a new CA, the files of hosts no longer in the deployment are gone: signed by
+    the old CA, they would only mislead whoever copies the folder."""
+    ours = {deployment.certs / f"{h.name}{ext}" for h in deployment.hosts for ext in (".pem", ".key", ".login")}
+    gone = []
+    for p in sorted(deployment.certs.iterdir()):
+        if p.suffix in (".pem", ".key", ".login") and p.stem != "ca" and p not in ours:
+            p.unlink()
+            gone.append(p)
+    return gone
 
 
 def _the_ca(d: Path, ca_cert_file: str | None, ca_key_file: str | None, force: bool):

@@ -50,15 +50,21 @@ def cmd_certs(args: argparse.Namespace) -> int:
         print("forage certs: --ca-cert and --ca-key go together", file=sys.stderr)
         return 2
     try:
-        written, kept = make_certs(load_deployment(args.deploy), args.ca_cert, args.ca_key, args.force)
+        deployment = load_deployment(args.deploy)
+        done = make_certs(deployment, args.ca_cert, args.ca_key, args.force)
     except DeploymentError as exc:
         print(f"forage certs: {exc}", file=sys.stderr)
         return 2
-    where = written[0].parent
-    new = sorted({p.stem for p in written if p.suffix == ".pem" and p.stem != "ca"})
+    where = deployment.certs
+    if not done.written:
+        print(f"forage certs: nothing to write: every host's files are in {where} ({len(done.kept)} kept)")
+        return 0
+    new = sorted({p.stem for p in done.written if p.suffix == ".pem" and p.stem != "ca"})
+    gone = sorted({p.stem for p in done.removed})
+    dropped = f"; removed, of hosts no longer in the file: {', '.join(gone)}" if gone else ""
     print(
-        f"forage certs: {len(written)} files written in {where}, {len(kept)} kept"
-        f" (new: {', '.join(new) or 'none'}; see docs/deploy.md for which host needs which)"
+        f"forage certs: {len(done.written)} files written in {where}, {len(done.kept)} kept"
+        f" (new: {', '.join(new) or 'none'}{dropped}; see docs/deploy.md for which host needs which)"
     )
     return 0
 

@@ -3,6 +3,7 @@
 from pathlib import Path
 
 import pytest
+from cryptography.hazmat.primitives import serialization
 
 from deploy.deployment import DeploymentError, load_deployment
 from protocol.scenario import Scenario
@@ -113,8 +114,8 @@ def test_certs_keep_their_ca_and_its_key_and_sign_a_new_host_with_it(tmp_path, c
     ca = (certs / "ca.pem").read_bytes()
     assert (certs / "ca.key").stat().st_mode & 0o777 == 0o600
     stamp = {p.name: p.read_bytes() for p in certs.iterdir()}
-    code, said = _cli(capsys, "--deploy", str(f))  # again: nothing replaced
-    assert code == 0 and "9 kept" in said and "new: none" in said
+    code, said = _cli(capsys, "--deploy", str(f))  # again: nothing replaced, and it says so
+    assert code == 0 and f"nothing to write: every host's files are in {certs} (10 kept)" in said
     assert {p.name: p.read_bytes() for p in certs.iterdir()} == stamp
     f = _deploy_file(tmp_path, 4)  # a host added: only its files are new, signed by the kept CA
     code, said = _cli(capsys, "--deploy", str(f))
@@ -140,3 +141,28 @@ def test_certs_never_replace_a_ca_without_force(tmp_path, capsys):
     assert code == 0 and "0 kept" in said
     code, said = _cli(capsys, "--deploy", str(f), "--ca-cert", str(own / "ca.pem"), "--ca-key", str(own / "ca.key"))
     assert code == 2 and "another CA is there" in said
+
+
+def test_certs_refuse_a_ca_key_that_is_not_the_certificate_s(tmp_path, capsys):
+    from deploy.certs import _pem_key, new_ca
+
+    f = _deploy_file(tmp_path, 3)
+    own = tmp_path / "own"
+    own.mkdir()
+    _, cert = new_ca()
+    other_key, _ = new_ca()
+    (own / "ca.pem").write_bytes(cert.public_bytes(serialization.Encoding.PEM))
+    (own / "other.key").write_bytes(_pem_key(other_key))
+    code, said = _cli(capsys, "--deploy", str(f), "--ca-cert", str(own / "ca.pem"), "--ca-key", str(own / "other.key"))
+    assert code == 2 and said.count("\n") == 1
+    assert f"--ca-key {own / 'other.key'}: not the key of the certificate {own / 'ca.pem'}" in said
+    assert not (tmp_path / "certs").exists()
+
+
+def test_a_new_ca_for_a_smaller_deployment_leaves_no_dropped_host_s_files(tmp_path, capsys):
+    assert _cli(capsys, "--deploy", str(_deploy_file(tmp_path, 4)))[0] == 0
+    certs = tmp_path / "certs"
+    assert (certs / "swarm-d.pem").exists()
+    code, said = _cli(capsys, "--deploy", str(_deploy_file(tmp_path, 3)), "--force")
+    assert code == 0 and "removed, of hosts no longer in the file: swarm-d" in said
+    assert not list(certs.glob("swarm-d.*"))
