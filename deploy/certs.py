@@ -144,7 +144,9 @@ def load_ca(cert_file: str, key_file: str):
         raise DeploymentError(f"--ca-key {key_file}: not an unencrypted PEM private key ({_why(exc)})") from None
     if _public(key.public_key()) != _public(cert.public_key()):
         # certificates signed with it would name this CA as issuer and fail every check
-        raise DeploymentError(f"--ca-key {key_file}: not the key of the certificate {cert_file} (their public keys differ)")
+        raise DeploymentError(
+            f"--ca-key {key_file}: not the key of the certificate {cert_file} (their public keys differ)"
+        )
     return cert, key
 
 
