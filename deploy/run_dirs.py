@@ -46,6 +46,33 @@ def check_private(path: Path, what: str) -> None:
         raise RunDirError(f"{what} {path} may be written by other users (mode {mode:o}): chmod go-w {path}")
 
 
+def check_folders_above(path: Path, what: str) -> None:
+    """Every folder above ``path``, as written and as its links resolve, must be this
+    user's or root's and not writable by others unless sticky: whoever may write one may
+    rename what is below it and put their own in its place. OpenSSH asks the same of the
+    folders above its key files (openssh-portable, misc.c, ``safe_path``)."""
+    if not hasattr(os, "getuid"):
+        return
+    uid = os.getuid()
+    folders = [*path.absolute().parents, *Path(os.path.realpath(path)).parents]
+    for folder in dict.fromkeys(folders):
+        try:
+            st = folder.stat()
+        except OSError:
+            continue  # not there yet: made by us below a folder that is checked
+        if st.st_uid not in (uid, 0):
+            raise RunDirError(
+                f"{what} {path}: the folder {folder} above it belongs to uid {st.st_uid}, not to you or root, "
+                "who could put another directory in its place: name one elsewhere"
+            )
+        if st.st_mode & 0o022 and not st.st_mode & stat.S_ISVTX:
+            mode = stat.S_IMODE(st.st_mode)
+            raise RunDirError(
+                f"{what} {path}: the folder {folder} above it may be written by other users and is not sticky "
+                f"(mode {mode:o}), so another user could put another directory in its place: name one elsewhere"
+            )
+
+
 def new_run_dir(base: Path = RUNS_DIR, kept: int = RUNS_KEPT, idle_s: float = RUNS_IDLE_S) -> Path:
     """A fresh run directory under ``base`` (made 0700, or checked to be private), after
     removing the old ones beyond the newest ``kept`` (this one included) that have been
@@ -55,6 +82,7 @@ def new_run_dir(base: Path = RUNS_DIR, kept: int = RUNS_KEPT, idle_s: float = RU
     except FileExistsError:
         pass
     check_private(base, "the runs directory")
+    check_folders_above(base, "the runs directory")
     runs = []
     for path in base.glob("run-*"):
         try:
@@ -72,16 +100,10 @@ def new_run_dir(base: Path = RUNS_DIR, kept: int = RUNS_KEPT, idle_s: float = RU
 def given_run_dir(path: Path) -> Path:
     """A ``--run-dir``: an existing one must be private; a new one is made 0700, in a
     parent others may write only if it is sticky (as /tmp is: no one may rename it away)."""
+    check_folders_above(path, "--run-dir")
     if path.exists() or path.is_symlink():
         check_private(path, "--run-dir")
         return path
-    parent = next(p for p in path.absolute().parents if p.exists())
-    st = parent.stat()
-    if hasattr(os, "getuid") and st.st_mode & 0o002 and not st.st_mode & stat.S_ISVTX:
-        raise RunDirError(
-            f"--run-dir {path}: {parent} may be written by every user and is not sticky: "
-            "another user could replace the run's directory; name one elsewhere"
-        )
     path.mkdir(mode=0o700, parents=True)
     path.chmod(0o700)  # whatever the umask let through
     return path
@@ -94,10 +116,21 @@ class ConnectError(ValueError):
 def read_connect(path: Path) -> dict[str, Any]:
     """A run's ``connect.json``, checked as any input: a small regular file holding the
     launcher's fields (run, endpoint, credentials, insecure), an endpoint of a kind the
-    launcher writes, a credentials path that is a small regular file of this user's."""
-    data = _read_small(path, CONNECT_MAX_BYTES, "connection file")
+    launcher writes, a credentials path that is a small regular file of this user's.
+
+    The file, its run directory and every folder above are held to the run directory's own
+    rules: a file another user could have written could send this user's credentials to
+    an endpoint of theirs."""
+    try:
+        check_private(path.parent, "the run directory")
+        check_folders_above(path.parent, "the run directory")
+    except RunDirError as exc:
+        raise ConnectError(str(exc)) from None
+    data = _read_small(path, CONNECT_MAX_BYTES, "connection file", own=True)
     try:
         info = json.loads(data)
+    except RecursionError:
+        raise ConnectError(f"{path}: not a connection file (nested too deep)") from None
     except ValueError as exc:
         raise ConnectError(f"{path}: not JSON ({exc})") from None
     want = {"run": str, "endpoint": str, "credentials": (str, type(None)), "insecure": bool}
@@ -130,6 +163,9 @@ def _read_small(path: Path, limit: int, what: str, own: bool = False) -> str:
         raise ConnectError(f"{what} {path} is not a regular file")
     if own and hasattr(os, "getuid") and st.st_uid != os.getuid():
         raise ConnectError(f"{what} {path} is not yours (uid {st.st_uid})")
+    if own and st.st_mode & 0o022:
+        mode = stat.S_IMODE(st.st_mode)
+        raise ConnectError(f"{what} {path} may be written by other users (mode {mode:o}): chmod go-w {path}")
     if st.st_size > limit:
         raise ConnectError(f"{what} {path} has {st.st_size} bytes, at most {limit}")
     try:

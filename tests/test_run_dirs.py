@@ -198,3 +198,75 @@ def test_forage_dash_where_nothing_listens_says_the_run_is_not_running(tmp_path,
     assert main(["dash", "--run-dir", str(tmp_path)]) == 1
     err = capsys.readouterr().err
     assert err.startswith("forage dash: nothing listens at tcp/127.0.0.1:") and "run run-1 is not running" in err
+
+
+# -- files and folders another local user may have planted -----------------------------------
+
+
+@needs_root
+def test_a_connection_file_another_user_planted_is_refused_and_nothing_is_connected_to(tmp_path, capsys):
+    from protocol.session import free_port
+
+    path = _connect(tmp_path, endpoint=f"tcp/127.0.0.1:{free_port()}")
+    shutil.chown(path, user="nobody")  # their router, our credentials
+    with pytest.raises(ConnectError, match=rf"connection file {path} is not yours \(uid \d+\)"):
+        read_connect(path)
+    for command in ("dash", "echo"):
+        assert main([command, "--run-dir", str(tmp_path)]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "is not yours" in err and "nothing listens" not in err
+
+
+@needs_root
+def test_a_run_directory_of_another_user_holding_a_connection_file_is_refused(tmp_path):
+    run = tmp_path / "run"
+    run.mkdir(mode=0o755)
+    path = _connect(run)
+    shutil.chown(run, user="nobody")
+    with pytest.raises(ConnectError, match=rf"the run directory {run} belongs to uid \d+, not to you"):
+        read_connect(path)
+
+
+def test_a_connection_file_others_may_write_or_in_a_directory_others_may_write_is_refused(tmp_path):
+    path = _connect(tmp_path)
+    path.chmod(0o666)
+    with pytest.raises(ConnectError, match=r"may be written by other users \(mode 666\): chmod go-w"):
+        read_connect(path)
+    path.chmod(0o600)
+    tmp_path.chmod(0o770)
+    try:
+        with pytest.raises(ConnectError, match=rf"the run directory {tmp_path} may be written by other users"):
+            read_connect(path)
+    finally:
+        tmp_path.chmod(0o700)
+
+
+@needs_root
+def test_every_folder_above_a_run_dir_is_checked_not_only_its_parent(tmp_path):
+    a = tmp_path / "A"
+    (a / "B").mkdir(parents=True)
+    shutil.chown(a, user="nobody")  # nobody may rename B and put their own in its place
+    with pytest.raises(RunDirError, match=rf"the folder {a} above it belongs to uid \d+, not to you or root"):
+        given_run_dir(a / "B" / "run")
+    assert not (a / "B" / "run").exists()
+    shutil.chown(a, user="root")
+    a.chmod(0o777)
+    with pytest.raises(RunDirError, match=rf"the folder {a} above it may be written by other users and is not sticky"):
+        given_run_dir(a / "B" / "run")
+    (a / "B" / "run").mkdir(mode=0o700)  # an existing run directory: the same
+    with pytest.raises(RunDirError, match="is not sticky"):
+        given_run_dir(a / "B" / "run")
+    a.chmod(0o755)
+    assert given_run_dir(a / "B" / "run") == a / "B" / "run"
+
+
+def test_a_deeply_nested_connection_file_is_one_line(tmp_path, capsys):
+    path = tmp_path / "connect.json"
+    path.write_text("[" * 30_000 + "]" * 30_000)
+    path.chmod(0o600)
+    with pytest.raises(ConnectError, match="nested too deep"):
+        read_connect(path)
+    for command in ("dash", "echo"):
+        assert main([command, "--run-dir", str(tmp_path)]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "nested too deep" in err, err
