@@ -311,7 +311,7 @@ def encode(kind: str, message: Any, **extra: Any) -> bytes:
         body[name] = fields[name]
     data = msgpack.packb(body, use_bin_type=True)
     if len(data) > MAX_BYTES[kind]:
-        raise ProtocolError("oversized", f"{kind} message of {len(data)} bytes exceeds {MAX_BYTES[kind]}")
+        raise ProtocolError("too-large", f"{kind} message of {len(data)} bytes exceeds {MAX_BYTES[kind]}")
     return data
 
 
@@ -320,7 +320,7 @@ def decode(kind: str, payload: bytes | bytearray | memoryview) -> dict[str, Any]
     data = bytes(payload)
     limit = MAX_BYTES[kind]
     if len(data) > limit:
-        raise ProtocolError("oversized", f"{kind} message of {len(data)} bytes exceeds {limit}")
+        raise ProtocolError("too-large", f"{kind} message of {len(data)} bytes exceeds {limit}")
     try:
         # every item takes a byte at least: no length bound beyond the payload's own
         body = msgpack.unpackb(

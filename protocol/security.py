@@ -159,22 +159,26 @@ def access_control(
     }
 
 
-# each key's size caps below Python (Zenoh's low_pass_filter), the codec's exactly: a larger
-# message is dropped by the router and by every session before a callback sees it. The
-# filter counts a message's payload and attachment bytes and nothing else (measured with
-# zenoh 1.10 for puts, queries and replies; tests/test_size_caps.py checks each kind)
-SIZE_CAPS = (  # (key under swarm/<run>/, messages, codec kind)
-    ("robot/*/wake", ("put",), "wake"),
-    ("robot/*/cmd", ("put",), "cmd"),
-    ("server/upload/*", ("query",), "request"),
-    ("server/upload/*", ("reply",), "reply"),
-    ("server/tick", ("query",), "tick_end"),
-    ("server/tick", ("reply",), "tick_done"),
-    ("world/truth", ("query",), "truth_query"),
-    ("world/truth", ("reply",), "truth"),
-    ("world/telemetry", ("put",), "telemetry"),
-    ("server/grid", ("put",), "grid"),
-    ("launcher/procs/*", ("put",), "procs"),
+# each key's size caps below Python (Zenoh's low_pass_filter): a larger message is dropped
+# by the router and by every session before a callback sees it. The filter counts a
+# message's payload and attachment bytes and nothing else (measured with zenoh 1.10 for
+# puts, queries and replies; tests/test_size_caps.py checks each kind). Most caps are the
+# codec's exactly; an upload request may be REQUEST_HEADROOM times its codec cap, so that
+# the server sees one a little too large and answers it too-large (and counts it) rather
+# than leave its robot to wait out its timeout
+REQUEST_HEADROOM = 8
+SIZE_CAPS = (  # (key under swarm/<run>/, messages, codec kind, bytes the filter lets by)
+    ("robot/*/wake", ("put",), "wake", MAX_BYTES["wake"]),
+    ("robot/*/cmd", ("put",), "cmd", MAX_BYTES["cmd"]),
+    ("server/upload/*", ("query",), "request", REQUEST_HEADROOM * MAX_BYTES["request"]),
+    ("server/upload/*", ("reply",), "reply", MAX_BYTES["reply"]),
+    ("server/tick", ("query",), "tick_end", MAX_BYTES["tick_end"]),
+    ("server/tick", ("reply",), "tick_done", MAX_BYTES["tick_done"]),
+    ("world/truth", ("query",), "truth_query", MAX_BYTES["truth_query"]),
+    ("world/truth", ("reply",), "truth", MAX_BYTES["truth"]),
+    ("world/telemetry", ("put",), "telemetry", MAX_BYTES["telemetry"]),
+    ("server/grid", ("put",), "grid", MAX_BYTES["grid"]),
+    ("launcher/procs/*", ("put",), "procs", MAX_BYTES["procs"]),
 )
 # every session's cap on any one message: above the largest legitimate one (1 MiB telemetry)
 MAX_MESSAGE_BYTES = max(MAX_BYTES.values()) + (1 << 18)
@@ -187,9 +191,9 @@ def size_filters(prefix: str) -> list[dict]:
             "flows": [INGRESS, EGRESS],
             "messages": list(messages),
             "key_exprs": [f"{prefix}/{key}"],
-            "size_limit": MAX_BYTES[kind],
+            "size_limit": limit,
         }
-        for i, (key, messages, kind) in enumerate(SIZE_CAPS)
+        for i, (key, messages, _, limit) in enumerate(SIZE_CAPS)
     ]
 
 

@@ -93,7 +93,7 @@ BAD = [
         _raw("truth_query", robot_ids=[0], cells=[[0, list(range(codec.MAX_CELLS_ASKED + 1))]]),
         "wrong-type",
     ),
-    ("truth_query", b"\x00" * 70_000, "oversized"),
+    ("truth_query", b"\x00" * 70_000, "too-large"),
     ("truth", _raw("truth", tick=1, robots=[[0, 0.0, 0.0, True, True, 1, 0]]), "wrong-type"),
     ("truth", _raw("truth", tick=1, robots=[[0, float("nan"), 0.0, True, True, 1, 0, []]]), "out-of-range"),
     ("truth", _raw("truth", tick=1, robots=[[0, 0.0, 0.0, 1, True, 1, 0, []]]), "wrong-type"),
@@ -191,4 +191,4 @@ def test_a_message_over_its_cap_is_not_encoded():
     codec.encode("truth", {"tick": 1, "robots": rows})  # the largest run fits
     with pytest.raises(codec.ProtocolError) as exc:
         codec.encode("request", ServerRequest(0, 0, 0, tuple((1.0, 1.0) for _ in range(4000))), tick=1)
-    assert exc.value.reason == "oversized"
+    assert exc.value.reason == "too-large"

@@ -428,7 +428,7 @@ def test_malformed_and_hostile_messages_are_rejected_and_the_run_carries_on(cloc
     assert record["robot_counters"]["rejected"] >= reach - 1  # b"" may be dropped
     server = record["server"]["counters"]
     assert server["rejected"] >= 2 * reach
-    assert any(e.startswith(("malformed", "oversized")) for e in errors)
+    assert any(e.startswith(("malformed", "too-large")) for e in errors)
     if clock == "paced":
         assert any(e.startswith("wrong-boot") for e in errors)  # robot 3, boot 1
     else:

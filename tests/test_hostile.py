@@ -115,6 +115,9 @@ def test_without_credentials_no_session_opens_and_a_robot_speaks_only_for_itself
                 payload = codec.encode("request", req, tick=1)
                 for r in r3.get(keys.upload(3), payload=payload, timeout=3.0):
                     replies.append(r.err.payload.to_bytes().decode() if r.err else "ok")
+            for size in (codec.MAX_BYTES["request"] + 1, 60_000, 70_000):  # the last: above the filter's cap
+                for r in r3.get(keys.upload(3), payload=b"\0" * size, timeout=1.5):
+                    replies.append(r.err.payload.to_bytes().decode() if r.err else "ok")
             seen["replies"] = replies
             time.sleep(1.5)  # the server asks the world for truth meanwhile (paced)
             seen["served_truth"] = len(served)
@@ -135,10 +138,13 @@ def test_without_credentials_no_session_opens_and_a_robot_speaks_only_for_itself
     assert record["robot_counters"]["rejected"] == 0  # no wake but the world's
     assert seen["bad_observer"] == 0 and seen["served_truth"] == 0
     assert seen["tick_end"] == [] and seen["upload4"] == []
-    assert len(seen["replies"]) == 2
+    assert len(seen["replies"]) == 4
     assert seen["replies"][0].startswith("impostor")
     assert seen["replies"][1].startswith("wrong-boot")
+    assert seen["replies"][2] == "too-large: request message of 8193 bytes exceeds 8192"
+    assert seen["replies"][3] == "too-large: request message of 60000 bytes exceeds 8192"
     server = record["server"]
+    assert server["counters"]["rejected.too-large"] == 2
     assert server["counters"]["rejected.impostor"] == 1
     assert server["counters"]["rejected.wrong-boot"] == 1
     assert server["audit"] and record["audit"]["unbound_uploads"] == 0

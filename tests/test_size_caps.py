@@ -1,7 +1,8 @@
 """Each key's size cap holds below Python: through a real router configured as every run's
 is, from a client that sets no limits of its own (as a stranger's would), a message of its
-kind's cap reaches the node's callback and one byte more never does (Zenoh's
-low_pass_filter counts payload and attachment bytes)."""
+key's cap reaches the node's callback and one byte more never does (Zenoh's
+low_pass_filter counts payload and attachment bytes). Each cap is its kind's in the codec,
+but an upload request's, which leaves the server room to answer a request too large."""
 
 import json
 import threading
@@ -85,9 +86,9 @@ SEND = {"put": _put_sizes, "query": _query_sizes, "reply": _reply_sizes}
 
 
 @pytest.mark.distributed
-@pytest.mark.parametrize("pattern, messages, kind", SIZE_CAPS, ids=[f"{k}-{m[0]}" for _, m, k in SIZE_CAPS])
-def test_a_message_one_byte_over_its_kinds_cap_never_reaches_python(sessions, pattern, messages, kind):
-    cap = MAX_BYTES[kind]
+@pytest.mark.parametrize("pattern, messages, kind, cap", SIZE_CAPS, ids=[f"{k}-{m[0]}" for _, m, k, _ in SIZE_CAPS])
+def test_a_message_one_byte_over_its_keys_cap_never_reaches_python(sessions, pattern, messages, kind, cap):
+    assert cap == MAX_BYTES[kind] or (kind == "request" and cap > MAX_BYTES[kind])
     [message] = messages
     got = SEND[message](*sessions, _key(pattern), [cap, cap + 1, cap - 1])
     assert sorted(got) == [cap - 1, cap]
