@@ -17,12 +17,12 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 from experiments.engine import Trial, run_trial
-from forage_api import MEMORY_AFTER_TRIPS, MEMORY_CAP_BYTES, Command, Observation, ServerReply, state_bytes
-from protocol import codec
+from forage_api import MEMORY_AFTER_TRIPS, MEMORY_CAP_BYTES, Observation, ServerReply, state_bytes
+from protocol.judge import BrainFault, ask
 from protocol.provenance import PROVENANCE_FIELDS
 from protocol.record import behaviour
 from protocol.scenario import Params, Scenario, ScenarioError, load_fault_plan
-from robot_agent.registry import check
+from robot_agent.registry import ControllerError, check
 
 CHAOS = Path(__file__).resolve().parent.parent / "deploy" / "faults" / "chaos.toml"
 UNCOMPARED = ("wall_s", *PROVENANCE_FIELDS)
@@ -145,41 +145,18 @@ def observation_kinds(obs: Observation, trip: int) -> Iterator[tuple[str, Observ
     yield "reply: another trip", obs._replace(reply=ServerReply(obs.robot_id, trip + 7, True))
 
 
-def wire_problem(brain, obs: Observation, cmd: Any) -> str | None:
-    """Why the robot process could not send this answer, if it could not."""
-    if not isinstance(cmd, Command):
-        return f"step returned {type(cmd).__name__}, not a Command"
-    try:
-        codec.encode(
-            "cmd",
-            cmd,
-            robot_id=obs.robot_id,
-            boot_id=0,
-            tick=obs.tick,
-            request_tick=-1,
-            trips=brain.trip,
-            queue_fill=brain.queue_fill,
-            self_woken=False,
-        )
-        if cmd.request is not None:
-            r = cmd.request
-            if (r.robot_id, r.boot_id) != (obs.robot_id, 0):
-                return f"a request as robot {r.robot_id} boot {r.boot_id} (the server refuses it as an impostor)"
-            codec.encode("request", r, tick=obs.tick)
-    except codec.ProtocolError as exc:
-        return f"the wire refuses the answer: {exc}"
-    return None
-
-
 def check_observations(sc: Scenario, every: int = 40) -> Row:
     """A trial with lost and late messages; at every ``every``-th wake of each robot, a
     copy of its brain gets each kind of observation instead."""
     lossy = sc.with_overrides(**{"faults.uploads_loss": 0.3, "faults.assignments_loss": 0.3})
     t, tried, failures = Trial(lossy), 0, []
     for i, brain in enumerate(t.brains):
-        t.brains[i] = _Probe(brain, every, failures)
-    while not t.finished and len(failures) < 3:
-        t.tick()
+        t.brains[i] = _Probe(brain, every, failures, t.boots[i], t.world.half)
+    try:
+        while not t.finished and len(failures) < 3:
+            t.tick()
+    except BrainFault:
+        pass  # an answer to a wake as it came: in the failures, and the trial cannot go on
     for p in t.brains:
         tried += p.tried if isinstance(p, _Probe) else 0
     kinds = len(list(observation_kinds(Observation(0, 0, 0.0, 0.0, 0.0, False, False), 0)))
@@ -190,26 +167,27 @@ def check_observations(sc: Scenario, every: int = 40) -> Row:
 class _Probe:
     """A brain whose answers are checked, with copies stepped on every kind of wake."""
 
-    def __init__(self, brain, every: int, failures: list[str]):
+    def __init__(self, brain, every: int, failures: list[str], boot_id: int, half: float):
         self.brain, self.every, self.failures, self.n, self.tried = brain, every, failures, 0, 0
+        self.boot_id, self.half = boot_id, half
         # the configuration is shared by the copies; the generator is copied with the brain
         fields = vars(brain).values() if hasattr(brain, "__dict__") else ()
         self.shared = {id(x): x for x in fields if isinstance(x, (Scenario, Params))}
 
-    def step(self, obs: Observation) -> Command:
+    def step(self, obs: Observation):
         self.n += 1
         kinds = observation_kinds(obs, self.brain.trip) if self.n % self.every == 0 else [("as it came", obs)]
+        answer = None
         for kind, o in kinds:
             b = self.brain if kind == "as it came" else copy.deepcopy(self.brain, dict(self.shared))
             try:
-                cmd = b.step(o)
-            except Exception as exc:  # the plugin's fault, said in one line
-                self.failures.append(f"{kind} at tick {o.tick}: step raised {type(exc).__name__}: {exc}")
+                cmd = ask(b, o, self.boot_id, self.half)  # the judge every harness runs
+            except BrainFault as fault:
+                self.failures.append(f"{kind} at tick {o.tick}: {fault.kind}: {fault.cause}")
+                if kind == "as it came":
+                    raise
                 continue
             self.tried += 1
-            problem = wire_problem(b, o, cmd)
-            if problem:
-                self.failures.append(f"{kind} at tick {o.tick}: {problem}")
             if kind == "as it came":
                 answer = cmd
         return answer
@@ -239,21 +217,34 @@ def run_checks(
     unknown = sorted(set(skip) - {name for name, _, _ in CHECKS})
     if unknown:
         raise ScenarioError(f"--skip {unknown[0]}: no such check (the checks: {', '.join(n for n, _, _ in CHECKS)})")
+    if "paced" not in skip:
+        load_fault_plan(plan, sc)  # a plan that cannot be read: its line before any check runs
     rows = []
     for name, title, fn in CHECKS:
         if name in skip:
             continue
         t0 = time.perf_counter()
-        try:
-            row = fn(sc, plan, speed) if name == "paced" else fn(sc)
-        except ScenarioError:
-            raise
-        except Exception as exc:
-            row = Row(title, False, f"{type(exc).__name__}: {exc}"[:300])
+        row = _run_check(name, title, fn, sc, plan, speed)
         rows.append(row)
         if report:
             report(row, time.perf_counter() - t0)
+        if name == "api" and not row.held:
+            break
     return rows
+
+
+def _run_check(name: str, title: str, fn, sc: Scenario, plan: Path, speed: float) -> Row:
+    """One check's row; a check that raises is a row that did not hold."""
+    try:
+        return fn(sc, plan, speed) if name == "paced" else fn(sc)
+    except ControllerError as exc:
+        if name != "api":
+            raise
+        return Row(title, False, str(exc)[:300])  # nothing else can run: the table says why
+    except ScenarioError:
+        raise
+    except Exception as exc:
+        return Row(title, False, f"{type(exc).__name__}: {exc}"[:300])
 
 
 def _collected(record: dict[str, Any]) -> str:

@@ -14,6 +14,7 @@ from typing import Any
 
 from central_server.server import CentralServer
 from protocol.exchange import FaultSchedule, arrival_tick, in_robot_order, lost_reply_tick, reply_due_tick
+from protocol.judge import ask
 from protocol.links import LOST, LinkLayer
 from protocol.messages import ServerRequest
 from protocol.record import build_record
@@ -38,6 +39,7 @@ class Trial:
         self.world = World(scenario, rngs[LAYOUT], rngs[WORLD], self.links)
         self.server = CentralServer(scenario, rngs[SERVER])
         self.brains = [make_brain(scenario, i, rngs[FIRST_ROBOT + i]) for i in range(scenario.robots)]
+        self.boots = [0] * scenario.robots  # each brain's Setup.boot_id
         self.max_ticks = round(scenario.time_limit_s / self.dt)
         self.schedule = FaultSchedule.of(scenario)
         self.fault_counters: dict[str, int] = {}
@@ -57,7 +59,7 @@ class Trial:
             if rid in replies and replies[rid][0] <= obs.tick:
                 reply = replies.pop(rid)[1]
                 obs = obs._replace(server_lost=True) if reply is LOST else obs._replace(reply=reply)
-            cmd = self.brains[rid].step(obs)
+            cmd = ask(self.brains[rid], obs, self.boots[rid], world.half)
             world.command(rid, cmd)
             if cmd.request is not None:
                 delay = links.decide("uploads", rid)
@@ -108,6 +110,7 @@ class Trial:
         """A new brain process takes the body over: empty memory, a new boot id."""
         sc = self.scenario
         self.brains[rid] = make_brain(sc, rid, robot_rng(sc, rid, 1), boot_id=1)
+        self.boots[rid] = 1
         self.links.restart("uploads", rid, 1)
         self.world.revive(rid)
 

@@ -31,6 +31,16 @@ def print_summary(record: dict[str, Any]) -> None:
 
 
 def cmd_sim(args: argparse.Namespace) -> int:
+    from protocol.judge import BrainFault
+
+    try:
+        return _sim(args)
+    except BrainFault as fault:  # the controller's fault, not the command's: one line
+        print(f"forage sim: {fault}", file=sys.stderr)
+        return 1
+
+
+def _sim(args: argparse.Namespace) -> int:
     from experiments.engine import run_trial
 
     scenario = scenario_from_args(args)

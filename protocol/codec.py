@@ -341,6 +341,12 @@ def decode(kind: str, payload: bytes | bytearray | memoryview) -> dict[str, Any]
         raise ProtocolError("version", f"protocol version {body.get('v')!r}, this node speaks {PROTOCOL_VERSION}")
     if body.get("k") != kind:
         raise ProtocolError("wrong-kind", f"expected a {kind} message, got {body.get('k')!r}")
+    return check_fields(kind, body)
+
+
+def check_fields(kind: str, body: Any) -> dict[str, Any]:
+    """The fields of a ``kind`` message, each checked by its schema (a message decoded
+    from the wire, or one a brain answers before it is sent anywhere)."""
     out = {}
     for name, check in SCHEMAS[kind]:
         if name not in body:

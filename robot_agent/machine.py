@@ -17,6 +17,7 @@ from typing import NamedTuple
 from protocol import codec
 from protocol.actions import Action, Publish, Query
 from protocol.exchange import arrival_tick, lost_reply_tick
+from protocol.judge import ask
 from protocol.keys import Keys
 from protocol.links import LOST, LinkLayer
 from protocol.messages import Observation, ServerReply
@@ -60,6 +61,7 @@ class RobotMachine:
         self.wait_for_replies = clock == Clock.LOCKSTEP
         rng = robot_rng(scenario, robot_id, restarts)
         self.brain = make_brain(scenario, robot_id, rng, boot_id)
+        self.half = scenario.arena_m / 2  # the judge's arena
         self.links = LinkLayer(
             scenario.params.faults, scenario.seed, scenario.robots, scenario.params.world.tick_s, ("uploads",)
         )
@@ -149,7 +151,7 @@ class RobotMachine:
         request, the query for the server, in the order the clock needs."""
         self.last_wake = fields
         obs = self._with_reply(codec.as_message(Observation, fields))
-        cmd = self.brain.step(obs)
+        cmd = ask(self.brain, obs, self.boot_id, self.half)
         request_tick, request = -1, None
         if cmd.request is not None:
             self._count_batch(cmd.request)

@@ -63,27 +63,52 @@ def one_line_refusal(capsys, argv) -> str:
     return err
 
 
-@pytest.mark.parametrize("command", [["sim"], ["up", "--json"], ["check-controller"]])
-@pytest.mark.parametrize(
-    "case, head, tail, says",
-    [
-        ("unknown", None, None, "no such controller"),
-        ("import", "import no_such_package_here\n", "", "failed: ModuleNotFoundError: No module named 'no_such"),
-        ("member", "", "del Straight.queue_fill\n", "lacks the API's queue_fill"),
-        ("no_step", "", "Straight.step = None\n", "has no step(observation) method"),
-        ("params", "", "Straight.PARAMS = ('leg_m',)\n", "PARAMS must be a tuple of forage_api.Param"),
-    ],
-)
+UNUSABLE = [
+    ("unknown", None, None, "no such controller"),
+    ("import", "import no_such_package_here\n", "", "failed: ModuleNotFoundError: No module named 'no_such"),
+    ("member", "", "del Straight.queue_fill\n", "lacks the API's queue_fill"),
+    ("no_step", "", "Straight.step = None\n", "has no step(observation) method"),
+    ("params", "", "Straight.PARAMS = ('leg_m',)\n", "PARAMS must be a tuple of forage_api.Param"),
+]
+
+
+def _unusable(tmp_path, case, head, tail, command) -> str:
+    if head is None:
+        return "no_such_controller"
+    return plugin(tmp_path, f"broken_{case}_{command.replace('-', '_')}", text=head + PLUGIN + tail)
+
+
+@pytest.mark.parametrize("command", [["sim"], ["up", "--json"]])
+@pytest.mark.parametrize("case, head, tail, says", UNUSABLE)
 def test_an_unusable_controller_is_one_line_before_any_process(
     tmp_path, monkeypatch, capsys, command, case, head, tail, says
 ):
     monkeypatch.chdir(tmp_path)
-    name = "no_such_controller"
-    if head is not None:
-        name = plugin(tmp_path, f"broken_{case}_{command[0].replace('-', '_')}", text=head + PLUGIN + tail)
-    argv = [command[0], *([] if command[0] == "check-controller" else ["--algorithm"]), name, *command[1:]]
-    err = one_line_refusal(capsys, argv)
+    name = _unusable(tmp_path, case, head, tail, command[0])
+    err = one_line_refusal(capsys, [command[0], "--algorithm", name, *command[1:]])
     assert says in err and "installed: cpfa, gcfa, gcfa_plus" in err, err
+
+
+@pytest.mark.parametrize("case, head, tail, says", UNUSABLE)
+def test_check_controller_on_an_unusable_controller_prints_its_table_and_exits_1(
+    tmp_path, monkeypatch, capsys, case, head, tail, says
+):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("COLUMNS", "400")  # the table's cells on one line each
+    name = _unusable(tmp_path, case, head, tail, "check")
+    before = psutil.Process().children(recursive=True)
+    assert main(["check-controller", name, "--quiet"]) == 1
+    assert psutil.Process().children(recursive=True) == before  # nothing else ran
+    out = capsys.readouterr().out
+    assert f"forage check-controller {name}" in out and "meets the API │ NO" in out, out
+    assert says in out and "same seed" not in out
+
+
+def test_check_controller_with_a_fault_plan_that_is_not_there_says_so_before_any_check(capsys):
+    assert main(["check-controller", "cpfa", "--faults", "/nonexistent.toml"]) == 2
+    said = capsys.readouterr()
+    assert said.err.count("\n") == 1 and "/nonexistent.toml" in said.err, said.err
+    assert said.out == ""  # no check ran (each says so as it ends)
 
 
 @pytest.mark.parametrize(
@@ -232,3 +257,46 @@ def test_a_sweep_axis_sets_a_plugin_parameter_and_a_bad_value_stops_it_before_an
     sweep.write_text(f'seeds = 2\n[base]\nalgorithm = "{name}"\n[axes]\n"plugin.leg_m" = [1, 20]\n')
     with pytest.raises(ScenarioError, match=r"plugin.leg_m: 20.0 is outside \[0.1, 10.0\]"):
         load_sweep(sweep)
+
+
+# -- the judge: a failing brain is one verdict, named, in forage sim and check-controller ----
+
+AFTER = "        if obs.tick > 40:\n"
+BAD_BRAINS = [
+    ("raises", AFTER + "            raise ZeroDivisionError('on purpose')\n", "raised: ZeroDivisionError: on purpose"),
+    ("none", AFTER + "            return None\n", "not-a-command: step returned NoneType, not a Command"),
+    (
+        "nan",
+        AFTER + "            return api.Command((float('nan'), 0.0), obs.tick + 1)\n",
+        "out-of-range: target[0]=nan",
+    ),
+    ("past_wake", AFTER + "            return api.Command((0.0, 0.0), obs.tick - 1)\n", "past-wake: wake_tick"),
+    ("outside", AFTER + "            return api.Command((40.0, 0.0), obs.tick + 1)\n", "out-of-arena: target (40, 0)"),
+]
+IMPOSTOR = PLUGIN.replace("api.ServerRequest(self.robot_id, ", "api.ServerRequest(self.robot_id + 1, ")
+
+
+def _bad_brain(tmp_path, case, prefix) -> str:
+    text = IMPOSTOR if case == "impostor" else _with_step_prefix(PLUGIN, prefix)
+    return plugin(tmp_path, f"bad_{case}", text=text)
+
+
+@pytest.mark.parametrize("case, prefix, says", [*BAD_BRAINS, ("impostor", "", "impostor: a request as robot 1 boot 0")])
+def test_forage_sim_of_a_failing_brain_is_one_line_naming_the_robot_and_the_cause(
+    tmp_path, monkeypatch, capsys, case, prefix, says
+):
+    monkeypatch.chdir(tmp_path)
+    name = _bad_brain(tmp_path, case, prefix)
+    assert main(["sim", "--algorithm", name, "--robots", "3", "--arena", "6", "--resources", "6"]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    assert re.match(r"forage sim: robot \d's brain failed at tick \d+: ", err) and says in err, err
+
+
+@pytest.mark.parametrize("case, prefix, says", BAD_BRAINS)
+def test_check_controller_s_observation_row_gives_the_judge_s_verdict(tmp_path, monkeypatch, case, prefix, says):
+    monkeypatch.chdir(tmp_path)
+    (row,) = run_checks(
+        small(_bad_brain(tmp_path, case, prefix)), skip=tuple(c for c in CHECK_NAMES if c != "observations")
+    )
+    assert not row.held and "as it came at tick" in row.seen and says.split(":")[0] in row.seen, row

@@ -1,0 +1,88 @@
+"""The judge of a brain's answer: one function of the shared rules, run by every harness.
+
+``ask`` steps a brain on an observation and returns its command, checked; a brain that
+raises, answers something that is not a ``Command``, or answers one the rules refuse is
+a ``BrainFault`` naming the robot, its boot, the tick, the kind of fault and the cause
+in one line. The rules are the wire's (each field by the codec's schema of a ``cmd`` and
+a ``request``), and what the world and the server would refuse anyway: a target outside
+the arena, a wake tick that is not after the tick answered, a request in another
+robot's or another boot's name. docs/controllers.md lists every field's valid values.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from protocol import codec
+from protocol.messages import Command, Observation, ServerRequest
+
+# kinds of fault, beside the codec's reasons for a field (wrong-type, out-of-range, ...)
+RAISED = "raised"  # step() raised
+NOT_A_COMMAND = "not-a-command"
+OUT_OF_ARENA = "out-of-arena"
+PAST_WAKE = "past-wake"
+IMPOSTOR = "impostor"
+# the wire's checks of the fields a brain fills in (the harness stamps the others)
+CMD_FIELDS = tuple((name, check) for name, check in codec.SCHEMAS["cmd"] if name in Command._fields)
+
+
+class BrainFault(Exception):
+    """A brain's failure at a tick: what the record keeps, and its one line."""
+
+    def __init__(self, robot_id: int, boot_id: int, tick: int, kind: str, cause: str):
+        super().__init__(f"robot {robot_id}'s brain failed at tick {tick}: {kind}: {cause}")
+        self.robot_id, self.boot_id, self.tick, self.kind, self.cause = robot_id, boot_id, tick, kind, cause
+
+    def as_row(self) -> dict[str, Any]:
+        return {"robot": self.robot_id, "boot": self.boot_id, "tick": self.tick, "kind": self.kind, "cause": self.cause}
+
+
+def ask(brain, obs: Observation, boot_id: int, half: float) -> Command:
+    """The brain's answer to ``obs``, judged (see ``judge``)."""
+    try:
+        cmd = brain.step(obs)
+    except BrainFault:
+        raise  # a brain that wraps another's (forage check-controller's probe)
+    except Exception as exc:  # the brain's fault, whatever it is: said in one line
+        raise BrainFault(obs.robot_id, boot_id, obs.tick, RAISED, _last_line(exc)) from exc
+    return judge(cmd, obs, boot_id, half)
+
+
+def judge(cmd: Any, obs: Observation, boot_id: int, half: float) -> Command:
+    """``cmd`` if the rules take it as the answer of robot ``obs.robot_id`` (of boot
+    ``boot_id``) to the wake of ``obs.tick`` in an arena of half-side ``half``; otherwise
+    the BrainFault that says why."""
+
+    def fault(kind: str, cause: str) -> BrainFault:
+        return BrainFault(obs.robot_id, boot_id, obs.tick, kind, cause)
+
+    if not isinstance(cmd, Command):
+        raise fault(NOT_A_COMMAND, f"step returned {type(cmd).__name__}, not a Command")
+    try:
+        for name, check in CMD_FIELDS:
+            check(name, getattr(cmd, name))
+    except codec.ProtocolError as exc:
+        raise fault(exc.reason, str(exc).split(": ", 1)[-1]) from None
+    if cmd.target is not None and not (abs(cmd.target[0]) <= half and abs(cmd.target[1]) <= half):
+        raise fault(OUT_OF_ARENA, f"target ({cmd.target[0]:g}, {cmd.target[1]:g}) outside the arena (±{half:g} m)")
+    if cmd.wake_tick <= obs.tick:
+        raise fault(PAST_WAKE, f"wake_tick {cmd.wake_tick} is not after the tick answered, {obs.tick}")
+    if cmd.request is not None:
+        _judge_request(cmd.request, obs, boot_id, fault)
+    return cmd
+
+
+def _judge_request(req: Any, obs: Observation, boot_id: int, fault) -> None:
+    if not isinstance(req, ServerRequest):
+        raise fault(NOT_A_COMMAND, f"Command.request is a {type(req).__name__}, not a ServerRequest")
+    try:
+        codec.check_fields("request", {**req._asdict(), "tick": obs.tick})
+    except codec.ProtocolError as exc:
+        raise fault(exc.reason, "request " + str(exc).split(": ", 1)[-1]) from None
+    if (req.robot_id, req.boot_id) != (obs.robot_id, boot_id):
+        raise fault(IMPOSTOR, f"a request as robot {req.robot_id} boot {req.boot_id}, not as its own setup's")
+
+
+def _last_line(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {text[-1]}" if text else type(exc).__name__
