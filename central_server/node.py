@@ -37,7 +37,7 @@ from protocol.process import settle_heap
 from protocol.scenario import Scenario
 from protocol.seeds import SERVER, streams
 from protocol.session import direct, undeclare
-from protocol.timing import GRID_PERIOD_S, REQUEST_WAIT_S, TRUTH_TIMEOUT_S, WORLD_GRACE_S, Clock
+from protocol.timing import FRAME_EVERY_S, GRID_PERIOD_S, REQUEST_WAIT_S, TRUTH_TIMEOUT_S, WORLD_GRACE_S, Clock
 
 log = logging.getLogger("server")
 IDLE_S = 0.5  # the main loop's longest wait for an event
@@ -71,6 +71,7 @@ class ServerNode:
                 self.machine.links.restart("assignments", rid, 1)
         self.inbox: queue.Queue = queue.Queue()
         self.last_grid = 0.0
+        self.last_grid_tick, self.frame_ticks = -(10**9), max(1, round(FRAME_EVERY_S / scenario.params.world.tick_s))
         s = session
         self.token = s.liveliness().declare_token(keys.alive_server)
         self.grid_pub = s.declare_publisher(keys.grid)
@@ -135,7 +136,9 @@ class ServerNode:
         cells = self.machine.cells_queries(fields)
         passed = self._truth(cells) if cells else None
         self._do(self.machine.finish_tick(query, fields, passed))
-        self._publish_grid()
+        if fields["tick"] - self.last_grid_tick >= self.frame_ticks:  # by simulated time, as telemetry
+            self.last_grid_tick = fields["tick"]
+            self._publish_grid(force=True)
 
     def _publish_grid(self, force: bool = False) -> None:
         now = time.perf_counter()

@@ -23,7 +23,7 @@ from rich.console import Console
 from rich.live import Live
 
 from dashboard.render import render_dashboard
-from dashboard.state import DashState
+from dashboard.state import DashState, parse_scenario
 from protocol import codec
 from protocol.keys import Keys
 from protocol.security import open_private
@@ -34,11 +34,13 @@ REFRESH_HZ = 4
 class Feed:
     """Subscriptions of one run (telemetry, grid, processes) into a queue; may record a trace."""
 
-    def __init__(self, session, keys: Keys, trace_path: str | None = None):
+    def __init__(self, session, keys: Keys, trace_path: str | None = None, header: bytes = b""):
         self.session = session
         self.keys = keys
         self.inbox: queue.Queue = queue.Queue(maxsize=10_000)
         self.trace = open_private(trace_path, "wb") if trace_path else None  # its user's alone
+        if self.trace is not None:
+            self.trace.write(header)  # the trace's first frame: its scenario (dashboard.replay)
         self.t0 = time.monotonic()
         self.subs = [
             session.declare_subscriber(key, self._on(kind))
@@ -68,6 +70,11 @@ class Feed:
                 self.trace.write(msgpack.packb([time.monotonic() - self.t0, kind, payload]))
             apply_message(state, kind, payload)
 
+    def record(self, kind: str, payload: bytes) -> None:
+        """A frame that did not come over the network: the run's final grid, from its store."""
+        if self.trace is not None:
+            self.trace.write(msgpack.packb([time.monotonic() - self.t0, kind, payload]))
+
     def close(self) -> None:
         for sub in self.subs:
             try:
@@ -87,6 +94,11 @@ def apply_message(state: DashState, kind: str, payload: bytes) -> bool:
     except codec.ProtocolError as exc:
         state.rejected[f"{kind}.{exc.reason}"] += 1
         return False
+    if msg is None and kind == "scenario":  # a trace's first frame (dashboard.replay)
+        state.scenario = parse_scenario(payload)
+        if state.scenario is None:
+            state.rejected["scenario.malformed"] += 1
+        return state.scenario is not None
     if msg is None:
         state.rejected["unknown-kind"] += 1
         return False

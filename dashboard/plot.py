@@ -15,13 +15,15 @@ from __future__ import annotations
 import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+from dashboard.replay import trace_scenario
 from dashboard.series import messages
 
 MAX_SAMPLES = 4000  # telemetry frames kept of a trace, whatever its length
-NEST_RADIUS_M = 0.25  # the default scenario's (a trace does not carry the scenario)
+NEST_RADIUS_M = 0.25  # the default scenario's, for a trace that does not name its scenario
 ROBOT_COLOURS = "tab20"
 
 
@@ -37,6 +39,21 @@ class Run:
     grid: dict | None = None
     first_resources: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     gone_at: np.ndarray = field(default_factory=lambda: np.zeros(0))  # each first resource: when it went
+    scenario: Any = None  # the trace's own (its first frame), if it names one
+    cut_off: int = 0  # bytes of a frame left at the end: a trace cut short
+    frames: int = 0  # telemetry frames read (before sampling)
+
+    @property
+    def nest_radius_m(self) -> float:
+        return self.scenario.params.world.nest_radius_m if self.scenario is not None else NEST_RADIUS_M
+
+    @property
+    def name(self) -> str:
+        """The run as a title names it: algorithm, swarm, resources and seed."""
+        sc = self.scenario
+        if sc is None:
+            return ""
+        return f"{sc.algorithm}, {sc.robots} robots, {sc.resources} resources ({sc.distribution}), seed {sc.seed}"
 
     @property
     def half(self) -> float:
@@ -49,8 +66,9 @@ class Run:
 def read(path: str) -> Run:
     """A trace, decoded through the codec as the dashboard decodes it, sampled to at most
     MAX_SAMPLES telemetry frames."""
-    run, gap, last = Run(), 0.0, None  # gap: the least simulated time between two kept frames
-    for _, kind, msg in messages(path):
+    run, gap, last = Run(scenario=trace_scenario(path)), 0.0, None  # gap: least simulated time between kept frames
+    cut: list[int] = []
+    for _, kind, msg in messages(path, cut):
         if kind == "grid":
             run.grid = msg
         if kind != "telemetry":
@@ -60,7 +78,7 @@ def read(path: str) -> Run:
             run.first_resources, run.total = res, msg["total"]
             run.gone_at = np.full(len(res), np.nan)
         _note_gone(run, res, msg["time_s"])
-        last = msg
+        last, run.frames = msg, run.frames + 1
         if len(run.times) and msg["time_s"] - run.times[-1] < gap and not msg["done"]:
             continue
         _keep(run, msg, res)
@@ -72,6 +90,7 @@ def read(path: str) -> Run:
         _keep(run, last, np.array(last["resources"], dtype=float).reshape(-1, 2))
     if not run.times:
         raise ValueError(f"{path}: the trace holds no telemetry")
+    run.cut_off = cut[0] if cut else 0
     return run
 
 
@@ -102,6 +121,7 @@ def picture(run: Run, out: str | Path, size_in: float = 8.0, dpi: int = 120) -> 
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
 
     half = run.half
     fig, ax = plt.subplots(figsize=(size_in * 1.25, size_in), dpi=dpi, layout="constrained")
@@ -109,12 +129,18 @@ def picture(run: Run, out: str | Path, size_in: float = 8.0, dpi: int = 120) -> 
         g = run.grid
         counts = (np.array(g["visits"]) + np.array(g["reservations"])).reshape(g["n"], g["n"]).T
         im = ax.imshow(counts, origin="lower", extent=(-half, half, -half, half), cmap="Greys", alpha=0.55)
-        fig.colorbar(im, ax=ax, shrink=0.7, label="grid: visits + reservations")
+        bar = fig.colorbar(im, ax=ax, shrink=0.7, label="grid: visits + reservations (the run's last)")
+        bar.locator = MaxNLocator(integer=True)  # counts: no half ticks
+        bar.update_ticks()
     paths = np.stack([p[:, :2] for p in run.poses if len(p) == len(run.poses[0])], axis=1)  # robots x t x 2
     cmap = plt.get_cmap(ROBOT_COLOURS)
     for i, track in enumerate(paths):
         ax.plot(track[:, 0], track[:, 1], lw=0.6, alpha=0.7, color=cmap(i % cmap.N))
-    ax.plot([], [], lw=1, color=cmap(0), label="robot trajectories")
+        # each robot keyed by its id where it ended
+        colour = cmap(i % cmap.N)
+        key = {"boxstyle": "circle,pad=0.2", "fc": "white", "ec": colour, "lw": 1.0}
+        ax.annotate(str(i), track[-1], fontsize=7, ha="center", va="center", bbox=key, zorder=6)
+    ax.plot([], [], lw=1, color=cmap(0), label="robot trajectories (ids where they ended)")
     res, gone = run.first_resources, run.gone_at
     took = ~np.isnan(gone)
     if took.any():
@@ -124,16 +150,26 @@ def picture(run: Run, out: str | Path, size_in: float = 8.0, dpi: int = 120) -> 
         fig.colorbar(sc, ax=ax, shrink=0.7, label="collected at (simulated s)")
     if (~took).any():
         ax.scatter(*res[~took].T, s=26, facecolors="none", edgecolors="green", label="resource never collected")
-    ax.add_patch(plt.Circle((0, 0), NEST_RADIUS_M, color="red", alpha=0.6, label="nest"))
+    # the nest above the trajectories that cross it
+    ax.add_patch(
+        plt.Circle((0, 0), run.nest_radius_m, facecolor="red", edgecolor="black", alpha=0.8, zorder=5, label="nest")
+    )
     ax.plot([half - 1.3, half - 0.3], [-half + 0.3] * 2, color="black", lw=3)
     ax.text(half - 0.8, -half + 0.45, "1 m", ha="center", fontsize=9)
     ax.set(xlim=(-half, half), ylim=(-half, half), aspect="equal", xlabel="x (m)", ylabel="y (m)")
-    ax.set_title(f"{run.delivered[-1]}/{run.total} collected by t = {run.times[-1]:,.0f} s (simulated)")
+    ax.set_title(title(run))
     ax.legend(loc="upper left", fontsize=8, framealpha=0.85)
     out = Path(out)
     fig.savefig(out)
     plt.close(fig)
     return out
+
+
+def title(run: Run) -> str:
+    """What a picture says of its run: which, how far it got, and if its trace was cut short."""
+    got = f"{run.delivered[-1]}/{run.total} collected by t = {run.times[-1]:,.0f} s (simulated)"
+    cut = " (trace cut short)" if run.cut_off else ""
+    return f"{run.name}\n{got}{cut}" if run.name else got + cut
 
 
 def film(run: Run, out: str | Path, frames: int = 100, fps: int = 10, size_in: float = 6.0) -> Path:
@@ -153,7 +189,9 @@ def film(run: Run, out: str | Path, frames: int = 100, fps: int = 10, size_in: f
     half = run.half
     fig, ax = plt.subplots(figsize=(size_in, size_in), dpi=80)
     ax.set(xlim=(-half, half), ylim=(-half, half), aspect="equal", xlabel="x (m)", ylabel="y (m)")
-    ax.add_patch(plt.Circle((0, 0), NEST_RADIUS_M, color="red", alpha=0.6))
+    ax.add_patch(plt.Circle((0, 0), run.nest_radius_m, facecolor="red", edgecolor="black", alpha=0.8, zorder=5))
+    if run.name:
+        ax.set_title(run.name, fontsize=9)
     left = ax.scatter([], [], s=14, color="green", label="resources left")
     bots = ax.scatter([], [], s=30, color="tab:blue", edgecolors="black", label="robots (orange: carrying)")
     clock = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top", fontsize=11)

@@ -5,6 +5,7 @@ Keys: p or space pauses, + and - change the speed, g toggles the grid, q quits.
 
 from __future__ import annotations
 
+import json
 import os
 import sys
 import time
@@ -14,13 +15,32 @@ from rich.live import Live
 
 from dashboard.live import Keyboard, LiveView, apply_message
 from dashboard.render import render_dashboard
-from dashboard.state import DashState
+from dashboard.state import DashState, parse_scenario
 
 PRINTED_HEIGHT = 40  # the lines of the one screen a replay into a pipe or file prints
 
 
 class TraceError(ValueError):
     """A file that is not a trace of ``forage up --trace``, or one cut off."""
+
+
+SCENARIO = "scenario"  # a trace's first frame: the run's scenario, so that a picture can name it
+
+
+def scenario_frame(scenario) -> bytes:
+    """The first frame of a trace (forage up --trace and forage sim --trace alike)."""
+    payload = json.dumps(scenario.to_dict(), sort_keys=True, default=str).encode()
+    return msgpack.packb([0.0, SCENARIO, payload])
+
+
+def trace_scenario(path: str):
+    """The scenario a trace names in its first frame, or None (a trace without one, or
+    one whose header does not describe a scenario: the trace is still read)."""
+    try:
+        _, kind, payload = next(iter(frames(path)))
+    except (TraceError, StopIteration):
+        return None
+    return parse_scenario(payload) if kind == SCENARIO else None
 
 
 def frames(path: str, cut_off: list | None = None):

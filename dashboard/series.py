@@ -21,10 +21,11 @@ from protocol import codec
 KINDS = ("telemetry", "grid", "procs")
 
 
-def messages(path: str) -> Iterator[tuple[float, str, dict[str, Any]]]:
+def messages(path: str, cut_off: list | None = None) -> Iterator[tuple[float, str, dict[str, Any]]]:
     """(seconds since the recording started, kind, message) of each frame, decoded and
-    checked through the codec; a frame that fails its checks is skipped."""
-    for at, kind, payload in frames(path):
+    checked through the codec; a frame that fails its checks is skipped. A trace cut
+    short gives its whole frames and, in ``cut_off``, the bytes left over."""
+    for at, kind, payload in frames(path, cut_off):
         if kind in KINDS:
             try:
                 yield at, kind, codec.decode(kind, payload)
@@ -32,11 +33,11 @@ def messages(path: str) -> Iterator[tuple[float, str, dict[str, Any]]]:
                 continue
 
 
-def robot_series(path: str, every_s: float = 0.0) -> pd.DataFrame:
+def robot_series(path: str, every_s: float = 0.0, cut_off: list | None = None) -> pd.DataFrame:
     """One row per robot per telemetry frame (at most one frame per ``every_s`` simulated
-    seconds, and the last), in simulated time."""
+    seconds, and the last), in simulated time; ``cut_off`` as for ``messages``."""
     rows, last = [], None
-    for _, kind, msg in messages(path):
+    for _, kind, msg in messages(path, cut_off):
         if kind != "telemetry":
             continue
         if last is not None and msg["time_s"] - last < every_s and not msg["done"]:

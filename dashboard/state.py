@@ -12,6 +12,23 @@ from typing import Any
 
 ROBOT_FIELDS = ("x", "y", "heading", "state", "carrying", "alive", "trips", "queue", "heard")
 EVENT_LOG = 200
+SCENARIO_MAX_BYTES = 64 * 1024  # a trace's scenario frame
+
+
+def parse_scenario(payload: bytes):
+    """A trace's scenario frame (JSON of Scenario.to_dict()), checked as the scenario is
+    built; None for one that does not describe a scenario."""
+    import json
+
+    from protocol.scenario import ScenarioError, scenario_from_mapping
+
+    if len(payload) > SCENARIO_MAX_BYTES:
+        return None
+    try:
+        data = json.loads(payload)
+        return scenario_from_mapping(data) if isinstance(data, dict) else None
+    except (ValueError, TypeError, RecursionError, ScenarioError):
+        return None
 
 
 @dataclass
@@ -27,6 +44,7 @@ class DashState:
     show_grid: bool = True
     paused: bool = False
     replay_speed: float | None = None  # a replay: x the recording's speed (None: live)
+    scenario: Any = None  # a trace's, when it names one
     _last: tuple[float, dict[str, int]] | None = None
     _delivered: int = 0
     _exact: int = 0  # tenths the world has told at their deliveries' ticks

@@ -14,12 +14,16 @@ from contextlib import contextmanager
 from rich.live import Live
 
 from dashboard.live import Feed, Keyboard, LiveView
+from dashboard.replay import scenario_frame
 from dashboard.state import DashState
 from deploy.launcher import Launcher
+from deploy.store_audit import stored_grid
 from protocol import codec
 from protocol.keys import Keys
 from protocol.security import LAUNCHER
 from protocol.timing import PROCS_PERIOD_S
+
+FINAL_WAIT_S = 2.0  # for the world's last telemetry, sent as it exits
 
 
 class Monitor:
@@ -82,7 +86,7 @@ class Monitor:
             config("client", connect=[self.launcher.endpoint], auth=self.launcher.own_credentials(LAUNCHER))
         )
         keys = Keys(self.launcher.run)
-        self.feed = Feed(self.session, keys, self.trace)
+        self.feed = Feed(self.session, keys, self.trace, header=scenario_frame(self.launcher.scenario))
         self.procs_pub = self.session.declare_publisher(keys.procs(self.launcher.host_name))
 
     def _publish_procs(self) -> None:
@@ -95,6 +99,20 @@ class Monitor:
         events = [what for _, what in self.launcher.events[self.events_seen :]]
         self.events_seen = len(self.launcher.events)
         self.procs_pub.put(codec.encode("procs", {"procs": {"robots": robots, "events": events}}))
+
+    def finish(self, record: dict) -> None:
+        """The run is over: the world's last telemetry (on its way still), then the grid
+        as the store holds it, so that a trace always ends with the run's final state."""
+        if self.feed is None:
+            return
+        deadline = time.monotonic() + FINAL_WAIT_S
+        while not self.state.done and time.monotonic() < deadline:
+            if not self.feed.apply(self.state):
+                time.sleep(0.02)
+        counters = record.get("server", {}).get("counters", {})
+        grid = stored_grid(self.launcher.dir / "server.sqlite", self.launcher.scenario, counters)
+        if grid is not None:
+            self.feed.record("grid", codec.encode("grid", grid))
 
     def close(self) -> None:
         if self.feed is not None:

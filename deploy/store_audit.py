@@ -116,3 +116,22 @@ def stored_totals(path: Path) -> dict[str, int] | None:
         return None
     visits, reservations = rows[0]
     return {"visits": int(visits), "reservations": int(reservations)}
+
+
+def stored_grid(path: Path, scenario, counters: dict[str, int]) -> dict[str, Any] | None:
+    """The run's final grid as a "grid" message's fields, as the store holds it (the
+    server's last snapshot on the network may be older: they go at a rate)."""
+    import numpy as np
+
+    from central_server.server import CentralServer
+    from central_server.sqlite_store import SqliteStore
+
+    if not Path(path).exists():
+        return None
+    store = SqliteStore(path, scenario.hash() + f"/{scenario.seed}", scenario.params.pheromone.max_waypoints)
+    try:
+        server = CentralServer(scenario, np.random.default_rng(0), store)  # restored, never asked
+        numbers = {k: v for k, v in counters.items() if isinstance(v, int | float) and not isinstance(v, bool)}
+        return {**server.observed(), "counters": numbers}
+    finally:
+        store.close()

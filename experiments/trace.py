@@ -1,9 +1,9 @@
 """``forage sim --trace FILE``: an in-process run written in the trace format of
 ``forage up --trace``, so that replay, plot and series read either.
 
-Every ``every_s`` simulated seconds (and at the end) it writes the world's telemetry and
-the server's grid, encoded by the codec as the nodes encode them; a frame's time is the
-wall time since the run began, as a recording's is.
+First the scenario; then every ``every_s`` simulated seconds (and at the end) the world's
+telemetry and the server's grid, encoded by the codec as the nodes encode them; a frame's
+time is the wall time since the run began, as a recording's is.
 """
 
 from __future__ import annotations
@@ -12,17 +12,20 @@ import time
 
 import msgpack
 
+from dashboard.replay import scenario_frame
 from protocol import codec
 from protocol.security import open_private
+from protocol.timing import FRAME_EVERY_S
 from world.telemetry import Telemetry
 
-EVERY_S = 1.0
+EVERY_S = FRAME_EVERY_S  # as a lockstep deployment's world sends its telemetry
 
 
 class TraceWriter:
     def __init__(self, trial, path: str, every_s: float = EVERY_S):
         self.trial = trial
         self.file = open_private(path, "wb")
+        self.file.write(scenario_frame(trial.scenario))
         self.telemetry = Telemetry(trial.world)
         self.every = max(1, round(every_s / trial.dt))
         self.t0 = time.perf_counter()

@@ -14,6 +14,7 @@ from forage.options import MIN_MEM_MIB, above, new_file, scenario_from_args
 from protocol.timing import LOCKSTEP_DEADLINE_S, Clock
 
 MAX_NICE = 19  # the lowest priority Unix has: a larger step would be clamped to it without a word
+CUT_OFF = "{} bytes of a frame left: the run it recorded went on"
 MAX_DPI = 1200  # a 10 x 8 inch picture at 1,200 dpi is already about 450 MB of pixels
 
 
@@ -98,6 +99,7 @@ def cmd_up(args: argparse.Namespace) -> int:
     try:
         with monitor.screen():
             record = run_deployment(launcher, on_tick=monitor if watch else None)
+        monitor.finish(record)
     except RuntimeError as exc:
         print(f"forage up: {exc}", file=sys.stderr)
         return 1
@@ -289,7 +291,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
         return 2
     if cut_off:
         t = state.telemetry.get("time_s", 0) if state.telemetry else 0
-        print(f"forage replay: {args.trace}: cut off after t = {t:,.0f} s ({cut_off[0]} bytes of a frame left)")
+        print(f"forage replay: {args.trace}: cut off after t = {t:,.0f} s ({CUT_OFF.format(cut_off[0])})")
         return 1
     return 0
 
@@ -321,7 +323,10 @@ def cmd_plot(args: argparse.Namespace) -> int:
     except (TraceError, ValueError) as exc:
         print(f"forage plot: {exc}", file=sys.stderr)
         return 2
-    print(f"forage plot: {', '.join(map(str, made))} ({len(run.times)} telemetry frames of {run.times[-1]:,.0f} s)")
+    print(f"forage plot: {', '.join(map(str, made))} ({run.frames} telemetry frames of {run.times[-1]:,.0f} s)")
+    if run.cut_off:
+        print(f"forage plot: {args.trace}: cut off after t = {run.times[-1]:,.0f} s ({CUT_OFF.format(run.cut_off)})")
+        return 1
     return 0
 
 
@@ -339,8 +344,9 @@ def cmd_series(args: argparse.Namespace) -> int:
     from dashboard.replay import TraceError
     from dashboard.series import robot_series
 
+    cut: list[int] = []
     try:
-        frame = robot_series(args.trace, args.every)
+        frame = robot_series(args.trace, args.every, cut)
     except (TraceError, ValueError) as exc:
         print(f"forage series: {exc}", file=sys.stderr)
         return 2
@@ -348,6 +354,9 @@ def cmd_series(args: argparse.Namespace) -> int:
     frame.to_parquet(out, index=False)
     robots, end = frame["robot"].nunique(), frame["time_s"].max()
     print(f"forage series: {out}: {len(frame):,} rows, {robots} robots, to t = {end:,.0f} s")
+    if cut:
+        print(f"forage series: {args.trace}: cut off after t = {end:,.0f} s ({CUT_OFF.format(cut[0])})")
+        return 1
     return 0
 
 

@@ -30,6 +30,10 @@ SERVER_WAIT_S = 10.0  # lockstep: how long the world retries its end of tick on 
 TRUTH_TIMEOUT_S = 1.0  # the server's ground-truth query to the world
 REQUEST_WAIT_S = 1.0  # lockstep: how long announced requests may lag the world's end of tick
 PENDING_MAX_AGE_S = 30.0  # a request the world never announces is refused after this
-TELEMETRY_PERIOD_S = 0.1  # the world's telemetry, at most 10 a second
+TELEMETRY_PERIOD_S = 0.1  # the world's telemetry, at most 10 a second (paced)
+# lockstep: the world's telemetry each simulated second, as forage sim --trace writes its
+# frames, so a trace of either draws the same; and at least this often in wall time
+FRAME_EVERY_S = 1.0
+SLOW_FRAME_S = 1.0
 GRID_PERIOD_S = 0.5  # the server's grid snapshots, at most 2 a second
 PROCS_PERIOD_S = 1.0  # the launcher's process table, once a second

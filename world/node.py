@@ -33,8 +33,10 @@ from protocol.record import write_json
 from protocol.scenario import Scenario
 from protocol.session import congestion, counting_memory_errors, direct, undeclare
 from protocol.timing import (
+    FRAME_EVERY_S,
     LOCKSTEP_DEADLINE_S,
     SERVER_WAIT_S,
+    SLOW_FRAME_S,
     TELEMETRY_PERIOD_S,
     WORLD_STARTUP_S,
     Clock,
@@ -79,7 +81,8 @@ class WorldNode:
         # latest ticks', and the whole run's worst)
         self.tick_lags: deque[float] = deque(maxlen=LATENCY_SAMPLES)
         self.tick_lag_max = 0.0
-        self.last_telemetry = 0.0
+        self.last_telemetry, self.last_frame_tick = 0.0, -1
+        self.frame_ticks = max(1, round(FRAME_EVERY_S / self.dt))
         self.t0 = time.perf_counter()
         self._declare()
 
@@ -202,11 +205,22 @@ class WorldNode:
     # -- telemetry ------------------------------------------------------------------
     def _telemetry(self, force: bool = False, done: bool = False) -> None:
         now = time.perf_counter()
-        if not force and now - self.last_telemetry < TELEMETRY_PERIOD_S:
+        if not force and not self._telemetry_due(now):
             return
-        self.last_telemetry = now
+        self.last_telemetry, self.last_frame_tick = now, self.world.tick
         self._put([self.machine.telemetry(now, now - self.t0, done)])
         write_json(self.progress_path, self.machine.progress(done))
+
+    def _telemetry_due(self, now: float) -> bool:
+        """Paced: at most TELEMETRY_PERIOD_S apart. Lockstep: each FRAME_EVERY_S of
+        simulated time (and at least every SLOW_FRAME_S of wall time: a slow run's
+        dashboard still moves)."""
+        if self.clock != Clock.LOCKSTEP:
+            return now - self.last_telemetry >= TELEMETRY_PERIOD_S
+        tick = self.world.tick
+        if tick % self.frame_ticks == 0 and tick != self.last_frame_tick:
+            return True
+        return now - self.last_telemetry >= SLOW_FRAME_S
 
     # -- the run ------------------------------------------------------------------------
     def wait_for_swarm(self) -> None:
