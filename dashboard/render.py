@@ -346,11 +346,15 @@ def audit_line(audit: dict[str, Any]) -> str:
     return f"[bold red]FAILED[/]: {'; '.join(wrong)}; {counts}"
 
 
-def summary_lines(record: dict[str, Any]) -> list[tuple[str, str]]:
-    def fmt(t):
-        return "-" if t is None else f"{t:,.1f} s"
+def _completion(record: dict[str, Any]) -> str:
+    if record["completion_time_s"] is not None:
+        return f"{record['completion_time_s']:,.1f} s"
+    if record.get("interrupted"):
+        return f"interrupted at {record['sim_time_s']:,.0f} s (simulated): the record of so far"
+    return f"censored at {record['time_limit_s']:,.0f} s"
 
-    done = record["completion_time_s"]
+
+def summary_lines(record: dict[str, Any]) -> list[tuple[str, str]]:
     rows = [
         (
             "scenario",
@@ -359,7 +363,7 @@ def summary_lines(record: dict[str, Any]) -> list[tuple[str, str]]:
             f"seed {record['seed']}",
         ),
         ("collected", f"{record['collected']} / {record['resources']}"),
-        ("completion", fmt(done) if done is not None else f"censored at {record['time_limit_s']:,.0f} s"),
+        ("completion", _completion(record)),
         ("each 10 %", "  ".join("-" if t is None else f"{t:.0f}" for t in record["fraction_times_s"])),
         ("distance", f"{record['distance_m']:,.1f} m"),
         (

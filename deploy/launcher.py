@@ -76,6 +76,17 @@ def _wait_port(port: int, timeout: float, proc: subprocess.Popen) -> None:
     raise TimeoutError(f"the world's router did not listen on port {port}")
 
 
+PREVIOUS_RUN_FILES = (
+    "progress.json",
+    "record.json",
+    "world.json",
+    "server.json",
+    "server.sqlite",
+    "server.sqlite-wal",
+    "server.sqlite-shm",
+)
+
+
 class Launcher:
     def __init__(
         self,
@@ -273,9 +284,11 @@ class Launcher:
 
     def start(self) -> None:
         # a --run-dir used before keeps the last run's files: not this run's count, time,
-        # endpoint or end
-        for old in ("progress.json", "record.json", self.connect_file.name):
+        # endpoint, store, results or end (its logs are written anew)
+        for old in (*PREVIOUS_RUN_FILES, self.connect_file.name):
             (self.dir / old).unlink(missing_ok=True)
+        for old in self.dir.glob("robot-*.json"):
+            old.unlink(missing_ok=True)
         if security.WORLD in self.roles:
             self._start_world()
         else:

@@ -100,12 +100,13 @@ class Monitor:
         self.events_seen = len(self.launcher.events)
         self.procs_pub.put(codec.encode("procs", {"procs": {"robots": robots, "events": events}}))
 
-    def finish(self, record: dict) -> None:
-        """The run is over: the world's last telemetry (on its way still), then the grid
-        as the store holds it, so that a trace always ends with the run's final state."""
+    def finish(self, record: dict, wait: bool = True) -> None:
+        """The run is over: the world's last telemetry (on its way still, unless the run
+        was interrupted), then the grid as the store holds it, so that a trace always
+        ends with the run's final state."""
         if self.feed is None:
             return
-        deadline = time.monotonic() + FINAL_WAIT_S
+        deadline = time.monotonic() + (FINAL_WAIT_S if wait else 0.0)
         while not self.state.done and time.monotonic() < deadline:
             if not self.feed.apply(self.state):
                 time.sleep(0.02)

@@ -42,41 +42,68 @@ def run_deployment(
     # must still stop the run cleanly
     old_int = signal.signal(signal.SIGINT, terminate)
     faults = Faults(launcher)
+    interrupted = False
     try:
         launcher.start()
-        while True:
-            launcher.pids_seen |= {c.pid for c in launcher.robots.values() if c.pid}
-            faults.step()
-            rc = launcher.poll()
-            if on_tick is not None:
-                try:
-                    on_tick(launcher)
-                except Exception as exc:
-                    if callback_errors == "raise":
-                        raise
-                    launcher.monitor_failures.append(f"{type(exc).__name__}: {exc}"[:300])
-                    on_tick = None
-            if rc is not None:
-                break
-            time.sleep(poll_s)
+        rc = _supervise(launcher, faults, on_tick, poll_s, callback_errors)
         launcher.sample_memory(full=True)  # the run is over: every robot's memory, once more
         if rc != 0:
             raise RuntimeError(f"the world exited with code {rc}: {failure_cause(launcher.dir)}")
+    except KeyboardInterrupt:
+        interrupted = True  # the world writes the record of so far as it stops (world.node)
     finally:
         faults.stop()
         launcher.stop()
         signal.signal(signal.SIGTERM, old)
         signal.signal(signal.SIGINT, old_int)
+    if interrupted and (launcher.world is None or not (launcher.dir / "world.json").exists()):
+        raise KeyboardInterrupt  # before the clock: nothing to record
+    record = _record(launcher, faults)
+    if interrupted:
+        raise RunInterrupted(record)
+    return record
+
+
+def _supervise(launcher: Launcher, faults: Faults, on_tick, poll_s: float, callback_errors: str) -> int:
+    """Until the world exits: the fault plan's actions, the launcher's poll, the callback."""
+    while True:
+        launcher.pids_seen |= {c.pid for c in launcher.robots.values() if c.pid}
+        faults.step()
+        rc = launcher.poll()
+        if on_tick is not None:
+            try:
+                on_tick(launcher)
+            except Exception as exc:
+                if callback_errors == "raise":
+                    raise
+                launcher.monitor_failures.append(f"{type(exc).__name__}: {exc}"[:300])
+                on_tick = None
+        if rc is not None:
+            return rc
+        time.sleep(poll_s)
+
+
+def _record(launcher: Launcher, faults: Faults) -> dict[str, Any]:
+    """The run's record, written to record.json (a host of several: its agent writes it)."""
     record = launcher.record() if launcher.world is not None else launcher.host_record()
     # (a host of several on one machine shares the run's name: its own directory marks its processes)
     mark = launcher.run if launcher.plan is None else str(launcher.dir)
     record["processes"]["orphans"] = len(orphans(mark))
     record["faults"] = {"log": [what for _, what in faults.log], "skipped": faults.skipped}
-    if launcher.plan is None:  # a host of several writes its own (deploy.host_agent)
+    if launcher.plan is None:
         tmp = launcher.dir / "record.json.tmp"  # whole or not at all, and its user's alone
         write_private(tmp, json.dumps(record))
         tmp.replace(launcher.dir / "record.json")
     return record
+
+
+class RunInterrupted(KeyboardInterrupt):
+    """Ctrl-C (or SIGTERM) once the clock ran: ``record`` is the run's so far, marked
+    ``interrupted``, and in the run directory's record.json."""
+
+    def __init__(self, record: dict[str, Any]):
+        super().__init__("interrupted")
+        self.record = record
 
 
 def failure_cause(run_dir: Path) -> str:

@@ -9,7 +9,7 @@ import time
 from pathlib import Path
 
 from deploy.launcher import ROBOT_NICE, Launcher
-from deploy.run import run_deployment
+from deploy.run import RunInterrupted, run_deployment
 from forage.options import MIN_MEM_MIB, above, new_file, scenario_from_args
 from protocol.timing import LOCKSTEP_DEADLINE_S, Clock
 
@@ -96,6 +96,7 @@ def cmd_up(args: argparse.Namespace) -> int:
     watch = deployment is None
     dash = watch and not args.no_dash and not args.json and sys.stdout.isatty()
     monitor = Monitor(launcher, dash=dash, trace=args.trace, quiet=args.json)
+    code = 0
     try:
         with monitor.screen():
             record = run_deployment(launcher, on_tick=monitor if watch else None)
@@ -103,12 +104,22 @@ def cmd_up(args: argparse.Namespace) -> int:
     except RuntimeError as exc:
         print(f"forage up: {exc}", file=sys.stderr)
         return 1
+    except RunInterrupted as stop:
+        record, code = stop.record, 130
+        monitor.finish(record, wait=False)
     finally:
         monitor.close()
     print_record(record, args.json)
-    if not args.json:
+    if code:
+        print(
+            f"forage up: interrupted at t = {record['sim_time_s']:,.0f} s (simulated), "
+            f"{record['collected']}/{record['resources']} collected by then; "
+            f"the record so far: {launcher.dir / 'record.json'}",
+            file=sys.stderr,
+        )
+    elif not args.json:
         print(f"logs, store and record: {launcher.dir}", file=sys.stderr)
-    return 0
+    return code
 
 
 def print_record(record: dict, as_json: bool) -> None:

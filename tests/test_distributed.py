@@ -498,3 +498,34 @@ def test_forage_up_stopped_by_a_signal_leaves_no_process(root, sig):
     proc.wait(timeout=30)
     gone, alive = psutil.wait_procs(kids, timeout=10)
     assert alive == []
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_forage_up_interrupted_once_running_prints_and_writes_the_record_of_so_far(root, tmp_path, sig):
+    run_dir = tmp_path / "run"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "forage", "up", "--robots", "4", "--arena", "8", "--resources", "30"]
+        + ["--clock", "paced", "--speed", "20", "--json", "--run-dir", str(run_dir)],
+        cwd=root,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:  # until the clock has run 100 simulated seconds
+        try:
+            if json.loads((run_dir / "progress.json").read_text()).get("time_s", 0) >= 100:
+                break
+        except (OSError, ValueError):
+            pass
+        time.sleep(0.2)
+    proc.send_signal(sig)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    record = json.loads(out)
+    assert record["interrupted"] is True and record["completion_time_s"] is None
+    assert 100 <= record["sim_time_s"] < record["time_limit_s"]
+    assert record == json.loads((run_dir / "record.json").read_text())
+    assert record["audit"]["ok"] and record["store"]["visits"] == record["audit"]["stored_visits"]
+    assert f"forage up: interrupted at t = {record['sim_time_s']:,.0f} s (simulated)" in err
+    assert "Traceback" not in err

@@ -6,7 +6,7 @@ import argparse
 import sys
 
 from protocol.keys import Keys
-from protocol.process import exit_now
+from protocol.process import SIGTERM_EXIT, exit_now
 from protocol.session import add_node_options, add_session_options, open_session, start_node
 from protocol.timing import LOCKSTEP_DEADLINE_S, WORLD_STARTUP_S, Clock
 
@@ -44,7 +44,7 @@ def main(argv: list[str] | None = None) -> int:
         )
         record = node.run()
         write_json(args.result, record)
-        return 0
+        return SIGTERM_EXIT if record.get("interrupted") else 0
     except TimeoutError as exc:
         print(f"world: {exc}", file=sys.stderr)
         return 3

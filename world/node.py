@@ -319,6 +319,20 @@ class WorldNode:
         self.t0 = time.perf_counter()
         load = MachineLoad()
         lockstep = self.clock == Clock.LOCKSTEP
+        try:
+            self._loop(observations, load)
+            interrupted = False
+        except SystemExit:  # SIGTERM once the clock runs (Ctrl-C in forage up): a record of so far
+            interrupted = True
+        record = self.machine.record(time.perf_counter() - self.t0, None if lockstep else self._paced_figures(load))
+        if interrupted:
+            record["interrupted"] = True
+            return record
+        self._telemetry(force=True, done=True)
+        return record
+
+    def _loop(self, observations, load: MachineLoad) -> None:
+        lockstep = self.clock == Clock.LOCKSTEP
         while True:
             tick = self.world.tick
             if lockstep:
@@ -329,16 +343,13 @@ class WorldNode:
             self.machine.check_conservation()
             self._telemetry()  # paced: while the woken brains think
             if self.machine.finished:
-                break
+                return
             if not lockstep:
                 self._until(self._due(tick + 1))
             self.machine.rewake_overdue(time.perf_counter())
             if lockstep:
                 self._hold_for_faults()
             observations = self.world.step()
-        record = self.machine.record(time.perf_counter() - self.t0, None if lockstep else self._paced_figures(load))
-        self._telemetry(force=True, done=True)
-        return record
 
     def _paced_figures(self, load: MachineLoad) -> dict[str, Any]:
         """A late tick is time the emulation fell behind real time; and why it may have:
