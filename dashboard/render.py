@@ -285,11 +285,11 @@ def render_summary(record: dict) -> Table:
         table.add_row(k, v)
     c = record.get("counters", {})
     p = record.get("processes", {})
+    hosts = record.get("robot_hosts")  # a run over several hosts: the world's host has no robot
+    robots = f"{len(hosts)} robots on {len(set(hosts.values()))} hosts" if hosts else f"{p.get('robots', '-')} robots"
     table.add_row(
         "processes",
-        f"{p.get('robots', '-')} robots, restarts "
-        f"{p.get('robot_restarts', 0)}, server restarts "
-        f"{p.get('server_restarts', 0)}",
+        f"{robots}, restarts {p.get('robot_restarts', 0)}, server restarts {p.get('server_restarts', 0)}",
     )
     table.add_row(
         "messages", f"{c.get('wakes', 0):,} wakes, {c.get('stalls', 0)} stalls, p99 {c.get('latency_p99_ms', '-')} ms"

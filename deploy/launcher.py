@@ -25,7 +25,7 @@ import psutil
 
 from deploy.host_plan import HostPlan
 from deploy.run_dirs import PRIVATE_UMASK, given_run_dir, new_run_dir
-from deploy.store_audit import audit, robot_reports, stored_totals
+from deploy.store_audit import audit, robot_counters, robot_reports, stored_totals
 from deploy.supervisor import ROUTER, SERVER, StartGate, Supervisor, robot_name, robot_of
 from protocol import security
 from protocol.scenario import Scenario
@@ -568,24 +568,7 @@ class Launcher:
     def robot_counters(self) -> dict[str, int]:
         """This host's robots' own counters, summed over the result files they wrote at
         exit (a SIGKILLed process writes none)."""
-        robots = robot_reports(self.dir)
-        return {
-            k: sum(r.get(k, 0) for r in robots)
-            for k in (
-                "wakes",
-                "reply_wakes",
-                "rejected",
-                "requests",
-                "server_lost",
-                "sent_visits",
-                "acked_batches",
-                "acked_visits",
-                "pending_visits",
-                "memory_errors",
-                "uploads.lost",
-                "uploads.late",
-            )
-        }
+        return robot_counters(robot_reports(self.dir))
 
     def record(self) -> dict[str, Any]:
         world = json.loads((self.dir / "world.json").read_text())

@@ -68,6 +68,27 @@ def robot_reports(*dirs: Path) -> list[dict]:
     return reports
 
 
+ROBOT_COUNTERS = (
+    "wakes",
+    "reply_wakes",
+    "rejected",
+    "requests",
+    "server_lost",
+    "sent_visits",
+    "acked_batches",
+    "acked_visits",
+    "pending_visits",
+    "memory_errors",
+    "uploads.lost",
+    "uploads.late",
+)
+
+
+def robot_counters(reports: list[dict]) -> dict[str, int]:
+    """The robots' own counters, summed over their result files."""
+    return {k: sum(r.get(k, 0) for r in reports) for k in ROBOT_COUNTERS}
+
+
 def _read(path: Path, sql: str) -> list[tuple] | None:
     if not path.exists():
         return None

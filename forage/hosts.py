@@ -147,8 +147,15 @@ def up_hosts(deployment_file: str, deployment, run_dir: str | None, insecure: bo
     if hub.returncode != 0:
         print(f"forage up: the world's host failed; see {root}/{deployment.hub.name}.agent.log", file=sys.stderr)
         return 1
+    from protocol.security import write_private
+
     print(f"logs, store and records: {root}", file=sys.stderr)
-    return _audited(json.loads(out), root, [root / h.name for h in deployment.hosts])
+    record = _audited(json.loads(out), root, [root / h.name for h in deployment.hosts])
+    # the record printed is the one on disk: in the run's directory, and in place of the
+    # world's host's own (which saw only that host's robots)
+    for path in (root / "record.json", root / deployment.hub.name / "record.json"):
+        write_private(path, json.dumps(record, indent=1) + "\n")
+    return record
 
 
 def _start_agents(deployment_file: str, deployment, root: Path, insecure: bool) -> list:
@@ -175,11 +182,13 @@ def _start_agents(deployment_file: str, deployment, root: Path, insecure: bool) 
 def _audited(record: dict, root: Path, host_dirs: list[Path]) -> dict:
     """The run's audit against every host's robot result files (the world's host sees only
     its own) and the store wherever the server ran."""
-    from deploy.store_audit import audit, robot_reports
+    from deploy.store_audit import audit, robot_counters, robot_reports
 
+    reports = robot_reports(*host_dirs)
+    record["robot_counters"] = robot_counters(reports)  # every host's robots, not the world's host's
     stores = sorted(root.glob("*/server.sqlite"))
     if stores and isinstance(record.get("audit"), dict):
         server = {"audit": record["audit"]["grid"]}
-        record["audit"] = audit(stores[0], record.get("bound_boots", []), server, robot_reports(*host_dirs))
+        record["audit"] = audit(stores[0], record.get("bound_boots", []), server, reports)
         record.setdefault("server", {})["audit"] = record["audit"]["ok"]
     return record

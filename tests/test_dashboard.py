@@ -336,3 +336,11 @@ def test_on_the_committed_default_run_the_time_to_go_is_within_a_quarter_of_the_
         t = state.telemetry
         estimate = expected_end_s(t["time_s"], t["delivered"], t["total"])
         assert abs(estimate / end - 1) <= 0.25, (q, estimate, end)
+
+
+def test_the_summary_of_a_run_over_hosts_counts_every_host_s_robots_and_an_interrupted_one_says_so(recorded):
+    rec = recorded[1]
+    over_hosts = {**rec, "processes": {**rec["processes"], "robots": 0}, "robot_hosts": {"0": "a", "1": "b", "2": "b"}}
+    assert "3 robots on 2 hosts" in text_of(render_summary(over_hosts), 120)
+    stopped = {**rec, "completion_time_s": None, "interrupted": True, "sim_time_s": 168.0}
+    assert "interrupted at 168 s (simulated)" in text_of(render_summary(stopped), 120)

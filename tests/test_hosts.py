@@ -100,6 +100,11 @@ def test_forage_up_starts_each_host_s_agent_in_its_namespace_and_gives_the_inpro
         assert host["processes"]["robot_ids"] == ids
         assert host["processes"]["orphans"] == 0
     assert record["counters"]["conserved"] and record["audit"]["ok"]
+    # the robots' own counts come from every host, and the record on disk is the one printed
+    assert record["audit"]["verified_boots"] == 8 and record["audit"]["unverified_boots"] == []
+    assert record["audit"]["own_acked_visits"] == record["robot_counters"]["acked_visits"] > 0
+    for on_disk in (tmp_path / "up" / "record.json", tmp_path / "up" / "arena" / "record.json"):
+        assert json.loads(on_disk.read_text()) == record
     assert record["security"] == {"authentication": True, "access_control": True}
     expected = behaviour(run_trial(SCENARIO))  # lockstep over three hosts: the in-process record
     assert {k: record[k] for k in expected} == expected
