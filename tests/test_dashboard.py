@@ -237,7 +237,7 @@ def test_forage_up_in_tmux_shows_map_progress_and_robots_and_ends_clean(root, tm
         assert "run summary" in end and "14 / 14" in end
         assert "╭" not in end  # the live screen is gone: the terminal is clean
         # the trace it recorded replays to the end it showed
-        assert {kind for _, kind, _ in frames(str(trace))} == {"telemetry", "grid", "procs"}
+        assert {kind for _, kind, _ in frames(str(trace))} == {"scenario", "telemetry", "grid", "procs"}
         assert replayed(str(trace)).telemetry["delivered"] == 14
     finally:
         subprocess.run(["tmux", "kill-session", "-t", session], capture_output=True)
