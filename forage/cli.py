@@ -13,7 +13,7 @@ from typing import Any
 from forage.hosts import add_host_commands
 from forage.options import Parser, above, add_scenario_options, new_file, scenario_from_args
 from forage.up import add_dash_commands, add_echo_command, add_plot_command, add_series_command, add_up_command
-from protocol.scenario import ScenarioError, parameter_doc, parameter_names
+from protocol.scenario import PRESETS, ScenarioError, parameter_doc, parameter_names
 
 
 def print_summary(record: dict[str, Any]) -> None:
@@ -68,19 +68,41 @@ def _sim(args: argparse.Namespace) -> int:
     return 0
 
 
+UNITS = {"s": "s", "m": "m", "mps": "m/s", "rps": "rad/s", "rad": "rad", "deg": "deg", "per_deg": "cm/deg"}
+
+
+def _unit(name: str) -> str:
+    """A parameter's unit, as its name's suffix says (speed_mps: m/s); '' for counts and flags."""
+    key = name.partition(".")[2]
+    for suffix in sorted(UNITS, key=len, reverse=True):
+        if key.endswith("_" + suffix):
+            return UNITS[suffix]
+    return ""
+
+
 def cmd_params(args: argparse.Namespace) -> int:
+    from protocol.scenario import resolve_params
     from robot_agent.registry import installed, resolve
 
     declared = resolve(args.algorithm).declared if args.algorithm else ()
+    preset = resolve_params(args.preset, {})
+    print(f"{'parameter':34} {args.preset + ' value':>14}  {'unit':6}  meaning")
+    marked = 0
     for name in parameter_names():
         default, doc = parameter_doc(name)
-        print(f"{name:34} {default!r:>10}  {doc}")
+        group, key = name.split(".", 1)
+        value = getattr(getattr(preset, group), key)
+        mark = "*" if value != default else " "  # the preset's own value, not the field's default
+        marked += mark == "*"
+        print(f"{name:34} {value!r:>13}{mark}  {_unit(name):6}  {doc}")
     if args.algorithm:
         for p in declared:
             bounds = f" [{p.lo}, {p.hi}]" if p.lo is not None else ""
             choices = f" ({' | '.join(map(str, p.choices))})" if p.choices else ""
-            print(f"{'plugin.' + p.name:34} {p.default!r:>10}  {p.help}{bounds}{choices}")
-    else:
+            print(f"{'plugin.' + p.name:34} {p.default!r:>13}   {'':6}  {p.help}{bounds}{choices}")
+    if marked:
+        print(f"\n*: the {args.preset} preset's value, not the parameter's own default")
+    if not args.algorithm:
         print(f"\ncontrollers: {', '.join(installed())} (--algorithm NAME adds a plugin's own plugin.* parameters)")
     return 0
 
@@ -199,6 +221,7 @@ def build_parser() -> argparse.ArgumentParser:
     sim.set_defaults(func=cmd_sim)
     params = sub.add_parser("params", help="list every parameter with its default")
     params.add_argument("--algorithm", metavar="NAME", help="also list this controller plugin's own parameters")
+    params.add_argument("--preset", choices=PRESETS, default="paper", help="the values of this parameter preset")
     params.set_defaults(func=cmd_params)
     sweep = sub.add_parser("sweep", help="run a sweep file's trials (resumable)")
     sweep.add_argument("file")

@@ -29,22 +29,31 @@ class DefaultsShown(argparse.HelpFormatter):
 
     def _get_help_string(self, action):
         text = action.help or ""
-        shown = action.default not in (None, False, [], argparse.SUPPRESS) and "%(default)" not in text
+        d = action.default
+        unset = d is None or d is False or d == [] or d is argparse.SUPPRESS  # 0 is a default worth saying
+        shown = not unset and "%(default)" not in text
         return f"{text} (default: %(default)s)" if shown and action.option_strings else text
 
 
 def add_scenario_options(parser: argparse.ArgumentParser) -> None:
-    g = parser.add_argument_group("scenario (default: the paper's Experiment II)")
+    g = parser.add_argument_group("scenario (default: the paper's Experiment II; a --scenario file's values first)")
+    d = Scenario()
+
+    def said(text: str, value) -> str:  # the option's own default is None: the scenario's applies
+        return f"{text} (default: {value:g})" if isinstance(value, float) else f"{text} (default: {value})"
+
     g.add_argument("--scenario", metavar="FILE", help="TOML scenario file (options override it)")
-    g.add_argument("--algorithm", help="cpfa | gcfa | gcfa_plus | an installed plugin | package.module:Class")
-    g.add_argument("--preset", choices=PRESETS, help="parameter preset")
-    g.add_argument("--robots", type=int)
-    g.add_argument("--arena", type=float, metavar="M", help="arena side in metres")
-    g.add_argument("--resources", type=int)
-    g.add_argument("--distribution", choices=DISTRIBUTIONS)
-    g.add_argument("--seed", type=int)
-    g.add_argument("--cell", type=float, metavar="M", help="visitation grid cell side")
-    g.add_argument("--time-limit", type=float, metavar="S", help="simulated seconds")
+    g.add_argument(
+        "--algorithm", help=said("cpfa | gcfa | gcfa_plus | an installed plugin | package.module:Class", d.algorithm)
+    )
+    g.add_argument("--preset", choices=PRESETS, help=said("parameter preset", d.preset))
+    g.add_argument("--robots", type=int, help=said("robots in the swarm", d.robots))
+    g.add_argument("--arena", type=float, metavar="M", help=said("arena side in metres", d.arena_m))
+    g.add_argument("--resources", type=int, help=said("resources to collect", d.resources))
+    g.add_argument("--distribution", choices=DISTRIBUTIONS, help=said("how the resources lie", d.distribution))
+    g.add_argument("--seed", type=int, help=said("the trial's seed", d.seed))
+    g.add_argument("--cell", type=float, metavar="M", help=said("visitation grid cell side", d.cell_m))
+    g.add_argument("--time-limit", type=float, metavar="S", help=said("simulated seconds", d.time_limit_s))
     g.add_argument(
         "--set",
         action="append",
@@ -104,4 +113,22 @@ def new_file(text: str) -> str:
         raise argparse.ArgumentTypeError(f"{text}: is a directory, not a file to write")
     if not path.parent.is_dir():
         raise argparse.ArgumentTypeError(f"{text}: its directory {path.parent} does not exist")
+    return text
+
+
+ZENOH_LINKS = ("tcp", "udp", "tls", "quic", "ws", "unixsock-stream", "unixpipe", "serial", "vsock")
+
+
+def endpoint(text: str) -> str:
+    """An argparse type: a Zenoh endpoint, PROTOCOL/ADDRESS (tcp/HOST:PORT for an IP link)."""
+    proto, slash, where = text.partition("/")
+    if not slash or proto not in ZENOH_LINKS or not where:
+        raise argparse.ArgumentTypeError(
+            f"{text}: not a Zenoh endpoint (PROTOCOL/ADDRESS, e.g. tcp/127.0.0.1:7447; protocols: "
+            f"{', '.join(ZENOH_LINKS)})"
+        )
+    if proto in ("tcp", "udp", "tls", "quic", "ws"):
+        host, colon, port = where.partition("#")[0].rpartition(":")
+        if not colon or not host or not port.isdigit() or not 0 < int(port) < 65536:
+            raise argparse.ArgumentTypeError(f"{text}: expected {proto}/HOST:PORT, a port from 1 to 65535")
     return text

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from deploy.launcher import ROBOT_NICE, Launcher
 from deploy.run import RunInterrupted, run_deployment
-from forage.options import MIN_MEM_MIB, above, new_file, scenario_from_args
+from forage.options import MIN_MEM_MIB, above, endpoint, new_file, scenario_from_args
 from protocol.timing import LOCKSTEP_DEADLINE_S, Clock
 
 MAX_NICE = 19  # the lowest priority Unix has: a larger step would be clamped to it without a word
@@ -19,7 +19,13 @@ MAX_DPI = 1200  # a 10 x 8 inch picture at 1,200 dpi is already about 450 MB of 
 
 
 def add_up_options(up: argparse.ArgumentParser) -> None:
-    up.add_argument("--clock", type=Clock, choices=list(Clock), default=Clock.LOCKSTEP)
+    up.add_argument(
+        "--clock",
+        type=Clock,
+        choices=list(Clock),
+        default=Clock.LOCKSTEP,
+        help="lockstep: the world waits for every woken brain; paced: K x real time",
+    )
     up.add_argument("--speed", type=above(0), default=1.0, help="paced: K x real time")
     up.add_argument(
         "--deadline",
@@ -32,7 +38,7 @@ def add_up_options(up: argparse.ArgumentParser) -> None:
         "--mem-mib",
         type=above(MIN_MEM_MIB, int, inclusive=True, unit=" MiB (a robot reserves about 120 MiB for its threads)"),
         default=None,
-        help="each robot's RLIMIT_DATA cap",
+        help="each robot's RLIMIT_DATA cap (default: none)",
     )
     up.add_argument(
         "--robot-nice",
@@ -165,6 +171,7 @@ def add_dash_commands(sub) -> None:
         "--connect",
         action="append",
         default=[],
+        type=endpoint,
         metavar="ENDPOINT",
         help="a router of the run, e.g. tcp/127.0.0.1:7447",
     )

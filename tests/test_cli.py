@@ -25,6 +25,8 @@ BAD = [
     (["up", "--clock", "paced", "--speed", "inf"], "argument --speed: inf: must be a finite number"),
     (["up", "--robot-nice", "99"], "argument --robot-nice: 99: must be at most 19"),
     (["plot", "x.trace", "--dpi", "100000"], "argument --dpi: 100000: must be at most 1200"),
+    (["dash", "--run", "r", "--connect", "http://foo"], "argument --connect: http://foo: not a Zenoh endpoint"),
+    (["dash", "--run", "r", "--connect", "tcp/foo"], "argument --connect: tcp/foo: expected tcp/HOST:PORT"),
     (["host", "--deploy", "d.toml", "--host", "a", "--mem-mib", "64"], "argument --mem-mib: 64: must be at least 128"),
     (["up", "--robots", "many"], "argument --robots: invalid int value: 'many'"),
     (["sweep", "x.toml", "--out", "no/such/r.parquet"], "argument --out: no/such/r.parquet: its directory no/such"),
@@ -129,3 +131,25 @@ def test_a_replay_into_a_pipe_prints_the_run_s_last_screen(capsys):
     assert main(["replay", str(TRACE)]) == 0
     out = capsys.readouterr().out
     assert "replay: " in out and "delivered 10/10" in out and "DONE" in out
+
+
+def test_params_has_a_header_units_and_a_preset_s_own_values(capsys):
+    assert main(["params"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].split() == ["parameter", "paper", "value", "unit", "meaning"]
+    assert any(line.startswith("robot.speed_mps") and " m/s " in line for line in lines)
+    assert main(["params", "--preset", "canonical"]) == 0
+    out = capsys.readouterr().out
+    assert out.splitlines()[0].split()[1:3] == ["canonical", "value"]
+    assert "*: the canonical preset's value, not the parameter's own default" in out
+    switch = next(line for line in out.splitlines() if line.startswith("cpfa.p_switch_search"))
+    assert "*" in switch
+
+
+def test_up_help_says_each_default(capsys):
+    with pytest.raises(SystemExit):
+        main(["up", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    for said in ("robots in the swarm (default: 16)", "(default: lockstep)", "RLIMIT_DATA cap (default: none)"):
+        assert said in text, said
+    assert "(0: the same) (default: 0)" in text
