@@ -13,6 +13,7 @@ import queue
 import time
 from typing import Any
 
+from dashboard.state import ROBOT_FIELDS
 from protocol import codec
 from protocol.keys import Keys
 
@@ -37,6 +38,14 @@ def summary(kind: str, msg: dict[str, Any]) -> str:
         return f"{msg['n']}x{msg['n']} grid  {sum(visits)} visits  {len(msg['waypoints'])} waypoints"
     procs = msg.get("procs", msg)
     return f"{len(procs.get('robots', {}))} robot processes"
+
+
+def named(kind: str, msg: dict[str, Any]) -> dict[str, Any]:
+    """A message for JSON: telemetry's robot rows (positional on the wire) as maps of
+    their fields, so that a reader need not know the row's order."""
+    if kind != "telemetry":
+        return msg
+    return {**msg, "robots": [dict(zip(ROBOT_FIELDS, row)) for row in msg["robots"]]}
 
 
 def echo(session, run: str, which: str, as_json: bool, count: int | None, out=print) -> int:
@@ -65,7 +74,11 @@ def echo(session, run: str, which: str, as_json: bool, count: int | None, out=pr
                 out(json.dumps({"key": key, "rejected": exc.reason}) if as_json else f"{key}  rejected: {exc.reason}")
                 continue
             stamp = round(time.time(), 3)
-            out(json.dumps({"key": key, "at": stamp, "message": msg}) if as_json else f"{key}  {summary(kind, msg)}")
+            out(
+                json.dumps({"key": key, "at": stamp, "message": named(kind, msg)})
+                if as_json
+                else f"{key}  {summary(kind, msg)}"
+            )
             n += 1
     finally:
         for s in subs:

@@ -344,3 +344,15 @@ def test_the_summary_of_a_run_over_hosts_counts_every_host_s_robots_and_an_inter
     assert "3 robots on 2 hosts" in text_of(render_summary(over_hosts), 120)
     stopped = {**rec, "completion_time_s": None, "interrupted": True, "sim_time_s": 168.0}
     assert "interrupted at 168 s (simulated)" in text_of(render_summary(stopped), 120)
+
+
+def test_echo_names_a_telemetry_robot_s_fields(recorded):
+    from dashboard.echo import named
+    from dashboard.replay import frames
+    from protocol import codec
+
+    _, kind, payload = next(f for f in frames(recorded[0]) if f[1] == "telemetry")
+    msg = codec.decode(kind, payload)
+    robot = named(kind, msg)["robots"][0]
+    assert robot["x"] == msg["robots"][0][0] and robot["state"] == msg["robots"][0][3]
+    assert named("grid", {"n": 1}) == {"n": 1}

@@ -725,6 +725,8 @@ def test_forage_echo_prints_what_an_observer_may_read_decoded(root, tmp_path):
         assert len(got) == 6 and {g["key"].rsplit("/", 2)[-2] for g in got} <= {"world", "server", "procs"}
         telemetry = [g["message"] for g in got if g["key"].endswith("world/telemetry")]
         assert telemetry and {"time_s", "delivered", "robots"} <= set(telemetry[0])
+        robot = telemetry[0]["robots"][0]  # named fields, not a bare row
+        assert set(robot) == {"x", "y", "heading", "state", "carrying", "alive", "trips", "queue", "heard"}
         table = subprocess.run(
             [*echo, "--key", "grid", "--count", "1"], cwd=root, capture_output=True, text=True, timeout=60
         )
