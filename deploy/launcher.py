@@ -117,7 +117,7 @@ class Launcher:
         self.clock = clock
         self.speed = speed
         self.run = run or f"run-{os.getpid()}-{secrets.token_hex(3)}"
-        self.dir = given_run_dir(Path(run_dir)) if run_dir else new_run_dir()
+        self.dir = given_run_dir(Path(run_dir)) if run_dir else new_run_dir(name=self.run)
         self.deployment = deployment
         self.lease_ms = lease_ms
         self.world_grace_s = world_grace_s

@@ -73,10 +73,13 @@ def check_folders_above(path: Path, what: str) -> None:
             )
 
 
-def new_run_dir(base: Path = RUNS_DIR, kept: int = RUNS_KEPT, idle_s: float = RUNS_IDLE_S) -> Path:
+def new_run_dir(
+    base: Path = RUNS_DIR, kept: int = RUNS_KEPT, idle_s: float = RUNS_IDLE_S, name: str | None = None
+) -> Path:
     """A fresh run directory under ``base`` (made 0700, or checked to be private), after
     removing the old ones beyond the newest ``kept`` (this one included) that have been
-    idle for ``idle_s``."""
+    idle for ``idle_s``; named ``name`` (the run's, so that one is found by the other),
+    or ``name`` and a random tail when that is taken."""
     try:
         base.mkdir(mode=0o700, parents=True)
     except FileExistsError:
@@ -94,6 +97,12 @@ def new_run_dir(base: Path = RUNS_DIR, kept: int = RUNS_KEPT, idle_s: float = RU
     for mtime, path in runs[max(kept - 1, 0) :]:
         if now - mtime > idle_s and path.is_dir():
             shutil.rmtree(path, ignore_errors=True)
+    if name is not None and name.startswith("run-") and RUN_NAME.match(name):
+        try:
+            (base / name).mkdir(mode=0o700)
+            return base / name
+        except FileExistsError:
+            return Path(tempfile.mkdtemp(prefix=f"{name}-", dir=base))
     return Path(tempfile.mkdtemp(prefix="run-", dir=base))
 
 

@@ -270,3 +270,11 @@ def test_a_deeply_nested_connection_file_is_one_line(tmp_path, capsys):
         assert main([command, "--run-dir", str(tmp_path)]) == 2
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and "nested too deep" in err, err
+
+
+def test_a_run_s_directory_is_named_for_the_run_and_a_taken_name_gets_a_tail(tmp_path):
+    first = new_run_dir(tmp_path, name="run-123-abcdef")
+    assert first == tmp_path / "run-123-abcdef" and _mode(first) == 0o700
+    again = new_run_dir(tmp_path, name="run-123-abcdef")
+    assert again != first and again.name.startswith("run-123-abcdef-") and _mode(again) == 0o700
+    assert new_run_dir(tmp_path, name="../escape").parent == tmp_path  # no name of a run: a fresh one
