@@ -184,10 +184,10 @@ class NoTelemetry(RuntimeError):
     """Nothing came from the run: it is not running under that name."""
 
 
-def attach(session, run: str, silent_s: float = SILENT_S) -> DashState:
+def attach(session, run: str, silent_s: float = SILENT_S, scenario=None) -> DashState:
     """`forage dash`: watch a running deployment until q or the run's end; the last state.
     NoTelemetry if the run sends nothing for ``silent_s`` from the start."""
-    state = DashState(run=run)
+    state = DashState(run=run, scenario=scenario)
     feed = Feed(session, Keys(run))
     view = LiveView(state)
     keyboard = Keyboard()

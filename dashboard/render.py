@@ -66,7 +66,9 @@ def render_map(state: DashState, width: int, height: int) -> Panel:
     half = _arena_half(state)
     others: dict[str, str] = {}  # a plugin's own states: their first letter
     robots = [(r, *glyph_of("dead" if not r["alive"] else r["state"], others)) for r in state.robots()]
-    lines = textwrap.wrap(_legend(others, state.show_grid and state.grid is not None), cols)
+    heat = state.show_grid and state.grid is not None
+    top = max((v + r for v, r in zip(state.grid["visits"], state.grid["reservations"])), default=0) if heat else 0
+    lines = textwrap.wrap(_legend(others, heat, top), cols)
     legend = Text("\n".join(lines), style="dim")
     rows = max(4, height - 2 - len(lines))
     cells = [[(" ", "") for _ in range(cols)] for _ in range(rows)]
@@ -90,16 +92,16 @@ def render_map(state: DashState, width: int, height: int) -> Panel:
     return Panel(body, title=title, height=height, padding=0)  # the map fills the frame
 
 
-def _legend(others: dict[str, str], heat: bool) -> str:
+def _legend(others: dict[str, str], heat: bool, top: int = 0) -> str:
     """Every mark the map draws: the nest, resources, each state's letter (upper case while
-    carrying) and, with the grid on, what its shades mean."""
+    carrying) and, with the grid on, what its shades mean, in counts."""
     if others:  # a plugin's run: its states, and the world's own
         states = [f"{g}={plain(s[:16])}" for s, g in sorted(others.items())][:MAX_OTHER_STATES] + ["x=dead"]
-    else:
-        states = [f"{v[0]}={k}" for k, v in GLYPHS.items() if k and k != "rebooting"]
+    else:  # the nest is N; a robot in it, n
+        states = [f"{v[0]}={'in-nest' if k == 'nest' else k}" for k, v in GLYPHS.items() if k and k != "rebooting"]
     marks = ["N=nest", "·=resource", *states, "UPPER=carrying"]
     if heat:
-        marks.append("shade: grid visits + reservations, dark=few light=most")
+        marks.append(f"shade: grid visits + reservations, 0 dark to {top} light")
     return " ".join(marks)
 
 
@@ -156,19 +158,36 @@ def expected_end_s(time_s: float, done: int, total: int) -> float | None:
     return time_s / share
 
 
+def _eta(time_s: float, done: int, total: int, scenario) -> str:
+    """The estimated simulated time to go; a run whose estimated end lies past its time
+    limit (when the dashboard knows it) is said to be on course to be censored."""
+    end = expected_end_s(time_s, done, total)
+    if end is None:
+        return ""
+    limit = scenario.time_limit_s if scenario is not None else None
+    if limit is not None and end > limit:
+        return f"  on course to stop at the time limit, {limit:,.0f} s (est. end {end:,.0f} s)"
+    return f"  ~{end - time_s:,.0f} sim s to go (est.)"
+
+
 def render_progress(state: DashState) -> Panel:
     t = state.telemetry or {"delivered": 0, "total": 1, "time_s": 0.0, "wall_s": 0.0}
     done, total = t["delivered"], max(1, t["total"])
     factor = t["time_s"] / t["wall_s"] if t.get("wall_s") else 0.0
-    end = expected_end_s(t["time_s"], done, total)
-    eta = f"  ~{end - t['time_s']:,.0f} sim s to go (est.)" if end is not None and not state.done else ""
+    eta = "" if state.done else _eta(t["time_s"], done, total, state.scenario)
     tenths = "  ".join(f"{k * 10}%:{state.tenths[k]:.0f}" for k in sorted(state.tenths))
     pace = f"replay at {state.replay_speed:g}x the recording" if state.replay_speed else f"{factor:,.0f}x real time"
     status = "   DONE" if state.done else ""
-    paused = "PAUSED (p resumes)   " if state.paused else ""  # first: a long line loses its end
+    # first: a long line loses its end
+    paused = (
+        ("PAUSED (p resumes)   " if state.replay_speed else "PAUSED: the run goes on (p resumes)   ")
+        if state.paused
+        else ""
+    )
     keys = "q quit · p pause · g grid" + (" · + / - speed" if state.replay_speed else "")
+    share = f"{done * 100 // total}%"  # floored: 43 of 48 is 89 %, not 90
     body = Group(
-        Text(f"{paused}delivered {done}/{total} ({done / total:.0%})   t = {t['time_s']:,.0f} s   {pace}{eta}{status}"),
+        Text(f"{paused}delivered {done}/{total} ({share})   t = {t['time_s']:,.0f} s   {pace}{eta}{status}"),
         Text(tenths or "no tenth reached yet", style="dim"),
         ProgressBar(total=total, completed=done, width=None),
     )
@@ -210,6 +229,8 @@ def render_robots(state: DashState, max_rows: int, width: int = 80) -> Panel:
             table.add_row(str(r["id"]), Text(plain(r["state"] or "-")[:9]), load, str(r["trips"]), str(r["queue"]), up)
     more = len(robots) - len(shown)
     title = f"robots ({len(robots)})" + (f", {more} more not shown" if more > 0 else "")
+    if wide:
+        title += " · heard ago: wall seconds"  # the world's clock would read other seconds
     return Panel(table, title=title)
 
 

@@ -32,7 +32,7 @@ class Monitor:
         self.dash = dash
         self.trace = trace
         self.quiet = quiet
-        self.state = DashState(run=launcher.run)
+        self.state = DashState(run=launcher.run, scenario=launcher.scenario)
         self.view = LiveView(self.state) if dash else None
         self.keyboard = Keyboard()
         self.session = self.feed = self.procs_pub = self.live = None

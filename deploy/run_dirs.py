@@ -157,6 +157,19 @@ def read_connect(path: Path) -> dict[str, Any]:
     return info
 
 
+def read_run_scenario(run_dir: Path):
+    """The scenario a run directory's launcher wrote (scenario.json), checked as any input
+    and held to the connection file's rules; None if it is not there or not one."""
+    from dashboard.state import parse_scenario
+
+    try:
+        return parse_scenario(
+            _read_small(run_dir / "scenario.json", CONNECT_MAX_BYTES, "scenario file", own=True).encode()
+        )
+    except ConnectError:
+        return None
+
+
 def check_credentials_file(path: Path) -> None:
     _read_small(path, CREDENTIALS_MAX_BYTES, "credentials file", own=True)
 

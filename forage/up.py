@@ -204,7 +204,7 @@ def cmd_dash(args: argparse.Namespace) -> int:
     import zenoh
 
     from dashboard.live import NoTelemetry, attach
-    from deploy.run_dirs import ConnectError, check_credentials_file, read_connect
+    from deploy.run_dirs import ConnectError, check_credentials_file, read_connect, read_run_scenario
     from protocol.security import CredentialsError, read_credentials
     from protocol.session import config
 
@@ -239,7 +239,7 @@ def cmd_dash(args: argparse.Namespace) -> int:
         return 1
     with session:
         try:
-            state = attach(session, run)
+            state = attach(session, run, scenario=read_run_scenario(run_dir) if run_dir else None)
         except NoTelemetry as exc:
             print(f"forage dash: {exc} (forage up prints it)", file=sys.stderr)
             return 1

@@ -110,7 +110,8 @@ def test_map_draws_nest_robots_and_resources(recorded, width, height):
 @pytest.mark.parametrize("width", [40, 80, 160])
 def test_the_map_s_legend_is_whole_at_every_width(recorded, width):
     state = replayed(recorded[0], 0.5)
-    text = " ".join(text_of(render_map(state, width, 30), width).split())  # the wrapping undone
+    lines = text_of(render_map(state, width, 30), width).splitlines()
+    text = " ".join(" ".join(line.strip("│╭╮╰╯─ ") for line in lines).split())  # the wrapping undone
     for mark in ("N=nest", "·=resource", "s=searching", "x=dead", "UPPER=carrying", "shade: grid visits"):
         assert mark in text, (mark, width)
 
@@ -119,9 +120,9 @@ def test_the_header_says_paused_replay_and_the_keys(recorded):
     state = replayed(recorded[0], 0.5)
     live = text_of(render_progress(state), 100)
     assert "x real time" in live and "q quit · p pause · g grid" in live and "PAUSED" not in live
-    assert "heard ago" in text_of(render_robots(state, 10, 100), 100)  # its unit: seconds, since
+    assert "heard ago: wall seconds" in text_of(render_robots(state, 10, 100), 100)  # its unit
     state.paused = True
-    assert "PAUSED (p resumes)" in text_of(render_progress(state), 100)
+    assert "PAUSED: the run goes on (p resumes)" in text_of(render_progress(state), 120)
     state.replay_speed, state.run = 8.0, "run.trace"
     replay = text_of(render_progress(state), 100)
     assert "replay at 8x the recording" in replay and "replay: run.trace" in replay and "+ / - speed" in replay
@@ -356,3 +357,15 @@ def test_echo_names_a_telemetry_robot_s_fields(recorded):
     robot = named(kind, msg)["robots"][0]
     assert robot["x"] == msg["robots"][0][0] and robot["state"] == msg["robots"][0][3]
     assert named("grid", {"n": 1}) == {"n": 1}
+
+
+def test_the_header_floors_its_share_and_knows_a_run_bound_for_its_time_limit(recorded):
+    from protocol.scenario import Scenario
+
+    state = replayed(recorded[0], 0.5)
+    state.telemetry = {**state.telemetry, "delivered": 43, "total": 48, "time_s": 150.0}
+    assert "delivered 43/48 (89%)" in text_of(render_progress(state), 160)
+    assert "sim s to go" in text_of(render_progress(state), 160)
+    state.scenario = Scenario(time_limit_s=160.0)  # at this pace the end lies beyond it
+    said = text_of(render_progress(state), 200)
+    assert "on course to stop at the time limit, 160 s" in said and "to go" not in said

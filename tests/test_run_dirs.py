@@ -278,3 +278,17 @@ def test_a_run_s_directory_is_named_for_the_run_and_a_taken_name_gets_a_tail(tmp
     again = new_run_dir(tmp_path, name="run-123-abcdef")
     assert again != first and again.name.startswith("run-123-abcdef-") and _mode(again) == 0o700
     assert new_run_dir(tmp_path, name="../escape").parent == tmp_path  # no name of a run: a fresh one
+
+
+def test_a_run_directory_s_scenario_is_read_for_the_dashboard_and_junk_is_not(tmp_path):
+    from deploy.run_dirs import read_run_scenario
+    from protocol.scenario import Scenario
+
+    sc = Scenario(robots=5, arena_m=8.0, time_limit_s=900.0)
+    (tmp_path / "scenario.json").write_text(json.dumps(sc.to_dict()))
+    (tmp_path / "scenario.json").chmod(0o600)
+    assert read_run_scenario(tmp_path) == sc
+    (tmp_path / "scenario.json").write_text('{"robots": "many"}')
+    assert read_run_scenario(tmp_path) is None
+    (tmp_path / "scenario.json").unlink()
+    assert read_run_scenario(tmp_path) is None
