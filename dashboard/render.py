@@ -171,20 +171,22 @@ def _eta(time_s: float, done: int, total: int, scenario) -> str:
 
 
 def render_progress(state: DashState) -> Panel:
-    t = state.telemetry or {"delivered": 0, "total": 1, "time_s": 0.0, "wall_s": 0.0}
+    if state.telemetry is None:  # not a made-up 0/1 before the world has said anything
+        return Panel(Text("waiting for the world's first telemetry ..."), title="collection")
+    t = state.telemetry
     done, total = t["delivered"], max(1, t["total"])
     factor = t["time_s"] / t["wall_s"] if t.get("wall_s") else 0.0
     eta = "" if state.done else _eta(t["time_s"], done, total, state.scenario)
     tenths = "  ".join(f"{k * 10}%:{state.tenths[k]:.0f}" for k in sorted(state.tenths))
-    pace = f"replay at {state.replay_speed:g}x the recording" if state.replay_speed else f"{factor:,.0f}x real time"
-    status = "   DONE" if state.done else ""
+    pace = f"replay at {state.replay_speed:g}x simulated time" if state.replay_speed else f"{factor:,.0f}x real time"
+    status = ("   DONE" if state.done else "") + ("   end of the trace: q quits" if state.ended else "")
     # first: a long line loses its end
     paused = (
         ("PAUSED (p resumes)   " if state.replay_speed else "PAUSED: the run goes on (p resumes)   ")
         if state.paused
         else ""
     )
-    keys = "q quit · p pause · g grid" + (" · + / - speed" if state.replay_speed else "")
+    keys = "q quit · p pause · g grid" + (" · n step · ] [ seek 60 s · + / - speed" if state.replay_speed else "")
     share = f"{done * 100 // total}%"  # floored: 43 of 48 is 89 %, not 90
     body = Group(
         Text(f"{paused}delivered {done}/{total} ({share})   t = {t['time_s']:,.0f} s   {pace}{eta}{status}"),

@@ -1,6 +1,7 @@
 """`forage replay TRACE`: play a recorded run (forage up --trace) in the same dashboard.
 
-Keys: p or space pauses, + and - change the speed, g toggles the grid, q quits.
+Keys: p or space pauses, n steps a frame, ] and [ seek a minute on and back, + and - change
+the speed, g toggles the grid, q quits; at the end the last frame stays until q.
 """
 
 from __future__ import annotations
@@ -15,7 +16,8 @@ from rich.live import Live
 
 from dashboard.live import Keyboard, LiveView, apply_message
 from dashboard.render import render_dashboard
-from dashboard.state import DashState, parse_scenario
+from dashboard.state import REPLAY_SPEED, DashState, parse_scenario
+from protocol import codec
 
 PRINTED_HEIGHT = 40  # the lines of the one screen a replay into a pipe or file prints
 
@@ -70,7 +72,15 @@ def frames(path: str, cut_off: list | None = None):
         cut_off.append(left)
 
 
-def replay(path: str, speed: float = 1.0, console=None, cut_off: list | None = None) -> DashState:
+SEEK_S = 60.0  # ] and [ move this many simulated seconds
+
+
+def replay(
+    path: str, speed: float = REPLAY_SPEED, console=None, cut_off: list | None = None, hold_end: bool = True
+) -> DashState:
+    """Play a trace in the dashboard at ``speed`` simulated seconds a second (the keys:
+    p pauses, n steps a frame, ] and [ seek a minute on and back, + and - change the speed,
+    q quits); at its end the last frame stays until q (``hold_end``, on a terminal)."""
     next(iter(frames(path)))  # a file that is no trace: its error before the screen is taken
     state = DashState(run=path, replay_speed=speed)
     if console is None and not sys.stdout.isatty():
@@ -78,27 +88,87 @@ def replay(path: str, speed: float = 1.0, console=None, cut_off: list | None = N
     view = LiveView(state, console)
     keyboard = Keyboard()
     with keyboard.active(), Live(console=view.console, screen=console is None, auto_refresh=False) as live:
-        clock = 0.0  # trace time shown so far
-        last = time.monotonic()
-        for at, kind, payload in frames(path, cut_off):
-            while clock < at and not view.quit:
+        player = _Player(path, state, view, cut_off)
+        while not view.quit and not player.play(keyboard, live):
+            state = player.state  # seeking back: the trace again, from its start
+        state = player.state
+        state.ended = True
+        view.draw(live, force=True)
+        while hold_end and keyboard.tty and not view.quit:
+            view.handle_keys(keyboard.pressed())
+            time.sleep(0.05)
+    return state
+
+
+class _Player:
+    """The trace played against a clock of simulated seconds; ``play`` returns False when
+    a seek back needs the trace read again from its start (its state rebuilt silently)."""
+
+    def __init__(self, path: str, state: DashState, view: LiveView, cut_off: list | None):
+        self.path, self.state, self.view, self.cut_off = path, state, view, cut_off
+        self.clock: float | None = None  # the simulated time shown
+        self.skip_to = -1.0  # frames before this simulated time apply without waiting
+
+    def play(self, keyboard, live) -> bool:
+        state, view = self.state, self.view
+        last, cut = time.monotonic(), []
+        for _, kind, payload in frames(self.path, cut):
+            t = _sim_time(kind, payload)
+            while t is not None and self.clock is not None and self.clock < t and t > self.skip_to and not view.quit:
                 keys = keyboard.pressed()
-                for k in keys:
-                    speed = speed * 2 if k == "+" else speed / 2 if k == "-" else speed
-                    if k in "+-":
-                        state.replay_speed, view.dirty = speed, True
                 view.handle_keys(keys)
+                if self._seek(keys, t):
+                    if self.skip_to < self.clock:  # back: again from the start
+                        self._restart()
+                        return False
+                    break
                 now = time.monotonic()
                 if not state.paused:
-                    clock += (now - last) * speed
+                    self.clock += (now - last) * state.replay_speed
                 last = now
                 view.draw(live)
                 time.sleep(0.02)
             if view.quit:
-                break
+                return True
+            if t is not None:
+                self.clock = t if self.clock is None else max(self.clock, t)
             apply_message(state, kind, payload)
-        view.draw(live, force=True)
-    return state
+        if self.cut_off is not None:
+            self.cut_off[:] = cut
+        return True
+
+    def _seek(self, keys: list[str], next_t: float) -> bool:
+        """+ - change the speed; n steps to the next frame; ] [ seek. True if the clock moved."""
+        state = self.state
+        for k in keys:
+            if k in "+-":
+                state.replay_speed *= 2 if k == "+" else 0.5
+                self.view.dirty = True
+            elif k == "n":
+                self.clock = next_t
+                return True
+            elif k in "][":
+                self.skip_to = self.clock + (SEEK_S if k == "]" else -SEEK_S)
+                if k == "]":
+                    self.clock = self.skip_to
+                return True
+        return False
+
+    def _restart(self) -> None:
+        old = self.state
+        self.state = DashState(run=old.run, replay_speed=old.replay_speed, show_grid=old.show_grid, paused=old.paused)
+        self.view.state = self.state
+        self.clock = max(0.0, self.skip_to)
+
+
+def _sim_time(kind: str, payload: bytes) -> float | None:
+    """A telemetry frame's simulated time (the others carry none, and play with it)."""
+    if kind != "telemetry":
+        return None
+    try:
+        return codec.decode("telemetry", payload)["time_s"]
+    except codec.ProtocolError:
+        return None
 
 
 def _printed(path: str, state: DashState, cut_off: list | None) -> DashState:

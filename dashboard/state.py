@@ -12,6 +12,7 @@ from typing import Any
 
 ROBOT_FIELDS = ("x", "y", "heading", "state", "carrying", "alive", "trips", "queue", "heard")
 EVENT_LOG = 200
+REPLAY_SPEED = 20.0  # forage replay: simulated seconds a wall second (the default run's 3,000 s in 2.5 min)
 SCENARIO_MAX_BYTES = 64 * 1024  # a trace's scenario frame
 
 
@@ -43,7 +44,8 @@ class DashState:
     rejected: Counter = field(default_factory=Counter)  # bad messages dropped, by kind.reason
     show_grid: bool = True
     paused: bool = False
-    replay_speed: float | None = None  # a replay: x the recording's speed (None: live)
+    replay_speed: float | None = None  # a replay: simulated seconds a wall second (None: live)
+    ended: bool = False  # a replay at the trace's end
     scenario: Any = None  # a trace's, when it names one
     _last: tuple[float, dict[str, int]] | None = None
     _delivered: int = 0

@@ -8,6 +8,7 @@ import sys
 import time
 from pathlib import Path
 
+from dashboard.state import REPLAY_SPEED
 from deploy.launcher import ROBOT_NICE, Launcher
 from deploy.run import RunInterrupted, run_deployment
 from forage.options import MIN_MEM_MIB, above, endpoint, new_file, scenario_from_args
@@ -181,7 +182,9 @@ def add_dash_commands(sub) -> None:
     dash.set_defaults(func=cmd_dash)
     replay = sub.add_parser("replay", help="play a trace recorded with forage up --trace")
     replay.add_argument("trace")
-    replay.add_argument("--speed", type=above(0), default=1.0, help="K x the recorded speed")
+    replay.add_argument(
+        "--speed", type=above(0), default=REPLAY_SPEED, help="simulated seconds a second (+ and - change it)"
+    )
     replay.set_defaults(func=cmd_replay)
 
 

@@ -125,7 +125,7 @@ def test_the_header_says_paused_replay_and_the_keys(recorded):
     assert "PAUSED: the run goes on (p resumes)" in text_of(render_progress(state), 120)
     state.replay_speed, state.run = 8.0, "run.trace"
     replay = text_of(render_progress(state), 100)
-    assert "replay at 8x the recording" in replay and "replay: run.trace" in replay and "+ / - speed" in replay
+    assert "replay at 8x simulated time" in replay and "replay: run.trace" in replay and "+ / - speed" in replay
 
 
 def test_live_tenths_are_the_record_s_own(recorded):
@@ -369,3 +369,44 @@ def test_the_header_floors_its_share_and_knows_a_run_bound_for_its_time_limit(re
     state.scenario = Scenario(time_limit_s=160.0)  # at this pace the end lies beyond it
     said = text_of(render_progress(state), 200)
     assert "on course to stop at the time limit, 160 s" in said and "to go" not in said
+
+
+class _Keys:
+    """Key presses as a script: one each time the player looks."""
+
+    tty = False
+
+    def __init__(self, *script):
+        self.script = list(script)
+
+    def pressed(self):
+        return [self.script.pop(0)] if self.script else []
+
+
+def _player(trace):
+    import io
+
+    from rich.console import Console
+    from rich.live import Live
+
+    from dashboard.live import LiveView
+    from dashboard.replay import _Player
+
+    state = DashState(run=trace, replay_speed=1.0)  # a second a second: only seeking gets anywhere
+    view = LiveView(state, Console(file=io.StringIO(), width=100))
+    return _Player(trace, state, view, []), Live(console=view.console, auto_refresh=False)
+
+
+def test_a_replay_plays_simulated_time_and_seeks_on_and_back(recorded):
+    trace, record = recorded
+    player, live = _player(trace)
+    with live:
+        assert player.play(_Keys(*"]" * 15), live)  # 15 minutes of simulated time on: the end
+    assert player.state.telemetry["delivered"] == record["collected"]
+    player, live = _player(trace)
+    with live:
+        assert not player.play(_Keys("]", "]", "]", "["), live)  # back a minute: the trace again
+        assert 119 <= player.clock <= 121 and player.state.telemetry is None  # rebuilt from its start
+        player.state.replay_speed = 1e6
+        assert player.play(_Keys(), live)
+    assert player.state.telemetry["delivered"] == record["collected"]
