@@ -23,6 +23,8 @@ from dashboard.replay import trace_scenario
 from dashboard.series import messages
 
 MAX_SAMPLES = 4000  # telemetry frames kept of a trace, whatever its length
+MAX_GRIDS = 200  # grid snapshots kept, for the film's heat map
+TRAIL = 12  # a robot's trail in the film: its last this many samples
 NEST_RADIUS_M = 0.25  # the default scenario's, for a trace that does not name its scenario
 ROBOT_COLOURS = "tab20"
 
@@ -39,6 +41,7 @@ class Run:
     grid: dict | None = None
     first_resources: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     gone_at: np.ndarray = field(default_factory=lambda: np.zeros(0))  # each first resource: when it went
+    grids: list[tuple[float, np.ndarray]] = field(default_factory=list)  # (time, visits + reservations), sampled
     scenario: Any = None  # the trace's own (its first frame), if it names one
     cut_off: int = 0  # bytes of a frame left at the end: a trace cut short
     frames: int = 0  # telemetry frames read (before sampling)
@@ -71,6 +74,7 @@ def read(path: str) -> Run:
     for _, kind, msg in messages(path, cut):
         if kind == "grid":
             run.grid = msg
+            _keep_grid(run, msg)
         if kind != "telemetry":
             continue
         res = np.array(msg["resources"], dtype=float).reshape(-1, 2)
@@ -92,6 +96,19 @@ def read(path: str) -> Run:
         raise ValueError(f"{path}: the trace holds no telemetry")
     run.cut_off = cut[0] if cut else 0
     return run
+
+
+def _keep_grid(run: Run, msg: dict) -> None:
+    """The grid as of the last telemetry frame read, at most MAX_GRIDS of them (every other
+    dropped when that many are held): the film's heat map."""
+    at = run.times[-1] if run.times else 0.0
+    counts = (np.array(msg["visits"]) + np.array(msg["reservations"])).reshape(msg["n"], msg["n"]).T
+    if run.grids and run.grids[-1][0] == at:
+        run.grids[-1] = (at, counts)
+    else:
+        run.grids.append((at, counts))
+    if len(run.grids) > MAX_GRIDS:
+        run.grids = run.grids[::2] + ([run.grids[-1]] if len(run.grids) % 2 == 0 else [])
 
 
 def _keep(run: Run, msg: dict, res: np.ndarray) -> None:
@@ -173,7 +190,10 @@ def title(run: Run) -> str:
 
 
 def film(run: Run, out: str | Path, frames: int = 100, fps: int = 10, size_in: float = 6.0) -> Path:
-    """The run frame by frame: GIF, or MP4 when ``out`` ends in .mp4 and ffmpeg exists."""
+    """The run frame by frame: GIF, or MP4 when ``out`` ends in .mp4 and ffmpeg exists.
+    Each frame: the grid's heat map as of then, the resources still out (coloured as in
+    the picture: by when they will be collected, hollow if never), each robot with its
+    id and its trail, and the time and count above the arena."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -187,24 +207,46 @@ def film(run: Run, out: str | Path, frames: int = 100, fps: int = 10, size_in: f
     picks = np.unique(np.searchsorted(times, np.linspace(times[0], times[-1], max(2, frames))))
     picks = picks[picks < len(times)]
     half = run.half
-    fig, ax = plt.subplots(figsize=(size_in, size_in), dpi=80)
+    fig, ax = plt.subplots(figsize=(size_in, size_in * 1.08), dpi=80, layout="constrained")
     ax.set(xlim=(-half, half), ylim=(-half, half), aspect="equal", xlabel="x (m)", ylabel="y (m)")
+    top = max((int(c.max()) for _, c in run.grids), default=1) or 1
+    heat = ax.imshow(
+        np.zeros((1, 1)), origin="lower", extent=(-half, half, -half, half), cmap="Greys", alpha=0.45, vmin=0, vmax=top
+    )
     ax.add_patch(plt.Circle((0, 0), run.nest_radius_m, facecolor="red", edgecolor="black", alpha=0.8, zorder=5))
-    if run.name:
-        ax.set_title(run.name, fontsize=9)
-    left = ax.scatter([], [], s=14, color="green", label="resources left")
-    bots = ax.scatter([], [], s=30, color="tab:blue", edgecolors="black", label="robots (orange: carrying)")
-    clock = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top", fontsize=11)
-    ax.legend(loc="upper right", fontsize=8)
+    gone, res = run.gone_at, run.first_resources
+    later = ax.scatter([], [], s=16, c=[], cmap="viridis", vmin=0, vmax=max(times[-1], 1), label="resources left")
+    never = ax.scatter([], [], s=18, facecolors="none", edgecolors="green")
+    cmap = plt.get_cmap(ROBOT_COLOURS)
+    n = len(run.poses[0]) if run.poses else 0
+    trails = [ax.plot([], [], lw=1.0, alpha=0.6, color=cmap(r % cmap.N))[0] for r in range(n)]
+    bots = ax.scatter([], [], s=34, edgecolors="black", zorder=6, label="robots (orange edge: carrying)")
+    ids = [ax.text(0, 0, str(r), fontsize=7, zorder=7, ha="left", va="bottom") for r in range(n if n <= 32 else 0)]
+    ax.legend(loc="upper right", fontsize=7, framealpha=0.8)
+    head = run.name + "\n" if run.name else ""
 
     def draw(k):
         i = picks[k]
-        left.set_offsets(run.left[i] if len(run.left[i]) else np.zeros((0, 2)))
+        t = run.times[i]
+        grid = next((c for at, c in reversed(run.grids) if at <= t), None)
+        heat.set_data(grid if grid is not None else np.zeros((1, 1)))
+        out_still = np.isnan(gone) | (gone > t)
+        coloured = out_still & ~np.isnan(gone)
+        later.set_offsets(res[coloured] if coloured.any() else np.zeros((0, 2)))
+        later.set_array(gone[coloured])
+        hollow = np.isnan(gone)
+        never.set_offsets(res[hollow] if hollow.any() else np.zeros((0, 2)))
         p = run.poses[i]
+        same = [q for q in run.poses[max(0, i - TRAIL) : i + 1] if len(q) == len(p)]
+        for r, line in enumerate(trails[: len(p)]):
+            line.set_data([q[r, 0] for q in same], [q[r, 1] for q in same])
         bots.set_offsets(p[:, :2] if len(p) else np.zeros((0, 2)))
-        bots.set_color(["tab:orange" if c else "tab:blue" for c in p[:, 2]] if len(p) else [])
-        clock.set_text(f"t = {run.times[i]:,.0f} s   {run.delivered[i]}/{run.total} collected")
-        return left, bots, clock
+        bots.set_facecolor([cmap(r % cmap.N) for r in range(len(p))])
+        bots.set_edgecolor(["tab:orange" if c else "black" for c in p[:, 2]] if len(p) else [])
+        for r, label in enumerate(ids[: len(p)]):
+            label.set_position((p[r, 0] + 0.08, p[r, 1] + 0.08))
+        ax.set_title(f"{head}t = {t:,.0f} s   {run.delivered[i]}/{run.total} collected", fontsize=9)
+        return [heat, later, never, bots, *trails, *ids]
 
     anim = FuncAnimation(fig, draw, frames=len(picks), blit=False)
     writer = FFMpegWriter(fps=fps) if out.suffix == ".mp4" else PillowWriter(fps=fps)

@@ -127,3 +127,16 @@ def test_a_lockstep_trace_draws_what_forage_sim_s_trace_of_the_same_seed_draws(t
     assert up.times[-1] == sim.times[-1] == record["sim_time_s"]
     assert abs(up.frames - sim.frames) <= 2, (up.frames, sim.frames)  # a frame each simulated second
     assert up.frames >= record["sim_time_s"] - 2
+
+
+def test_the_film_shows_the_grid_as_of_each_frame_and_ids_for_its_robots(small, tmp_path):
+    run, _ = small
+    assert len(run.grids) >= 2 and run.grids[0][1].sum() < run.grids[-1][1].sum()  # the grid grows
+    assert len(run.grids) <= plot.MAX_GRIDS
+    gif = plot.film(run, tmp_path / "run.gif", frames=4)
+    with Image.open(gif) as im:
+        im.seek(im.n_frames - 1)
+        last = np.asarray(im.convert("RGB")).astype(int)
+    grey = (np.abs(last[..., 0] - last[..., 1]) < 4) & (np.abs(last[..., 1] - last[..., 2]) < 4)
+    shades = {tuple(v) for v in last[grey][:, :1].tolist()}
+    assert len(shades) > 5  # the heat map's greys, not a white arena
