@@ -133,7 +133,10 @@ def up_hosts(deployment_file: str, deployment, run_dir: str | None, insecure: bo
         return 2
     agents = _start_agents(deployment_file, deployment, root, insecure)
     hub = next(p for h, p in agents if h is deployment.hub)
+    names = ", ".join(h.name for h, _ in agents)
+    print(f"forage up: {len(agents)} hosts' agents started ({names}); their logs in {root}", file=sys.stderr)
     try:
+        _follow(hub, root / deployment.hub.name / "progress.json")
         out, _ = hub.communicate()
         for _, proc in agents:
             proc.wait(timeout=120)
@@ -156,6 +159,33 @@ def up_hosts(deployment_file: str, deployment, run_dir: str | None, insecure: bo
     for path in (root / "record.json", root / deployment.hub.name / "record.json"):
         write_private(path, json.dumps(record, indent=1) + "\n")
     return record
+
+
+PROGRESS_EVERY_S = 2.0
+
+
+def _follow(hub: subprocess.Popen, progress: Path) -> None:
+    """Until the world's host's agent ends: a line on stderr whenever the world's progress
+    file says something new (the swarm coming up, then the clock and the deliveries)."""
+    said = None
+    while hub.poll() is None:
+        try:
+            p = json.loads(progress.read_text())
+        except (OSError, ValueError):
+            p = None
+        line = _progress_line(p) if isinstance(p, dict) else None
+        if line and line != said:
+            print(f"forage up: {line}", file=sys.stderr, flush=True)
+            said = line
+        time.sleep(PROGRESS_EVERY_S)
+
+
+def _progress_line(p: dict) -> str | None:
+    if "robots_up" in p:
+        return f"{p['robots_up']} robots up, server {'up' if p.get('server_up') else 'not up yet'}"
+    if "time_s" in p and "delivered" in p:
+        return f"t = {p['time_s']:,.0f} s (simulated), {p['delivered']} delivered" + ("; done" if p.get("done") else "")
+    return None
 
 
 def _start_agents(deployment_file: str, deployment, root: Path, insecure: bool) -> list:

@@ -4,6 +4,7 @@ started as its own ``forage host`` process, the routers linked by mutual TLS."""
 
 import json
 import os
+import re
 import subprocess
 import sys
 import time
@@ -94,6 +95,9 @@ def test_forage_up_starts_each_host_s_agent_in_its_namespace_and_gives_the_inpro
     assert out.returncode == 0, out.stderr[-2000:]
     record = json.loads(out.stdout)
     assert record["collected"] == SCENARIO.resources
+    # the terminal follows the run: the agents started, then the world's progress
+    assert "forage up: 3 hosts' agents started (arena, swarm-a, swarm-b)" in out.stderr
+    assert re.search(r"forage up: t = [\d,]+ s \(simulated\), \d+ delivered", out.stderr), out.stderr
     assert record["robot_hosts"] == {str(r): "swarm-a" if r < 4 else "swarm-b" for r in range(8)}
     for name, ids in (("swarm-a", [0, 1, 2, 3]), ("swarm-b", [4, 5, 6, 7])):
         host = json.loads((tmp_path / "up" / name / "host.json").read_text())
