@@ -103,12 +103,12 @@ def main(argv=None) -> int:
         return MEMORY_EXIT
     finally:
         if node is not None:
-            node.close()
-            if args.result:
+            if args.result:  # first: closing the session may outlast the launcher's grace on a busy machine
                 from protocol.record import write_json
 
                 # one file per boot: a restarted robot's keeps its predecessor's
                 write_json(args.result.replace("{boot}", str(node.machine.boot_id)), node.report())
+            node.close()
         if session is not None:
             session.close()
 
