@@ -34,6 +34,7 @@ from typing import Any
 import pandas as pd
 
 from experiments.bases import NOT_BASE, SCENARIO_COLUMNS, difference, dropped, row_base
+from protocol.judge import BrainFault
 from protocol.provenance import provenance
 from protocol.scenario import (
     SCENARIO_FIELDS,
@@ -242,7 +243,8 @@ def failed(scenario: Scenario, exc: BaseException) -> dict[str, Any]:
         "scenario_hash": scenario.hash(),
         "collected": 0,
         "censored": True,
-        "error": f"{type(exc).__name__}: {exc}"[:500],
+        # a brain's fault says itself (robot, tick, kind, cause); anything else, its type too
+        "error": (str(exc) if isinstance(exc, BrainFault) else f"{type(exc).__name__}: {exc}")[:500],
     }
 
 

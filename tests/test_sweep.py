@@ -1,4 +1,5 @@
 import json
+import re
 import signal
 import subprocess
 import sys
@@ -286,7 +287,7 @@ seeds = 2
 robots = 4
 arena_m = 6.0
 resources = 4
-time_limit_s = 400.0
+time_limit_s = 3000.0
 [axes]
 distribution = ["random", "clustered"]
 variant = ["cpfa", "gcfa", "plus", "plus-sweep"]
@@ -432,7 +433,8 @@ def test_a_trial_that_fails_at_run_time_is_a_row_with_its_error_and_the_rest_are
     rows = run_sweep(load_sweep(f), tmp_path / "r.parquet", workers=2)
     failed = rows[rows["error"].notna()]
     assert len(rows) == 8 and 0 < len(failed) < 4
-    assert set(failed["error"]) == {"RuntimeError: the plugin broke"}
+    said = r"robot 1's brain failed at tick \d+: raised: RuntimeError: the plugin broke"
+    assert all(re.fullmatch(said, e) for e in failed["error"]), set(failed["error"])
     assert rows.loc[rows["error"].isna(), "sim_steps"].gt(0).all()  # the finished ones, kept
     table, out, _ = report(tmp_path / "r.parquet", tmp_path / "rep", make_plots=False)
     assert f"({len(failed)} failed trials left out" in (out / "report.md").read_text()
