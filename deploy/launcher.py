@@ -173,6 +173,8 @@ class Launcher:
         self.uss_next = 0  # the next child whose private memory is sampled
         self.rss: dict[str, int] = {}  # each live child's resident memory when last sampled
         self.pids_seen: set[int] = set()  # every robot process this run has had
+        self.groups: set[int] = set()  # every child's process group (its pid: a session of its own)
+        self.started_at = time.time()
         self.supervisor = Supervisor(restart, restart_delay_s)
         self.gate = StartGate(starting_max, STARTING_STALL_S, time.monotonic())
         self.monitor_failures: list[str] = []  # the monitor's errors (the run went on without it)
@@ -240,6 +242,7 @@ class Launcher:
             argv, stdin=subprocess.DEVNULL, stdout=log, stderr=log, env=env, start_new_session=True, umask=PRIVATE_UMASK
         )
         log.close()
+        self.groups.add(child.proc.pid)  # its own process group: what stop() signals, and orphans are sought in
 
     def robot_argv(self, rid: int, restarts: int) -> list[str]:
         argv = [

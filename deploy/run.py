@@ -86,9 +86,7 @@ def _supervise(launcher: Launcher, faults: Faults, on_tick, poll_s: float, callb
 def _record(launcher: Launcher, faults: Faults) -> dict[str, Any]:
     """The run's record, written to record.json (a host of several: its agent writes it)."""
     record = launcher.record() if launcher.world is not None else launcher.host_record()
-    # (a host of several on one machine shares the run's name: its own directory marks its processes)
-    mark = launcher.run if launcher.plan is None else str(launcher.dir)
-    record["processes"]["orphans"] = len(orphans(mark))
+    record["processes"]["orphans"] = len(orphans(launcher.groups, launcher.started_at))
     record["faults"] = {"log": [what for _, what in faults.log], "skipped": faults.skipped}
     if launcher.plan is None:
         tmp = launcher.dir / "record.json.tmp"  # whole or not at all, and its user's alone
@@ -124,15 +122,19 @@ def _lines(path: Path) -> list[str]:
         return []
 
 
-def orphans(mark: str) -> list[int]:
-    """Processes of this run (``mark`` in their command line) still alive, other than
-    this one and its parents (there should never be any after stop())."""
+def orphans(groups: set[int], since: float) -> list[int]:
+    """Processes still alive in the process groups of this launcher's children (each child
+    leads one: ``start_new_session``), other than this one and its parents; there should
+    never be any after stop(). Only processes started since the launcher was are counted,
+    so that a reused process-group id of someone else's is not."""
     found = []
     me = {os.getpid(), *(p.pid for p in psutil.Process().parents())}
-    for p in psutil.process_iter(["cmdline"]):
+    for p in psutil.process_iter(["create_time", "status"]):
         try:
-            if p.pid not in me and mark in " ".join(p.info["cmdline"] or []):
+            if p.pid in me or p.info["status"] == psutil.STATUS_ZOMBIE:  # a zombie is gone, but for its reaper
+                continue
+            if os.getpgid(p.pid) in groups and p.info["create_time"] >= since - 1.0:
                 found.append(p.pid)
-        except psutil.Error:
+        except (psutil.Error, ProcessLookupError, PermissionError):
             pass
     return found

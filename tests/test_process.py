@@ -115,3 +115,35 @@ def test_the_machine_load_is_a_share_of_all_cores_and_finds_its_busiest_window()
     # ... and its busiest window was the one core we kept busy, not the run's average
     assert 100.0 / os.cpu_count() - 10 <= got["machine_busy_peak_pct"] <= 100.0
     assert got["machine_busy_peak_pct"] >= got["machine_busy_pct"] - 5
+
+
+def test_orphans_are_found_by_process_group_not_by_command_line(tmp_path):
+    from deploy.run import orphans
+
+    since = time.time()
+    mark = f"run-{os.getpid()}-orphan-test"
+    ours = subprocess.Popen(  # a child's grandchild, left behind in the child's process group
+        [
+            sys.executable,
+            "-c",
+            "import subprocess, sys, time; subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(60)']); time.sleep(60)",
+        ],
+        start_new_session=True,
+    )
+    stranger = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)", mark])  # names the run only
+    try:
+        deadline = time.monotonic() + 10
+        while len(orphans({ours.pid}, since)) < 2 and time.monotonic() < deadline:
+            time.sleep(0.1)
+        found = orphans({ours.pid}, since)
+        assert ours.pid in found and len(found) == 2 and stranger.pid not in found
+        assert orphans({ours.pid}, time.time() + 60) == []  # none started before the launcher was
+    finally:
+        os.killpg(ours.pid, signal.SIGKILL)
+        stranger.kill()
+        ours.wait()
+        stranger.wait()
+    deadline = time.monotonic() + 5
+    while orphans({ours.pid}, since) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert orphans({ours.pid}, since) == []
