@@ -126,7 +126,8 @@ def test_orphans_are_found_by_process_group_not_by_command_line(tmp_path):
         [
             sys.executable,
             "-c",
-            "import subprocess, sys, time; subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(60)']); time.sleep(60)",
+            "import subprocess, sys, time; "
+            "subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(60)']); time.sleep(60)",
         ],
         start_new_session=True,
     )
