@@ -16,7 +16,7 @@ class Setup(NamedTuple):
     """What a controller is built from (its one constructor argument)."""
 
     robot_id: int  # 0 .. scenario.robots - 1
-    boot_id: int  # 0 at the start; a restart after a crash builds a new brain with 1
+    boot_id: int  # 0 at the start, one more at each restart: the same in every harness
     scenario: Scenario  # the arena, the swarm and every parameter (read-only)
     rng: np.random.Generator  # the brain's own seeded stream: every random choice draws from it
     params: Any  # the plugin's PARAMS as a named tuple of their values (empty for the built-ins)

@@ -54,13 +54,16 @@ class RobotMachine:
     ):
         self.keys = keys
         self.robot_id = robot_id
-        self.boot_id = boot_id
+        self.boot_id = boot_id  # the wire's: a random nonce, so one boot's messages are not another's
+        # the brain's: as in process, 0 at the start and one more at each restart; its
+        # requests name it, and go out under the wire's nonce
+        self.brain_boot = restarts
         # lockstep: a due reply is waited for (the server answered at the tick's end, so it
         # is on its way); paced: a robot never stalls its wake on the server, and a reply
         # not in yet is attached to a later wake (the brain holds in the nest meanwhile)
         self.wait_for_replies = clock == Clock.LOCKSTEP
         rng = robot_rng(scenario, robot_id, restarts)
-        self.brain = make_brain(scenario, robot_id, rng, boot_id)
+        self.brain = make_brain(scenario, robot_id, rng, restarts)
         self.half = scenario.arena_m / 2  # the judge's arena
         self.links = LinkLayer(
             scenario.params.faults, scenario.seed, scenario.robots, scenario.params.world.tick_s, ("uploads",)
@@ -151,11 +154,12 @@ class RobotMachine:
         request, the query for the server, in the order the clock needs."""
         self.last_wake = fields
         obs = self._with_reply(codec.as_message(Observation, fields))
-        cmd = ask(self.brain, obs, self.boot_id, self.half)
+        cmd = ask(self.brain, obs, self.brain_boot, self.half)
         request_tick, request = -1, None
         if cmd.request is not None:
-            self._count_batch(cmd.request)
-            request_tick, request = self._request(cmd.request, fields["sent_tick"])
+            req = cmd.request._replace(boot_id=self.boot_id)
+            self._count_batch(req)
+            request_tick, request = self._request(req, fields["sent_tick"])
         if not self.wait_for_replies and self.outstanding is not None and self.outstanding.sent:
             # the reply wakes the brain: the world need not look in every tick meanwhile
             cmd = cmd._replace(wake_tick=max(cmd.wake_tick, obs.tick + self.reply_wait_ticks))

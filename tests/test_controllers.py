@@ -300,3 +300,24 @@ def test_check_controller_s_observation_row_gives_the_judge_s_verdict(tmp_path, 
         small(_bad_brain(tmp_path, case, prefix)), skip=tuple(c for c in CHECK_NAMES if c != "observations")
     )
     assert not row.held and "as it came at tick" in row.seen and says.split(":")[0] in row.seen, row
+
+
+BOOT_READER = PLUGIN.replace(
+    "        self.trip, self.out = 0, None\n",
+    "        self.trip, self.out = 0, None\n"
+    "        for _ in range(setup.boot_id % 7):  # a brain may read its boot id, as the docs allow\n"
+    "            self.rng.random()\n",
+)
+
+
+@pytest.mark.distributed
+def test_a_brain_that_reads_its_boot_id_runs_the_same_in_process_and_in_lockstep(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    name = plugin(tmp_path, "boot_reader", text=BOOT_READER)
+    args = ["--algorithm", name, "--robots", "4", "--arena", "6", "--resources", "10", "--time-limit", "800"]
+    assert main(["sim", *args, "--json"]) == 0
+    expected = json.loads(capsys.readouterr().out)
+    assert main(["up", *args, "--clock", "lockstep", "--json"]) == 0
+    got = json.loads(capsys.readouterr().out)
+    skip = {"wall_s", "harness", "counters", "git_dirty"}
+    assert {k: got[k] for k in expected if k not in skip} == {k: v for k, v in expected.items() if k not in skip}
