@@ -6,52 +6,22 @@ audited (counts = acknowledged visits + reservations).
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
+from protocol.geometry import GridGeometry
 
-class VisitationGrid:
+
+class VisitationGrid(GridGeometry):
+    """The shared cells (protocol.geometry), with the server's counters."""
+
     def __init__(self, arena_m: float, cell_m: float):
-        self.arena_m = arena_m
-        self.cell_m = cell_m
-        self.n = math.ceil(arena_m / cell_m - 1e-9)
+        super().__init__(arena_m, cell_m)
         self.visits = np.zeros((self.n, self.n), dtype=np.int64)  # [ix, iy]
         self.reservations = np.zeros((self.n, self.n), dtype=np.int64)
 
     @property
     def counts(self) -> np.ndarray:
         return self.visits + self.reservations
-
-    def cell_of(self, x: float, y: float) -> tuple[int, int]:
-        """The cell holding (x, y); points on the far wall belong to the last cell."""
-        h = self.arena_m / 2
-        ix = min(max(int((x + h) // self.cell_m), 0), self.n - 1)
-        iy = min(max(int((y + h) // self.cell_m), 0), self.n - 1)
-        return ix, iy
-
-    def cells_of(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """``cell_of`` for whole columns of points, as flat indices ``ix * n + iy``."""
-        h, last = self.arena_m / 2, self.n - 1
-        ix = np.clip(np.floor_divide(x + h, self.cell_m), 0, last).astype(np.int64)
-        iy = np.clip(np.floor_divide(y + h, self.cell_m), 0, last).astype(np.int64)
-        return ix * self.n + iy
-
-    def cells_near(self, x: float, y: float, tolerance_m: float) -> tuple[int, ...]:
-        """The flat indices of the cells within ``tolerance_m`` of (x, y) along each axis (one
-        cell, or two or four near a border): where a body may have stood to report it."""
-        near = {
-            ix * self.n + iy
-            for ix, iy in (
-                self.cell_of(x + dx, y + dy) for dx in (-tolerance_m, tolerance_m) for dy in (-tolerance_m, tolerance_m)
-            )
-        }
-        return tuple(sorted(near))
-
-    def inside(self, x: float, y: float, margin_m: float = 0.0) -> bool:
-        """Whether (x, y) lies in the arena, or within ``margin_m`` past its edge."""
-        h = self.arena_m / 2 + margin_m
-        return -h <= x <= h and -h <= y <= h
 
     def add_visits(self, cells) -> None:
         for ix, iy in cells:

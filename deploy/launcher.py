@@ -144,6 +144,8 @@ class Launcher:
         self.deadline_s = deadline_s
         self.extra_world_args = extra_world_args or []
         security.write_private(self.dir / "scenario.json", json.dumps(scenario.to_dict()))
+        # what the record says of the controller, resolved here: the world builds no brain
+        security.write_private(self.dir / "controller.json", json.dumps(self.controller.record_fields(scenario)))
         self.insecure = insecure
         self.credentials: dict[str, security.Credentials] = {}
         self.users_file = self.dir / "users.txt"  # the router's dictionary
@@ -350,6 +352,8 @@ class Launcher:
             str(self.dir / "world.json"),
             "--progress",
             str(self.dir / "progress.json"),
+            "--controller-json",
+            str(self.dir / "controller.json"),
             "--startup",
             str(30 + self.scenario.robots),
             *self._router_options(),

@@ -1,1 +1,1 @@
-"""Robot brains (CPFA, GCFA), their bounded memory, motion primitives and the body firmware."""
+"""Robot brains (CPFA, GCFA, GCFA+), their bounded memory and motion primitives; the robot process."""

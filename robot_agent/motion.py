@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from robot_agent.firmware import wrap
+from protocol.geometry import wrap
 
 TWO_PI = 2 * math.pi
 # The block's 9 cells, counter-clockwise from the centre (GCFA, paper Fig. 3b).

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from protocol.scenario import Scenario
-from robot_agent.argos_body import FORWARD, RIGHT, STOP, ArgosBody
+from world.argos_body import FORWARD, RIGHT, STOP, ArgosBody
 
 SC = Scenario(preset="canonical").with_overrides(**{"world.profile": "argos"})
 P = SC.params

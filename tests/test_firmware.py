@@ -3,7 +3,7 @@ import math
 import numpy as np
 
 from protocol.scenario import Scenario
-from robot_agent.firmware import Firmware
+from world.firmware import Firmware
 
 P = Scenario().params
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 
 from protocol.keys import Keys
@@ -22,6 +23,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--startup", type=float, default=WORLD_STARTUP_S)
     ap.add_argument("--result", metavar="FILE", help="write the run record here")
     ap.add_argument("--progress", metavar="FILE", help="keep tick and simulated time here")
+    ap.add_argument(
+        "--controller-json", metavar="FILE", help="what the record says of the controller (the launcher resolved it)"
+    )
     add_session_options(ap)
     args = ap.parse_args(argv)
     scenario = start_node(args, "world")
@@ -38,9 +42,21 @@ def main(argv: list[str] | None = None) -> int:
         acl = access_control(keys.prefix, identities(scenario.robots))
     session = open_session(args, acl=acl)
     node = None
+    controller = {}
+    if args.controller_json:
+        with open(args.controller_json) as f:
+            controller = json.load(f)
     try:
         node = WorldNode(
-            session, keys, scenario, args.clock, args.speed, args.deadline, args.startup, progress_path=args.progress
+            session,
+            keys,
+            scenario,
+            args.clock,
+            args.speed,
+            args.deadline,
+            args.startup,
+            progress_path=args.progress,
+            controller=controller,
         )
         record = node.run()
         write_json(args.result, record)

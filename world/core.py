@@ -14,13 +14,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from central_server.grid import VisitationGrid
+from protocol.geometry import GridGeometry
 from protocol.links import LinkLayer
 from protocol.messages import Command, NestTruth, Observation
 from protocol.scenario import Scenario, layout_points
-from robot_agent.argos_body import ArgosBody
-from robot_agent.firmware import Firmware
 from world import cpfa_argos_layouts, distributions, sensing
+from world.argos_body import ArgosBody
+from world.firmware import Firmware
 from world.physics import WALL_RADIUS_M, Physics
 from world.trails import Trails
 
@@ -114,7 +114,7 @@ class World:
         self.states = [""] * self.n
         self.in_nest = self._in_nest()
         self.nest_visits = np.zeros(self.n, dtype=np.int64)  # entries into the nest since time 0
-        self.trails = Trails(VisitationGrid(scenario.arena_m, scenario.cell_m), self.z)
+        self.trails = Trails(GridGeometry(scenario.arena_m, scenario.cell_m), self.z)
         self.distance = np.zeros(self.n)
         self._arrived = np.zeros(self.n, dtype=bool)
         self._delivered = np.zeros(self.n, dtype=bool)

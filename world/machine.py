@@ -30,7 +30,6 @@ from protocol.rejections import Rejections
 from protocol.scenario import Scenario
 from protocol.seeds import LAYOUT, WORLD, streams
 from protocol.timing import REWAKE_S, Clock
-from robot_agent.registry import resolve
 from world.core import World
 from world.telemetry import Telemetry
 
@@ -123,8 +122,9 @@ def _percentiles_ms(lat: np.ndarray) -> dict[str, float]:
 
 
 class WorldMachine:
-    def __init__(self, scenario: Scenario, keys: Keys, clock: Clock):
+    def __init__(self, scenario: Scenario, keys: Keys, clock: Clock, controller: dict[str, Any] | None = None):
         self.scenario = scenario
+        self.controller = dict(controller or {})  # the record's controller fields: the launcher's to resolve
         self.keys = keys
         self.clock = clock
         self.dt = scenario.params.world.tick_s
@@ -413,9 +413,8 @@ class WorldMachine:
     def record(self, wall_s: float, paced_figures: dict[str, Any] | None = None) -> dict[str, Any]:
         w = self.world
         counters, harness = dict(self.counters), f"distributed-{self.clock}"
-        plugin = resolve(self.scenario.algorithm).record_fields(self.scenario)
         record = build_record(
-            self.scenario, **w.outcome(), wall_s=wall_s, counters=counters, harness=harness, controller=plugin
+            self.scenario, **w.outcome(), wall_s=wall_s, counters=counters, harness=harness, controller=self.controller
         )
         record["counters"].update(self.links.counters)
         record["counters"].update(

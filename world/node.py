@@ -63,6 +63,7 @@ class WorldNode:
         startup_s: float = WORLD_STARTUP_S,
         server_wait_s: float = SERVER_WAIT_S,
         progress_path: str | None = None,
+        controller: dict[str, Any] | None = None,
     ):
         self.session = session
         self.keys = keys
@@ -73,7 +74,7 @@ class WorldNode:
         self.startup_s = startup_s
         self.server_wait_s = server_wait_s
         self.progress_path = progress_path
-        self.machine = WorldMachine(scenario, keys, self.clock)
+        self.machine = WorldMachine(scenario, keys, self.clock, controller)
         self.schedule = FaultSchedule.of(scenario)
         self.dt = self.machine.dt
         self.inbox: queue.Queue = queue.Queue()

@@ -17,14 +17,14 @@ from collections.abc import Iterable
 
 import numpy as np
 
-from central_server.grid import VisitationGrid
+from protocol.geometry import GridGeometry
 
 NEVER_PASSED = -1
 BLOCK_TICKS = 64
 
 
 class Trails:
-    def __init__(self, grid: VisitationGrid, z: np.ndarray, tick: int = 0):
+    def __init__(self, grid: GridGeometry, z: np.ndarray, tick: int = 0):
         self.grid = grid
         self.cell = grid.cells_of(z.real, z.imag)  # each body's cell at ``tick``
         self.tick = tick  # the last tick taken in

@@ -15,14 +15,8 @@ import math
 
 import numpy as np
 
+from protocol.geometry import TWO_PI, wrap
 from protocol.scenario import Params
-
-TWO_PI = 2 * math.pi
-
-
-def wrap(a):
-    """Wrap angles to [-pi, pi)."""
-    return (a + math.pi) % TWO_PI - math.pi
 
 
 class Firmware:
@@ -40,7 +34,7 @@ class Firmware:
 
     def set_point(self, i: int, target, tolerance: float, at: complex = 0j, stop: bool = False) -> None:
         """A new set-point (None: stop where you are). ``at`` and ``stop`` are for the argos
-        body (robot_agent.argos_body); this firmware needs neither."""
+        body (world.argos_body); this firmware needs neither."""
         if target is None:
             self.has_target[i] = False
         else:
