@@ -1,9 +1,10 @@
 """The in-process engine: world, brains and server wired by direct calls in one loop.
 
-Tick order (docs/architecture.md, the same in the distributed lockstep run): the world
-steps and wakes brains; the woken brains answer in robot-id order; the
-requests stamped this tick are handled by the server in robot-id order at the
-end of the tick, and their replies reach the brains at the next tick.
+The tick is the conductor's (protocol/conductor.py, docs/architecture.md), the same one
+the world node runs in a lockstep deployment: this engine carries out its instructions
+by direct calls. The world steps and wakes brains; the woken brains answer, applied in
+robot-id order; the requests stamped this tick are handled by the server in robot-id
+order at the end of the tick, and their replies reach the brains at the next tick.
 """
 
 from __future__ import annotations
@@ -13,10 +14,25 @@ from collections.abc import Callable
 from typing import Any
 
 from central_server.server import CentralServer
-from protocol.exchange import FaultSchedule, arrival_tick, in_robot_order, lost_reply_tick, reply_due_tick
+from protocol.conductor import (
+    Answered,
+    Apply,
+    Conductor,
+    Crash,
+    Finish,
+    Restart,
+    Serve,
+    Served,
+    ServerDown,
+    ServerUp,
+    Step,
+    TickBegins,
+    Wake,
+)
+from protocol.exchange import arrival_tick, in_robot_order, lost_reply_tick, reply_due_tick
 from protocol.judge import ask
 from protocol.links import LOST, LinkLayer
-from protocol.messages import ServerRequest
+from protocol.messages import Command, ServerRequest
 from protocol.record import build_record
 from protocol.scenario import Scenario
 from protocol.seeds import FIRST_ROBOT, LAYOUT, SERVER, WORLD, robot_rng, streams
@@ -27,7 +43,20 @@ Progress = Callable[[int, int], None]  # (tick, delivered)
 
 
 class Trial:
-    """One trial's parts, stepped tick by tick (``run_trial`` runs it to the end)."""
+    """One trial's parts, stepped tick by tick (``run_trial`` runs it to the end): the
+    conductor's instructions carried out by direct calls."""
+
+    EXECUTES = {  # one handler an instruction (tests/test_conductor.py: every one has one)
+        Wake: "_on_wake",
+        Apply: "_on_apply",
+        Serve: "_on_serve",
+        Crash: "_on_crash",
+        Restart: "_on_restart",
+        ServerDown: "_on_serverdown",
+        ServerUp: "_on_serverup",
+        Step: "_on_step",
+        Finish: "_on_finish",
+    }
 
     def __init__(self, scenario: Scenario):
         self.controller = check(scenario)  # a clear error before any work
@@ -40,37 +69,85 @@ class Trial:
         self.server = CentralServer(scenario, rngs[SERVER])
         self.brains = [make_brain(scenario, i, rngs[FIRST_ROBOT + i]) for i in range(scenario.robots)]
         self.boots = [0] * scenario.robots  # each brain's Setup.boot_id
-        self.max_ticks = round(scenario.time_limit_s / self.dt)
-        self.schedule = FaultSchedule.of(scenario)
+        self.conductor = Conductor(scenario)
         self.fault_counters: dict[str, int] = {}
         self.replies: dict[int, tuple[int, Any]] = {}  # robot -> (deliver tick, reply | LOST)
         self.requests: list[tuple[int, ServerRequest]] = []  # (tick it reaches the server, ..)
+        self.answers: dict[int, Command] = {}  # this tick's, by robot
         self.observations = self.world.observe_all()
+        self._handlers = {kind: getattr(self, name) for kind, name in self.EXECUTES.items()}
 
     @property
     def finished(self) -> bool:
-        return self.world.done or self.world.tick >= self.max_ticks
+        return self.conductor.finished
 
     def tick(self) -> None:
-        """Answer this tick's wakes, serve its requests, then advance the world."""
-        world, replies, links = self.world, self.replies, self.links
-        tick = world.tick
+        """One tick: the conductor's instructions for it, each carried out here."""
+        handle, do = self.conductor.handle, self._handlers
+        todo, i = handle(TickBegins(self.world.tick)), 0
+        while i < len(todo):
+            step = todo[i]
+            event = do[type(step)](step)
+            if event is not None:
+                todo += handle(event)
+            i += 1
+
+    def _on_wake(self, step: Wake) -> Answered:
+        return self._wake(step.tick)
+
+    def _on_apply(self, step: Apply) -> None:
+        self._apply(step.tick, step.robots)
+
+    def _on_serve(self, step: Serve) -> Served:
+        if self.requests:
+            self._serve(step.tick)
+        return Served(step.tick, self.world.done)
+
+    def _on_crash(self, step: Crash) -> None:
+        for rid in step.robots:
+            self.crash(rid)
+        self.fault_counters["crashes"] = len(step.robots)
+
+    def _on_restart(self, step: Restart) -> None:
+        for rid in step.robots:
+            self.restart(rid)
+        self.fault_counters["restarts"] = len(step.robots)
+
+    def _on_serverdown(self, step: ServerDown) -> None:
+        for rid in range(self.scenario.robots):  # the server that comes back makes fresh decisions
+            self.links.restart("assignments", rid, 1)
+
+    def _on_serverup(self, step: ServerUp) -> None:
+        pass  # the outage's end is in its rule (Conductor.lost_to_outage)
+
+    def _on_step(self, step: Step) -> None:
+        self.observations = self.world.step()
+
+    def _on_finish(self, step: Finish) -> None:
+        self.observations = {}
+
+    def _wake(self, tick: int) -> Answered:
+        """The woken brains' answers, each judged, with the replies due to them attached."""
+        replies, self.answers = self.replies, {}
         for rid, obs in self.observations.items():  # the world hands them over in id order
             if rid in replies and replies[rid][0] <= obs.tick:
                 reply = replies.pop(rid)[1]
                 obs = obs._replace(server_lost=True) if reply is LOST else obs._replace(reply=reply)
-            cmd = ask(self.brains[rid], obs, self.boots[rid], world.half)
-            world.command(rid, cmd)
+            self.answers[rid] = ask(self.brains[rid], obs, self.boots[rid], self.world.half)
+        return Answered(tick, tuple(self.answers))
+
+    def _apply(self, tick: int, robots: tuple[int, ...]) -> None:
+        """Each answer to its body, and its request on its way (lost, or swallowed by the
+        outage, its robot hears nothing when the reply would be due)."""
+        for rid in robots:
+            cmd = self.answers[rid]
+            self.world.command(rid, cmd)
             if cmd.request is not None:
-                delay = links.decide("uploads", rid)
-                if delay is LOST or self.schedule.server_down(arrival_tick(tick, delay)):
-                    replies[rid] = (lost_reply_tick(tick), LOST)
+                delay = self.links.decide("uploads", rid)
+                if delay is LOST or self.conductor.lost_to_outage(arrival_tick(tick, delay)):
+                    self.replies[rid] = (lost_reply_tick(tick), LOST)
                 else:
                     self.requests.append((arrival_tick(tick, delay), cmd.request))
-        if self.requests:
-            self._serve(tick)
-        self._apply_faults()
-        self.observations = {} if self.finished else world.step()
 
     def _serve(self, tick: int) -> None:
         """The requests reaching the server this tick, in robot-id order, at the tick's end."""
@@ -85,21 +162,6 @@ class Trial:
                 self.replies[req.robot_id] = (lost_reply_tick(tick), LOST)
             else:
                 self.replies[req.robot_id] = (reply_due_tick(tick, delay), reply)
-
-    def _apply_faults(self) -> None:
-        """The fault plan's crashes and restarts at their ticks (the outage is in tick())."""
-        s, tick = self.schedule, self.world.tick
-        if tick == s.crash_tick:
-            for rid in s.crashed:
-                self.crash(rid)
-            self.fault_counters["crashes"] = len(s.crashed)
-        if tick == s.restart_tick:
-            for rid in s.crashed:
-                self.restart(rid)
-            self.fault_counters["restarts"] = len(s.crashed)
-        if tick == s.down_from:  # the server process that comes back makes fresh decisions
-            for rid in range(self.scenario.robots):
-                self.links.restart("assignments", rid, 1)
 
     def crash(self, rid: int) -> None:
         self.world.kill(rid)
@@ -140,13 +202,12 @@ def run_trial(
 
         writer = TraceWriter(trial, trace)
     try:
-        while not trial.finished:
+        while not trial.finished:  # the last tick's wakes (the final delivery's) answered too
             trial.tick()
             if progress is not None and trial.world.tick % progress_every == 0:
                 progress(trial.world.tick, trial.world.delivered)
-            if writer is not None:
+            if writer is not None and not trial.finished:
                 writer.tick()
-        trial.tick()  # the last wakes (e.g. the final delivery's) are answered, as in lockstep
         if writer is not None:
             writer.tick(done=True)
     finally:

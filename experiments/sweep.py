@@ -263,7 +263,6 @@ def run_one(scenario: Scenario, harness: str = "inprocess") -> dict[str, Any]:
         trial = EngineTrial(scenario)
         while not trial.finished:
             trial.tick()
-        trial.tick()
         record = trial.record(time.perf_counter() - t0)
         grid = trial.server.grid.visits.ravel().tolist()
     record["final_visits"] = grid

@@ -25,7 +25,21 @@ import zenoh
 
 from protocol import codec
 from protocol.actions import Publish
-from protocol.exchange import FaultSchedule, in_robot_order
+from protocol.conductor import (
+    Answered,
+    Apply,
+    Conductor,
+    Crash,
+    Finish,
+    Restart,
+    Serve,
+    Served,
+    ServerDown,
+    ServerUp,
+    Step,
+    TickBegins,
+    Wake,
+)
 from protocol.keys import Keys
 from protocol.messages import Command
 from protocol.process import MachineLoad, settle_heap
@@ -75,7 +89,6 @@ class WorldNode:
         self.server_wait_s = server_wait_s
         self.progress_path = progress_path
         self.machine = WorldMachine(scenario, keys, self.clock, controller)
-        self.schedule = FaultSchedule.of(scenario)
         self.dt = self.machine.dt
         self.inbox: queue.Queue = queue.Queue()
         # paced: how late each tick's wakes went out against the clock's schedule (the
@@ -245,39 +258,6 @@ class WorldNode:
                 )
             self._take(left)
 
-    def _lockstep_tick(self, observations) -> None:
-        m, tick = self.machine, self.world.tick
-        self._drain()  # liveliness and late answers, at the tick boundary
-        woken = self._publish_wakes(observations)
-        answers = self._collect(woken)
-        for rid in in_robot_order(answers):
-            self.world.command(rid, answers[rid])
-        requesters = m.requesters(tick)
-        if requesters and m.server_up:  # a down server: the requests are lost
-            self._end_of_tick(tick, requesters)
-
-    def _hold_for_faults(self) -> None:
-        """Lockstep, at the end of the fault plan's crash and restart ticks: the clock waits
-        until the crashed robots' processes are gone, or back, as the in-process engine
-        crashes and restarts them at the end of those ticks. Without the wait a kill lands
-        when the launcher next reads the clock, and a restart when the new process is up:
-        wall seconds in which the world would run on."""
-        s, boots = self.schedule, self.machine.boots
-        if self.world.tick == s.crash_tick:
-            self._hold(lambda: not any(r in boots for r in s.crashed), "the crashed robots to go")
-        if self.world.tick == s.restart_tick:
-            self._hold(lambda: all(r in boots for r in s.crashed), "the crashed robots to restart")
-
-    def _hold_for_outage(self) -> None:
-        """Lockstep, at the start of the outage's first tick and of the first tick after it:
-        the clock waits until the server is down, or up again, so that the requests lost
-        are those of the ticks [down_from, down_until), as in the in-process engine."""
-        s, m = self.schedule, self.machine
-        if self.world.tick == s.down_from:
-            self._hold(lambda: not m.server_up, "the server to go down")
-        if self.world.tick == s.down_until:
-            self._hold(lambda: m.server_up, "the server to come back")
-
     def _hold(self, done, what: str) -> None:
         deadline = time.perf_counter() + FAULT_HOLD_S
         self._telemetry(force=True)  # the launcher (or a host's agent) reads the clock here
@@ -333,24 +313,93 @@ class WorldNode:
         return record
 
     def _loop(self, observations, load: MachineLoad) -> None:
-        lockstep = self.clock == Clock.LOCKSTEP
-        while True:
+        if self.clock == Clock.LOCKSTEP:
+            self._lockstep(observations)
+            return
+        while True:  # paced: the same judge and rules on the wall clock's own timing
             tick = self.world.tick
-            if lockstep:
-                self._hold_for_outage()
-                self._lockstep_tick(observations)
-            else:
-                self._paced_tick(observations, load)
+            self._paced_tick(observations, load)
             self.machine.check_conservation()
-            self._telemetry()  # paced: while the woken brains think
+            self._telemetry()  # while the woken brains think
             if self.machine.finished:
                 return
-            if not lockstep:
-                self._until(self._due(tick + 1))
+            self._until(self._due(tick + 1))
             self.machine.rewake_overdue(time.perf_counter())
-            if lockstep:
-                self._hold_for_faults()
             observations = self.world.step()
+
+    # -- lockstep: the conductor's instructions, carried out over Zenoh ------------------
+    def _lockstep(self, observations) -> None:
+        """Tick after tick, as protocol.conductor says, until it says Finish."""
+        conductor = Conductor(self.scenario)
+        self.observations = observations
+        handlers = {kind: getattr(self, name) for kind, name in self.EXECUTES.items()}
+        while not conductor.finished:
+            todo, i = conductor.handle(TickBegins(self.world.tick)), 0
+            while i < len(todo):
+                event = handlers[type(todo[i])](todo[i])
+                if event is not None:
+                    todo += conductor.handle(event)
+                i += 1
+
+    def _on_server_down(self, step: ServerDown) -> None:
+        """At the start of the outage's first tick the clock waits until the server is
+        down (and at the first tick after it, until it is up): the requests lost are
+        those of the ticks [down_from, down_until), as in the in-process engine."""
+        self._hold(lambda: not self.machine.server_up, "the server to go down")
+
+    def _on_server_up(self, step: ServerUp) -> None:
+        self._hold(lambda: self.machine.server_up, "the server to come back")
+
+    def _on_wake(self, step: Wake) -> Answered:
+        self._drain()  # liveliness and late answers, at the tick boundary
+        woken = self._publish_wakes(self.observations)
+        self.answers = self._collect(woken)
+        return Answered(step.tick, tuple(self.answers))
+
+    def _on_apply(self, step: Apply) -> None:
+        for rid in step.robots:
+            self.world.command(rid, self.answers[rid])
+
+    def _on_serve(self, step: Serve) -> Served:
+        m = self.machine
+        requesters = m.requesters(step.tick)
+        if requesters and m.server_up:  # a down server: the requests are lost
+            self._end_of_tick(step.tick, requesters)
+        m.check_conservation()
+        self._telemetry()
+        return Served(step.tick, self.world.done)
+
+    def _on_crash(self, step: Crash) -> None:
+        """At the end of the crash tick the clock waits until the crashed robots' processes
+        are gone (and at the restart tick's, until they are back), as the in-process
+        engine crashes and restarts them then. Without the wait a kill lands when the
+        launcher next reads the clock, and a restart when the new process is up: wall
+        seconds in which the world would run on."""
+        boots = self.machine.boots
+        self._hold(lambda: not any(r in boots for r in step.robots), "the crashed robots to go")
+
+    def _on_restart(self, step: Restart) -> None:
+        boots = self.machine.boots
+        self._hold(lambda: all(r in boots for r in step.robots), "the crashed robots to restart")
+
+    def _on_step(self, step: Step) -> None:
+        self.machine.rewake_overdue(time.perf_counter())
+        self.observations = self.world.step()
+
+    def _on_finish(self, step: Finish) -> None:
+        pass  # the record and the last telemetry follow (run)
+
+    EXECUTES = {  # one handler an instruction (tests/test_conductor.py: every one has one)
+        ServerDown: "_on_server_down",
+        ServerUp: "_on_server_up",
+        Wake: "_on_wake",
+        Apply: "_on_apply",
+        Serve: "_on_serve",
+        Crash: "_on_crash",
+        Restart: "_on_restart",
+        Step: "_on_step",
+        Finish: "_on_finish",
+    }
 
     def _paced_figures(self, load: MachineLoad) -> dict[str, Any]:
         """A late tick is time the emulation fell behind real time; and why it may have:
