@@ -325,6 +325,9 @@ def render_summary(record: dict) -> Table:
             if sec.get("authentication") and sec.get("access_control")
             else "[bold red]OFF (--insecure)[/]: any process could have altered this run",
         )
+    for f in record.get("brain_faults", [])[:3]:  # the record lists them all
+        said = f"robot {f['robot']} at tick {f['tick']}: {f['kind']}: {f['cause']}"
+        table.add_row("[bold red]brain failed[/]", Text(plain(said)))
     audit = record.get("audit")
     if audit is not None:
         table.add_row("audit", audit_line(audit))

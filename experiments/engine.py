@@ -19,6 +19,7 @@ from protocol.conductor import (
     Apply,
     Conductor,
     Crash,
+    Fail,
     Finish,
     Restart,
     Serve,
@@ -30,7 +31,7 @@ from protocol.conductor import (
     Wake,
 )
 from protocol.exchange import arrival_tick, in_robot_order, lost_reply_tick, reply_due_tick
-from protocol.judge import ask
+from protocol.judge import BrainFault, ask
 from protocol.links import LOST, LinkLayer
 from protocol.messages import Command, ServerRequest
 from protocol.record import build_record
@@ -48,6 +49,7 @@ class Trial:
 
     EXECUTES = {  # one handler an instruction (tests/test_conductor.py: every one has one)
         Wake: "_on_wake",
+        Fail: "_on_fail",
         Apply: "_on_apply",
         Serve: "_on_serve",
         Crash: "_on_crash",
@@ -74,6 +76,7 @@ class Trial:
         self.replies: dict[int, tuple[int, Any]] = {}  # robot -> (deliver tick, reply | LOST)
         self.requests: list[tuple[int, ServerRequest]] = []  # (tick it reaches the server, ..)
         self.answers: dict[int, Command] = {}  # this tick's, by robot
+        self.brain_faults: list[dict[str, Any]] = []  # the judge's verdicts: robot, boot, tick, kind, cause
         self.observations = self.world.observe_all()
         self._handlers = {kind: getattr(self, name) for kind, name in self.EXECUTES.items()}
 
@@ -127,14 +130,22 @@ class Trial:
         self.observations = {}
 
     def _wake(self, tick: int) -> Answered:
-        """The woken brains' answers, each judged, with the replies due to them attached."""
-        replies, self.answers = self.replies, {}
+        """The woken brains' answers, each judged, with the replies due to them attached; a
+        brain the judge faults is named in the event, its verdict kept for the record."""
+        replies, self.answers, failed = self.replies, {}, []
         for rid, obs in self.observations.items():  # the world hands them over in id order
             if rid in replies and replies[rid][0] <= obs.tick:
                 reply = replies.pop(rid)[1]
                 obs = obs._replace(server_lost=True) if reply is LOST else obs._replace(reply=reply)
-            self.answers[rid] = ask(self.brains[rid], obs, self.boots[rid], self.world.half)
-        return Answered(tick, tuple(self.answers))
+            try:
+                self.answers[rid] = ask(self.brains[rid], obs, self.boots[rid], self.world.half)
+            except BrainFault as fault:
+                self.brain_faults.append(fault.as_row())
+                failed.append(rid)
+        return Answered(tick, tuple(self.answers), tuple(failed))
+
+    def _on_fail(self, step: Fail) -> None:
+        self.crash(step.robot)  # its body stops for good: no brain will answer for it
 
     def _apply(self, tick: int, robots: tuple[int, ...]) -> None:
         """Each answer to its body, and its request on its way (lost, or swallowed by the
@@ -179,7 +190,7 @@ class Trial:
     def record(self, wall_s: float) -> dict[str, Any]:
         w = self.world
         counters = {"wakes": w.tally.wakes, **self.server.counters, **self.links.counters, **self.fault_counters}
-        return build_record(
+        record = build_record(
             self.scenario,
             **w.outcome(),
             wall_s=wall_s,
@@ -187,6 +198,9 @@ class Trial:
             harness="inprocess",
             controller=self.controller.record_fields(self.scenario),
         )
+        if self.brain_faults:  # only then: a record without one is as it always was
+            record["brain_faults"] = list(self.brain_faults)
+        return record
 
 
 def run_trial(

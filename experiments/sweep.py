@@ -231,9 +231,16 @@ def run_guarded(scenario: Scenario, harness: str = "inprocess") -> dict[str, Any
     """One trial's record or, if it failed, a record of the failure: the sweep keeps the
     rows that finished, and a rerun retries this one."""
     try:
-        return run_one(scenario, harness)
+        record = run_one(scenario, harness)
     except Exception as exc:  # any failure of one trial is that trial's row, not the sweep's end
         return failed(scenario, exc)
+    faults = record.get("brain_faults")
+    if faults and scenario.params.faults.brain_fault == "stop":  # the run ended there: a failed trial
+        f = faults[0]
+        return failed(scenario, BrainFault(f["robot"], f["boot"], f["tick"], f["kind"], f["cause"]))
+    if faults:  # a fault experiment's trial: kept, its faults as text in one column
+        record["brain_faults"] = json.dumps(faults)
+    return record
 
 
 def failed(scenario: Scenario, exc: BaseException) -> dict[str, Any]:

@@ -31,22 +31,13 @@ def print_summary(record: dict[str, Any]) -> None:
 
 
 def cmd_sim(args: argparse.Namespace) -> int:
-    from protocol.judge import BrainFault
-
-    try:
-        return _sim(args)
-    except BrainFault as fault:  # the controller's fault, not the command's: one line
-        print(f"forage sim: {fault}", file=sys.stderr)
-        return 1
-
-
-def _sim(args: argparse.Namespace) -> int:
     from experiments.engine import run_trial
 
     scenario = scenario_from_args(args)
     if args.json:
-        print(json.dumps(run_trial(scenario, trace=args.trace)))
-        return 0
+        record = run_trial(scenario, trace=args.trace)
+        print(json.dumps(record))
+        return _said_brain_faults("forage sim", record)
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
     with Progress(
@@ -65,7 +56,20 @@ def _sim(args: argparse.Namespace) -> int:
 
         record = run_trial(scenario, progress=progress, trace=args.trace)
     print_summary(record)
-    return 0
+    return _said_brain_faults("forage sim", record)
+
+
+def _said_brain_faults(command: str, record: dict[str, Any]) -> int:
+    """A run in which a brain failed: one line for each on stderr (naming the robot and
+    the cause), and exit 1; else 0."""
+    faults = record.get("brain_faults", [])
+    if not faults:
+        return 0
+    f, others = faults[0], sorted({g["robot"] for g in faults[1:]})
+    more = f" (and robot{'s' if len(others) > 1 else ''} {', '.join(map(str, others))}: the record's brain_faults)"
+    line = f"robot {f['robot']}'s brain failed at tick {f['tick']}: {f['kind']}: {f['cause']}"
+    print(f"{command}: {line}{more if others else ''}", file=sys.stderr)
+    return 1
 
 
 UNITS = {"s": "s", "m": "m", "mps": "m/s", "rps": "rad/s", "rad": "rad", "deg": "deg", "per_deg": "cm/deg"}

@@ -13,12 +13,14 @@ A tick t:
 * ``TickBegins(t)``: the outage begins (``ServerDown``) or ends (``ServerUp``) at the start
   of its first tick and of the first tick after it; then ``Wake(t)``: the robots the
   world's step woke are woken and answer.
-* ``Answered(t, robots)``: ``Apply(t, robots)``, each answer to its body in robot-id order
-  (and its request on its way to the server), then ``Serve(t)``: the tick's end, at which
-  the server handles the requests that reached it.
+* ``Answered(t, robots, failed)``: ``Fail(t, robot)`` for each robot whose brain failed
+  (the failure policy: its body stops for good), ``Apply(t, robots)``, each answer to its
+  body in robot-id order (and its request on its way to the server), then ``Serve(t)``:
+  the tick's end, at which the server handles the requests that reached it.
 * ``Served(t, done)``: the fault plan's ``Crash`` and ``Restart`` at the end of their
-  ticks, then ``Finish(t)`` once every resource is home or the time limit is reached,
-  else ``Step(t)``: the world steps to t + 1, whose ``TickBegins`` follows.
+  ticks, then ``Finish(t)`` once every resource is home, the time limit is reached or a
+  brain has failed (unless ``faults.brain_fault = "go-on"``), else ``Step(t)``: the world
+  steps to t + 1, whose ``TickBegins`` follows.
 """
 
 from __future__ import annotations
@@ -37,7 +39,8 @@ class TickBegins(NamedTuple):
 
 class Answered(NamedTuple):
     tick: int
-    robots: tuple[int, ...]  # those whose answers came (in lockstep, in time)
+    robots: tuple[int, ...]  # those whose answers came (in lockstep, in time) and the judge took
+    failed: tuple[int, ...] = ()  # those whose brains failed (protocol.judge.BrainFault)
 
 
 class Served(NamedTuple):
@@ -65,6 +68,11 @@ class Apply(NamedTuple):
     robots: tuple[int, ...]  # in robot-id order
 
 
+class Fail(NamedTuple):
+    tick: int
+    robot: int  # its brain failed: its body stops for good
+
+
 class Serve(NamedTuple):
     tick: int
 
@@ -88,8 +96,9 @@ class Finish(NamedTuple):
 
 
 Event = TickBegins | Answered | Served
-Instruction = ServerDown | ServerUp | Wake | Apply | Serve | Crash | Restart | Step | Finish
-INSTRUCTIONS = (ServerDown, ServerUp, Wake, Apply, Serve, Crash, Restart, Step, Finish)  # each executor's to carry out
+Instruction = ServerDown | ServerUp | Wake | Fail | Apply | Serve | Crash | Restart | Step | Finish
+# every executor carries out each of them
+INSTRUCTIONS = (ServerDown, ServerUp, Wake, Fail, Apply, Serve, Crash, Restart, Step, Finish)
 
 
 class Conductor:
@@ -99,6 +108,8 @@ class Conductor:
         self.schedule = FaultSchedule.of(scenario)
         self.max_ticks = round(scenario.time_limit_s / scenario.params.world.tick_s)
         self.finished = False
+        self.failed: set[int] = set()  # robots whose brains failed
+        self.stop_on_fault = scenario.params.faults.brain_fault == "stop"
         self._handlers = {TickBegins: self._begins, Answered: self._answered, Served: self._served}  # one an event
         s = self.schedule
         self._fault_ticks = {t for t in (s.down_from, s.down_until, s.crash_tick, s.restart_tick) if t is not None}
@@ -108,7 +119,9 @@ class Conductor:
         return self._handlers[type(event)](event)
 
     def _answered(self, event: Answered) -> list[Instruction]:
-        return [Apply(event.tick, tuple(sorted(event.robots))), Serve(event.tick)]
+        out: list[Instruction] = [Fail(event.tick, rid) for rid in sorted(event.failed)]
+        self.failed |= set(event.failed)
+        return [*out, Apply(event.tick, tuple(sorted(event.robots))), Serve(event.tick)]
 
     def _begins(self, event: TickBegins) -> list[Instruction]:
         tick = event.tick
@@ -123,7 +136,8 @@ class Conductor:
 
     def _served(self, event: Served) -> list[Instruction]:
         tick, done = event
-        self.finished = done or tick >= self.max_ticks
+        # the failure policy: a failed brain ends the run at its tick, unless it goes on without it
+        self.finished = done or tick >= self.max_ticks or bool(self.failed and self.stop_on_fault)
         end = Finish(tick) if self.finished else Step(tick)
         if tick not in self._fault_ticks:
             return [end]

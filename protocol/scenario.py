@@ -236,6 +236,11 @@ class FaultParams:
     host_down_at_s: float = _p(0.0, "simulated time the host is lost", 0, 1e7)
     host_down_s: float = _p(0.0, "... and it comes back this long after, with new boot ids (0: never)", 0, 1e7)
     nft_loss: float = _p(0.0, "netns deployments: real packet loss on the robots' link (nft)", 0, 1)
+    brain_fault: str = _p(
+        "stop",
+        "a brain that fails (raises, or answers what the judge refuses): stop the run, or go on without its robot",
+        choices=("stop", "go-on"),
+    )
 
     @property
     def any(self) -> bool:

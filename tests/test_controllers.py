@@ -321,3 +321,18 @@ def test_a_brain_that_reads_its_boot_id_runs_the_same_in_process_and_in_lockstep
     got = json.loads(capsys.readouterr().out)
     skip = {"wall_s", "harness", "counters", "git_dirty"}
     assert {k: got[k] for k in expected if k not in skip} == {k: v for k, v in expected.items() if k not in skip}
+
+
+def test_a_failed_brain_ends_the_run_at_its_tick_or_the_swarm_goes_on_without_it(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    prefix = "        if self.robot_id == 1 and obs.tick > 40:\n            raise ZeroDivisionError('on purpose')\n"
+    name = plugin(tmp_path, "one_fails", text=_with_step_prefix(PLUGIN, prefix))
+    sc = Scenario(algorithm=name, robots=3, arena_m=6.0, resources=6, time_limit_s=1500.0)
+    stopped = run_trial(sc)
+    [fault] = stopped["brain_faults"]
+    assert fault["robot"] == 1 and fault["boot"] == 0 and fault["tick"] > 40 and fault["kind"] == "raised"
+    assert fault["cause"] == "ZeroDivisionError: on purpose"
+    assert stopped["sim_time_s"] == fault["tick"] * sc.params.world.tick_s  # the run ended at its tick
+    went_on = run_trial(sc.with_overrides(**{"faults.brain_fault": "go-on"}))
+    assert went_on["brain_faults"] == stopped["brain_faults"]
+    assert went_on["sim_time_s"] > stopped["sim_time_s"] and 1 not in went_on["collected_by"][stopped["collected"] :]

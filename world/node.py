@@ -30,6 +30,7 @@ from protocol.conductor import (
     Apply,
     Conductor,
     Crash,
+    Fail,
     Finish,
     Restart,
     Serve,
@@ -356,6 +357,9 @@ class WorldNode:
         self.answers = self._collect(woken)
         return Answered(step.tick, tuple(self.answers))
 
+    def _on_fail(self, step: Fail) -> None:
+        self.world.kill(step.robot)  # its body stops for good (the robot's process reports why)
+
     def _on_apply(self, step: Apply) -> None:
         for rid in step.robots:
             self.world.command(rid, self.answers[rid])
@@ -393,6 +397,7 @@ class WorldNode:
         ServerDown: "_on_server_down",
         ServerUp: "_on_server_up",
         Wake: "_on_wake",
+        Fail: "_on_fail",
         Apply: "_on_apply",
         Serve: "_on_serve",
         Crash: "_on_crash",
