@@ -96,15 +96,16 @@ class Trial:
             i += 1
 
     def _on_wake(self, step: Wake) -> Answered:
-        return self._wake(step.tick)
+        return self._wake(self.world.tick)
 
     def _on_apply(self, step: Apply) -> None:
         self._apply(step.tick, step.robots)
 
     def _on_serve(self, step: Serve) -> Served:
+        tick = self.world.tick
         if self.requests:
-            self._serve(step.tick)
-        return Served(step.tick, self.world.done)
+            self._serve(tick)
+        return Served(tick, self.world.done)
 
     def _on_crash(self, step: Crash) -> None:
         for rid in step.robots:

@@ -55,6 +55,8 @@ Check = Callable[[str, Any], Any]
 
 def _int(lo: int, hi: int) -> Check:
     def check(name, v):
+        if type(v) is int and lo <= v <= hi:  # the common case, first (every wake, every answer)
+            return v
         if isinstance(v, bool) or not isinstance(v, int):
             raise ProtocolError("wrong-type", f"{name} must be an integer, got {type(v).__name__}")
         if not lo <= v <= hi:
@@ -69,6 +71,8 @@ def _float(lim: float = MAX_COORD, lo: float | None = None) -> Check:
     low = -lim if lo is None else lo
 
     def check(name, v):
+        if type(v) is float and low <= v <= lim:  # the common case, first (NaN fails the comparison)
+            return v
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             raise ProtocolError("wrong-type", f"{name} must be a number, got {type(v).__name__}")
         v = float(v)
@@ -80,9 +84,9 @@ def _float(lim: float = MAX_COORD, lo: float | None = None) -> Check:
 
 
 def _bool(name, v):
-    if not isinstance(v, bool):
-        raise ProtocolError("wrong-type", f"{name} must be true or false, got {type(v).__name__}")
-    return v
+    if v is True or v is False:  # the only two bools
+        return v
+    raise ProtocolError("wrong-type", f"{name} must be true or false, got {type(v).__name__}")
 
 
 def _str(maxlen: int) -> Check:

@@ -11,15 +11,16 @@ time limit; docs/architecture.md draws it.
 A tick t:
 
 * ``TickBegins(t)``: the outage begins (``ServerDown``) or ends (``ServerUp``) at the start
-  of its first tick and of the first tick after it; then ``Wake(t)``: the robots the
-  world's step woke are woken and answer.
+  of its first tick and of the first tick after it; then ``Wake``: the robots the world's
+  step woke are woken and answer. (``Wake``, ``Serve``, ``Step`` and ``Finish`` are of the
+  tick at hand: one instance each, so that a tick without faults makes few objects.)
 * ``Answered(t, robots, failed)``: ``Fail(t, robot)`` for each robot whose brain failed
   (the failure policy: its body stops for good), ``Apply(t, robots)``, each answer to its
-  body in robot-id order (and its request on its way to the server), then ``Serve(t)``:
+  body in robot-id order (and its request on its way to the server), then ``Serve``:
   the tick's end, at which the server handles the requests that reached it.
 * ``Served(t, done)``: the fault plan's ``Crash`` and ``Restart`` at the end of their
-  ticks, then ``Finish(t)`` once every resource is home, the time limit is reached or a
-  brain has failed (unless ``faults.brain_fault = "go-on"``), else ``Step(t)``: the world
+  ticks, then ``Finish`` once every resource is home, the time limit is reached or a
+  brain has failed (unless ``faults.brain_fault = "go-on"``), else ``Step``: the world
   steps to t + 1, whose ``TickBegins`` follows.
 """
 
@@ -60,7 +61,7 @@ class ServerUp(NamedTuple):
 
 
 class Wake(NamedTuple):
-    tick: int
+    pass  # of the tick at hand (the executor's): one instance, made once
 
 
 class Apply(NamedTuple):
@@ -74,7 +75,7 @@ class Fail(NamedTuple):
 
 
 class Serve(NamedTuple):
-    tick: int
+    pass  # of the tick at hand (the executor's): one instance, made once
 
 
 class Crash(NamedTuple):
@@ -88,12 +89,14 @@ class Restart(NamedTuple):
 
 
 class Step(NamedTuple):
-    tick: int
+    pass  # of the tick at hand (the executor's): one instance, made once
 
 
 class Finish(NamedTuple):
-    tick: int
+    pass  # of the tick at hand (the executor's): one instance, made once
 
+
+WAKE, SERVE, STEP, FINISH = Wake(), Serve(), Step(), Finish()  # the common tick allocates none of them
 
 Event = TickBegins | Answered | Served
 Instruction = ServerDown | ServerUp | Wake | Fail | Apply | Serve | Crash | Restart | Step | Finish
@@ -119,26 +122,29 @@ class Conductor:
         return self._handlers[type(event)](event)
 
     def _answered(self, event: Answered) -> list[Instruction]:
-        out: list[Instruction] = [Fail(event.tick, rid) for rid in sorted(event.failed)]
-        self.failed |= set(event.failed)
-        return [*out, Apply(event.tick, tuple(sorted(event.robots))), Serve(event.tick)]
+        tick, robots, failed = event
+        apply = Apply(tick, tuple(sorted(robots)))
+        if not failed:  # the common tick
+            return [apply, SERVE]
+        self.failed.update(failed)
+        return [*(Fail(tick, rid) for rid in sorted(failed)), apply, SERVE]
 
     def _begins(self, event: TickBegins) -> list[Instruction]:
-        tick = event.tick
+        (tick,) = event
         if tick not in self._fault_ticks:  # the common tick: nothing of the fault plan
-            return [Wake(tick)]
+            return [WAKE]
         s, out = self.schedule, []
         if tick == s.down_from:
             out.append(ServerDown(tick))
         if tick == s.down_until:
             out.append(ServerUp(tick))
-        return [*out, Wake(tick)]
+        return [*out, WAKE]
 
     def _served(self, event: Served) -> list[Instruction]:
         tick, done = event
         # the failure policy: a failed brain ends the run at its tick, unless it goes on without it
-        self.finished = done or tick >= self.max_ticks or bool(self.failed and self.stop_on_fault)
-        end = Finish(tick) if self.finished else Step(tick)
+        finished = self.finished = done or tick >= self.max_ticks or (self.stop_on_fault and bool(self.failed))
+        end = FINISH if finished else STEP
         if tick not in self._fault_ticks:
             return [end]
         s, out = self.schedule, []

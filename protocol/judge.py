@@ -23,7 +23,9 @@ OUT_OF_ARENA = "out-of-arena"
 PAST_WAKE = "past-wake"
 IMPOSTOR = "impostor"
 # the wire's checks of the fields a brain fills in (the harness stamps the others)
-CMD_FIELDS = tuple((name, check) for name, check in codec.SCHEMAS["cmd"] if name in Command._fields)
+CMD_FIELDS = tuple(
+    (name, Command._fields.index(name), check) for name, check in codec.SCHEMAS["cmd"] if name in Command._fields
+)
 
 
 class BrainFault(Exception):
@@ -52,35 +54,40 @@ def judge(cmd: Any, obs: Observation, boot_id: int, half: float) -> Command:
     """``cmd`` if the rules take it as the answer of robot ``obs.robot_id`` (of boot
     ``boot_id``) to the wake of ``obs.tick`` in an arena of half-side ``half``; otherwise
     the BrainFault that says why."""
-
-    def fault(kind: str, cause: str) -> BrainFault:
-        return BrainFault(obs.robot_id, boot_id, obs.tick, kind, cause)
-
-    if not isinstance(cmd, Command):
-        raise fault(NOT_A_COMMAND, f"step returned {type(cmd).__name__}, not a Command")
+    if type(cmd) is not Command and not isinstance(cmd, Command):
+        raise _fault(obs, boot_id, NOT_A_COMMAND, f"step returned {type(cmd).__name__}, not a Command")
     try:
-        for name, check in CMD_FIELDS:
-            check(name, getattr(cmd, name))
+        for name, at, check in CMD_FIELDS:
+            check(name, cmd[at])
     except codec.ProtocolError as exc:
-        raise fault(exc.reason, str(exc).split(": ", 1)[-1]) from None
-    if cmd.target is not None and not (abs(cmd.target[0]) <= half and abs(cmd.target[1]) <= half):
-        raise fault(OUT_OF_ARENA, f"target ({cmd.target[0]:g}, {cmd.target[1]:g}) outside the arena (±{half:g} m)")
+        raise _fault(obs, boot_id, exc.reason, str(exc).split(": ", 1)[-1]) from None
+    target = cmd.target
+    if target is not None and not (-half <= target[0] <= half and -half <= target[1] <= half):
+        cause = f"target ({target[0]:g}, {target[1]:g}) outside the arena (±{half:g} m)"
+        raise _fault(obs, boot_id, OUT_OF_ARENA, cause)
     if cmd.wake_tick <= obs.tick:
-        raise fault(PAST_WAKE, f"wake_tick {cmd.wake_tick} is not after the tick answered, {obs.tick}")
+        cause = f"wake_tick {cmd.wake_tick} is not after the tick answered, {obs.tick}"
+        raise _fault(obs, boot_id, PAST_WAKE, cause)
     if cmd.request is not None:
-        _judge_request(cmd.request, obs, boot_id, fault)
+        _judge_request(cmd.request, obs, boot_id)
     return cmd
 
 
-def _judge_request(req: Any, obs: Observation, boot_id: int, fault) -> None:
+def _fault(obs: Observation, boot_id: int, kind: str, cause: str) -> BrainFault:
+    return BrainFault(obs.robot_id, boot_id, obs.tick, kind, cause)
+
+
+def _judge_request(req: Any, obs: Observation, boot_id: int) -> None:
     if not isinstance(req, ServerRequest):
-        raise fault(NOT_A_COMMAND, f"Command.request is a {type(req).__name__}, not a ServerRequest")
+        raise _fault(obs, boot_id, NOT_A_COMMAND, f"Command.request is a {type(req).__name__}, not a ServerRequest")
     try:
         codec.check_fields("request", {**req._asdict(), "tick": obs.tick})
     except codec.ProtocolError as exc:
-        raise fault(exc.reason, "request " + str(exc).split(": ", 1)[-1]) from None
+        raise _fault(obs, boot_id, exc.reason, "request " + str(exc).split(": ", 1)[-1]) from None
     if (req.robot_id, req.boot_id) != (obs.robot_id, boot_id):
-        raise fault(IMPOSTOR, f"a request as robot {req.robot_id} boot {req.boot_id}, not as its own setup's")
+        raise _fault(
+            obs, boot_id, IMPOSTOR, f"a request as robot {req.robot_id} boot {req.boot_id}, not as its own setup's"
+        )
 
 
 def _last_line(exc: BaseException) -> str:

@@ -15,6 +15,7 @@ from protocol.conductor import (
     Apply,
     Conductor,
     Crash,
+    Fail,
     Finish,
     Restart,
     Serve,
@@ -84,7 +85,7 @@ def check_grammar(scenario: Scenario, log: list, record: dict) -> None:
         ends = [Crash] * (t == s.crash_tick) + [Restart] * (t == s.restart_tick)
         last = Finish if t == len(ticks) - 1 else Step
         assert kinds == [*faults, Wake, Apply, Serve, *ends, last], (t, kinds)
-        assert all(x.tick == t for x in steps)
+        assert all(x.tick == t for x in steps if hasattr(x, "tick"))
         apply = steps[len(faults) + 1]
         assert list(apply.robots) == sorted(apply.robots)  # robot-id order
 
@@ -105,9 +106,19 @@ def test_the_committed_records_scenarios_are_conducted_as_the_grammar_says(index
 
 
 def test_the_time_limit_and_a_finished_swarm_end_the_run_where_they_should():
+    def kinds(steps):  # (Step() == Finish(): both are the empty tuple, so the types are compared)
+        return [type(x) for x in steps]
+
     c = Conductor(Scenario(time_limit_s=1.0))  # 16 ticks
-    assert c.handle(Served(15, done=False)) == [Step(15)] and not c.finished
-    assert c.handle(Served(16, done=False)) == [Finish(16)] and c.finished
+    assert kinds(c.handle(Served(15, done=False))) == [Step] and not c.finished
+    assert kinds(c.handle(Served(16, done=False))) == [Finish] and c.finished
     c = Conductor(Scenario(time_limit_s=1.0))
-    assert c.handle(Served(3, done=True)) == [Finish(3)]
-    assert c.handle(Answered(3, (2, 0, 1))) == [Apply(3, (0, 1, 2)), Serve(3)]
+    assert kinds(c.handle(Served(3, done=True))) == [Finish]
+    steps = c.handle(Answered(3, (2, 0, 1)))
+    assert kinds(steps) == [Apply, Serve] and steps[0] == Apply(3, (0, 1, 2))
+    steps = c.handle(Answered(4, (0, 2), failed=(1,)))
+    assert kinds(steps) == [Fail, Apply, Serve] and steps[0] == Fail(4, 1) and c.failed == {1}
+    assert kinds(c.handle(Served(4, done=False))) == [Finish]  # the failure policy: stop
+    go_on = Conductor(Scenario(time_limit_s=1.0).with_overrides(**{"faults.brain_fault": "go-on"}))
+    go_on.handle(Answered(4, (0, 2), failed=(1,)))
+    assert kinds(go_on.handle(Served(4, done=False))) == [Step]

@@ -222,7 +222,8 @@ class World:
                 self._delivered[i] = True
             events |= dropping
         due = ((self.wake_tick <= self.tick) | events & self.alive).nonzero()[0]
-        if self.links is None:
+        if self.links is None or not (self.late_wakes or self.links.active("observations")):
+            # no wake can be lost or late: each is observed now, in id order (as through the links)
             return {i: self._observe(i) for i in due.tolist()}
         return self._through_links(due)
 

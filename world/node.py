@@ -96,7 +96,7 @@ class WorldNode:
         # latest ticks', and the whole run's worst)
         self.tick_lags: deque[float] = deque(maxlen=LATENCY_SAMPLES)
         self.tick_lag_max = 0.0
-        self.last_telemetry, self.last_frame_tick = 0.0, -1
+        self.last_telemetry, self.last_frame_tick, self.last_progress = 0.0, -1, 0.0
         self.frame_ticks = max(1, round(FRAME_EVERY_S / self.dt))
         self.t0 = time.perf_counter()
         self._declare()
@@ -224,7 +224,11 @@ class WorldNode:
             return
         self.last_telemetry, self.last_frame_tick = now, self.world.tick
         self._put([self.machine.telemetry(now, now - self.t0, done)])
-        write_json(self.progress_path, self.machine.progress(done))
+        # the progress file at the wall rate (a file a frame of a fast lockstep run would
+        # cost the world's core more than its telemetry does), and whenever it is forced
+        if force or done or now - self.last_progress >= TELEMETRY_PERIOD_S:
+            self.last_progress = now
+            write_json(self.progress_path, self.machine.progress(done))
 
     def _telemetry_due(self, now: float) -> bool:
         """Paced: at most TELEMETRY_PERIOD_S apart. Lockstep: each FRAME_EVERY_S of
@@ -355,7 +359,7 @@ class WorldNode:
         self._drain()  # liveliness and late answers, at the tick boundary
         woken = self._publish_wakes(self.observations)
         self.answers = self._collect(woken)
-        return Answered(step.tick, tuple(self.answers))
+        return Answered(self.world.tick, tuple(self.answers))
 
     def _on_fail(self, step: Fail) -> None:
         self.world.kill(step.robot)  # its body stops for good (the robot's process reports why)
@@ -366,12 +370,13 @@ class WorldNode:
 
     def _on_serve(self, step: Serve) -> Served:
         m = self.machine
-        requesters = m.requesters(step.tick)
+        tick = self.world.tick
+        requesters = m.requesters(tick)
         if requesters and m.server_up:  # a down server: the requests are lost
-            self._end_of_tick(step.tick, requesters)
+            self._end_of_tick(tick, requesters)
         m.check_conservation()
         self._telemetry()
-        return Served(step.tick, self.world.done)
+        return Served(tick, self.world.done)
 
     def _on_crash(self, step: Crash) -> None:
         """At the end of the crash tick the clock waits until the crashed robots' processes
