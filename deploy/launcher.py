@@ -25,7 +25,7 @@ import psutil
 
 from deploy.host_plan import HostPlan
 from deploy.run_dirs import PRIVATE_UMASK, given_run_dir, new_run_dir
-from deploy.store_audit import audit, robot_counters, robot_reports, stored_totals
+from deploy.store_audit import audit, brain_faults, robot_counters, robot_reports, stored_totals
 from deploy.supervisor import ROUTER, SERVER, StartGate, Supervisor, robot_name, robot_of
 from protocol import security
 from protocol.scenario import Scenario
@@ -590,6 +590,8 @@ class Launcher:
         world["run"] = self.run
         world["security"] = {"authentication": not self.insecure, "access_control": not self.insecure}
         world["robot_counters"] = self.robot_counters()
+        if faults := brain_faults(reports):  # only then, as in process
+            world["brain_faults"] = faults
         return world
 
 

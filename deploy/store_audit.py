@@ -84,6 +84,13 @@ ROBOT_COUNTERS = (
 )
 
 
+def brain_faults(reports: list[dict]) -> list[dict]:
+    """The judge's verdicts the robot processes wrote (protocol.judge), by tick and robot:
+    the record's ``brain_faults``, as the in-process engine lists them."""
+    rows = [r["brain_fault"] for r in reports if isinstance(r.get("brain_fault"), dict)]
+    return sorted(rows, key=lambda f: (f.get("tick", 0), f.get("robot", 0)))
+
+
 def robot_counters(reports: list[dict]) -> dict[str, int]:
     """The robots' own counters, summed over their result files."""
     return {k: sum(r.get(k, 0) for r in reports) for k in ROBOT_COUNTERS}

@@ -11,7 +11,7 @@ from __future__ import annotations
 from collections import Counter
 from dataclasses import dataclass
 
-from protocol.process import MEMORY_EXIT
+from protocol.process import BRAIN_FAULT_EXIT, MEMORY_EXIT
 
 SERVER = "server"
 ROUTER = "router"  # a host's own router, where the world is not
@@ -90,6 +90,9 @@ class Supervisor:
                 self.restart_at[name] = now
             elif self.supervise_server:
                 self.restart_at[name] = now + self.delay_s
+            return
+        if code == BRAIN_FAULT_EXIT:  # the failure policy's: its body stopped for good
+            self.events.append((now, f"robot {rid}'s brain failed"))
             return
         if code == MEMORY_EXIT:
             self.memory_errors.append(rid)

@@ -13,6 +13,7 @@ from typing import Any
 from forage.hosts import add_host_commands
 from forage.options import Parser, above, add_scenario_options, new_file, scenario_from_args
 from forage.up import add_dash_commands, add_echo_command, add_plot_command, add_series_command, add_up_command
+from forage.up import said_brain_faults as _said_brain_faults
 from protocol.scenario import PRESETS, ScenarioError, parameter_doc, parameter_names
 
 
@@ -57,19 +58,6 @@ def cmd_sim(args: argparse.Namespace) -> int:
         record = run_trial(scenario, progress=progress, trace=args.trace)
     print_summary(record)
     return _said_brain_faults("forage sim", record)
-
-
-def _said_brain_faults(command: str, record: dict[str, Any]) -> int:
-    """A run in which a brain failed: one line for each on stderr (naming the robot and
-    the cause), and exit 1; else 0."""
-    faults = record.get("brain_faults", [])
-    if not faults:
-        return 0
-    f, others = faults[0], sorted({g["robot"] for g in faults[1:]})
-    more = f" (and robot{'s' if len(others) > 1 else ''} {', '.join(map(str, others))}: the record's brain_faults)"
-    line = f"robot {f['robot']}'s brain failed at tick {f['tick']}: {f['kind']}: {f['cause']}"
-    print(f"{command}: {line}{more if others else ''}", file=sys.stderr)
-    return 1
 
 
 UNITS = {"s": "s", "m": "m", "mps": "m/s", "rps": "rad/s", "rad": "rad", "deg": "deg", "per_deg": "cm/deg"}

@@ -212,10 +212,12 @@ def _start_agents(deployment_file: str, deployment, root: Path, insecure: bool) 
 def _audited(record: dict, root: Path, host_dirs: list[Path]) -> dict:
     """The run's audit against every host's robot result files (the world's host sees only
     its own) and the store wherever the server ran."""
-    from deploy.store_audit import audit, robot_counters, robot_reports
+    from deploy.store_audit import audit, brain_faults, robot_counters, robot_reports
 
     reports = robot_reports(*host_dirs)
     record["robot_counters"] = robot_counters(reports)  # every host's robots, not the world's host's
+    if faults := brain_faults(reports):
+        record["brain_faults"] = faults
     stores = sorted(root.glob("*/server.sqlite"))
     if stores and isinstance(record.get("audit"), dict):
         server = {"audit": record["audit"]["grid"]}

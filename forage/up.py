@@ -7,6 +7,7 @@ import json
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 from dashboard.state import REPLAY_SPEED
 from deploy.launcher import ROBOT_NICE, Launcher
@@ -117,7 +118,8 @@ def cmd_up(args: argparse.Namespace) -> int:
     finally:
         monitor.close()
     print_record(record, args.json)
-    if code:
+    code = code or said_brain_faults("forage up", record)
+    if code == 130:
         print(
             f"forage up: interrupted at t = {record['sim_time_s']:,.0f} s (simulated), "
             f"{record['collected']}/{record['resources']} collected by then; "
@@ -127,6 +129,19 @@ def cmd_up(args: argparse.Namespace) -> int:
     elif not args.json:
         print(f"logs, store and record: {launcher.dir}", file=sys.stderr)
     return code
+
+
+def said_brain_faults(command: str, record: dict[str, Any]) -> int:
+    """A run in which a brain failed: one line for each on stderr (naming the robot and
+    the cause), and exit 1; else 0."""
+    faults = record.get("brain_faults", [])
+    if not faults:
+        return 0
+    f, others = faults[0], sorted({g["robot"] for g in faults[1:]})
+    more = f" (and robot{'s' if len(others) > 1 else ''} {', '.join(map(str, others))}: the record's brain_faults)"
+    line = f"robot {f['robot']}'s brain failed at tick {f['tick']}: {f['kind']}: {f['cause']}"
+    print(f"{command}: {line}{more if others else ''}", file=sys.stderr)
+    return 1
 
 
 def print_record(record: dict, as_json: bool) -> None:

@@ -22,6 +22,11 @@ NOT_A_COMMAND = "not-a-command"
 OUT_OF_ARENA = "out-of-arena"
 PAST_WAKE = "past-wake"
 IMPOSTOR = "impostor"
+RESERVED_STATE = "reserved-state"
+# the state of the answer a robot process sends for a brain that failed (its body stops
+# for good, at that tick, in every harness); states beginning with "!" are the harness's
+FAILED_STATE = "!failed"
+FAILED = Command(target=None, wake_tick=2**62, state=FAILED_STATE, stop=True)
 # the wire's checks of the fields a brain fills in (the harness stamps the others)
 CMD_FIELDS = tuple(
     (name, Command._fields.index(name), check) for name, check in codec.SCHEMAS["cmd"] if name in Command._fields
@@ -65,6 +70,10 @@ def judge(cmd: Any, obs: Observation, boot_id: int, half: float) -> Command:
     if target is not None and not (-half <= target[0] <= half and -half <= target[1] <= half):
         cause = f"target ({target[0]:g}, {target[1]:g}) outside the arena (±{half:g} m)"
         raise _fault(obs, boot_id, OUT_OF_ARENA, cause)
+    if cmd.state.startswith("!"):
+        raise _fault(
+            obs, boot_id, RESERVED_STATE, f"state {cmd.state[:32]!r}: states beginning with '!' are the harness's"
+        )
     if cmd.wake_tick <= obs.tick:
         cause = f"wake_tick {cmd.wake_tick} is not after the tick answered, {obs.tick}"
         raise _fault(obs, boot_id, PAST_WAKE, cause)

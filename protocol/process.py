@@ -15,6 +15,7 @@ import traceback
 from collections.abc import Callable
 
 MEMORY_EXIT = 86  # a robot's exit code when it ran over its memory cap
+BRAIN_FAULT_EXIT = 87  # a robot's exit code when its brain failed (protocol.judge): not restarted
 
 SIGTERM_EXIT = 128 + signal.SIGTERM
 EXIT_GRACE_S = 5.0  # how long a SIGTERM's unwinding may take before the process just ends

@@ -13,7 +13,7 @@ import os
 import resource
 import sys
 
-from protocol.process import MEMORY_EXIT, exit_on_sigterm, lower_priority  # (imports no zenoh)
+from protocol.process import BRAIN_FAULT_EXIT, MEMORY_EXIT, exit_on_sigterm, lower_priority  # (no zenoh)
 from protocol.timing import LEASE_MS, SERVER_TIMEOUT_S, WORLD_GRACE_S, Clock  # (nor this)
 
 # RLIMIT_DATA counts reserved private address space, thread stacks included: a robot
@@ -93,7 +93,7 @@ def main(argv=None) -> int:
             world_grace_s=args.world_grace,
         )
         node.run(fault_alloc_mib=args.fault_alloc_mib)
-        return 0
+        return BRAIN_FAULT_EXIT if node.machine.fault is not None else 0
     except MemoryError:
         print(
             f"robot {args.robot_id}: memory cap of {args.mem_mib} MiB (RLIMIT_DATA) exceeded",

@@ -17,7 +17,7 @@ from typing import NamedTuple
 from protocol import codec
 from protocol.actions import Action, Publish, Query
 from protocol.exchange import arrival_tick, lost_reply_tick
-from protocol.judge import ask
+from protocol.judge import FAILED, BrainFault, ask
 from protocol.keys import Keys
 from protocol.links import LOST, LinkLayer
 from protocol.messages import Observation, ServerReply
@@ -58,6 +58,7 @@ class RobotMachine:
         # the brain's: as in process, 0 at the start and one more at each restart; its
         # requests name it, and go out under the wire's nonce
         self.brain_boot = restarts
+        self.fault: dict | None = None  # the judge's verdict on this brain, once it failed
         # lockstep: a due reply is waited for (the server answered at the tick's end, so it
         # is on its way); paced: a robot never stalls its wake on the server, and a reply
         # not in yet is attached to a later wake (the brain holds in the nest meanwhile)
@@ -154,7 +155,12 @@ class RobotMachine:
         request, the query for the server, in the order the clock needs."""
         self.last_wake = fields
         obs = self._with_reply(codec.as_message(Observation, fields))
-        cmd = ask(self.brain, obs, self.brain_boot, self.half)
+        try:
+            cmd = ask(self.brain, obs, self.brain_boot, self.half)
+        except BrainFault as fault:  # the world is told at this tick; the process then ends
+            self.fault = fault.as_row()
+            log.error("%s", fault)
+            cmd = FAILED
         request_tick, request = -1, None
         if cmd.request is not None:
             req = cmd.request._replace(boot_id=self.boot_id)
@@ -230,4 +236,5 @@ class RobotMachine:
             **c,
             **self.links.counters,
             "pending_visits": c["sent_visits"] - c["acked_visits"],
+            **({"brain_fault": self.fault} if self.fault is not None else {}),
         }

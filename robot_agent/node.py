@@ -45,6 +45,7 @@ log = logging.getLogger("robot")
 WORLD_GONE = object()
 WORLD_BACK = object()
 FAILED = object()  # answering a wake raised on the Zenoh thread: the main thread re-raises
+BRAIN_FAILED = object()  # the brain failed and the world was told: the process ends
 
 
 class RobotNode:
@@ -155,6 +156,8 @@ class RobotNode:
                 return newest if newest is not None else WORLD_GONE  # (the grace ran out)
             if got is FAILED:
                 raise self.failure
+            if got is BRAIN_FAILED:
+                return WORLD_GONE
             if got is WORLD_GONE or got is WORLD_BACK:
                 gone_since = (gone_since or time.monotonic()) if got is WORLD_GONE else None
                 continue
@@ -230,6 +233,8 @@ class RobotNode:
         if self.machine.awaiting_reply(fields["sent_tick"]):
             self.machine.took(self.machine.outstanding, self._receive())
         self._do(self.machine.answer(fields, self_woken))
+        if self.machine.fault is not None:
+            self.inbox.put(BRAIN_FAILED)
 
     def _do(self, actions: list[Action]) -> None:
         for action in actions:

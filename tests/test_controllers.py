@@ -336,3 +336,28 @@ def test_a_failed_brain_ends_the_run_at_its_tick_or_the_swarm_goes_on_without_it
     went_on = run_trial(sc.with_overrides(**{"faults.brain_fault": "go-on"}))
     assert went_on["brain_faults"] == stopped["brain_faults"]
     assert went_on["sim_time_s"] > stopped["sim_time_s"] and 1 not in went_on["collected_by"][stopped["collected"] :]
+
+
+@pytest.mark.distributed
+@pytest.mark.parametrize("case, prefix, says", [BAD_BRAINS[0], BAD_BRAINS[3]], ids=["raises", "past_wake"])
+def test_a_failing_brain_is_the_same_verdict_and_record_in_forage_up_as_in_forage_sim(
+    tmp_path, monkeypatch, capsys, case, prefix, says
+):
+    monkeypatch.chdir(tmp_path)
+    one = prefix.replace("        if obs.tick > 40:\n", "        if self.robot_id == 1 and obs.tick > 40:\n")
+    name = plugin(tmp_path, f"up_{case}", text=_with_step_prefix(PLUGIN, one))
+    args = ["--algorithm", name, "--robots", "3", "--arena", "6", "--resources", "6", "--json"]
+    assert main(["sim", *args]) == 1
+    said = capsys.readouterr()
+    expected = json.loads(said.out)
+    assert main(["up", *args, "--clock", "lockstep"]) == 1
+    got_said = capsys.readouterr()
+    got = json.loads(got_said.out)
+    [fault] = got["brain_faults"]
+    assert (
+        got["brain_faults"] == expected["brain_faults"] and fault["robot"] == 1 and says.split(":")[0] == fault["kind"]
+    )
+    skip = {"wall_s", "harness", "counters", "git_dirty"}
+    assert {k: got[k] for k in expected if k not in skip} == {k: v for k, v in expected.items() if k not in skip}
+    line = f"robot 1's brain failed at tick {fault['tick']}: {fault['kind']}"
+    assert f"forage sim: {line}" in said.err and f"forage up: {line}" in got_said.err

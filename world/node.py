@@ -41,6 +41,7 @@ from protocol.conductor import (
     TickBegins,
     Wake,
 )
+from protocol.judge import FAILED_STATE
 from protocol.keys import Keys
 from protocol.messages import Command
 from protocol.process import MachineLoad, settle_heap
@@ -359,7 +360,10 @@ class WorldNode:
         self._drain()  # liveliness and late answers, at the tick boundary
         woken = self._publish_wakes(self.observations)
         self.answers = self._collect(woken)
-        return Answered(self.world.tick, tuple(self.answers))
+        # a robot whose brain failed answers so (protocol.judge.FAILED): the conductor's to rule on
+        failed = tuple(rid for rid, cmd in self.answers.items() if cmd.state == FAILED_STATE)
+        robots = tuple(rid for rid in self.answers if rid not in failed)
+        return Answered(self.world.tick, robots, failed)
 
     def _on_fail(self, step: Fail) -> None:
         self.world.kill(step.robot)  # its body stops for good (the robot's process reports why)
