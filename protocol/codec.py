@@ -105,11 +105,17 @@ def _optional(inner: Check) -> Check:
     return check
 
 
+# The containers check their items under the container's own name first, and only when an
+# item fails again under its indexed one (the checks are pure: it fails the same way), so
+# that the common message costs no name a field
 def _pair(item: Check) -> Check:
     def check(name, v):
         if not isinstance(v, (list, tuple)) or len(v) != 2:
             raise ProtocolError("wrong-type", f"{name} must be a pair")
-        return (item(f"{name}[0]", v[0]), item(f"{name}[1]", v[1]))
+        try:
+            return (item(name, v[0]), item(name, v[1]))
+        except ProtocolError:
+            return (item(f"{name}[0]", v[0]), item(f"{name}[1]", v[1]))
 
     return check
 
@@ -118,7 +124,10 @@ def _row(*items: Check) -> Check:
     def check(name, v):
         if not isinstance(v, (list, tuple)) or len(v) != len(items):
             raise ProtocolError("wrong-type", f"{name} must be a list of {len(items)}")
-        return tuple(c(f"{name}[{i}]", x) for i, (c, x) in enumerate(zip(items, v)))
+        try:
+            return tuple(c(name, x) for c, x in zip(items, v))
+        except ProtocolError:
+            return tuple(c(f"{name}[{i}]", x) for i, (c, x) in enumerate(zip(items, v)))
 
     return check
 
@@ -129,7 +138,10 @@ def _list(item: Check, maxlen: int, too_long: str = "wrong-type") -> Check:
             raise ProtocolError("wrong-type", f"{name} must be a list")
         if len(v) > maxlen:
             raise ProtocolError(too_long, f"{name} has {len(v)} items, at most {maxlen}")
-        return tuple(item(f"{name}[{i}]", x) for i, x in enumerate(v))
+        try:
+            return tuple(item(name, x) for x in v)
+        except ProtocolError:
+            return tuple(item(f"{name}[{i}]", x) for i, x in enumerate(v))
 
     return check
 

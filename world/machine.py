@@ -121,9 +121,14 @@ def _percentiles_ms(lat: np.ndarray) -> dict[str, float]:
     }
 
 
+LIVE_EVERY_S = 0.1  # the telemetry's latency percentiles, at most ten times a wall second
+
+
 class WorldMachine:
     def __init__(self, scenario: Scenario, keys: Keys, clock: Clock, controller: dict[str, Any] | None = None):
         self.scenario = scenario
+        self._live: dict[str, float] = {}  # the latest answers' percentiles, and when they were taken
+        self._live_at = -LIVE_EVERY_S
         self.controller = dict(controller or {})  # the record's controller fields: the launcher's to resolve
         self.keys = keys
         self.clock = clock
@@ -400,8 +405,12 @@ class WorldMachine:
 
     # -- what observers see -------------------------------------------------------------
     def telemetry(self, now: float, wall_s: float, done: bool = False) -> Publish:
-        # the live figures are of the latest answers (the record has the whole run's)
-        counters = {**self.counters, **self.latencies.live()}
+        # the live figures are of the latest answers (the record has the whole run's);
+        # their percentiles at most LIVE_EVERY_S apart: a fast lockstep run sends a frame
+        # each simulated second, many a wall second
+        if done or now - self._live_at >= LIVE_EVERY_S:
+            self._live, self._live_at = self.latencies.live(), now
+        counters = {**self.counters, **self._live}
         msg = self.observed.message(self.events, self.brain_info, counters, now, wall_s, done)
         self.events = []
         return Publish(self.keys.telemetry, codec.encode("telemetry", msg))
