@@ -28,12 +28,16 @@ from deploy.run_dirs import PRIVATE_UMASK, given_run_dir, new_run_dir
 from deploy.store_audit import audit, brain_faults, robot_counters, robot_reports, stored_totals
 from deploy.supervisor import ROUTER, SERVER, StartGate, Supervisor, robot_name, robot_of
 from protocol import security
+from protocol.process import EXIT_GRACE_S
 from protocol.scenario import Scenario
 from protocol.session import free_port
 from protocol.timing import LOCKSTEP_DEADLINE_S, WORLD_GRACE_S, Clock
 from robot_agent.registry import check
 
-STOP_GRACE_S = 3.0
+# how long stop() waits after SIGTERM before SIGKILL: longer than a node's own grace, so
+# that a process starved of CPU (on two cores, beside everything else) still writes its
+# result file; one SIGKILLed leaves its boot unverified in the audit
+STOP_GRACE_S = EXIT_GRACE_S + 1.0
 SAMPLE_PERIOD_S = 1.0  # every child's resident memory once a period, in SLICES turns
 # a slice at a time: all 258 processes of a 256-robot run at once took 13-16 ms of CPU in
 # one burst. Private memory (USS) means walking a process's page tables, ~0.6 ms a robot
@@ -176,6 +180,7 @@ class Launcher:
         self.rss: dict[str, int] = {}  # each live child's resident memory when last sampled
         self.pids_seen: set[int] = set()  # every robot process this run has had
         self.groups: set[int] = set()  # every child's process group (its pid: a session of its own)
+        self.killed_at_stop: list[int] = []  # children that outlasted STOP_GRACE_S after SIGTERM
         self.started_at = time.time()
         self.supervisor = Supervisor(restart, restart_delay_s)
         self.gate = StartGate(starting_max, STARTING_STALL_S, time.monotonic())
@@ -536,6 +541,7 @@ class Launcher:
             try:
                 proc.wait(timeout=max(0.0, deadline - time.monotonic()))
             except subprocess.TimeoutExpired:
+                self.killed_at_stop.append(proc.pid)  # the record says so: its result may be missing
                 try:
                     os.killpg(proc.pid, signal.SIGKILL)
                 except ProcessLookupError:
@@ -561,6 +567,7 @@ class Launcher:
             "robot_peak_rss_mib": [round(c.peak_rss / mib, 2) for c in robots],
             "world_peak_rss_mib": round(self.world.peak_rss / mib, 2) if self.world else None,
             "monitor_failures": self.monitor_failures,
+            "killed_at_stop": list(self.killed_at_stop),
         }
 
     def host_record(self) -> dict[str, Any]:

@@ -114,6 +114,15 @@ def exit_on_sigterm() -> None:
 
 
 DEADLINE_STACK = 256 * 1024  # RLIMIT_DATA counts a thread's stack: not the default 8 MiB
+_WAKERS: list = []
+
+
+def wake_main_on_sigterm(wake) -> None:
+    """``wake()`` is called as soon as SIGTERM arrives, from another thread. A main thread
+    blocked on a lock (``queue.get()`` without a timeout) is not interrupted by a signal
+    another thread received, and so would run no handler, write no result, and be ended
+    by the deadline: the waker (put something in its queue, say) lets it run the handler."""
+    _WAKERS.append(wake)
 
 
 def _end_after_grace(signum: int) -> None:
@@ -135,6 +144,11 @@ def _end_after_grace(signum: int) -> None:
     def wait() -> None:
         while signum not in os.read(r, 64):  # one byte a signal: SIGINT's too
             pass
+        for wake in list(_WAKERS):  # the main thread, if it waits on a lock, runs its handler now
+            try:
+                wake()
+            except Exception:  # noqa: BLE001 - the deadline must come whatever a waker does
+                pass
         time.sleep(EXIT_GRACE_S)
         faulthandler.dump_traceback(all_threads=True)  # where it hung, into the node's log
         os._exit(SIGTERM_EXIT)

@@ -36,6 +36,7 @@ import zenoh
 
 from protocol.actions import Action, Publish
 from protocol.keys import Keys
+from protocol.process import wake_main_on_sigterm
 from protocol.scenario import Scenario
 from protocol.session import congestion, counting_memory_errors, direct, undeclare
 from protocol.timing import ROBOT_STARTUP_S, ROUTE_POLL_S, SERVER_TIMEOUT_S, WORLD_GRACE_S, Clock
@@ -46,6 +47,7 @@ WORLD_GONE = object()
 WORLD_BACK = object()
 FAILED = object()  # answering a wake raised on the Zenoh thread: the main thread re-raises
 BRAIN_FAILED = object()  # the brain failed and the world was told: the process ends
+SIGNALLED = object()  # SIGTERM came: the main thread wakes to run its handler (protocol.process)
 
 
 class RobotNode:
@@ -72,6 +74,7 @@ class RobotNode:
             clock,  # a new boot each start
         )
         self.inbox: queue.Queue = queue.Queue()
+        wake_main_on_sigterm(lambda: self.inbox.put(SIGNALLED))  # it waits on the inbox untimed
         self.world_grace_s = world_grace_s  # how long an unreachable world may stay away
         self.reply_handle = None  # lockstep: the replies to the request out
         self.fault_alloc_mib = 0
@@ -158,6 +161,8 @@ class RobotNode:
                 raise self.failure
             if got is BRAIN_FAILED:
                 return WORLD_GONE
+            if got is SIGNALLED:
+                continue  # the signal's handler has run by now (it raises SystemExit)
             if got is WORLD_GONE or got is WORLD_BACK:
                 gone_since = (gone_since or time.monotonic()) if got is WORLD_GONE else None
                 continue
