@@ -16,6 +16,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--db", required=True, help="SQLite file (WAL); reused after a restart")
     ap.add_argument("--clock", type=Clock, choices=list(Clock), default=Clock.LOCKSTEP)
     ap.add_argument("--result", metavar="FILE", help="write the server's counters here at exit")
+    ap.add_argument(
+        "--frames-by-sim-time",
+        action="store_true",
+        help="lockstep: telemetry (world) and the grid (server) each simulated second, for a trace",
+    )
     ap.add_argument("--world-grace", type=float, default=WORLD_GRACE_S, help="seconds to outlive an unreachable world")
     add_session_options(ap)
     args = ap.parse_args(argv)
@@ -26,7 +31,9 @@ def main(argv: list[str] | None = None) -> int:
     session = open_session(args)
     node = None
     try:
-        node = ServerNode(session, Keys(args.run), scenario, args.db, args.clock, args.world_grace)
+        node = ServerNode(
+            session, Keys(args.run), scenario, args.db, args.clock, args.world_grace, args.frames_by_sim_time
+        )
         node.serve()
         return 0
     finally:

@@ -52,6 +52,7 @@ class ServerNode:
         db_path: str,
         clock: Clock,
         world_grace_s: float = WORLD_GRACE_S,
+        frames_by_sim_time: bool = False,
     ):
         self.session = session
         self.keys = keys
@@ -71,6 +72,8 @@ class ServerNode:
                 self.machine.links.restart("assignments", rid, 1)
         self.inbox: queue.Queue = queue.Queue()
         self.last_grid = 0.0
+        # a trace's grid each simulated second (lockstep, when one is recorded): else at the wall rate
+        self.frames_by_sim_time = frames_by_sim_time
         self.last_grid_tick, self.frame_ticks = -(10**9), max(1, round(FRAME_EVERY_S / scenario.params.world.tick_s))
         s = session
         self.token = s.liveliness().declare_token(keys.alive_server)
@@ -136,7 +139,7 @@ class ServerNode:
         cells = self.machine.cells_queries(fields)
         passed = self._truth(cells) if cells else None
         self._do(self.machine.finish_tick(query, fields, passed))
-        if fields["tick"] - self.last_grid_tick >= self.frame_ticks:  # by simulated time, as telemetry
+        if self.frames_by_sim_time and fields["tick"] - self.last_grid_tick >= self.frame_ticks:
             self.last_grid_tick = fields["tick"]
             self._publish_grid(force=True)
 

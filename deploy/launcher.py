@@ -111,8 +111,10 @@ class Launcher:
         host: HostPlan | None = None,
         run: str | None = None,
         world_grace_s: float = WORLD_GRACE_S,
+        frames_by_sim_time: bool = False,
     ):
         self.scenario = scenario
+        self.frames_by_sim_time = frames_by_sim_time  # a trace is recorded: its frames by simulated time
         self.controller = check(scenario)  # an unusable controller: one line, no process started
         self.plan = host  # one host of several (deploy.host_agent); None: this machine runs it all
         self.host_name = host.name if host else security.LOCAL_HOST
@@ -290,6 +292,7 @@ class Launcher:
             self.clock,
             "--result",
             str(self.dir / "server.json"),
+            *(["--frames-by-sim-time"] if self.frames_by_sim_time else []),
         ]
 
     def start(self) -> None:
@@ -362,6 +365,7 @@ class Launcher:
             "--startup",
             str(30 + self.scenario.robots),
             *self._router_options(),
+            *(["--frames-by-sim-time"] if self.frames_by_sim_time else []),
             *self.extra_world_args,
         ]
         self.world = Child("world", world_argv)

@@ -215,6 +215,7 @@ def _launcher(args: argparse.Namespace, scenario, deployment) -> Launcher:
         deployment=deployment,
         robot_nice=args.robot_nice,
         insecure=args.insecure,
+        frames_by_sim_time=bool(args.trace),
     )
 
 

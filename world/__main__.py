@@ -24,6 +24,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--result", metavar="FILE", help="write the run record here")
     ap.add_argument("--progress", metavar="FILE", help="keep tick and simulated time here")
     ap.add_argument(
+        "--frames-by-sim-time",
+        action="store_true",
+        help="lockstep: telemetry (world) and the grid (server) each simulated second, for a trace",
+    )
+    ap.add_argument(
         "--controller-json", metavar="FILE", help="what the record says of the controller (the launcher resolved it)"
     )
     add_session_options(ap)
@@ -57,6 +62,7 @@ def main(argv: list[str] | None = None) -> int:
             args.startup,
             progress_path=args.progress,
             controller=controller,
+            frames_by_sim_time=args.frames_by_sim_time,
         )
         record = node.run()
         write_json(args.result, record)

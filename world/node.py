@@ -80,6 +80,7 @@ class WorldNode:
         server_wait_s: float = SERVER_WAIT_S,
         progress_path: str | None = None,
         controller: dict[str, Any] | None = None,
+        frames_by_sim_time: bool = False,
     ):
         self.session = session
         self.keys = keys
@@ -99,6 +100,7 @@ class WorldNode:
         self.tick_lag_max = 0.0
         self.last_telemetry, self.last_frame_tick, self.last_progress = 0.0, -1, 0.0
         self.frame_ticks = max(1, round(FRAME_EVERY_S / self.dt))
+        self.frames_by_sim_time = frames_by_sim_time and self.clock == Clock.LOCKSTEP
         self.t0 = time.perf_counter()
         self._declare()
 
@@ -232,10 +234,12 @@ class WorldNode:
             write_json(self.progress_path, self.machine.progress(done))
 
     def _telemetry_due(self, now: float) -> bool:
-        """Paced: at most TELEMETRY_PERIOD_S apart. Lockstep: each FRAME_EVERY_S of
-        simulated time (and at least every SLOW_FRAME_S of wall time: a slow run's
-        dashboard still moves)."""
-        if self.clock != Clock.LOCKSTEP:
+        """At most TELEMETRY_PERIOD_S apart; or, in lockstep with a trace recorded
+        (``frames_by_sim_time``), each FRAME_EVERY_S of simulated time, as forage sim
+        --trace writes its frames (and at least every SLOW_FRAME_S of wall time: a slow
+        run's dashboard still moves). A frame each simulated second costs a fast run's
+        world a quarter more CPU a message: only a trace asks for it."""
+        if not self.frames_by_sim_time:
             return now - self.last_telemetry >= TELEMETRY_PERIOD_S
         tick = self.world.tick
         if tick % self.frame_ticks == 0 and tick != self.last_frame_tick:
