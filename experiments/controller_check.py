@@ -152,11 +152,8 @@ def check_observations(sc: Scenario, every: int = 40) -> Row:
     t, tried, failures = Trial(lossy), 0, []
     for i, brain in enumerate(t.brains):
         t.brains[i] = _Probe(brain, every, failures, t.boots[i], t.world.half)
-    try:
-        while not t.finished and len(failures) < 3:
-            t.tick()
-    except BrainFault:
-        pass  # an answer to a wake as it came: in the failures, and the trial cannot go on
+    while not t.finished and len(failures) < 3:  # a fault as it came ends the trial (the policy)
+        t.tick()
     for p in t.brains:
         tried += p.tried if isinstance(p, _Probe) else 0
     kinds = len(list(observation_kinds(Observation(0, 0, 0.0, 0.0, 0.0, False, False), 0)))

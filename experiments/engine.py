@@ -85,27 +85,15 @@ class Trial:
         return self.conductor.finished
 
     def tick(self) -> None:
-        """One tick: the conductor's instructions for it, each carried out here. The four of
-        every tick are dispatched inline (this loop runs 16 times a simulated second: a
-        call less each is a few per cent of a trial), the others through EXECUTES."""
-        handle, do, tick = self.conductor.handle, self._handlers, self.world.tick
-        todo, i = handle(TickBegins(tick)), 0
+        """One tick: the conductor's instructions for it, each carried out here."""
+        handle, do = self.conductor.handle, self._handlers
+        todo, i = handle(TickBegins(self.world.tick)), 0
         while i < len(todo):
             step = todo[i]
+            event = do[type(step)](step)
+            if event is not None:
+                todo += handle(event)
             i += 1
-            kind = type(step)
-            if kind is Wake:
-                todo += handle(self._wake(tick))
-            elif kind is Apply:
-                self._apply(tick, step.robots)
-            elif kind is Serve:
-                todo += handle(self._on_serve(step))
-            elif kind is Step:
-                self.observations = self.world.step()
-            else:
-                event = do[kind](step)
-                if event is not None:
-                    todo += handle(event)
 
     def _on_wake(self, step: Wake) -> Answered:
         return self._wake(self.world.tick)

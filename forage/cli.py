@@ -12,8 +12,14 @@ from typing import Any
 
 from forage.hosts import add_host_commands
 from forage.options import Parser, above, add_scenario_options, new_file, scenario_from_args
-from forage.up import add_dash_commands, add_echo_command, add_plot_command, add_series_command, add_up_command
-from forage.up import said_brain_faults as _said_brain_faults
+from forage.up import (
+    add_dash_commands,
+    add_echo_command,
+    add_plot_command,
+    add_series_command,
+    add_up_command,
+    said_brain_faults,
+)
 from protocol.scenario import PRESETS, ScenarioError, parameter_doc, parameter_names
 
 
@@ -38,7 +44,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
     if args.json:
         record = run_trial(scenario, trace=args.trace)
         print(json.dumps(record))
-        return _said_brain_faults("forage sim", record)
+        return said_brain_faults("forage sim", record)
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
     with Progress(
@@ -57,7 +63,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
 
         record = run_trial(scenario, progress=progress, trace=args.trace)
     print_summary(record)
-    return _said_brain_faults("forage sim", record)
+    return said_brain_faults("forage sim", record)
 
 
 UNITS = {"s": "s", "m": "m", "mps": "m/s", "rps": "rad/s", "rad": "rad", "deg": "deg", "per_deg": "cm/deg"}

@@ -59,7 +59,7 @@ def judge(cmd: Any, obs: Observation, boot_id: int, half: float) -> Command:
     """``cmd`` if the rules take it as the answer of robot ``obs.robot_id`` (of boot
     ``boot_id``) to the wake of ``obs.tick`` in an arena of half-side ``half``; otherwise
     the BrainFault that says why."""
-    if type(cmd) is not Command and not isinstance(cmd, Command):
+    if not isinstance(cmd, Command):
         raise _fault(obs, boot_id, NOT_A_COMMAND, f"step returned {type(cmd).__name__}, not a Command")
     try:
         for name, at, check in CMD_FIELDS:
