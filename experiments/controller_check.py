@@ -18,7 +18,7 @@ from typing import Any, NamedTuple
 
 from experiments.engine import Trial, run_trial
 from forage_api import MEMORY_AFTER_TRIPS, MEMORY_CAP_BYTES, Observation, ServerReply, state_bytes
-from protocol.judge import BrainFault, ask
+from protocol.judge import BrainFault, Judge
 from protocol.provenance import PROVENANCE_FIELDS
 from protocol.record import behaviour
 from protocol.scenario import Params, Scenario, ScenarioError, load_fault_plan
@@ -151,7 +151,7 @@ def check_observations(sc: Scenario, every: int = 40) -> Row:
     lossy = sc.with_overrides(**{"faults.uploads_loss": 0.3, "faults.assignments_loss": 0.3})
     t, tried, failures = Trial(lossy), 0, []
     for i, brain in enumerate(t.brains):
-        t.brains[i] = _Probe(brain, every, failures, t.boots[i], t.world.half)
+        t.brains[i] = _Probe(brain, every, failures, Judge(lossy, 0))
     while not t.finished and len(failures) < 3:  # a fault as it came ends the trial (the policy)
         t.tick()
     for p in t.brains:
@@ -164,9 +164,9 @@ def check_observations(sc: Scenario, every: int = 40) -> Row:
 class _Probe:
     """A brain whose answers are checked, with copies stepped on every kind of wake."""
 
-    def __init__(self, brain, every: int, failures: list[str], boot_id: int, half: float):
+    def __init__(self, brain, every: int, failures: list[str], judge: Judge):
         self.brain, self.every, self.failures, self.n, self.tried = brain, every, failures, 0, 0
-        self.boot_id, self.half = boot_id, half
+        self.judge = judge
         # the configuration is shared by the copies; the generator is copied with the brain
         fields = vars(brain).values() if hasattr(brain, "__dict__") else ()
         self.shared = {id(x): x for x in fields if isinstance(x, (Scenario, Params))}
@@ -178,7 +178,7 @@ class _Probe:
         for kind, o in kinds:
             b = self.brain if kind == "as it came" else copy.deepcopy(self.brain, dict(self.shared))
             try:
-                cmd = ask(b, o, self.boot_id, self.half)  # the judge every harness runs
+                cmd = self.judge.ask(b, o)  # the judge every harness runs
             except BrainFault as fault:
                 self.failures.append(f"{kind} at tick {o.tick}: {fault.kind}: {fault.cause}")
                 if kind == "as it came":

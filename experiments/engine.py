@@ -31,7 +31,7 @@ from protocol.conductor import (
     Wake,
 )
 from protocol.exchange import arrival_tick, in_robot_order, lost_reply_tick, reply_due_tick
-from protocol.judge import BrainFault, ask
+from protocol.judge import BrainFault, Judge
 from protocol.links import LOST, LinkLayer
 from protocol.messages import Command, ServerRequest
 from protocol.record import build_record
@@ -70,7 +70,7 @@ class Trial:
         self.world = World(scenario, rngs[LAYOUT], rngs[WORLD], self.links)
         self.server = CentralServer(scenario, rngs[SERVER])
         self.brains = [make_brain(scenario, i, rngs[FIRST_ROBOT + i]) for i in range(scenario.robots)]
-        self.boots = [0] * scenario.robots  # each brain's Setup.boot_id
+        self.judges = [Judge(scenario, 0) for _ in range(scenario.robots)]  # of each brain's boot
         self.conductor = Conductor(scenario)
         self.fault_counters: dict[str, int] = {}
         self.replies: dict[int, tuple[int, Any]] = {}  # robot -> (deliver tick, reply | LOST)
@@ -139,7 +139,7 @@ class Trial:
                 reply = replies.pop(rid)[1]
                 obs = obs._replace(server_lost=True) if reply is LOST else obs._replace(reply=reply)
             try:
-                self.answers[rid] = ask(self.brains[rid], obs, self.boots[rid], self.world.half)
+                self.answers[rid] = self.judges[rid].ask(self.brains[rid], obs)
             except BrainFault as fault:
                 self.brain_faults.append(fault.as_row())
                 failed.append(rid)
@@ -184,7 +184,7 @@ class Trial:
         """A new brain process takes the body over: empty memory, a new boot id."""
         sc = self.scenario
         self.brains[rid] = make_brain(sc, rid, robot_rng(sc, rid, 1), boot_id=1)
-        self.boots[rid] = 1
+        self.judges[rid] = Judge(sc, 1)
         self.links.restart("uploads", rid, 1)
         self.world.revive(rid)
 

@@ -1,9 +1,11 @@
 """The judge of a brain's answer: one function of the shared rules, run by every harness.
 
-``ask`` steps a brain on an observation and returns its command, checked; a brain that
-raises, answers something that is not a ``Command``, or answers one the rules refuse is
-a ``BrainFault`` naming the robot, its boot, the tick, the kind of fault and the cause
-in one line. The rules are the wire's (each field by the codec's schema of a ``cmd`` and
+``Judge.ask`` steps a brain on an observation and returns its command, checked; a brain
+that raises, uses its CPU budget without answering (``robot.step_cpu_s``), holds more
+than its memory cap (``robot.brain_memory_mib``, measured every ``MEMORY_EVERY``th
+answer), answers something that is not a ``Command``, or answers one the rules refuse
+is a ``BrainFault`` naming the robot, its boot, the tick, the kind of fault and the
+cause in one line. The rules are the wire's (each field by the codec's schema of a ``cmd`` and
 a ``request``), and what the world and the server would refuse anyway: a target outside
 the arena, a wake tick that is not after the tick answered, a request in another
 robot's or another boot's name. docs/controllers.md lists every field's valid values.
@@ -15,9 +17,14 @@ from typing import Any
 
 from protocol import codec
 from protocol.messages import Command, Observation, ServerRequest
+from protocol.scenario import Scenario
+from protocol.state_size import state_bytes
+from protocol.step_watch import StepTimeout, StepWatch
 
 # kinds of fault, beside the codec's reasons for a field (wrong-type, out-of-range, ...)
 RAISED = "raised"  # step() raised
+NO_ANSWER = "no-answer"  # step() used its CPU budget and had not returned
+OVER_MEMORY = "over-memory"  # the brain held more than its cap (or its process ran out)
 NOT_A_COMMAND = "not-a-command"
 OUT_OF_ARENA = "out-of-arena"
 PAST_WAKE = "past-wake"
@@ -33,6 +40,11 @@ CMD_FIELDS = tuple(
 )
 
 
+# a robot's answers between two measures of its brain's state: the same answers, and so
+# the same ticks, in every harness (a measure of a brain at the contract's 12 kB: ~0.1 ms)
+MEMORY_EVERY = 32
+
+
 class BrainFault(Exception):
     """A brain's failure at a tick: what the record keeps, and its one line."""
 
@@ -44,15 +56,39 @@ class BrainFault(Exception):
         return {"robot": self.robot_id, "boot": self.boot_id, "tick": self.tick, "kind": self.kind, "cause": self.cause}
 
 
-def ask(brain, obs: Observation, boot_id: int, half: float) -> Command:
-    """The brain's answer to ``obs``, judged (see ``judge``)."""
-    try:
-        cmd = brain.step(obs)
-    except BrainFault:
-        raise  # a brain that wraps another's (forage check-controller's probe)
-    except Exception as exc:  # the brain's fault, whatever it is: said in one line
-        raise BrainFault(obs.robot_id, boot_id, obs.tick, RAISED, _last_line(exc)) from exc
-    return judge(cmd, obs, boot_id, half)
+class Judge:
+    """The judge of one boot of one robot: its brain's answers checked, each step timed,
+    its state measured."""
+
+    __slots__ = ("boot_id", "half", "watch", "cap_bytes", "answers")
+
+    def __init__(self, scenario: Scenario, boot_id: int):
+        robot = scenario.params.robot
+        self.boot_id, self.half = boot_id, scenario.arena_m / 2
+        self.watch = StepWatch(robot.step_cpu_s)
+        self.cap_bytes = robot.brain_memory_mib * 2**20
+        self.answers = 0
+
+    def ask(self, brain, obs: Observation) -> Command:
+        """The brain's answer to ``obs``, judged (see ``judge``)."""
+        try:
+            with self.watch:
+                cmd = brain.step(obs)
+        except StepTimeout:
+            cause = f"step() used {self.watch.budget_s:g} s of CPU without answering (robot.step_cpu_s)"
+            raise _fault(obs, self.boot_id, NO_ANSWER, cause) from None
+        except BrainFault:
+            raise  # a brain that wraps another's (forage check-controller's probe)
+        except MemoryError:  # a robot process's cap (RLIMIT_DATA), reached inside the step
+            raise _fault(obs, self.boot_id, OVER_MEMORY, "MemoryError: its process's memory cap") from None
+        except Exception as exc:  # the brain's fault, whatever it is: said in one line
+            raise _fault(obs, self.boot_id, RAISED, _last_line(exc)) from exc
+        self.answers += 1
+        if self.answers % MEMORY_EVERY == 0 and (held := state_bytes(brain)) > self.cap_bytes:
+            cap = f"{self.cap_bytes / 2**20:g} MiB"
+            cause = f"its state holds {held / 2**20:.1f} MiB, over its cap of {cap} (robot.brain_memory_mib)"
+            raise _fault(obs, self.boot_id, OVER_MEMORY, cause)
+        return judge(cmd, obs, self.boot_id, self.half)
 
 
 def judge(cmd: Any, obs: Observation, boot_id: int, half: float) -> Command:

@@ -73,6 +73,13 @@ class RobotParams:
     physics_steps: int = _p(
         10, "argos body: ARGoS dynamics2d's steps a tick; a new wheel speed acts from the second", 1, 100
     )
+    # the judge's limits on a brain (protocol.judge), the same in every harness
+    step_cpu_s: float = _p(
+        0.5, "a brain's step() that uses this much CPU without answering fails (under the lockstep wait)", 0.01, 1.5
+    )
+    brain_memory_mib: float = _p(
+        16.0, "a brain whose state holds more than this fails (measured every 32nd answer)", 0.01, 4096
+    )
 
 
 @dataclass(frozen=True)

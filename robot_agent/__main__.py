@@ -95,6 +95,8 @@ def main(argv=None) -> int:
         node.run(fault_alloc_mib=args.fault_alloc_mib)
         return BRAIN_FAULT_EXIT if node.machine.fault is not None else 0
     except MemoryError:
+        if node is not None:
+            node.machine.ran_out_of_memory(args.mem_mib)
         print(
             f"robot {args.robot_id}: memory cap of {args.mem_mib} MiB (RLIMIT_DATA) exceeded",
             file=sys.stderr,

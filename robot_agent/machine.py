@@ -17,7 +17,7 @@ from typing import NamedTuple
 from protocol import codec
 from protocol.actions import Action, Publish, Query
 from protocol.exchange import arrival_tick, lost_reply_tick
-from protocol.judge import FAILED, BrainFault, ask
+from protocol.judge import FAILED, OVER_MEMORY, BrainFault, Judge
 from protocol.keys import Keys
 from protocol.links import LOST, LinkLayer
 from protocol.messages import Observation, ServerReply
@@ -65,7 +65,7 @@ class RobotMachine:
         self.wait_for_replies = clock == Clock.LOCKSTEP
         rng = robot_rng(scenario, robot_id, restarts)
         self.brain = make_brain(scenario, robot_id, rng, restarts)
-        self.half = scenario.arena_m / 2  # the judge's arena
+        self.judge = Judge(scenario, restarts)
         self.links = LinkLayer(
             scenario.params.faults, scenario.seed, scenario.robots, scenario.params.world.tick_s, ("uploads",)
         )
@@ -156,7 +156,7 @@ class RobotMachine:
         self.last_wake = fields
         obs = self._with_reply(codec.as_message(Observation, fields))
         try:
-            cmd = ask(self.brain, obs, self.brain_boot, self.half)
+            cmd = self.judge.ask(self.brain, obs)
         except BrainFault as fault:  # the world is told at this tick; the process then ends
             self.fault = fault.as_row()
             log.error("%s", fault)
@@ -227,6 +227,14 @@ class RobotMachine:
         tick = arrival_tick(sent_tick, delay)
         self.outstanding = Outstanding(tick, req.trip, sent=True)
         return tick, codec.encode("request", req, tick=tick)
+
+    def ran_out_of_memory(self, cap_mib: int) -> None:
+        """The process's memory cap (RLIMIT_DATA) was reached outside a step: the verdict a
+        step's MemoryError gets, at the last tick it was woken (unless it failed before)."""
+        if self.fault is None:
+            tick = self.last_wake["tick"] if self.last_wake else 0
+            cause = f"its process ran over its memory cap of {cap_mib} MiB (RLIMIT_DATA)"
+            self.fault = BrainFault(self.robot_id, self.brain_boot, tick, OVER_MEMORY, cause).as_row()
 
     def report(self) -> dict:
         c = self.counters

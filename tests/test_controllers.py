@@ -272,8 +272,15 @@ BAD_BRAINS = [
     ),
     ("past_wake", AFTER + "            return api.Command((0.0, 0.0), obs.tick - 1)\n", "past-wake: wake_tick"),
     ("outside", AFTER + "            return api.Command((40.0, 0.0), obs.tick + 1)\n", "out-of-arena: target (40, 0)"),
+    ("never_answers", AFTER + "            while True:\n                pass\n", "no-answer: step() used 0.5 s of CPU"),
+    (
+        "over_memory",
+        AFTER + "            self.hoard = getattr(self, 'hoard', []) + [bytes(1 << 19)]\n",
+        "over-memory: its state holds",
+    ),
 ]
 IMPOSTOR = PLUGIN.replace("api.ServerRequest(self.robot_id, ", "api.ServerRequest(self.robot_id + 1, ")
+IMPOSTOR_CASE = ("impostor", "", "impostor: a request as robot")
 
 
 def _bad_brain(tmp_path, case, prefix) -> str:
@@ -281,7 +288,7 @@ def _bad_brain(tmp_path, case, prefix) -> str:
     return plugin(tmp_path, f"bad_{case}", text=text)
 
 
-@pytest.mark.parametrize("case, prefix, says", [*BAD_BRAINS, ("impostor", "", "impostor: a request as robot 1 boot 0")])
+@pytest.mark.parametrize("case, prefix, says", [*BAD_BRAINS, IMPOSTOR_CASE])
 def test_forage_sim_of_a_failing_brain_is_one_line_naming_the_robot_and_the_cause(
     tmp_path, monkeypatch, capsys, case, prefix, says
 ):
@@ -339,13 +346,20 @@ def test_a_failed_brain_ends_the_run_at_its_tick_or_the_swarm_goes_on_without_it
 
 
 @pytest.mark.distributed
-@pytest.mark.parametrize("case, prefix, says", [BAD_BRAINS[0], BAD_BRAINS[3]], ids=["raises", "past_wake"])
+@pytest.mark.parametrize(
+    "case, prefix, says", [*BAD_BRAINS, IMPOSTOR_CASE], ids=[c[0] for c in [*BAD_BRAINS, IMPOSTOR_CASE]]
+)
 def test_a_failing_brain_is_the_same_verdict_and_record_in_forage_up_as_in_forage_sim(
     tmp_path, monkeypatch, capsys, case, prefix, says
 ):
     monkeypatch.chdir(tmp_path)
     one = prefix.replace("        if obs.tick > 40:\n", "        if self.robot_id == 1 and obs.tick > 40:\n")
-    name = plugin(tmp_path, f"up_{case}", text=_with_step_prefix(PLUGIN, one))
+    text = (
+        IMPOSTOR.replace("self.robot_id + 1, ", "self.robot_id + (self.robot_id == 1), ")
+        if case == "impostor"
+        else None
+    )
+    name = plugin(tmp_path, f"up_{case}", text=text or _with_step_prefix(PLUGIN, one))
     args = ["--algorithm", name, "--robots", "3", "--arena", "6", "--resources", "6", "--json"]
     assert main(["sim", *args]) == 1
     said = capsys.readouterr()
@@ -361,3 +375,16 @@ def test_a_failing_brain_is_the_same_verdict_and_record_in_forage_up_as_in_forag
     assert {k: got[k] for k in expected if k not in skip} == {k: v for k, v in expected.items() if k not in skip}
     line = f"robot 1's brain failed at tick {fault['tick']}: {fault['kind']}"
     assert f"forage sim: {line}" in said.err and f"forage up: {line}" in got_said.err
+
+
+@pytest.mark.distributed
+def test_a_brain_over_its_process_s_memory_cap_is_a_brain_fault_of_the_record(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    one = "        if self.robot_id == 1 and obs.tick > 40:\n            self.big = bytearray(300 << 20)\n"
+    name = plugin(tmp_path, "up_big", text=_with_step_prefix(PLUGIN, one))
+    args = ["--algorithm", name, "--robots", "3", "--arena", "6", "--resources", "6", "--json"]
+    assert main(["up", *args, "--clock", "lockstep", "--mem-mib", "192"]) == 1
+    said = capsys.readouterr()
+    [fault] = json.loads(said.out)["brain_faults"]
+    assert fault["robot"] == 1 and fault["kind"] == "over-memory" and "memory cap" in fault["cause"]
+    assert f"forage up: robot 1's brain failed at tick {fault['tick']}: over-memory" in said.err
