@@ -12,10 +12,14 @@ carries the actions out.
 from __future__ import annotations
 
 import logging
+import time
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from central_server.server import CentralServer
+from central_server.store import Store
 from protocol import codec
 from protocol.actions import Action, Publish, Reply, ReplyError
 from protocol.exchange import in_robot_order, reply_due_tick
@@ -24,6 +28,7 @@ from protocol.links import LOST, LinkLayer
 from protocol.messages import NestTruth, ServerRequest
 from protocol.rejections import Rejections
 from protocol.scenario import Scenario
+from protocol.seeds import SERVER, streams
 from protocol.timing import PENDING_MAX_AGE_S, WORLD_GRACE_S
 
 log = logging.getLogger("server")
@@ -275,3 +280,18 @@ class ServerMachine:
 
     def grid(self) -> Publish:
         return Publish(self.keys.grid, codec.encode("grid", {**self.core.observed(), "counters": self.counters}))
+
+
+def server_machine(scenario: Scenario, keys: Keys, store: Store, world_grace_s: float = WORLD_GRACE_S) -> ServerMachine:
+    """A server process's machine, its core restored from ``store`` (a server that
+    restarts after an outage goes on from what it had stored)."""
+    core = CentralServer(scenario, streams(scenario)[SERVER], store)
+    restarted = core.served or core.grid.counts.any()
+    if restarted and not core.rng_restored:
+        # a store that does not say how far the stream had got: a fresh one, not a replay
+        core.rng = np.random.default_rng([scenario.seed, int(time.time_ns() % 2**32)])
+    machine = ServerMachine(core, keys, scenario, world_grace_s)
+    if restarted:  # its assignments' link decisions: a new process's, as in process
+        for rid in range(scenario.robots):
+            machine.links.restart("assignments", rid, 1)
+    return machine

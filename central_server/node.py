@@ -23,11 +23,9 @@ import time
 from collections.abc import Iterable
 from typing import Any
 
-import numpy as np
 import zenoh
 
-from central_server.machine import ServerMachine, Upload
-from central_server.server import CentralServer
+from central_server.machine import Upload, server_machine
 from central_server.sqlite_store import SqliteStore
 from protocol import codec
 from protocol.actions import Action, Publish, Reply
@@ -35,7 +33,6 @@ from protocol.keys import Keys
 from protocol.messages import NestTruth
 from protocol.process import settle_heap
 from protocol.scenario import Scenario
-from protocol.seeds import SERVER, streams
 from protocol.session import direct, undeclare
 from protocol.timing import FRAME_EVERY_S, GRID_PERIOD_S, REQUEST_WAIT_S, TRUTH_TIMEOUT_S, WORLD_GRACE_S, Clock
 
@@ -60,16 +57,8 @@ class ServerNode:
         self.store = SqliteStore(
             db_path, scenario.hash() + f"/{scenario.seed}", scenario.params.pheromone.max_waypoints
         )
-        rng = streams(scenario)[SERVER]
-        self.core = CentralServer(scenario, rng, self.store)
-        restarted = self.core.served or self.core.grid.counts.any()
-        if restarted and not self.core.rng_restored:
-            # a store that does not say how far the stream had got: a fresh one, not a replay
-            self.core.rng = np.random.default_rng([scenario.seed, int(time.time_ns() % 2**32)])
-        self.machine = ServerMachine(self.core, keys, scenario, world_grace_s)
-        if restarted:  # its assignments' link decisions: a new process's, as in process
-            for rid in range(scenario.robots):
-                self.machine.links.restart("assignments", rid, 1)
+        self.machine = server_machine(scenario, keys, self.store, world_grace_s)
+        self.core = self.machine.core
         self.inbox: queue.Queue = queue.Queue()
         self.last_grid = 0.0
         # a trace's grid each simulated second (lockstep, when one is recorded): else at the wall rate
