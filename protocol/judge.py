@@ -41,8 +41,9 @@ CMD_FIELDS = tuple(
 
 
 # a robot's answers between two measures of its brain's state: the same answers, and so
-# the same ticks, in every harness (a measure of a brain at the contract's 12 kB: ~0.1 ms)
-MEMORY_EVERY = 32
+# the same ticks, in every harness (a measure of a GCFA brain, ~7 kB, takes ~80 us: one
+# every 256 answers costs under 1 % of a trial)
+MEMORY_EVERY = 256
 
 
 class BrainFault(Exception):

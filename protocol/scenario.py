@@ -4,6 +4,9 @@ A scenario is the arena, the swarm, the resources, the algorithm and its
 parameters. Parameters are grouped (``search.arrival_m``); every one has the
 paper's or the reference implementation's value as default, and a preset
 (``paper`` | ``canonical``) swaps in another named set before overrides.
+
+Long because it is the one table of every parameter, each with its default, help
+and bounds: ``forage params``, the docs and the checks at the door read it here.
 """
 
 from __future__ import annotations
@@ -78,7 +81,7 @@ class RobotParams:
         0.5, "a brain's step() that uses this much CPU without answering fails (under the lockstep wait)", 0.01, 1.5
     )
     brain_memory_mib: float = _p(
-        16.0, "a brain whose state holds more than this fails (measured every 32nd answer)", 0.01, 4096
+        16.0, "a brain whose state holds more than this fails (measured every 256th answer)", 0.01, 4096
     )
 
 

@@ -10,12 +10,13 @@ that never returns is ended the same way in every harness. A step blocked in a s
 call (``time.sleep``, a socket) uses no CPU and is not ended here; in a deployment the
 world's lockstep deadline stalls its robot (docs/controllers.md).
 
-The hot path is a lock and a dict entry a step: no clock is read there.
+The hot path is a dict entry a step and a lock at its end: no clock is read there.
 """
 
 from __future__ import annotations
 
 import ctypes
+import itertools
 import threading
 import time
 
@@ -30,7 +31,7 @@ class StepTimeout(BaseException):
 
 _lock = threading.Lock()
 _steps: dict[int, tuple[int, float]] = {}  # thread ident -> (the step's serial, its budget)
-_serial = 0
+_serials = itertools.count()  # next() on it is atomic
 _watcher: threading.Thread | None = None
 
 
@@ -44,10 +45,8 @@ class StepWatch:
         self.budget_s = budget_s
 
     def __enter__(self) -> StepWatch:
-        global _serial
-        with _lock:
-            _serial += 1
-            _steps[threading.get_ident()] = (_serial, self.budget_s)
+        # no lock: one dict store is atomic, and the watcher reads a copy
+        _steps[threading.get_ident()] = (next(_serials), self.budget_s)
         if _watcher is None:
             _start_watcher()
         return self
@@ -86,7 +85,7 @@ def _watch() -> None:
         with _lock:
             for ident in [i for i in first if i not in _steps]:
                 del first[ident]
-            for ident, (serial, budget) in _steps.items():
+            for ident, (serial, budget) in list(_steps.items()):
                 now = _cpu(ident)
                 if now is None:
                     continue

@@ -245,7 +245,7 @@ def test_the_docs_reference_is_the_code_s_own():
 
 
 def test_a_sweep_axis_sets_a_plugin_parameter_and_a_bad_value_stops_it_before_any_trial(tmp_path, monkeypatch):
-    from experiments.sweep import load_sweep
+    from experiments.sweep_file import load_sweep
 
     monkeypatch.chdir(tmp_path)
     name = plugin(tmp_path, "straight_swept")
@@ -275,7 +275,7 @@ BAD_BRAINS = [
     ("never_answers", AFTER + "            while True:\n                pass\n", "no-answer: step() used 0.5 s of CPU"),
     (
         "over_memory",
-        AFTER + "            self.hoard = getattr(self, 'hoard', []) + [bytes(1 << 19)]\n",
+        AFTER + "            self.hoard = getattr(self, 'hoard', []) + [bytes(1 << 16)]\n",
         "over-memory: its state holds",
     ),
 ]
