@@ -31,9 +31,8 @@ class FaultInjector:
         self.crash_at, self.restart_at = s.crash_tick, s.restart_tick
         self.down = (s.down_from, s.down_until) if s.down_from is not None and "server" in launcher.roles else None
         if self.down is not None:
-            launcher.supervise_server = False  # the schedule brings it back, not the supervisor
-        for rid in self.crashed:
-            launcher.robots_injected.add(rid)
+            launcher.fault_actions.take_over_server()
+        launcher.fault_actions.take_over_robots(self.crashed)
         self.log: list[tuple[float, str]] = []
 
     def step(self, sim_time: float) -> None:
@@ -43,7 +42,7 @@ class FaultInjector:
             self._outage(sim_time, tick)
 
     def _crashes(self, sim_time: float, tick: float) -> None:
-        la = self.launcher
+        la = self.launcher.fault_actions
         if self.crash_at is not None and tick >= self.crash_at:
             for rid in self.crashed:
                 la.kill_robot(rid, signal.SIGKILL)
@@ -58,11 +57,11 @@ class FaultInjector:
     def _outage(self, sim_time: float, tick: float) -> None:
         start, end = self.down
         if start is not None and tick >= start:
-            self.launcher.kill_server(signal.SIGKILL)
+            self.launcher.fault_actions.kill_server(signal.SIGKILL)
             self.log.append((sim_time, "killed the server"))
             self.down = (None, end)
         elif start is None and tick >= end:
-            self.launcher.respawn_server()
+            self.launcher.fault_actions.respawn_server()
             self.log.append((sim_time, "restarted the server"))
             self.down = None
 
@@ -99,15 +98,13 @@ class HostDown:
 
     def step(self, sim_time: float) -> None:
         if self.at is not None and sim_time >= self.at:
-            self.launcher.lose_host()
+            self.launcher.fault_actions.lose_host(for_good=self.down_for is None)
             self.log.append((sim_time, f"host {self.launcher.host_name} lost"))
             self.at = None
             if self.down_for is not None:
                 self.back_at = time.monotonic() + self.down_for
-            else:  # gone for good: nothing of this host runs any more
-                self.launcher.lost_for_good = True
         elif self.back_at is not None and time.monotonic() >= self.back_at:
-            self.launcher.regain_host()
+            self.launcher.fault_actions.regain_host()
             self.log.append((sim_time, f"host {self.launcher.host_name} back"))
             self.back_at = None
 

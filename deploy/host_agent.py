@@ -54,8 +54,7 @@ class HostAgent:
             run=deployment.run,
             world_grace_s=deployment.world_grace_s,
         )
-        self.launcher.on_router_up = self._attach
-        self.launcher.count_up = self._count_up
+        self.launcher.agent.attach(self._attach, self._count_up)
         self.keys = Keys(deployment.run)
         self.lock = threading.Lock()
         self.reports: dict[str, dict[str, Any]] = {}  # each other host's newest process table
@@ -111,9 +110,7 @@ class HostAgent:
             msg = codec.decode("telemetry", sample.payload.to_bytes())
         except codec.ProtocolError:
             return
-        self.launcher.heard_time = msg["time_s"]
-        if msg.get("done"):
-            self.launcher.world_done = True
+        self.launcher.agent.heard(msg["time_s"], bool(msg.get("done")))
 
     def _on_alive(self, sample) -> None:
         import zenoh

@@ -46,7 +46,7 @@ def run_deployment(
     try:
         launcher.start()
         rc = _supervise(launcher, faults, on_tick, poll_s, callback_errors)
-        launcher.sample_memory(full=True)  # the run is over: every robot's memory, once more
+        launcher.sampler.sample(launcher.children(), full=True)  # the run is over: every robot's memory, once more
         if rc != 0:
             raise RuntimeError(f"the world exited with code {rc}: {failure_cause(launcher.dir)}")
     except KeyboardInterrupt:
@@ -67,7 +67,6 @@ def run_deployment(
 def _supervise(launcher: Launcher, faults: Faults, on_tick, poll_s: float, callback_errors: str) -> int:
     """Until the world exits: the fault plan's actions, the launcher's poll, the callback."""
     while True:
-        launcher.pids_seen |= {c.pid for c in launcher.robots.values() if c.pid}
         faults.step()
         rc = launcher.poll()
         if on_tick is not None:
@@ -76,7 +75,7 @@ def _supervise(launcher: Launcher, faults: Faults, on_tick, poll_s: float, callb
             except Exception as exc:
                 if callback_errors == "raise":
                     raise
-                launcher.monitor_failures.append(f"{type(exc).__name__}: {exc}"[:300])
+                launcher.monitor_failed(f"{type(exc).__name__}: {exc}"[:300])
                 on_tick = None
         if rc is not None:
             return rc
@@ -86,7 +85,7 @@ def _supervise(launcher: Launcher, faults: Faults, on_tick, poll_s: float, callb
 def _record(launcher: Launcher, faults: Faults) -> dict[str, Any]:
     """The run's record, written to record.json (a host of several: its agent writes it)."""
     record = launcher.record() if launcher.world is not None else launcher.host_record()
-    record["processes"]["orphans"] = len(orphans(launcher.groups, launcher.started_at))
+    record["processes"]["orphans"] = len(orphans(launcher.procs.groups, launcher.started_at))
     record["faults"] = {"log": [what for _, what in faults.log], "skipped": faults.skipped}
     if launcher.plan is None:
         tmp = launcher.dir / "record.json.tmp"  # whole or not at all, and its user's alone

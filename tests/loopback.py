@@ -22,7 +22,7 @@ from protocol.keys import Keys
 from protocol.scenario import Scenario
 from protocol.timing import Clock
 from robot_agent.machine import RobotMachine
-from world.machine import CmdArrived, RobotToken, ServerToken
+from world.events import CmdArrived, RobotToken, ServerToken
 from world.node import WorldNode
 
 

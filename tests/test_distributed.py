@@ -168,8 +168,8 @@ def test_killed_and_frozen_robots_do_not_stop_the_run():
             groups=[_autogroup(c.pid) for c in (launcher.world, launcher.robots[0])],
         )
         threads.extend(_thread_names(robot.pid))
-        launcher.kill_robot(1, signal.SIGKILL)
-        launcher.kill_robot(2, signal.SIGSTOP)
+        launcher.fault_actions.kill_robot(1, signal.SIGKILL)
+        launcher.fault_actions.kill_robot(2, signal.SIGSTOP)
 
     _, record = deploy(sc, on_tick=_later(200.0, strike), robot_nice=5, starting_max=2)
     _check_no_loss(record)
@@ -211,7 +211,10 @@ def test_a_killed_robot_is_restarted_in_place():
     # long enough (~730 simulated s, killed at 150 s) that a restarted process is up before the end
     sc = Scenario(robots=4, arena_m=6.0, resources=12, seed=1)
     _, record = deploy(
-        sc, on_tick=_later(150.0, lambda launcher: launcher.kill_robot(0)), restart=True, restart_delay_s=0.5
+        sc,
+        on_tick=_later(150.0, lambda launcher: launcher.fault_actions.kill_robot(0)),
+        restart=True,
+        restart_delay_s=0.5,
     )
     _check_no_loss(record)
     assert record["processes"]["robot_restarts"] == 1
@@ -223,7 +226,11 @@ def test_server_killed_and_restarted_loses_nothing_acknowledged(clock):
     # ~750 simulated s: killed at 100 s, the server is back long before the end
     sc = Scenario(robots=6, arena_m=6.0, resources=8, seed=2)
     launcher, record = deploy(
-        sc, on_tick=_later(100.0, lambda launcher: launcher.kill_server()), restart_delay_s=1.0, clock=clock, speed=80.0
+        sc,
+        on_tick=_later(100.0, lambda launcher: launcher.fault_actions.kill_server()),
+        restart_delay_s=1.0,
+        clock=clock,
+        speed=80.0,
     )
     stored = _check_no_loss(record)
     assert record["processes"]["server_restarts"] == 1

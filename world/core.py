@@ -5,6 +5,9 @@ bodies, deliveries happen in the nest, and the brains that asked to be woken
 (or had an event) get an Observation. ``command()`` hands a brain's answer
 to its body. Commands apply in robot-id order, so nothing depends on the
 order in which answers arrive.
+
+Long because the tick's physical order is one class's: the physics, sensing,
+firmware and trails it calls live in modules of their own.
 """
 
 from __future__ import annotations

@@ -7,17 +7,17 @@ was told, the latencies and the events for telemetry. It never touches the
 network or the clock: the shell (``world.node``) passes in what arrived and
 when, and carries out the ``Publish`` actions it returns. Lockstep and paced
 differ only in which answers a tick waits for, which the shell decides.
+
+One file of ~370 lines: its rules (who is bound, which answer counts, what the
+server is told, the record) all read and write the one table of bound processes
+and expected answers, and split apart they would hand it around.
 """
 
 from __future__ import annotations
 
 import logging
-from collections import Counter, deque
-from dataclasses import dataclass
-from itertools import islice
+from collections import Counter
 from typing import Any
-
-import numpy as np
 
 from protocol import codec
 from protocol.actions import Publish
@@ -31,94 +31,13 @@ from protocol.scenario import Scenario
 from protocol.seeds import LAYOUT, WORLD, streams
 from protocol.timing import REWAKE_S, Clock
 from world.core import World
+from world.events import CmdArrived, Event, RobotToken
+from world.latency import Latencies
 from world.telemetry import Telemetry
 
 log = logging.getLogger("world")
-LATENCY_SAMPLES = 100_000  # a bounded reservoir of wake-to-answer latencies
-LIVE_LATENCY_SAMPLES = 1_000
 MAX_WAITING_TOKENS = 4  # per robot id, whatever is declared
 MAX_LIVES = 10_000  # the record's deaths and returns: a flapping link must not grow it for ever
-
-
-@dataclass(frozen=True)
-class CmdArrived:
-    """A robot's answer on ``key``, received at ``arrived`` (perf_counter seconds)."""
-
-    key: str
-    payload: bytes
-    arrived: float
-
-
-@dataclass(frozen=True)
-class RobotToken:
-    """A robot's liveliness token (``.../alive/robot/<id>/<boot>``) came or went."""
-
-    key: str
-    present: bool
-
-
-@dataclass(frozen=True)
-class ServerToken:
-    present: bool
-
-
-Event = CmdArrived | RobotToken | ServerToken
-
-
-class Latencies:
-    """Wake-to-answer latencies, bounded: the whole run's reservoir and the latest."""
-
-    def __init__(self, dt: float):
-        self.dt = dt
-        self.sent: dict[int, float] = {}  # robot -> when its pending wake went out
-        self.values: deque[float] = deque(maxlen=LATENCY_SAMPLES)
-        self.ticks: deque[int] = deque(maxlen=LATENCY_SAMPLES)  # the tick of each
-        self.handled: deque[float] = deque(maxlen=LATENCY_SAMPLES)  # to taken up
-
-    def answered(self, rid: int, arrived: float, now: float, tick: int) -> None:
-        sent = self.sent.pop(rid, None)
-        if sent is not None:
-            self.values.append(arrived - sent)
-            self.handled.append(now - sent)
-            self.ticks.append(tick)
-
-    def live(self) -> dict[str, float]:
-        """p50 and p99 of the latest answers, in ms."""
-        lat = np.fromiter(islice(reversed(self.values), LIVE_LATENCY_SAMPLES), float) if self.values else np.zeros(1)
-        return _percentiles_ms(lat)
-
-    def summary(self) -> dict[str, Any]:
-        """The whole run's figures for the record."""
-        return {
-            **_percentiles_ms(np.array(self.values) if self.values else np.zeros(1)),
-            # without the first 5 simulated seconds: the time-0 decisions are one burst
-            "latency_p99_after_5s_ms": self.p99_after(5.0),
-            "latency_p99_worst_5s_ms": self.worst_window_p99(5.0),
-            # wake to the main thread taking the answer up (its own delays included)
-            "latency_handled_p99_ms": round(float(np.quantile(self.handled or [0.0], 0.99)) * 1e3, 3),
-        }
-
-    def p99_after(self, sim_s: float) -> float | None:
-        first = round(sim_s / self.dt)
-        lat = [v for v, t in zip(self.values, self.ticks) if t >= first]
-        return round(float(np.quantile(lat, 0.99)) * 1e3, 3) if lat else None
-
-    def worst_window_p99(self, window_s: float) -> float | None:
-        """The highest p99 over consecutive ``window_s`` windows of simulated time (from
-        the run's start; the last may be partial), by the tick an answer was taken up:
-        whether the p99 stays low, not just on average over the run."""
-        if not self.values:
-            return None
-        window = np.array(self.ticks) // round(window_s / self.dt)
-        lat = np.array(self.values)
-        return round(max(float(np.quantile(lat[window == w], 0.99)) for w in np.unique(window)) * 1e3, 3)
-
-
-def _percentiles_ms(lat: np.ndarray) -> dict[str, float]:
-    return {
-        "latency_p50_ms": round(float(np.median(lat)) * 1e3, 3),
-        "latency_p99_ms": round(float(np.quantile(lat, 0.99)) * 1e3, 3),
-    }
 
 
 LIVE_EVERY_S = 0.1  # the telemetry's latency percentiles, at most ten times a wall second

@@ -8,7 +8,8 @@ from protocol.messages import Command
 from protocol.scenario import Scenario
 from protocol.timing import REWAKE_S, Clock
 from world.core import NEVER
-from world.machine import CmdArrived, RobotToken, ServerToken, WorldMachine
+from world.events import CmdArrived, RobotToken, ServerToken
+from world.machine import WorldMachine
 
 KEYS = Keys("t")
 
