@@ -24,7 +24,8 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 from bench.reference import line as reference  # noqa: E402
 from experiments.argos_records import versions_of  # noqa: E402
-from experiments.sweep import load_sweep, run_one  # noqa: E402
+from experiments.sweep import run_one  # noqa: E402
+from experiments.sweep_file import load_sweep  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 SWEEP = ROOT / "experiments" / "fidelity" / "cpfa_argos.toml"

@@ -1,4 +1,7 @@
-"""Pure renderers: DashState -> rich renderables. No I/O, no Zenoh, easy to test."""
+"""Pure renderers: DashState -> rich renderables. No I/O, no Zenoh, easy to test.
+
+One function a panel, with the layout that sizes them all; long because the panels
+share their formatting helpers and the layout's arithmetic."""
 
 from __future__ import annotations
 

@@ -12,14 +12,9 @@ from typing import Any
 
 from forage.hosts import add_host_commands
 from forage.options import Parser, above, add_scenario_options, new_file, scenario_from_args
-from forage.up import (
-    add_dash_commands,
-    add_echo_command,
-    add_plot_command,
-    add_series_command,
-    add_up_command,
-    said_brain_faults,
-)
+from forage.trace_commands import add_plot_command, add_series_command
+from forage.up import add_up_command, said_brain_faults
+from forage.watch import add_dash_commands, add_echo_command
 from protocol.scenario import PRESETS, ScenarioError, parameter_doc, parameter_names
 
 
@@ -120,7 +115,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         TimeRemainingColumn,
     )
 
-    from experiments.sweep import SweepInterrupted, load_sweep, run_sweep
+    from experiments.sweep import SweepInterrupted, run_sweep
+    from experiments.sweep_file import load_sweep
 
     sweep = load_sweep(args.file)
     out = args.out or str(Path(args.file).with_suffix(".parquet"))

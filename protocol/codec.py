@@ -5,6 +5,8 @@ reads or writes a message. Anything malformed, truncated, oversized, of the
 wrong kind or version, or with a wrong-typed or out-of-range field raises
 ``ProtocolError`` with a reason a person can act on; nothing half-decoded is
 ever returned. docs/protocol.md describes every field.
+
+Long because every message's schema is here: what the wire accepts is read in one file.
 """
 
 from __future__ import annotations

@@ -13,7 +13,8 @@ import pytest
 from experiments import fidelity
 from experiments.argos_records import LogError, record_from_log, versions_of
 from experiments.report import report
-from experiments.sweep import flat_row, load_sweep
+from experiments.sweep import flat_row
+from experiments.sweep_file import load_sweep
 from protocol.seeds import LAYOUT, streams
 from world.core import place_resources, start_lattice
 

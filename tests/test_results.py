@@ -8,7 +8,7 @@ import pandas as pd
 import pytest
 
 from experiments.report import report
-from experiments.sweep import load_sweep
+from experiments.sweep_file import load_sweep
 
 from script_loader import script
 

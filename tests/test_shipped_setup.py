@@ -8,7 +8,8 @@ import pandas as pd
 import pytest
 
 from experiments.report import report
-from experiments.sweep import load_sweep, run_sweep
+from experiments.sweep import run_sweep
+from experiments.sweep_file import load_sweep
 from protocol.scenario import Scenario, ScenarioError, layout_points, layout_text
 from protocol.seeds import LAYOUT, streams
 from world import cpfa_argos_layouts as C

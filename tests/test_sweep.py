@@ -11,7 +11,8 @@ import pandas as pd
 import pytest
 
 from experiments.report import report, summarise
-from experiments.sweep import derive_seed, load_sweep, run_sweep
+from experiments.sweep import run_sweep
+from experiments.sweep_file import derive_seed, load_sweep
 from protocol.scenario import ScenarioError
 
 TINY = """
@@ -254,7 +255,8 @@ def test_a_sweep_with_the_distributed_harness(tmp_path):
 
 
 def test_a_distributed_record_s_life_events_and_audit_fit_a_parquet_row(tmp_path):
-    from experiments.sweep import Trial, flat_row, read_rows, write_rows
+    from experiments.sweep import flat_row, read_rows, write_rows
+    from experiments.sweep_file import Trial
     from protocol.scenario import Scenario
 
     sc = Scenario(robots=2, seed=3)

@@ -33,7 +33,8 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from experiments.argos_records import record_from_log, versions_of  # noqa: E402
-from experiments.sweep import flat_row, load_sweep, read_rows, write_rows  # noqa: E402
+from experiments.sweep import flat_row, read_rows, write_rows  # noqa: E402
+from experiments.sweep_file import load_sweep  # noqa: E402
 from protocol.scenario import Scenario, layout_text  # noqa: E402
 from protocol.seeds import LAYOUT, streams  # noqa: E402
 from world.core import place_resources, start_lattice  # noqa: E402

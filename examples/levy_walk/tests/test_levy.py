@@ -11,7 +11,8 @@ from forage_levy import LevyWalk
 
 from experiments.engine import run_trial
 from experiments.report import report
-from experiments.sweep import load_sweep, run_sweep
+from experiments.sweep import run_sweep
+from experiments.sweep_file import load_sweep
 from protocol.record import behaviour
 from protocol.scenario import Scenario
 from robot_agent.registry import check, installed
