@@ -140,11 +140,20 @@ class Conductor:
             out.append(ServerUp(tick))
         return [*out, WAKE]
 
+    def ends(self, tick: int, done: bool) -> bool:
+        """Whether the run ends with ``tick``: every resource home, the time limit, or a
+        failed brain (the failure policy: unless the swarm goes on without it). The paced
+        clock asks this too, at each of its ticks."""
+        self.finished = done or tick >= self.max_ticks or (self.stop_on_fault and bool(self.failed))
+        return self.finished
+
+    def fail(self, robots) -> None:
+        """Brains the paced clock heard fail (the lockstep tick names them in ``Answered``)."""
+        self.failed.update(robots)
+
     def _served(self, event: Served) -> list[Instruction]:
         tick, done = event
-        # the failure policy: a failed brain ends the run at its tick, unless it goes on without it
-        finished = self.finished = done or tick >= self.max_ticks or (self.stop_on_fault and bool(self.failed))
-        end = FINISH if finished else STEP
+        end = FINISH if self.ends(tick, done) else STEP
         if tick not in self._fault_ticks:
             return [end]
         s, out = self.schedule, []

@@ -388,3 +388,18 @@ def test_a_brain_over_its_process_s_memory_cap_is_a_brain_fault_of_the_record(tm
     [fault] = json.loads(said.out)["brain_faults"]
     assert fault["robot"] == 1 and fault["kind"] == "over-memory" and "memory cap" in fault["cause"]
     assert f"forage up: robot 1's brain failed at tick {fault['tick']}: over-memory" in said.err
+
+
+@pytest.mark.distributed
+def test_a_failing_brain_ends_a_paced_run_too_by_the_conductor_s_rule(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    one = "        if self.robot_id == 1 and obs.tick > 40:\n            raise ZeroDivisionError('on purpose')\n"
+    name = plugin(tmp_path, "paced_raises", text=_with_step_prefix(PLUGIN, one))
+    args = ["--algorithm", name, "--robots", "3", "--arena", "6", "--resources", "6", "--time-limit", "3000"]
+    assert main(["up", *args, "--clock", "paced", "--speed", "20", "--json"]) == 1
+    said = capsys.readouterr()
+    got = json.loads(said.out)
+    [fault] = got["brain_faults"]
+    assert fault["robot"] == 1 and fault["kind"] == "raised" and fault["cause"] == "ZeroDivisionError: on purpose"
+    assert got["sim_time_s"] < fault["tick"] * 0.0625 + 30.0  # it ended then, not at the time limit
+    assert f"forage up: robot 1's brain failed at tick {fault['tick']}: raised" in said.err

@@ -118,6 +118,7 @@ class LockstepExecutor:
         self.answers = self._collect(woken)
         # a robot whose brain failed answers so (protocol.judge.FAILED): the conductor's to rule on
         failed = tuple(rid for rid, cmd in self.answers.items() if cmd.state == FAILED_STATE)
+        failed = tuple(sorted({*failed, *self.machine.take_failed()}))  # and one that came late, after a stall
         robots = tuple(rid for rid in self.answers if rid not in failed)
         return Answered(self.world.tick, robots, failed)
 

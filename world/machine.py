@@ -22,6 +22,7 @@ from typing import Any
 from protocol import codec
 from protocol.actions import Publish
 from protocol.exchange import in_robot_order
+from protocol.judge import FAILED_STATE
 from protocol.keys import Keys
 from protocol.links import LinkLayer
 from protocol.messages import Command, Observation
@@ -58,7 +59,6 @@ class WorldMachine:
         )
         self.world = World(scenario, rngs[LAYOUT], rngs[WORLD], self.links)
         self.observed = Telemetry(self.world)  # what observers are told
-        self.max_ticks = round(scenario.time_limit_s / self.dt)
         self.counters: Counter[str] = Counter()
         self.rejections = Rejections(log)
         self.boots: dict[int, int] = {}  # robot -> boot id of its live process (its one token)
@@ -77,6 +77,7 @@ class WorldMachine:
         self.parked: dict[int, tuple[int, Command]] = {}  # robot -> a self-woken answer's tick
         self.brain_info: dict[int, tuple[int, int, float]] = {}  # trips, queue fill, last heard
         self.lives: list[list] = []  # each robot death and return, the first MAX_LIVES
+        self.failed: set[int] = set()  # robots whose brains failed, heard between ticks
 
     # -- the swarm ------------------------------------------------------------------
     @property
@@ -119,6 +120,11 @@ class WorldMachine:
         self.heard.add((rid, fields["boot_id"]))
         self.brain_info[rid] = (fields["trips"], fields["queue_fill"], now)
         cmd = codec.command_from(fields)
+        if cmd.state == FAILED_STATE and answers is None:  # paced, or late: the conductor's to rule on
+            self.failed.add(rid)
+            self.parked.pop(rid, None)
+            self.world.kill(rid)  # its body stops for good, as at a lockstep tick's Fail
+            return
         if fields["self_woken"]:  # paced: woken by the server's reply, not by a wake
             self.counters["cmds_self_woken"] += 1
             self._park_or_apply(fields["tick"], rid, cmd)
@@ -318,9 +324,10 @@ class WorldMachine:
         if not self.world.resources_conserved():
             self.counters["conservation_violations"] += 1
 
-    @property
-    def finished(self) -> bool:
-        return self.world.done or self.world.tick >= self.max_ticks
+    def take_failed(self) -> tuple[int, ...]:
+        """The robots whose brains were heard failing since last asked."""
+        failed, self.failed = tuple(sorted(self.failed)), set()
+        return failed
 
     # -- what observers see -------------------------------------------------------------
     def telemetry(self, now: float, wall_s: float, done: bool = False) -> Publish:

@@ -26,6 +26,7 @@ import zenoh
 
 from protocol import codec
 from protocol.actions import Publish
+from protocol.conductor import Conductor
 from protocol.keys import Keys
 from protocol.messages import Command
 from protocol.process import MachineLoad, settle_heap
@@ -261,12 +262,14 @@ class WorldNode(LockstepExecutor):
         if self.clock == Clock.LOCKSTEP:
             self._lockstep(observations)
             return
-        while True:  # paced: the same judge and rules on the wall clock's own timing
+        conductor = Conductor(self.scenario)  # paced: its end and failure rules, on the wall clock's timing
+        while True:
             tick = self.world.tick
             self._paced_tick(observations, load)
             self.machine.check_conservation()
             self._telemetry()  # while the woken brains think
-            if self.machine.finished:
+            conductor.fail(self.machine.take_failed())
+            if conductor.ends(tick, self.world.done):
                 return
             self._until(self._due(tick + 1))
             self.machine.rewake_overdue(time.perf_counter())
