@@ -34,6 +34,9 @@ RESERVED_STATE = "reserved-state"
 # for good, at that tick, in every harness); states beginning with "!" are the harness's
 FAILED_STATE = "!failed"
 FAILED = Command(target=None, wake_tick=2**62, state=FAILED_STATE, stop=True)
+# the bounds of the wire's checks (codec.SCHEMAS["cmd"]) that the fast path of Judge.ask
+# repeats: tests/test_judge.py holds the two to one verdict
+TICK_MAX, TOLERANCE_MAX, STATE_MAX = 2**62, 100.0, 32
 # the wire's checks of the fields a brain fills in (the harness stamps the others)
 CMD_FIELDS = tuple(
     (name, Command._fields.index(name), check) for name, check in codec.SCHEMAS["cmd"] if name in Command._fields
@@ -61,11 +64,12 @@ class Judge:
     """The judge of one boot of one robot: its brain's answers checked, each step timed,
     its state measured."""
 
-    __slots__ = ("boot_id", "half", "watch", "cap_bytes", "answers")
+    __slots__ = ("boot_id", "half", "near", "watch", "cap_bytes", "answers")
 
     def __init__(self, scenario: Scenario, boot_id: int):
         robot = scenario.params.robot
         self.boot_id, self.half = boot_id, scenario.arena_m / 2
+        self.near = min(self.half, codec.MAX_COORD)  # a target the fast path takes lies within
         self.watch = StepWatch(robot.step_cpu_s)
         self.cap_bytes = robot.brain_memory_mib * 2**20
         self.answers = 0
@@ -89,6 +93,34 @@ class Judge:
             cap = f"{self.cap_bytes / 2**20:g} MiB"
             cause = f"its state holds {held / 2**20:.1f} MiB, over its cap of {cap} (robot.brain_memory_mib)"
             raise _fault(obs, self.boot_id, OVER_MEMORY, cause)
+        # the common answer, first: exact types within their bounds, no request; it is one
+        # ``judge`` takes, so it is taken. Anything else is judged field by field, which
+        # takes it too or says what is wrong (a brain answers ~200,000 times a wall second)
+        if type(cmd) is Command:
+            target, wake, tol, sense, state, request, stop = cmd
+            near = self.near
+            if (
+                request is None
+                and type(wake) is int
+                and obs.tick < wake <= TICK_MAX
+                and type(tol) is float
+                and 0.0 <= tol <= TOLERANCE_MAX
+                and (sense is True or sense is False)
+                and (stop is True or stop is False)
+                and type(state) is str
+                and len(state) <= STATE_MAX
+                and not state.startswith("!")
+                and (
+                    target is None
+                    or type(target) is tuple
+                    and len(target) == 2
+                    and type(target[0]) is float
+                    and type(target[1]) is float
+                    and -near <= target[0] <= near
+                    and -near <= target[1] <= near
+                )
+            ):
+                return cmd
         return judge(cmd, obs, self.boot_id, self.half)
 
 

@@ -300,7 +300,7 @@ def test_forage_sim_of_a_failing_brain_is_one_line_naming_the_robot_and_the_caus
     assert re.match(r"forage sim: robot \d's brain failed at tick \d+: ", err) and says in err, err
 
 
-@pytest.mark.parametrize("case, prefix, says", BAD_BRAINS)
+@pytest.mark.parametrize("case, prefix, says", [*BAD_BRAINS, IMPOSTOR_CASE])
 def test_check_controller_s_observation_row_gives_the_judge_s_verdict(tmp_path, monkeypatch, case, prefix, says):
     monkeypatch.chdir(tmp_path)
     (row,) = run_checks(
