@@ -121,6 +121,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     sweep = load_sweep(args.file)
     out = args.out or str(Path(args.file).with_suffix(".parquet"))
     ran = [0]
+    # also when started with SIGINT ignored (a shell's background job, nohup): kill -INT
+    # must still stop the sweep and keep its finished trials
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     with Progress(
         "[bold]{task.description}", BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), "ETA", TimeRemainingColumn()
     ) as bar:

@@ -126,14 +126,14 @@ def test_killed_half_way_and_rerun_gives_every_row_once(tiny, tmp_path, root):
 
 
 @pytest.mark.slow
-def test_ctrl_c_keeps_the_finished_trials_says_how_many_and_a_finished_rerun_says_nothing_ran(tmp_path, root):
-    # 40 trials: seconds more than the 12 of TINY, so that a test process starved of CPU
-    # beside the other tests still signals the sweep before it has finished
-    longer = tmp_path / "longer.toml"
-    longer.write_text(TINY.replace("seeds = 3", "seeds = 10"))
+def test_ctrl_c_keeps_the_finished_trials_says_how_many_and_a_finished_rerun_says_nothing_ran(tiny, tmp_path, root):
     out = tmp_path / "i.parquet"
-    cmd = [sys.executable, "-m", "forage", "sweep", str(longer), "--out", str(out), "--workers", "1", "--flush-s", "0"]
-    proc = subprocess.Popen(cmd, cwd=root, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    cmd = [sys.executable, "-m", "forage", "sweep", str(tiny), "--out", str(out), "--workers", "1", "--flush-s", "0"]
+    # started with SIGINT ignored, as a shell's background job is: the sweep still stops on it
+    ignoring = lambda: signal.signal(signal.SIGINT, signal.SIG_IGN)  # noqa: E731
+    proc = subprocess.Popen(
+        cmd, cwd=root, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=ignoring
+    )
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and not (out.exists() and len(pd.read_parquet(out)) >= 2):
         time.sleep(0.1)
@@ -141,11 +141,11 @@ def test_ctrl_c_keeps_the_finished_trials_says_how_many_and_a_finished_rerun_say
     _, err = proc.communicate(timeout=60)
     kept = len(pd.read_parquet(out))
     assert proc.returncode == 130
-    assert f"forage sweep: interrupted: {kept} of 40 trials kept in {out}; run it again to go on" in err
-    assert 2 <= kept < 40 and "Traceback" not in err
+    assert f"forage sweep: interrupted: {kept} of 12 trials kept in {out}; run it again to go on" in err
+    assert 2 <= kept < 12 and "Traceback" not in err
     subprocess.run(cmd, cwd=root, check=True, capture_output=True, timeout=300)
     again = subprocess.run(cmd, cwd=root, check=True, capture_output=True, text=True, timeout=120)
-    assert f"40 rows in {out} (every trial was there already: nothing to run)" in again.stdout
+    assert f"12 rows in {out} (every trial was there already: nothing to run)" in again.stdout
     assert "0/0" not in again.stdout
 
 
