@@ -20,8 +20,9 @@ import itertools
 import threading
 import time
 
+from protocol.process import DEADLINE_STACK
+
 POLL_S = 0.05
-STACK = 256 * 1024  # RLIMIT_DATA counts a thread's stack (protocol.process.DEADLINE_STACK)
 
 
 class StepTimeout(BaseException):
@@ -61,7 +62,7 @@ def _start_watcher() -> None:
     with _lock:
         if _watcher is not None:
             return
-        previous = threading.stack_size(STACK)
+        previous = threading.stack_size(DEADLINE_STACK)  # RLIMIT_DATA counts a thread's stack
         try:
             _watcher = threading.Thread(target=_watch, name="step-watch", daemon=True)
             _watcher.start()

@@ -325,7 +325,10 @@ class WorldMachine:
             self.counters["conservation_violations"] += 1
 
     def take_failed(self) -> tuple[int, ...]:
-        """The robots whose brains were heard failing since last asked."""
+        """The robots whose brains were heard failing since last asked (asked every tick:
+        nothing made when none did)."""
+        if not self.failed:
+            return ()
         failed, self.failed = tuple(sorted(self.failed)), set()
         return failed
 
