@@ -4,19 +4,21 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 EXAMPLE := examples/levy_walk
-TESTS := tests $(EXAMPLE)/tests
+SERVER_EXAMPLE := examples/sector_server
+TESTS := tests $(EXAMPLE)/tests $(SERVER_EXAMPLE)/tests
 
 .PHONY: setup test check demo bench lint clean
 
 setup: $(STAMP)
 
 # Re-install only when the project's metadata changes, so `make setup` is quick when done.
-# The example controller plugin is installed too: the tests run it in every harness.
-$(STAMP): pyproject.toml $(EXAMPLE)/pyproject.toml
+# The example controller and server plugins are installed too: the tests run them in every harness.
+$(STAMP): pyproject.toml $(EXAMPLE)/pyproject.toml $(SERVER_EXAMPLE)/pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
 	$(BIN)/python -m pip install -q -e '.[test]'
 	$(BIN)/python -m pip install -q --no-deps -e $(EXAMPLE)
+	$(BIN)/python -m pip install -q --no-deps -e $(SERVER_EXAMPLE)
 	touch $(STAMP)
 
 # Two pytest workers: most of the distributed tests wait on a clock or a socket, so two

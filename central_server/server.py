@@ -1,12 +1,17 @@
-"""The central server core: ``handle(request, truth) -> reply`` over grid, pheromones and store
-(``handle_all`` for several in one commit).
+"""The central server core: ``handle(request, truth) -> reply`` over its board, its strategy
+and its store (``handle_all`` for several in one commit).
 
-Requests are checked first and a refused one changes nothing. A robot is served
-once per nest visit (per boot): a repeat of the request served gets the reply it
-got then and changes nothing, any other request of that visit is refused. An
-upload's positions must be places the robot's body passed since its last served
-request (the world's ``NestTruth`` says when it last stood in each cell). An
-upload is acknowledged only after the store has committed it.
+What the server enforces is here; what it decides is its strategy's
+(central_server.strategies, forage_api.server). Requests are checked first and a
+refused one changes nothing. A robot is served once per nest visit (per boot): a
+repeat of the request served gets the reply it got then and changes nothing, any
+other request of that visit is refused. An upload's positions must be places the
+robot's body passed since its last served request (the world's ``NestTruth`` says
+when it last stood in each cell). An upload is acknowledged only after the store has
+committed it. A strategy's decision is checked before any reply carries it.
+
+Long because every rule the server enforces is one class's: the decisions are its
+strategy's, the board and the store modules of their own.
 """
 
 from __future__ import annotations
@@ -19,9 +24,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from central_server.grid import VisitationGrid, block_of, select_block
-from central_server.pheromones import Pheromones
+from central_server.board import Board
 from central_server.store import Change, MemoryStore, Served, Store
+from central_server.strategies import make_strategy
+from forage_api.server import Visit
 from protocol.messages import NestTruth, ServerReply, ServerRequest
 from protocol.scenario import Scenario
 
@@ -30,6 +36,10 @@ from protocol.scenario import Scenario
 # decimals, 5e-5 m at most: 20 times that still places a point in its own cell or, within
 # 1 mm of a border, in either neighbour.
 PLAUSIBLE_M = 1e-3
+
+
+class StrategyError(RuntimeError):
+    """A strategy's decision no reply can carry: the run ends, and this says why."""
 
 
 class Refused(NamedTuple):
@@ -43,13 +53,12 @@ class CentralServer:
         self.scenario = scenario
         self.rng = rng
         self.store = store or MemoryStore()
-        self.grid = VisitationGrid(scenario.arena_m, scenario.cell_m)
-        self.pheromones = Pheromones(p.cpfa.pheromone_decay, p.pheromone.min_weight, p.pheromone.max_waypoints)
-        self.block_side = p.gcfa.block_cells
-        self.reserve = p.gcfa.reserve_block
-        plus = scenario.plus
-        self.reserve_all = plus is not None and plus.reserve_all
-        self.near_first = plus is not None and plus.near_first
+        self.grid = Board(scenario)
+        self.pheromones = self.grid.pheromones
+        self.strategy = make_strategy(scenario, rng)
+        # a strategy with state of its own beyond the board: stored with every commit
+        self._saves = callable(getattr(self.strategy, "save", None)) and callable(getattr(self.strategy, "load", None))
+        self._saved: str | None = None  # what the last commit stored of it (JSON)
         self.queue_max = p.gcfa.queue_max
         self.served: dict[int, Served] = {}  # robot -> its last served request: O(robots)
         self.counters: Counter[str] = Counter()
@@ -69,6 +78,10 @@ class CentralServer:
         self.pheromones.waypoints = list(snap.waypoints)[-self.pheromones.capacity :]
         self._restored = (int(self.grid.visits.sum()), int(self.grid.reservations.sum()))
         self.rng_restored = self._restore_rng(snap.rng)
+        if self._saves and snap.strategy is not None:
+            self.strategy.load(json.loads(snap.strategy))
+            self._saved = snap.strategy
+            self.counters["strategy_restored"] = 1
 
     def _restore_rng(self, state: str | None) -> bool:
         """The random stream where the last commit left it; False if the file has none
@@ -126,9 +139,7 @@ class CentralServer:
         requests, not one each). If the commit fails, every change of the batch is undone
         and each request gets a store-failed reply, so memory never runs ahead of disk.
         """
-        saved_waypoints = list(self.pheromones.waypoints)
-        saved_served = dict(self.served)
-        saved_rng = self.rng.bit_generator.state
+        before = (list(self.pheromones.waypoints), dict(self.served), self.rng.bit_generator.state)
         staged: list[tuple[ServerRequest, ServerReply | Change, tuple]] = []
         for req, truth, now_s in requests:
             repeat = self._repeat(req, truth)
@@ -144,20 +155,15 @@ class CentralServer:
             else:
                 staged.append((req, *self._apply(req, truth, now_s)))
         changes = [c for _, c, _ in staged if isinstance(c, Change)]
-        if changes:  # where the stream got to, with the batch's last change
-            changes[-1] = replace(changes[-1], rng=json.dumps(self.rng.bit_generator.state))
+        saved = self._saved
+        if changes:  # where the stream (and the strategy's own state) got to, with the batch's last change
+            saved = json.dumps(self.strategy.save(), sort_keys=True) if self._saves else None
+            changes[-1] = replace(changes[-1], rng=json.dumps(self.rng.bit_generator.state), strategy=saved)
         try:
             if changes:
                 self.store.commit_all(changes)
         except Exception as exc:
-            for change in changes:
-                for cell in change.visits:
-                    self.grid.visits[cell] -= 1
-                for cell in change.reservations:
-                    self.grid.reservations[cell] -= 1
-            self.pheromones.waypoints = saved_waypoints
-            self.served = saved_served
-            self.rng.bit_generator.state = saved_rng
+            self._undo(changes, before)
             failed = f"store-failed: {type(exc).__name__}: {exc}"[:200]
             self.counters["rejected.store-failed"] += len(changes)
             return [
@@ -166,7 +172,19 @@ class CentralServer:
                 else ServerReply(robot_id=r.robot_id, trip=r.trip, acked=False, error=failed)
                 for r, c, _ in staged
             ]
+        self._saved = saved
         return [c if isinstance(c, ServerReply) else self._acknowledge(r, c, *found) for r, c, found in staged]
+
+    def _undo(self, changes: list[Change], before: tuple) -> None:
+        """Memory as the last commit left it: the batch's changes taken back."""
+        for change in changes:
+            for cell in change.visits:
+                self.grid.visits[cell] -= 1
+            for cell in change.reservations:
+                self.grid.reservations[cell] -= 1
+        self.pheromones.waypoints, self.served, self.rng.bit_generator.state = before
+        if self._saves:
+            self.strategy.load(None if self._saved is None else json.loads(self._saved))
 
     def _repeat(self, req: ServerRequest, truth: NestTruth) -> ServerReply | None:
         """The reply a repeat of this visit's served request got then (a lost reply's
@@ -187,25 +205,34 @@ class CentralServer:
             upload = (req.robot_id, req.boot_id, req.trip)
             visits = tuple(self.grid.cell_of(x, y) for x, y in req.batch)
         self.grid.add_visits(visits)  # the robot's own visits count before it is assigned
-        laid = None
-        if req.lay_at is not None:
-            self.pheromones.lay(req.lay_at[0], req.lay_at[1], now_s)
-            laid = self.pheromones.waypoints[-1]
-        waypoint = self.pheromones.choose(now_s, self.rng) if req.want_waypoint else None
-        block, reserved = None, ()
-        if req.want_block and waypoint is None:
-            block = select_block(self.grid, self.block_side, self.rng, self.near_first)
-            if self.reserve_all:
-                reserved = block_of(block, self.block_side, self.grid.n)
-            elif self.reserve:
-                reserved = (block,)
-            for cell in reserved:
-                self.grid.reservations[cell] += 1
+        visit = Visit(req.robot_id, req.boot_id, req.trip, now_s, visits, req.lay_at, req.want_waypoint, req.want_block)
+        waypoint, block = self._valid(self.strategy.decide(visit, self.grid))
+        reserved, laid = self.grid.take()
         earlier = self._earlier_tick(req)
         served = Served(req.boot_id, truth.visit, req.trip, truth.tick, earlier, _digest(req), waypoint, block)
         self.served[req.robot_id] = served
         change = Change(upload=upload, visits=visits, reservations=reserved, laid=laid, served=(req.robot_id, served))
         return change, (block, waypoint)
+
+    def _valid(self, decision) -> tuple:
+        """(waypoint, block) of a strategy's decision, which the codec and any brain take;
+        anything else is the strategy's fault, said in one line."""
+        try:
+            waypoint, block = decision
+            h = self.scenario.arena_m / 2
+            if waypoint is not None:
+                x, y = (float(v) for v in waypoint)
+                if not (math.isfinite(x) and math.isfinite(y) and -h <= x <= h and -h <= y <= h):
+                    raise ValueError(f"waypoint {waypoint} outside the arena")
+                waypoint = (x, y)
+            if block is not None:
+                ix, iy = block
+                if not (type(ix) is int and type(iy) is int and 0 <= ix < self.grid.n and 0 <= iy < self.grid.n):
+                    raise ValueError(f"block {block} is not a cell of the {self.grid.n} x {self.grid.n} grid")
+        except (TypeError, ValueError) as exc:
+            name = type(self.strategy).__name__
+            raise StrategyError(f"server strategy {name}: decide() gave {decision!r}: {exc}") from None
+        return waypoint, block
 
     def _stored_already(self, req: ServerRequest) -> bool:
         s = self.served.get(req.robot_id)

@@ -2,11 +2,11 @@
 
 The server acknowledges a request only after ``commit_all`` returned, so a crash
 loses nothing acknowledged; ``load`` rebuilds the grid, the reservations, each
-robot's last served request, the pheromone waypoints and where the server's random
-stream had got (so a restarted server draws what it would have drawn). ``upload_log`` is the
-ledger the audit reads: one row per stored batch, with how many visits it added
-and to which cells. Only counters, keys, cells and waypoints are kept, never raw
-positions.
+robot's last served request, the pheromone waypoints, the strategy's own state (if
+it keeps any) and where the server's random stream had got (so a restarted server
+draws what it would have drawn). ``upload_log`` is the ledger the audit reads: one
+row per stored batch, with how many visits it added and to which cells. Only
+counters, keys, cells and waypoints are kept, never raw positions.
 """
 
 from __future__ import annotations
@@ -64,8 +64,9 @@ class SqliteStore:
             served={r: _served(row, reply) for r, *row, reply in q("SELECT * FROM served")},
             waypoints=[Waypoint(x, y, t) for x, y, t in q("SELECT x, y, laid_s FROM waypoints ORDER BY id")],
             rng=next(iter(q("SELECT value FROM meta WHERE key='rng'").fetchone() or ()), None),
+            strategy=next(iter(q("SELECT value FROM meta WHERE key='strategy'").fetchone() or ()), None),
         )
-        empty = not (snap.visits or snap.reservations or snap.served or snap.waypoints)
+        empty = not (snap.visits or snap.reservations or snap.served or snap.waypoints or snap.strategy)
         return None if empty else snap
 
     def commit_all(self, changes: list[Change]) -> None:
@@ -78,6 +79,9 @@ class SqliteStore:
             rng = [c.rng for c in changes if c.rng is not None]
             if rng:
                 db.execute("INSERT OR REPLACE INTO meta VALUES ('rng', ?)", (rng[-1],))
+            kept = [c.strategy for c in changes if c.strategy is not None]
+            if kept:
+                db.execute("INSERT OR REPLACE INTO meta VALUES ('strategy', ?)", (kept[-1],))
             db.execute("COMMIT")
         except BaseException:
             db.execute("ROLLBACK")

@@ -37,6 +37,7 @@ class Change:
     laid: Waypoint | None = None
     served: tuple[int, Served] | None = None  # (robot_id, its served request)
     rng: str | None = None  # the server's random stream after it (JSON of its state), if stored
+    strategy: str | None = None  # the strategy's own state after it (JSON of its save()), if it keeps any
 
 
 @dataclass
@@ -46,6 +47,7 @@ class Snapshot:
     served: dict[int, Served] = field(default_factory=dict)  # robot -> its last served request
     waypoints: list[Waypoint] = field(default_factory=list)
     rng: str | None = None  # where the random stream had got, as of the last commit
+    strategy: str | None = None  # the strategy's own state, as of the last commit
 
 
 class Store(Protocol):

@@ -19,6 +19,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from central_server import strategies
 from deploy.agent_link import AgentLink
 from deploy.children import Child, Children
 from deploy.commands import Commands, Endpoints, wait_port
@@ -69,6 +70,7 @@ class Launcher:
     ):
         self.scenario = scenario
         self.controller = check(scenario)  # an unusable controller: one line, no process started
+        self.strategy = strategies.check(scenario)  # and an unusable server strategy
         self.plan = host  # one host of several (deploy.host_agent); None: this machine runs it all
         self.host_name = host.name if host else security.LOCAL_HOST
         self.roles = host.roles if host else (security.WORLD, SERVER)
@@ -78,7 +80,7 @@ class Launcher:
         self.dir = given_run_dir(Path(run_dir)) if run_dir else new_run_dir(name=self.run)
         self.deployment = deployment
         self.endpoints = Endpoints.of(self.dir, deployment, host)
-        self.files = RunFiles(self.dir, self.run, scenario, self.controller.record_fields(scenario))
+        self.files = RunFiles(self.dir, self.run, scenario, self.plugins(scenario))
         if not insecure:
             roles = tuple(r for r in self.roles if r != security.WORLD) if host else self.roles
             self.files.write_credentials(security.identities(self.robot_ids, roles), host)
@@ -93,7 +95,8 @@ class Launcher:
             extra_world_args=extra_world_args or [],
         )  # fmt: skip
         router_login = host.files.router_login if host and host.files else None
-        self.procs = Children(self.dir, self.files.credentials, self.controller.root, deployment, router_login)
+        root = self.controller.root or self.strategy.root  # a plugin found in the working directory
+        self.procs = Children(self.dir, self.files.credentials, root, deployment, router_login)
         self.sampler = MemorySampler()
         self.supervisor = Supervisor(restart, restart_delay_s)
         self.fault_actions = FaultActions(self.procs, self.supervisor, self._restart)
@@ -113,6 +116,10 @@ class Launcher:
     events = property(lambda self: self.supervisor.events)
     connect_file = property(lambda self: self.files.connect_file)
     credentials = property(lambda self: self.files.credentials)
+
+    def plugins(self, scenario: Scenario) -> dict[str, Any]:
+        """What the record carries of its controller and its server strategy."""
+        return {**self.controller.record_fields(scenario), **self.strategy.record_fields(scenario)}
 
     def children(self) -> list[Child]:
         return self.procs.all()

@@ -13,6 +13,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+from central_server import strategies
 from central_server.server import CentralServer
 from protocol.conductor import (
     Answered,
@@ -62,6 +63,7 @@ class Trial:
 
     def __init__(self, scenario: Scenario):
         self.controller = check(scenario)  # a clear error before any work
+        self.strategy = strategies.check(scenario)
         rngs = streams(scenario)
         self.scenario = scenario
         faults = scenario.params.faults
@@ -197,7 +199,7 @@ class Trial:
             wall_s=wall_s,
             counters=counters,
             harness="inprocess",
-            controller=self.controller.record_fields(self.scenario),
+            controller={**self.controller.record_fields(self.scenario), **self.strategy.record_fields(self.scenario)},
         )
         if self.brain_faults:  # only then: a record without one is as it always was
             record["brain_faults"] = list(self.brain_faults)

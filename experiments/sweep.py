@@ -85,7 +85,7 @@ def flat_row(trial: Trial, record: dict[str, Any], sweep: str) -> dict[str, Any]
         k: v for k, v in record.items() if k not in ("overrides", "counters", "server", "processes", "robot_counters")
     }
     # as JSON text: a map, or rows of mixed types ([tick, what, robot]), are no Parquet column
-    for field in ("overrides", "counters", "lives", "audit", "controller_params"):
+    for field in ("overrides", "counters", "lives", "audit", "controller_params", "server_params"):
         if field in record:
             row[field] = json.dumps(record[field], sort_keys=True)
     for field in ("completion_time_s", "last_pickup_s"):  # a float column whatever finishes first

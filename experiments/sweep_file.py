@@ -27,6 +27,7 @@ from typing import Any
 
 import pandas as pd
 
+from central_server import strategies
 from protocol.scenario import (
     SCENARIO_FIELDS,
     Scenario,
@@ -115,7 +116,8 @@ def apply_coords(base: Scenario, coords, seed: int) -> Scenario:
     params = {k: v for k, v in coords if k not in SCENARIO_FIELDS}
     if "arena_m" in fields:
         fields["arena_m"] = float(fields["arena_m"])
-    return typed(base.replace(**fields, seed=seed, overrides=tuple({**dict(base.overrides), **params}.items())))
+    scenario = base.replace(**fields, seed=seed, overrides=tuple({**dict(base.overrides), **params}.items()))
+    return strategies.typed(typed(scenario))
 
 
 # a sweep file's top-level keys and the TOML type each must have
@@ -209,7 +211,9 @@ def _check_trials(sweep: Sweep) -> None:
     for values in itertools.product(*(v for _, v in sweep.axes)):
         coords = sweep.expand(tuple(zip([a for a, _ in sweep.axes], values)))
         try:
-            check(apply_coords(sweep.base, coords, 0))
+            scenario = apply_coords(sweep.base, coords, 0)
+            check(scenario)
+            strategies.check(scenario)
         except ScenarioError as exc:
             where = ", ".join(f"{k} = {v!r}" for k, v in coords)
             raise ScenarioError(f"{exc} (the trials with {where})" if where else str(exc)) from None

@@ -6,6 +6,7 @@ import argparse
 import math
 from pathlib import Path
 
+from central_server import strategies
 from protocol.scenario import DISTRIBUTIONS, PRESETS, Scenario, load_scenario, parse_assignment
 from robot_agent.registry import check, typed
 
@@ -46,6 +47,11 @@ def add_scenario_options(parser: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--algorithm", help=said("cpfa | gcfa | gcfa_plus | an installed plugin | package.module:Class", d.algorithm)
     )
+    g.add_argument(
+        "--server",
+        help="the server strategy: cpfa | gcfa | gcfa_plus | an installed plugin | package.module:Class "
+        "(default: the algorithm's own; gcfa for a plugin controller)",
+    )
     g.add_argument("--preset", choices=PRESETS, help=said("parameter preset", d.preset))
     g.add_argument("--robots", type=int, help=said("robots in the swarm", d.robots))
     g.add_argument("--arena", type=float, metavar="M", help=said("arena side in metres", d.arena_m))
@@ -67,6 +73,7 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
     base = load_scenario(args.scenario) if args.scenario else Scenario()
     fields = {
         "algorithm": args.algorithm,
+        "server": args.server,
         "preset": args.preset,
         "robots": args.robots,
         "arena_m": args.arena,
@@ -79,7 +86,7 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
     changes = {k: v for k, v in fields.items() if v is not None}
     overrides = dict(base.overrides)
     overrides.update(parse_assignment(a) for a in args.set)
-    scenario = typed(base.replace(**changes, overrides=tuple(overrides.items())))
+    scenario = strategies.typed(typed(base.replace(**changes, overrides=tuple(overrides.items()))))
     check(scenario)
     return scenario
 

@@ -13,8 +13,9 @@ from protocol.scenario import PLUGIN, ScenarioError, check_value
 
 @dataclass(frozen=True)
 class Param:
-    """One parameter a plugin declares: set as ``plugin.<name>`` (``--set``, scenario
-    and sweep files), listed by ``forage params --algorithm NAME``."""
+    """One parameter a plugin declares: set as ``plugin.<name>`` for a controller and
+    ``strategy.<name>`` for a server strategy (``--set``, scenario and sweep files), listed
+    by ``forage params --algorithm NAME``."""
 
     name: str  # a Python identifier: the parameter is plugin.<name>
     default: bool | int | float | str  # its type is the parameter's type
@@ -32,20 +33,21 @@ class Param:
             raise ValueError(f"Param {self.name}: give both lo and hi, or neither")
         check_value(f"{PLUGIN}.{self.name}", self.default, self.default, self.lo, self.hi, self.choices)
 
-    def check(self, value: Any) -> Any:
+    def check(self, value: Any, group: str = PLUGIN) -> Any:
         """``value`` (or its text) as this parameter's type, within its bounds."""
-        return check_value(f"{PLUGIN}.{self.name}", value, self.default, self.lo, self.hi, self.choices)
+        return check_value(f"{group}.{self.name}", value, self.default, self.lo, self.hi, self.choices)
 
 
-def resolve(declared: tuple[Param, ...], values: Mapping[str, Any], who: str):
+def resolve(declared: tuple[Param, ...], values: Mapping[str, Any], who: str, group: str = PLUGIN):
     """The named tuple of every declared parameter: ``values`` checked over the defaults.
-    An undeclared name is a ScenarioError naming ``who`` and what it declares."""
+    An undeclared name is a ScenarioError naming ``who`` and what it declares. ``group``:
+    ``plugin`` for a controller's, ``strategy`` for a server strategy's."""
     names = [p.name for p in declared]
     unknown = sorted(set(values) - set(names))
     if unknown:
-        known = ", ".join(f"{PLUGIN}.{n}" for n in names) or "none"
-        raise ScenarioError(f"{PLUGIN}.{unknown[0]}: {who} declares no such parameter (it declares: {known})")
-    return _tuple_of(tuple(names))(*(p.check(values.get(p.name, p.default)) for p in declared))
+        known = ", ".join(f"{group}.{n}" for n in names) or "none"
+        raise ScenarioError(f"{group}.{unknown[0]}: {who} declares no such parameter (it declares: {known})")
+    return _tuple_of(tuple(names))(*(p.check(values.get(p.name, p.default), group) for p in declared))
 
 
 @functools.cache

@@ -9,8 +9,10 @@ import inspect
 import re
 
 import forage_api as api
+from forage_api import server
 
 TYPES = (api.Setup, api.Observation, api.Command, api.ServerRequest, api.ServerReply, api.Param)
+SERVER_TYPES = (server.ServerSetup, server.Visit, server.Decision)
 FIELD = re.compile(r"^\s+(\w+): ([^=#]+?)(?:\s*=\s*([^#]+?))?\s*(?:#\s*(.*))?$")
 
 
@@ -60,6 +62,49 @@ def markdown() -> str:
         f"| `MEMORY_AFTER_TRIPS` | `{api.MEMORY_AFTER_TRIPS}` | ... once the swarm has made this many trips in all |",
     ]
     return "\n\n".join(["\n".join(constants), "\n".join(brain), *(_table(t) for t in TYPES)]) + "\n"
+
+
+def server_markdown() -> str:
+    """The server strategies' reference section: the strategy, the board and their types."""
+    board = [
+        "### `Board`",
+        "",
+        (inspect.getdoc(server.Board) or "").replace("\n", " "),
+        "",
+        "| member | meaning |",
+        "|---|---|",
+        *(f"| `{name}: {kind}` | {_cell(comment)} |" for name, kind, _, comment in fields(server.Board)),
+        *(_method_row(getattr(server.Board, name)) for name in BOARD_METHODS),
+    ]
+    strategy = [
+        "### `ServerStrategy`",
+        "",
+        "What the server process and the in-process engine need of a strategy object:",
+        "",
+        "| member | meaning |",
+        "|---|---|",
+        "| `__init__(setup: ServerSetup)` | built once per server process (a restarted server builds a new one) |",
+        f"| `decide(visit: Visit, board: Board) -> Decision` | {_first_line(server.ServerStrategy.decide)} |",
+        "| `save() -> value` | optional: its own state, as JSON values, stored with every commit |",
+        "| `load(value)` | optional (with `save`): a restarted server's state from the store; `None`: none stored |",
+        "| `PARAMS: tuple[Param, ...]` | optional, on the class: its own parameters (`strategy.<name>`) |",
+    ]
+    return "\n\n".join(["\n".join(strategy), "\n".join(board), *(_table(t) for t in SERVER_TYPES)]) + "\n"
+
+
+BOARD_METHODS = ("cell_of", "centre_of", "reserve", "least_visited_block", "lay", "choose_waypoint")
+
+
+def _method_row(fn) -> str:
+    return f"| `{_cell(fn.__name__ + _signature(fn))}` | {_cell(_summary(fn))} |"
+
+
+def _summary(fn) -> str:
+    return (inspect.getdoc(fn) or "").split("\n\n")[0].replace("\n", " ")
+
+
+def _signature(fn) -> str:
+    return str(inspect.signature(fn)).replace("(self, ", "(").replace("(self)", "()").replace("'", "")
 
 
 def _cell(text: str) -> str:

@@ -21,6 +21,10 @@ PROVENANCE_FIELDS = (
     "controller_api",
     "controller_dist",
     "controller_version",
+    "server_strategy",
+    "server_api",
+    "server_dist",
+    "server_version",
 )
 
 

@@ -23,6 +23,12 @@ from typing import Any
 DISTRIBUTIONS = ("random", "clustered", "powerlaw")
 PRESETS = ("paper", "canonical")
 PLUGIN = "plugin"  # the group of a controller plugin's own parameters (``plugin.<name>``)
+STRATEGY = "strategy"  # the group of a server strategy plugin's own (``strategy.<name>``)
+OPEN_GROUPS = (PLUGIN, STRATEGY)  # their names are the plugin's to declare, not this schema's
+
+
+def _in_open_group(name: str) -> bool:
+    return name.partition(".")[0] in OPEN_GROUPS and "." in name
 
 
 class ScenarioError(ValueError):
@@ -360,7 +366,7 @@ def coerce_param(name: str, value: Any) -> Any:
     """Check one parameter value against its type, range and choices. A controller
     plugin's ``plugin.*`` value is only checked for its shape here: the plugin declares
     the rest, and ``robot_agent.registry`` checks it against that."""
-    if name.startswith(PLUGIN + "."):
+    if _in_open_group(name):
         return _plugin_value(name, value)
     group, key = _split(name)
     f = {f.name: f for f in dataclasses.fields(PARAM_GROUPS[group])}[key]
@@ -382,7 +388,7 @@ def check_value(name: str, value: Any, default: Any, lo=None, hi=None, choices=(
 
 
 def _plugin_value(name: str, value: Any) -> Any:
-    key = name[len(PLUGIN) + 1 :]
+    key = name.partition(".")[2]
     if not key.isidentifier():
         raise ScenarioError(f"{name}: a plugin parameter's name is a Python identifier")
     if isinstance(value, float) and not math.isfinite(value):
@@ -392,9 +398,10 @@ def _plugin_value(name: str, value: Any) -> Any:
     return value
 
 
-def plugin_overrides(overrides) -> dict[str, Any]:
-    """The ``plugin.*`` values of a scenario's overrides, by their names in the plugin."""
-    return {k[len(PLUGIN) + 1 :]: v for k, v in dict(overrides).items() if k.startswith(PLUGIN + ".")}
+def plugin_overrides(overrides, group: str = PLUGIN) -> dict[str, Any]:
+    """The ``plugin.*`` (or ``strategy.*``) values of a scenario's overrides, by their
+    names in the plugin."""
+    return {k[len(group) + 1 :]: v for k, v in dict(overrides).items() if k.startswith(group + ".")}
 
 
 def _of_kind(name: str, value: Any, kind: type) -> Any:
@@ -438,7 +445,7 @@ def resolve_params(preset: str, overrides: dict[str, Any]) -> Params:
     values: dict[str, dict[str, Any]] = {g: {} for g in PARAM_GROUPS}
     profile = coerce_param("world.profile", overrides.get("world.profile", "default"))
     for name, value in {**PRESET_VALUES[preset], **PROFILE_VALUES[profile], **overrides}.items():
-        if name.startswith(PLUGIN + "."):
+        if _in_open_group(name):
             continue
         group, key = _split(name)
         values[group][key] = coerce_param(name, value)
@@ -462,6 +469,7 @@ class Scenario:
     cell_m: float = 1.0  # grid cell side (paper: 14 x 14 cells at 14 m)
     time_limit_s: float = 20_000.0
     overrides: tuple[tuple[str, Any], ...] = ()
+    server: str = ""  # the server strategy (central_server.strategies); "": the algorithm's own
 
     def __post_init__(self) -> None:
         _check_number("arena_m", self.arena_m, 2.0, 200.0)
@@ -476,6 +484,8 @@ class Scenario:
             raise ScenarioError(f"preset: {self.preset!r} is not one of {', '.join(PRESETS)}")
         if not isinstance(self.algorithm, str) or not self.algorithm:
             raise ScenarioError(f"algorithm: expected a name, got {self.algorithm!r}")
+        if not isinstance(self.server, str):
+            raise ScenarioError(f"server: expected a name, got {self.server!r}")
         typed = {name: coerce_param(name, v) for name, v in dict(self.overrides).items()}
         object.__setattr__(self, "overrides", tuple(sorted(typed.items())))
         object.__setattr__(self, "_params", resolve_params(self.preset, dict(self.overrides)))
@@ -521,6 +531,8 @@ class Scenario:
     def to_dict(self) -> dict[str, Any]:
         d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
         d["overrides"] = dict(self.overrides)
+        if not self.server:  # the algorithm's own: as a scenario was before it could name one
+            del d["server"]
         return d
 
     def hash(self) -> str:
@@ -641,7 +653,7 @@ def parse_assignment(text: str) -> tuple[str, str]:
     if not sep or not name.strip():
         raise ScenarioError(f"--set {text!r}: expected NAME=VALUE, e.g. search.arrival_m=0.05")
     name = name.strip()
-    if name.startswith(PLUGIN + "."):
+    if _in_open_group(name):
         _plugin_value(name, value)
     else:
         _split(name)

@@ -12,9 +12,6 @@ API or a ``plugin.*`` value it does not declare is one ``ControllerError`` line.
 
 from __future__ import annotations
 
-import importlib
-import os
-import sys
 from dataclasses import dataclass
 from typing import Any
 
@@ -22,33 +19,20 @@ import numpy as np
 
 from forage_api import API_VERSION, Brain, Param, Setup
 from forage_api.params import resolve as resolve_params
-from protocol.scenario import PLUGIN, Scenario, ScenarioError, plugin_overrides
+from protocol.plugins import Found, Kind, PluginError
+from protocol.scenario import PLUGIN, Scenario, plugin_overrides
 from robot_agent.cpfa import CpfaBrain
 from robot_agent.gcfa import GcfaBrain
 from robot_agent.gcfa_plus import GcfaPlusBrain
 
-GROUP = "swarm_forage.controllers"
 BUILT_IN: dict[str, type] = {"cpfa": CpfaBrain, "gcfa": GcfaBrain, "gcfa_plus": GcfaPlusBrain}
-
-
-class ControllerError(ScenarioError):
-    """A controller that cannot be used; the message names it and what is wrong."""
+CONTROLLERS = Kind("swarm_forage.controllers", BUILT_IN, "algorithm", "controller")
+ControllerError = PluginError  # a controller that cannot be used; the message names it and what is wrong
 
 
 @dataclass(frozen=True)
-class Controller:
+class Controller(Found):
     """A resolved controller: its class and where it came from."""
-
-    name: str
-    cls: type
-    dist: str | None = None  # the distribution that installed it (None: built-in or not installed)
-    version: str | None = None
-    root: str | None = None  # a module:Class found in the working directory: that directory
-
-    @property
-    def ref(self) -> str:
-        """Its class as ``module:Class``, which finds it again without a name lookup."""
-        return f"{self.cls.__module__}:{self.cls.__qualname__}"
 
     @property
     def built_in(self) -> bool:
@@ -74,20 +58,9 @@ class Controller:
         }
 
 
-def _entry_points():
-    # imported here: importlib.metadata costs a robot process 2 MiB, and a built-in needs none of it
-    from importlib import metadata
-
-    return metadata.entry_points(group=GROUP)
-
-
 def installed() -> list[str]:
     """The names ``--algorithm`` takes without a module path: built-ins and entry points."""
-    return sorted({*BUILT_IN, *(ep.name for ep in _entry_points())})
-
-
-def _unknown(name: str, what: str) -> ControllerError:
-    return ControllerError(f"algorithm {name!r}: {what} (installed: {', '.join(installed())}; or package.module:Class)")
+    return CONTROLLERS.installed()
 
 
 _RESOLVED: dict[str, Controller] = {}
@@ -96,7 +69,7 @@ _RESOLVED: dict[str, Controller] = {}
 def resolve(name: str) -> Controller:
     """The controller a name stands for (imported once per process)."""
     if name not in _RESOLVED:
-        _RESOLVED[name] = _resolve(name)
+        _RESOLVED[name] = _checked(CONTROLLERS.find(name))
     return _RESOLVED[name]
 
 
@@ -105,76 +78,18 @@ def preload(name: str, ref: str) -> None:
     its module path (``Controller.ref``), without a scan of the installed distributions
     (2 MiB and 25 ms a robot)."""
     if name not in BUILT_IN and name not in _RESOLVED:
-        c = _from_path(ref, provenance=False)
-        _RESOLVED[name] = Controller(name, c.cls, root=c.root)
+        c = CONTROLLERS.from_path(ref, provenance=False)
+        _RESOLVED[name] = _checked(Found(name, c.cls, root=c.root))
 
 
-def _resolve(name: str) -> Controller:
-    if name in BUILT_IN:
-        return Controller(name, BUILT_IN[name])
-    if ":" in name:
-        return _from_path(name)
-    eps = [ep for ep in _entry_points() if ep.name == name]
-    if not eps:
-        raise _unknown(name, "no such controller")
-    ep = eps[0]
-    try:
-        cls = ep.load()
-    except Exception as exc:  # a plugin's import may fail in any way: say how, in one line
-        raise _unknown(name, f"plugin {ep.value} failed to import: {type(exc).__name__}: {exc}") from None
-    dist = ep.dist.name if ep.dist else None
-    return Controller(name, _a_class(name, cls), dist, ep.dist.version if ep.dist else None)
-
-
-def _from_path(name: str, provenance: bool = True) -> Controller:
-    module, _, attr = name.partition(":")
-    root = None
-    try:
-        mod = _import(module)
-    except ModuleNotFoundError as exc:
-        if exc.name != module.partition(".")[0] or os.getcwd() in sys.path:
-            raise _unknown(name, f"import failed: {exc}, not on the Python path nor in {os.getcwd()}") from None
-        root = os.getcwd()  # as `python -m` would: the directory forage runs in
-        sys.path.append(root)
-        try:
-            mod = _import(module)
-        except Exception as exc:
-            sys.path.remove(root)
-            raise _unknown(name, f"import failed: {type(exc).__name__}: {exc}") from None
-    except Exception as exc:
-        raise _unknown(name, f"import failed: {type(exc).__name__}: {exc}") from None
-    cls = getattr(mod, attr, None)
-    if cls is None:
-        raise _unknown(name, f"module {module} has no {attr!r}")
-    dist, version = _distribution(module) if provenance else (None, None)
-    if dist is None:  # not installed: the module's own version, if it says one
-        version = str(getattr(mod, "__version__", "")) or None
-    return Controller(name, _a_class(name, cls), dist, version, root)
-
-
-def _import(module: str):
-    return importlib.import_module(module)
-
-
-def _distribution(module: str) -> tuple[str | None, str | None]:
-    """The installed distribution a module's top-level package comes from, if any."""
-    from importlib import metadata
-
-    dists = metadata.packages_distributions().get(module.partition(".")[0], [])
-    if not dists:
-        return None, None
-    return dists[0], metadata.version(dists[0])
-
-
-def _a_class(name: str, cls: Any) -> type:
-    if not isinstance(cls, type):
-        raise _unknown(name, f"{cls!r} is not a class")
+def _checked(found: Found) -> Controller:
+    name, cls = found.name, found.cls
     if not callable(getattr(cls, "step", None)):
-        raise _unknown(name, f"{cls.__name__} has no step(observation) method")
+        raise CONTROLLERS.unknown(name, f"{cls.__name__} has no step(observation) method")
     declared = getattr(cls, "PARAMS", ())
     if not isinstance(declared, tuple) or not all(isinstance(p, Param) for p in declared):
-        raise _unknown(name, f"{cls.__name__}.PARAMS must be a tuple of forage_api.Param")
-    return cls
+        raise CONTROLLERS.unknown(name, f"{cls.__name__}.PARAMS must be a tuple of forage_api.Param")
+    return Controller(found.name, found.cls, found.dist, found.version, found.root)
 
 
 def check(scenario: Scenario) -> Controller:
@@ -188,10 +103,10 @@ def check(scenario: Scenario) -> Controller:
     try:
         brain = c.cls(Setup(0, 0, scenario, np.random.default_rng(0), params))
     except Exception as exc:
-        raise _unknown(scenario.algorithm, f"building a brain failed: {type(exc).__name__}: {exc}") from None
+        raise CONTROLLERS.unknown(scenario.algorithm, f"building a brain failed: {type(exc).__name__}: {exc}") from None
     missing = [m for m in ("robot_id", "trip", "queue_fill", "step") if not hasattr(brain, m)]
     if missing or not isinstance(brain, Brain):
-        raise _unknown(scenario.algorithm, f"{c.cls.__name__} lacks the API's {', '.join(missing)}")
+        raise CONTROLLERS.unknown(scenario.algorithm, f"{c.cls.__name__} lacks the API's {', '.join(missing)}")
     return c
 
 

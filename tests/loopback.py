@@ -14,6 +14,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from central_server import strategies
 from central_server.machine import Upload, server_machine
 from central_server.sqlite_store import SqliteStore
 from protocol.actions import Publish, Reply, ReplyError
@@ -22,6 +23,7 @@ from protocol.keys import Keys
 from protocol.scenario import Scenario
 from protocol.timing import Clock
 from robot_agent.machine import RobotMachine
+from robot_agent.registry import check
 from world.events import CmdArrived, RobotToken, ServerToken
 from world.node import WorldNode
 
@@ -55,7 +57,8 @@ class LoopbackWorld(WorldNode):
     def __init__(self, scenario: Scenario, db: Path):
         self.robots: dict[int, _Robot] = {}
         self.db, self.server = db, None
-        super().__init__(None, Keys("loopback"), scenario, Clock.LOCKSTEP)
+        plugins = {**check(scenario).record_fields(scenario), **strategies.check(scenario).record_fields(scenario)}
+        super().__init__(None, Keys("loopback"), scenario, Clock.LOCKSTEP, controller=plugins)  # as the launcher
         self.wake_of = {self.keys.wake(i): i for i in range(scenario.robots)}
         self.schedule = FaultSchedule.of(scenario)
         for rid in range(scenario.robots):

@@ -236,11 +236,12 @@ def test_an_unknown_check_is_refused():
 
 
 def test_the_docs_reference_is_the_code_s_own():
-    from forage_api.reference import TYPES, fields, markdown
+    from forage_api.reference import SERVER_TYPES, TYPES, fields, markdown, server_markdown
 
     doc = (Path(__file__).parent.parent / "docs" / "controllers.md").read_text()
-    assert markdown() in doc
-    undocumented = [(t.__name__, name) for t in TYPES for name, _, _, comment in fields(t) if not comment]
+    assert markdown() in doc and server_markdown() in doc
+    types = (*TYPES, *SERVER_TYPES)
+    undocumented = [(t.__name__, name) for t in types for name, _, _, comment in fields(t) if not comment]
     assert undocumented == []  # every field says what it is
 
 

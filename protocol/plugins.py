@@ -1,0 +1,117 @@
+"""Finding a plugin class by name: a built-in, an installed entry point, or ``module:Class``.
+
+Controllers (robot_agent.registry, group ``swarm_forage.controllers``) and server
+strategies (central_server.strategies, group ``swarm_forage.servers``) are found the
+same way. A ``module:Class`` is imported from the Python path or, failing that, from
+the directory forage runs in (the launcher hands that directory to every process it
+starts on ``PYTHONPATH``). What a name is not, or what fails to import, is one
+``PluginError`` line that says what is installed.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import sys
+from dataclasses import dataclass
+
+from protocol.scenario import ScenarioError
+
+
+class PluginError(ScenarioError):
+    """A plugin that cannot be used; the message names it and what is wrong."""
+
+
+@dataclass(frozen=True)
+class Found:
+    """A class a name resolved to, and where it came from."""
+
+    name: str
+    cls: type
+    dist: str | None = None  # the distribution that installed it (None: built-in or not installed)
+    version: str | None = None
+    root: str | None = None  # a module:Class found in the working directory: that directory
+
+    @property
+    def ref(self) -> str:
+        """Its class as ``module:Class``, which finds it again without a name lookup."""
+        return f"{self.cls.__module__}:{self.cls.__qualname__}"
+
+
+class Kind:
+    """One kind of plugin: its entry-point group, its built-ins and what a name of it is called."""
+
+    def __init__(self, group: str, built_in: dict[str, type], what: str, noun: str):
+        self.group, self.built_in, self.what, self.noun = group, built_in, what, noun
+
+    def entry_points(self):
+        # imported here: importlib.metadata costs a robot process 2 MiB, and a built-in needs none of it
+        from importlib import metadata
+
+        return metadata.entry_points(group=self.group)
+
+    def installed(self) -> list[str]:
+        """The names taken without a module path: built-ins and entry points."""
+        return sorted({*self.built_in, *(ep.name for ep in self.entry_points())})
+
+    def unknown(self, name: str, what: str) -> PluginError:
+        names = ", ".join(self.installed())
+        return PluginError(f"{self.what} {name!r}: {what} (installed: {names}; or package.module:Class)")
+
+    def find(self, name: str) -> Found:
+        """The class ``name`` stands for; a PluginError if none."""
+        if name in self.built_in:
+            return Found(name, self.built_in[name])
+        if ":" in name:
+            return self.from_path(name)
+        eps = [ep for ep in self.entry_points() if ep.name == name]
+        if not eps:
+            raise self.unknown(name, f"no such {self.noun}")
+        ep = eps[0]
+        try:
+            cls = ep.load()
+        except Exception as exc:  # a plugin's import may fail in any way: say how, in one line
+            raise self.unknown(name, f"plugin {ep.value} failed to import: {type(exc).__name__}: {exc}") from None
+        dist = ep.dist.name if ep.dist else None
+        return Found(name, self.a_class(name, cls), dist, ep.dist.version if ep.dist else None)
+
+    def from_path(self, name: str, provenance: bool = True) -> Found:
+        module, _, attr = name.partition(":")
+        root = None
+        try:
+            mod = importlib.import_module(module)
+        except ModuleNotFoundError as exc:
+            if exc.name != module.partition(".")[0] or os.getcwd() in sys.path:
+                raise self.unknown(name, f"import failed: {exc}, not on the Python path nor in {os.getcwd()}") from None
+            root = os.getcwd()  # as `python -m` would: the directory forage runs in
+            sys.path.append(root)
+            try:
+                mod = importlib.import_module(module)
+            except Exception as exc:
+                sys.path.remove(root)
+                raise self.unknown(name, f"import failed: {type(exc).__name__}: {exc}") from None
+        except Exception as exc:
+            raise self.unknown(name, f"import failed: {type(exc).__name__}: {exc}") from None
+        cls = getattr(mod, attr, None)
+        if cls is None:
+            raise self.unknown(name, f"module {module} has no {attr!r}")
+        dist, version = distribution(module) if provenance else (None, None)
+        if dist is None:  # not installed: the module's own version, if it says one
+            version = str(getattr(mod, "__version__", "")) or None
+        return Found(name, self.a_class(name, cls), dist, version, root)
+
+    def a_class(self, name: str, cls) -> type:
+        """``cls`` if it is a class (each kind checks the rest)."""
+        if not isinstance(cls, type):
+            raise self.unknown(name, f"{cls!r} is not a class")
+        return cls
+
+
+def distribution(module: str) -> tuple[str | None, str | None]:
+    """The installed distribution a module's top-level package comes from, if any."""
+    from importlib import metadata
+
+    dists = metadata.packages_distributions().get(module.partition(".")[0], [])
+    if not dists:
+        return None, None
+    return dists[0], metadata.version(dists[0])
