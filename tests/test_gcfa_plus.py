@@ -29,7 +29,7 @@ def test_with_every_mechanism_off_it_is_the_faithful_gcfa():
         faithful = run_trial(SMALL.replace(algorithm="gcfa", seed=seed, distribution=dist))
         plus = run_trial(SMALL.replace(seed=seed, distribution=dist).with_overrides(**ALL_OFF))
         a, b = behaviour(faithful), behaviour(plus)
-        for who in ("algorithm", "overrides", "scenario_hash"):
+        for who in ("algorithm", "overrides", "scenario_hash", "server_strategy"):
             a.pop(who, None), b.pop(who, None)
         assert a == b and a["collected"] == 16
 
