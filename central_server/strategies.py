@@ -97,6 +97,7 @@ class Strategy(Found):
             "server_api": API_VERSION,
             "server_dist": self.dist,
             "server_version": self.version,
+            "server_source": self.source,
             "server_params": self.params(scenario)._asdict(),
         }
 
@@ -128,6 +129,8 @@ def name_of(scenario: Scenario) -> str:
 def check(scenario: Scenario) -> Strategy:
     """The scenario's strategy, its parameters checked: every error before any work."""
     s = resolve(name_of(scenario))
+    if s.built_in:  # a plugin that claims a built-in's name is said, not silently never run
+        SERVERS.refuse_rivals(s.name)
     given = plugin_overrides(scenario.overrides, STRATEGY)
     if s.built_in and given:
         raise PluginError(f"{STRATEGY}.{next(iter(given))}: the {s.name} server declares no strategy parameters")

@@ -55,7 +55,7 @@ def check_api(sc: Scenario) -> Row:
 def check_repeatable(sc: Scenario) -> Row:
     a, b = run_trial(sc), run_trial(sc)
     diff = same(a, b)
-    return Row("same seed, same record", not diff, _collected(a) if not diff else f"differ in {', '.join(diff)}")
+    return Row("same seed, same record", not diff, collected(a) if not diff else f"differ in {', '.join(diff)}")
 
 
 def check_lockstep(sc: Scenario) -> Row:
@@ -67,7 +67,7 @@ def check_lockstep(sc: Scenario) -> Row:
     diff = same(expected, got)
     stalls = got["counters"].get("stalls", 0)
     held = not diff and stalls == 0
-    seen = _collected(got) if held else f"differ in {', '.join(diff) or '-'}; {stalls} stalls"
+    seen = collected(got) if held else f"differ in {', '.join(diff) or '-'}; {stalls} stalls"
     return Row("lockstep deployment = in-process", held, seen)
 
 
@@ -91,7 +91,7 @@ def check_paced_faults(sc: Scenario, plan: Path = CHAOS, speed: float = 20.0) ->
         problems.append(f"{len(died)} robot deaths (the plan has {planned}); tracebacks in {', '.join(failed) or '-'}")
     if procs.get("memory_errors"):
         problems.append(f"memory errors {procs['memory_errors']}")
-    done = f"{_collected(got)} in {got['sim_time_s']:,.0f} s"
+    done = f"{collected(got)} in {got['sim_time_s']:,.0f} s"
     seen = "; ".join(problems) or f"{plan.name} at x{speed:g}: {done}, audit ok, {len(died)} planned crash(es)"
     return Row("paced deployment with a fault plan", not problems, seen)
 
@@ -117,7 +117,7 @@ def check_memory(sc: Scenario) -> Row:
         t.tick()
         if t.world.tick % every == 0:
             largest = max(largest, *(state_bytes(b) for b in t.brains))
-    trips = sum(b.trip for b in t.brains)
+    trips = int(t.world.nest_visits.sum())  # the world's count: a brain need not keep one
     largest = max(largest, *(state_bytes(b) for b in t.brains))
     under, enough, ended_s = largest < MEMORY_CAP_BYTES, trips > MEMORY_AFTER_TRIPS, t.world.tick * t.dt
     cap = f"{'<' if under else 'over'} {MEMORY_CAP_BYTES:,} B"
@@ -173,7 +173,11 @@ class _Probe:
 
     def step(self, obs: Observation):
         self.n += 1
-        kinds = observation_kinds(obs, self.brain.trip) if self.n % self.every == 0 else [("as it came", obs)]
+        kinds = (
+            observation_kinds(obs, getattr(self.brain, "trip", 0))
+            if self.n % self.every == 0
+            else [("as it came", obs)]
+        )
         answer = None
         for kind, o in kinds:
             b = self.brain if kind == "as it came" else copy.deepcopy(self.brain, dict(self.shared))
@@ -244,6 +248,6 @@ def _run_check(name: str, title: str, fn, sc: Scenario, plan: Path, speed: float
         return Row(title, False, f"{type(exc).__name__}: {exc}"[:300])
 
 
-def _collected(record: dict[str, Any]) -> str:
+def collected(record: dict[str, Any]) -> str:
     t = record.get("completion_time_s")
     return f"{record['collected']}/{record['resources']} collected" + (f" by {t:,.0f} s" if t else "")

@@ -18,6 +18,7 @@ from typing import Any
 
 import pandas as pd
 
+from central_server import strategies
 from experiments.bases import NOT_BASE, SCENARIO_COLUMNS, difference, dropped, row_base
 from experiments.sweep_file import Sweep, Trial
 from protocol.judge import BrainFault
@@ -27,6 +28,7 @@ from protocol.scenario import (
     Scenario,
     ScenarioError,
 )
+from robot_agent import registry
 
 FLUSH_S = 5.0
 
@@ -143,6 +145,31 @@ def refuse_other_code(frame: pd.DataFrame, out: Path) -> None:
             )
 
 
+def refuse_other_plugins(frame: pd.DataFrame, out: Path) -> None:
+    """A results file holds one version of each plugin's code: a sweep resumed after a
+    controller or server plugin changed would mix two in one file."""
+    kinds = (("controller", "algorithm", registry.resolve), ("server", "server_strategy", strategies.resolve))
+    for prefix, column, resolve in kinds:
+        source = f"{prefix}_source"
+        if source not in frame or column not in frame:
+            continue
+        ran = frame[frame[source].notna()]
+        for name, rows in ran.groupby(column):
+            now = resolve(name)
+            versions = rows[f"{prefix}_version"] if f"{prefix}_version" in rows else [None] * len(rows)
+            theirs = sorted({(_text(v), _text(h)) for v, h in zip(versions, rows[source])})
+            if theirs != [(_text(now.version), _text(now.source))]:
+                was = ", ".join(f"{v} (source {h})" for v, h in theirs)
+                raise ScenarioError(
+                    f"{out}: holds runs of {prefix} {name!r} {was}, and the one installed is {now.version} "
+                    f"(source {now.source}); resume it with that code, or write elsewhere with --out"
+                )
+
+
+def _text(value) -> str:
+    return "none" if value is None or (isinstance(value, float) and math.isnan(value)) else str(value)
+
+
 def read_rows(path: Path) -> pd.DataFrame:
     """The rows of a results file to resume, or none for a new one: a file that is not one
     is refused before anything runs, so that it is never overwritten."""
@@ -189,6 +216,7 @@ def resumable(sweep: Sweep, out: Path) -> pd.DataFrame:
     if "error" in done:  # failed trials are run again
         done = done[done["error"].isna()].reset_index(drop=True)
     refuse_other_code(done, out)
+    refuse_other_plugins(done, out)
     return done
 
 

@@ -37,7 +37,9 @@ class TraceWriter:
 
     def _write(self, done: bool) -> None:
         t, now = self.trial, time.perf_counter() - self.t0
-        info = {i: (b.trip, b.queue_fill, now) for i, b in enumerate(t.brains)}  # every brain heard at once
+        info = {
+            i: (getattr(b, "trip", 0), getattr(b, "queue_fill", 0), now) for i, b in enumerate(t.brains)
+        }  # every brain heard at once
         counters = {"wakes": t.world.tally.wakes, **t.server.counters}
         tele = self.telemetry.message([], info, counters, now, now, done)
         grid = {**t.server.observed(), "counters": dict(t.server.counters)}

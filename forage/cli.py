@@ -1,4 +1,5 @@
-"""The ``forage`` command line: sim, up, demo, params, sweep, report, check-controller, dash, host, certs."""
+"""The ``forage`` command line: sim, up, demo, params, sweep, report, check-controller,
+check-server, dash, host, certs."""
 
 from __future__ import annotations
 
@@ -180,25 +181,44 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 def cmd_check_controller(args: argparse.Namespace) -> int:
     from rich.console import Console
-    from rich.table import Table
 
     from experiments.controller_check import CHAOS, run_checks, small
 
     sc = small(args.name, args.seed)
+    table, report = _check_table(f"forage check-controller {args.name}", args.quiet)
+    rows = run_checks(sc, tuple(args.skip), report, plan=Path(args.faults or CHAOS), speed=args.speed)
+    Console().print(table)
+    return 0 if all(r.held for r in rows) else 1
+
+
+def cmd_check_server(args: argparse.Namespace) -> int:
+    from rich.console import Console
+
+    from experiments.server_check import run_checks, scenario
+
+    table, report = _check_table(f"forage check-server {args.name}", args.quiet)
+    rows = run_checks(scenario(args.name, args.algorithm, args.seed), tuple(args.skip), report)
+    Console().print(table)
+    return 0 if all(r.held for r in rows) else 1
+
+
+def _check_table(title: str, quiet: bool):
+    """The checks' table, and the callback that adds a row (and says it, unless quiet)."""
+    from rich.console import Console
+    from rich.table import Table
+
     console = Console()
-    table = Table(title=f"forage check-controller {args.name}", title_justify="left")
+    table = Table(title=title, title_justify="left")
     for col in ("check", "holds", "seen", "s"):
         table.add_column(col, justify="right" if col == "s" else "left")
 
     def report(row, seconds: float) -> None:
         mark = "[green]yes[/]" if row.held else "[bold red]NO[/]"
         table.add_row(row.check, mark, row.seen, f"{seconds:.0f}")
-        if not args.quiet:
+        if not quiet:
             console.print(f"{row.check}: {'holds' if row.held else 'DOES NOT HOLD'} ({seconds:.0f} s)", highlight=False)
 
-    rows = run_checks(sc, tuple(args.skip), report, plan=Path(args.faults or CHAOS), speed=args.speed)
-    console.print(table)
-    return 0 if all(r.held for r in rows) else 1
+    return table, report
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -259,6 +279,19 @@ def build_parser() -> argparse.ArgumentParser:
     chk.add_argument("--speed", type=above(0), default=20.0, help="the paced run's K x real time")
     chk.add_argument("--quiet", action="store_true", help="only the table")
     chk.set_defaults(func=cmd_check_controller)
+    srv = sub.add_parser("check-server", help="check a server strategy before trusting its results")
+    srv.add_argument("name", help="a built-in, an installed plugin or package.module:Class")
+    srv.add_argument("--algorithm", default="gcfa", help="the controller it serves (one that asks for blocks)")
+    srv.add_argument("--seed", type=int, default=3)
+    srv.add_argument(
+        "--skip",
+        action="append",
+        default=[],
+        metavar="CHECK",
+        help="leave a check out (repeatable): api, repeatable, replies, state, restart or lockstep",
+    )
+    srv.add_argument("--quiet", action="store_true", help="only the table")
+    srv.set_defaults(func=cmd_check_server)
     demo = sub.add_parser("demo", help="the main job on built-in defaults")
     demo.set_defaults(func=cmd_demo)
     add_up_command(sub, add_scenario_options)

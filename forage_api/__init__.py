@@ -9,14 +9,14 @@ built-in CPFA, GCFA and GCFA+ are written against this API too. docs/controllers
 is the tutorial and the reference.
 """
 
-from forage_api.brain import NEVER, Brain, Setup
+from forage_api.brain import NEVER, Brain, Controller, Setup, World
 from forage_api.memory import MEMORY_AFTER_TRIPS, MEMORY_CAP_BYTES, state_bytes
 from forage_api.params import Param
 from forage_api.server import Board, Decision, ServerSetup, ServerStrategy, Visit
 from protocol.messages import Command, Observation, Point, ServerReply, ServerRequest
 from protocol.scenario import Scenario
 
-API_VERSION = "1.0"  # major.minor: a major change breaks plugins, a minor one adds to the API
+API_VERSION = "1.1"  # major.minor: a major change breaks plugins, a minor one adds to the API
 
 __all__ = [
     "API_VERSION",
@@ -27,6 +27,7 @@ __all__ = [
     "NEVER",
     "Brain",
     "Command",
+    "Controller",
     "Observation",
     "Param",
     "Point",
@@ -37,5 +38,6 @@ __all__ = [
     "ServerStrategy",
     "Setup",
     "Visit",
+    "World",
     "state_bytes",
 ]

@@ -11,7 +11,7 @@ import re
 import forage_api as api
 from forage_api import server
 
-TYPES = (api.Setup, api.Observation, api.Command, api.ServerRequest, api.ServerReply, api.Param)
+TYPES = (api.Setup, api.World, api.Observation, api.Command, api.ServerRequest, api.ServerReply, api.Param)
 SERVER_TYPES = (server.ServerSetup, server.Visit, server.Decision)
 FIELD = re.compile(r"^\s+(\w+): ([^=#]+?)(?:\s*=\s*([^#]+?))?\s*(?:#\s*(.*))?$")
 
@@ -47,9 +47,21 @@ def markdown() -> str:
         "|---|---|",
         "| `__init__(setup: Setup)` | built once per robot life (a restart builds a new one with `boot_id` 1) |",
         f"| `step(obs: Observation) -> Command` | {_first_line(api.Brain.step)} |",
-        *(f"| `{name}: {kind}` | {_cell(comment)} |" for name, kind, _, comment in fields(api.Brain)),
-        f"| `queue_fill: int` | {_first_line(api.Brain.queue_fill.fget)} |",
+        "| `trip: int` | optional: its newest request's trip, for telemetry (the dashboard's trips column) |",
+        "| `queue_fill: int` | optional: positions it holds for upload, for telemetry (0 if it has none) |",
         "| `PARAMS: tuple[Param, ...]` | optional, on the class: its own parameters (`plugin.<name>`) |",
+    ]
+    base = [
+        "### `Controller`",
+        "",
+        (inspect.getdoc(api.Controller) or "").replace("\n", " "),
+        "",
+        "| member | meaning |",
+        "|---|---|",
+        "| `robot_id`, `boot_id`, `rng`, `params`, `world` | the setup's, kept |",
+        "| `trip: int` | its requests' trips so far (`request` counts them) |",
+        "| `queue_fill` | 0 unless a subclass says otherwise |",
+        *(_method_row(getattr(api.Controller, name)) for name in ("request", "clamp")),
     ]
     constants = [
         "### Constants",
@@ -61,7 +73,8 @@ def markdown() -> str:
         f"| `MEMORY_CAP_BYTES` | `{api.MEMORY_CAP_BYTES:_}` | the most `state_bytes(brain)` may be |",
         f"| `MEMORY_AFTER_TRIPS` | `{api.MEMORY_AFTER_TRIPS}` | ... once the swarm has made this many trips in all |",
     ]
-    return "\n\n".join(["\n".join(constants), "\n".join(brain), *(_table(t) for t in TYPES)]) + "\n"
+    parts = ["\n".join(constants), "\n".join(brain), "\n".join(base), *(_table(t) for t in TYPES)]
+    return "\n\n".join(parts) + "\n"
 
 
 def server_markdown() -> str:

@@ -64,7 +64,7 @@ class Judge:
     """The judge of one boot of one robot: its brain's answers checked, each step timed,
     its state measured."""
 
-    __slots__ = ("boot_id", "half", "near", "watch", "cap_bytes", "answers")
+    __slots__ = ("boot_id", "half", "near", "watch", "cap_bytes", "answers", "trips")
 
     def __init__(self, scenario: Scenario, boot_id: int):
         robot = scenario.params.robot
@@ -73,6 +73,7 @@ class Judge:
         self.watch = StepWatch(robot.step_cpu_s)
         self.cap_bytes = robot.brain_memory_mib * 2**20
         self.answers = 0
+        self.trips = 0  # the requests it numbered (a request with trip None)
 
     def ask(self, brain, obs: Observation) -> Command:
         """The brain's answer to ``obs``, judged (see ``judge``)."""
@@ -121,7 +122,18 @@ class Judge:
                 )
             ):
                 return cmd
+        if type(cmd) is Command and type(cmd.request) is ServerRequest and None in cmd.request[:3]:
+            cmd = cmd._replace(request=self._filled(cmd.request, obs))
         return judge(cmd, obs, self.boot_id, self.half)
+
+    def _filled(self, req: ServerRequest, obs: Observation) -> ServerRequest:
+        """A request with the robot's identity where it left it out, and a trip numbered
+        one more than the last one the harness numbered where it gave none."""
+        robot_id = obs.robot_id if req.robot_id is None else req.robot_id
+        boot_id = self.boot_id if req.boot_id is None else req.boot_id
+        if req.trip is None:
+            self.trips += 1
+        return req._replace(robot_id=robot_id, boot_id=boot_id, trip=self.trips if req.trip is None else req.trip)
 
 
 def judge(cmd: Any, obs: Observation, boot_id: int, half: float) -> Command:

@@ -17,9 +17,9 @@ Point = tuple[float, float]
 class ServerRequest(NamedTuple):
     """What a brain standing in the nest asks of the server (one per nest visit)."""
 
-    robot_id: int  # its own robot id: the server refuses any other as an impostor
-    boot_id: int  # its own boot id (Setup.boot_id)
-    trip: int  # the upload's key with robot_id and boot_id; 0 = nothing to upload
+    robot_id: int | None = None  # its own robot id (None: the harness fills it in); any other is an impostor
+    boot_id: int | None = None  # its own boot id, Setup.boot_id (None: the harness fills it in)
+    trip: int | None = None  # the upload's key with robot_id and boot_id (None: the harness numbers it)
     batch: tuple[Point, ...] = ()  # frozen visit queue (GCFA), uploaded once
     lay_at: Point | None = None  # lay a pheromone waypoint here
     want_waypoint: bool = False  # choose a pheromone waypoint for me

@@ -10,10 +10,13 @@ starts on ``PYTHONPATH``). What a name is not, or what fails to import, is one
 
 from __future__ import annotations
 
+import functools
+import hashlib
 import importlib
 import os
 import sys
 from dataclasses import dataclass
+from pathlib import Path
 
 from protocol.scenario import ScenarioError
 
@@ -37,6 +40,12 @@ class Found:
         """Its class as ``module:Class``, which finds it again without a name lookup."""
         return f"{self.cls.__module__}:{self.cls.__qualname__}"
 
+    @property
+    def source(self) -> str | None:
+        """A hash of its code: every ``.py`` file of its top-level package (or its module
+        alone), so that a record says which code ran even when the version number stayed."""
+        return source_hash(self.cls.__module__.partition(".")[0])
+
 
 class Kind:
     """One kind of plugin: its entry-point group, its built-ins and what a name of it is called."""
@@ -58,8 +67,24 @@ class Kind:
         names = ", ".join(self.installed())
         return PluginError(f"{self.what} {name!r}: {what} (installed: {names}; or package.module:Class)")
 
+    def refuse_rivals(self, name: str) -> None:
+        """One line if ``name`` is claimed twice: by a built-in and an installed
+        distribution's entry point, or by two distributions."""
+        claims = sorted({(ep.dist.name if ep.dist else "?", ep.value) for ep in self.entry_points() if ep.name == name})
+        said = " and ".join(f"distribution {d} ({v})" for d, v in claims)
+        if name in self.built_in and claims:
+            raise PluginError(
+                f"{self.what} {name!r}: the built-in's name, claimed too by {said} in group {self.group}; "
+                "rename that entry point"
+            )
+        if len({d for d, _ in claims}) > 1:
+            raise PluginError(
+                f"{self.what} {name!r}: claimed by {said} in group {self.group}; "
+                "uninstall one, or rename its entry point"
+            )
+
     def find(self, name: str) -> Found:
-        """The class ``name`` stands for; a PluginError if none."""
+        """The class ``name`` stands for; a PluginError if none, or if two claim it."""
         if name in self.built_in:
             return Found(name, self.built_in[name])
         if ":" in name:
@@ -67,6 +92,7 @@ class Kind:
         eps = [ep for ep in self.entry_points() if ep.name == name]
         if not eps:
             raise self.unknown(name, f"no such {self.noun}")
+        self.refuse_rivals(name)
         ep = eps[0]
         try:
             cls = ep.load()
@@ -115,3 +141,19 @@ def distribution(module: str) -> tuple[str | None, str | None]:
     if not dists:
         return None, None
     return dists[0], metadata.version(dists[0])
+
+
+@functools.cache
+def source_hash(package: str) -> str | None:
+    """The first 16 hex digits of a SHA-256 over each ``.py`` file of an imported
+    top-level package or module (its path within the package, then its bytes)."""
+    mod = sys.modules.get(package)
+    where = getattr(mod, "__file__", None)
+    if where is None:
+        return None
+    top = Path(where)
+    files = sorted(top.parent.rglob("*.py")) if top.name == "__init__.py" else [top]
+    h = hashlib.sha256()
+    for f in files:
+        h.update(str(f.relative_to(top.parent)).encode() + b"\0" + f.read_bytes() + b"\0")
+    return h.hexdigest()[:16]

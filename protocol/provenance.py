@@ -21,10 +21,12 @@ PROVENANCE_FIELDS = (
     "controller_api",
     "controller_dist",
     "controller_version",
+    "controller_source",
     "server_strategy",
     "server_api",
     "server_dist",
     "server_version",
+    "server_source",
 )
 
 

@@ -178,8 +178,8 @@ class RobotMachine:
                 boot_id=self.boot_id,
                 tick=obs.tick,
                 request_tick=request_tick,
-                trips=self.brain.trip,
-                queue_fill=min(max(self.brain.queue_fill, 0), codec.MAX_BATCH),
+                trips=getattr(self.brain, "trip", 0),
+                queue_fill=min(max(getattr(self.brain, "queue_fill", 0), 0), codec.MAX_BATCH),
                 self_woken=self_woken,
             ),
         )

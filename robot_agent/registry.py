@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from forage_api import API_VERSION, Brain, Param, Setup
+from forage_api.brain import world_of
 from forage_api.params import resolve as resolve_params
 from protocol.plugins import Found, Kind, PluginError
 from protocol.scenario import PLUGIN, Scenario, plugin_overrides
@@ -54,6 +55,7 @@ class Controller(Found):
             "controller_api": API_VERSION,
             "controller_dist": self.dist,
             "controller_version": self.version,
+            "controller_source": self.source,
             "controller_params": self.params(scenario)._asdict(),
         }
 
@@ -96,17 +98,18 @@ def check(scenario: Scenario) -> Controller:
     """The scenario's controller, its parameters checked and one brain built and checked
     against the API: every error before any process starts or any trial runs."""
     c = resolve(scenario.algorithm)
+    if c.built_in:  # a plugin that claims a built-in's name is said, not silently never run
+        CONTROLLERS.refuse_rivals(c.name)
     params = c.params(scenario)
     if c.built_in and plugin_overrides(scenario.overrides):
         first = next(iter(plugin_overrides(scenario.overrides)))
         raise ControllerError(f"{PLUGIN}.{first}: {c.name} declares no plugin parameters")
     try:
-        brain = c.cls(Setup(0, 0, scenario, np.random.default_rng(0), params))
+        brain = c.cls(Setup(0, 0, scenario, np.random.default_rng(0), params, world_of(scenario)))
     except Exception as exc:
         raise CONTROLLERS.unknown(scenario.algorithm, f"building a brain failed: {type(exc).__name__}: {exc}") from None
-    missing = [m for m in ("robot_id", "trip", "queue_fill", "step") if not hasattr(brain, m)]
-    if missing or not isinstance(brain, Brain):
-        raise CONTROLLERS.unknown(scenario.algorithm, f"{c.cls.__name__} lacks the API's {', '.join(missing)}")
+    if not isinstance(brain, Brain):
+        raise CONTROLLERS.unknown(scenario.algorithm, f"{c.cls.__name__} lacks the API's step")
     return c
 
 
@@ -122,4 +125,4 @@ def typed(scenario: Scenario) -> Scenario:
 
 def make_brain(scenario: Scenario, robot_id: int, rng: np.random.Generator, boot_id: int = 0) -> Brain:
     c = resolve(scenario.algorithm)
-    return c.cls(Setup(robot_id, boot_id, scenario, rng, c.params(scenario)))
+    return c.cls(Setup(robot_id, boot_id, scenario, rng, c.params(scenario), world_of(scenario)))

@@ -66,7 +66,6 @@ def one_line_refusal(capsys, argv) -> str:
 UNUSABLE = [
     ("unknown", None, None, "no such controller"),
     ("import", "import no_such_package_here\n", "", "failed: ModuleNotFoundError: No module named 'no_such"),
-    ("member", "", "del Straight.queue_fill\n", "lacks the API's queue_fill"),
     ("no_step", "", "Straight.step = None\n", "has no step(observation) method"),
     ("params", "", "Straight.PARAMS = ('leg_m',)\n", "PARAMS must be a tuple of forage_api.Param"),
 ]
@@ -144,7 +143,7 @@ def test_plugin_parameters_are_typed_hashed_and_recorded(tmp_path, monkeypatch):
     assert dict(from_file.overrides)["plugin.leg_m"] == 2.0
     record = run_trial(from_file.replace(resources=4, time_limit_s=300.0))
     assert record["controller_params"] == {"leg_m": 2.0}
-    assert record["controller_api"] == "1.0" and record["controller_dist"] is None
+    assert record["controller_api"] == "1.1" and record["controller_dist"] is None and record["controller_source"]
     builtin = run_trial(Scenario(algorithm="cpfa", robots=4, arena_m=6.0, resources=4, time_limit_s=300.0))
     assert not [k for k in builtin if k.startswith("controller")]
 
