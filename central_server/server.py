@@ -28,6 +28,7 @@ from central_server.board import Board
 from central_server.store import Change, MemoryStore, Served, Store
 from central_server.strategies import make_strategy
 from forage_api.server import Visit
+from protocol import codec
 from protocol.messages import NestTruth, ServerReply, ServerRequest
 from protocol.scenario import Scenario
 
@@ -194,7 +195,7 @@ class CentralServer:
             return None
         if not truth.in_nest:
             return None
-        return ServerReply(robot_id=req.robot_id, trip=req.trip, acked=True, waypoint=s.waypoint, block=s.block)
+        return ServerReply(req.robot_id, req.trip, True, s.waypoint, s.block, None, s.fields)
 
     def _apply(self, req: ServerRequest, truth: NestTruth, now_s: float):
         """Apply a valid request in memory: (its Change, (block, waypoint))."""
@@ -206,19 +207,19 @@ class CentralServer:
             visits = tuple(self.grid.cell_of(x, y) for x, y in req.batch)
         self.grid.add_visits(visits)  # the robot's own visits count before it is assigned
         visit = Visit(req.robot_id, req.boot_id, req.trip, now_s, visits, req.lay_at, req.want_waypoint, req.want_block)
-        waypoint, block = self._valid(self.strategy.decide(visit, self.grid))
+        waypoint, block, fields = self._valid(self.strategy.decide(visit, self.grid))
         reserved, laid = self.grid.take()
         earlier = self._earlier_tick(req)
-        served = Served(req.boot_id, truth.visit, req.trip, truth.tick, earlier, _digest(req), waypoint, block)
+        served = Served(req.boot_id, truth.visit, req.trip, truth.tick, earlier, _digest(req), waypoint, block, fields)
         self.served[req.robot_id] = served
         change = Change(upload=upload, visits=visits, reservations=reserved, laid=laid, served=(req.robot_id, served))
-        return change, (block, waypoint)
+        return change, (block, waypoint, fields)
 
     def _valid(self, decision) -> tuple:
-        """(waypoint, block) of a strategy's decision, which the codec and any brain take;
-        anything else is the strategy's fault, said in one line."""
+        """(waypoint, block, fields) of a strategy's decision, which the codec and any
+        brain take; anything else is the strategy's fault, said in one line."""
         try:
-            waypoint, block = decision
+            waypoint, block, fields = decision
             h = self.scenario.arena_m / 2
             if waypoint is not None:
                 x, y = (float(v) for v in waypoint)
@@ -229,16 +230,17 @@ class CentralServer:
                 ix, iy = block
                 if not (type(ix) is int and type(iy) is int and 0 <= ix < self.grid.n and 0 <= iy < self.grid.n):
                     raise ValueError(f"block {block} is not a cell of the {self.grid.n} x {self.grid.n} grid")
+            fields = dict(codec.REPLY_FIELDS("fields", dict(fields))) if fields else {}
         except (TypeError, ValueError) as exc:
             name = type(self.strategy).__name__
             raise StrategyError(f"server strategy {name}: decide() gave {decision!r}: {exc}") from None
-        return waypoint, block
+        return waypoint, block, fields
 
     def _stored_already(self, req: ServerRequest) -> bool:
         s = self.served.get(req.robot_id)
         return s is not None and s.boot == req.boot_id and req.trip == s.trip
 
-    def _acknowledge(self, req: ServerRequest, change: Change, block, waypoint) -> ServerReply:
+    def _acknowledge(self, req: ServerRequest, change: Change, block, waypoint, fields) -> ServerReply:
         """The reply to a request whose change is stored; counted only now."""
         if change.upload is not None:
             self.counters["uploads.accepted"] += 1
@@ -249,7 +251,7 @@ class CentralServer:
             if happened is not None:
                 self.counters[name] += 1
         self.counters["requests"] += 1
-        return ServerReply(robot_id=req.robot_id, trip=req.trip, acked=True, waypoint=waypoint, block=block)
+        return ServerReply(req.robot_id, req.trip, True, waypoint, block, None, fields)
 
     def _check(self, req: ServerRequest, truth: NestTruth) -> Refused | None:
         if not 0 <= req.robot_id < self.scenario.robots:

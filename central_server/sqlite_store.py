@@ -100,7 +100,7 @@ class SqliteStore:
             )
         if change.served is not None:
             robot, s = change.served
-            reply = json.dumps([s.waypoint, s.block])
+            reply = json.dumps([s.waypoint, s.block, s.fields] if s.fields else [s.waypoint, s.block])
             db.execute(
                 "INSERT OR REPLACE INTO served VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
                 (robot, s.boot, s.visit, s.trip, s.tick, s.earlier_tick, s.digest, reply),
@@ -126,5 +126,5 @@ class SqliteStore:
 
 
 def _served(row, reply: str) -> Served:
-    waypoint, block = json.loads(reply)
-    return Served(*row, tuple(waypoint) if waypoint else None, tuple(block) if block else None)
+    waypoint, block, *fields = json.loads(reply)
+    return Served(*row, tuple(waypoint) if waypoint else None, tuple(block) if block else None, *fields)

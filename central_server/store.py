@@ -25,6 +25,7 @@ class Served(NamedTuple):
     digest: int  # of the request's content: only the very same request is a repeat
     waypoint: tuple[float, float] | None = None
     block: tuple[int, int] | None = None
+    fields: dict = {}  # the strategy's own fields of the reply
 
 
 @dataclass(frozen=True)

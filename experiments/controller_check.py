@@ -141,6 +141,8 @@ def observation_kinds(obs: Observation, trip: int) -> Iterator[tuple[str, Observ
     yield "reply: waypoint", obs._replace(reply=ServerReply(obs.robot_id, trip, True, waypoint=(1.0, -1.0)))
     yield "reply: block", obs._replace(reply=ServerReply(obs.robot_id, trip, True, block=(1, 1)))
     yield "reply: nothing", obs._replace(reply=ServerReply(obs.robot_id, trip, True))
+    fields = {"sector": 2, "note": "a strategy's own"}
+    yield "reply: fields", obs._replace(reply=ServerReply(obs.robot_id, trip, True, block=(1, 1), fields=fields))
     yield "reply: refused", obs._replace(reply=ServerReply(obs.robot_id, trip, False, error="rate: one upload a visit"))
     yield "reply: another trip", obs._replace(reply=ServerReply(obs.robot_id, trip + 7, True))
 

@@ -1,4 +1,5 @@
-"""The API reference of docs/controllers.md, made from the code (a test checks the two agree).
+"""The API reference of docs/controllers.md, made from the code (a test checks the two agree;
+``python -m forage_api.reference docs/controllers.md`` rewrites it).
 
 Each type's fields come from its class: name, type, default and the comment on its line.
 """
@@ -126,3 +127,21 @@ def _cell(text: str) -> str:
 
 def _first_line(fn) -> str:
     return (inspect.getdoc(fn) or "").splitlines()[0]
+
+
+def write(path: str) -> None:
+    """Rewrite the two reference sections of docs/controllers.md from the code."""
+    with open(path, encoding="utf-8") as f:
+        text = f.read()
+    for marker, body in (("reference", markdown()), ("server reference", server_markdown())):
+        begin, end = f"<!-- {marker}: begin -->", f"<!-- {marker}: end -->"
+        a, b = text.index(begin) + len(begin), text.index(end)
+        text = text[:a] + "\n\n" + body + "\n" + text[b:]
+    with open(path, "w", encoding="utf-8") as f:
+        f.write(text)
+
+
+if __name__ == "__main__":  # python -m forage_api.reference docs/controllers.md
+    import sys
+
+    write(sys.argv[1])

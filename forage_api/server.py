@@ -19,6 +19,7 @@ docs/controllers.md is the tutorial and the reference.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
@@ -55,6 +56,7 @@ class Decision(NamedTuple):
 
     waypoint: Point | None = None  # a place to go and search (Observation.reply.waypoint)
     block: Cell | None = None  # a cell to search around (Observation.reply.block)
+    fields: Mapping[str, bool | int | float | str] = {}  # its own, to the brain: at most 8, keys and text <= 32 chars
 
 
 class Board(Protocol):

@@ -19,7 +19,7 @@ import msgpack
 
 from protocol.messages import Command
 
-PROTOCOL_VERSION = 6
+PROTOCOL_VERSION = 7
 MAX_BYTES = {  # size caps per kind; larger payloads are rejected before decoding
     "wake": 1024,
     "cmd": 1024,
@@ -40,6 +40,8 @@ MAX_RESOURCES = 10_000
 MAX_EVENTS = 50  # a telemetry message carries the events since the one before, at most these
 MAX_COUNTERS = 256
 MAX_GRID_N = 2000
+MAX_REPLY_FIELDS = 8  # a server strategy's own fields in a reply: at most these, each
+FIELD_TEXT = 32  # key and text value of at most this many characters
 # "tenth": the delivery that completed the next tenth of the resources, at its own tick
 EVENTS = ("stall", "died", "replaced", "revive", "server-up", "server-down", "tenth")
 
@@ -195,6 +197,18 @@ def _digits(name, v):
     return v
 
 
+def _scalar(name, v):
+    """A reply field's value: true/false, a whole number, a finite number or short text."""
+    if v is True or v is False or (type(v) is int and abs(v) <= 2**53):
+        return v
+    if type(v) is float:
+        return _number(name, v)
+    if type(v) is str and len(v) <= FIELD_TEXT:
+        return v
+    raise ProtocolError("wrong-type", f"{name} must be true/false, a number or text of at most {FIELD_TEXT} chars")
+
+
+REPLY_FIELDS = _map(_str(FIELD_TEXT), _scalar, MAX_REPLY_FIELDS)
 ROBOT = _int(0, MAX_ROBOTS - 1)
 TICK = _int(0, 2**62)
 U32 = _int(0, 2**32 - 1)
@@ -261,6 +275,7 @@ SCHEMAS: dict[str, tuple[tuple[str, Check], ...]] = {
         ("waypoint", _optional(POINT)),
         ("block", _optional(_pair(_int(0, 100_000)))),
         ("error", _optional(_str(200))),
+        ("fields", REPLY_FIELDS),
         ("deliver_tick", TICK),
     ),
     # requests: robot, may upload, its bound boot, its nest visit

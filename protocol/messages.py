@@ -35,6 +35,7 @@ class ServerReply(NamedTuple):
     waypoint: Point | None = None  # a pheromone waypoint to follow (asked with want_waypoint)
     block: tuple[int, int] | None = None  # centre cell (ix, iy) of the assigned block
     error: str | None = None  # a clear reason when the request was refused
+    fields: Mapping[str, bool | int | float | str] = {}  # the server strategy's own (at most 8, short)
 
 
 class NestTruth(NamedTuple):

@@ -35,6 +35,11 @@ class OffTheGrid(Forgetful):
         return Decision(block=(board.n, 0)) if visit.want_block else Decision()
 
 
+class LongWinded(Forgetful):
+    def decide(self, visit, board):
+        return Decision(fields={"why": "far too long a text for a reply's field"})
+
+
 class Unseeded(Forgetful):
     def decide(self, visit, board):
         x = float(np.random.default_rng().uniform(-1, 1))  # not the server's stream
@@ -69,8 +74,9 @@ def test_a_strategy_that_forgets_its_state_at_a_restart_fails_that_check_only():
 
 
 @pytest.mark.slow
-def test_a_block_off_the_grid_an_unseeded_draw_and_a_hoard_each_fail_their_check():
+def test_a_block_off_the_grid_long_fields_an_unseeded_draw_and_a_hoard_each_fail_their_check():
     assert not _held("test_server_check:OffTheGrid", ("lockstep", "state", "restart"))["every reply valid"]
+    assert not _held("test_server_check:LongWinded", ("lockstep", "state", "restart"))["every reply valid"]
     assert not _held("test_server_check:Unseeded", ("lockstep", "state", "restart", "replies"))[
         "same seed, same record"
     ]

@@ -4,7 +4,8 @@ The arena is cut into ``strategy.sectors`` wedges around the nest. A robot that 
 for a block gets the least-visited 3 x 3 block whose centre lies in its sector, and
 the next time the next sector: robot i's k-th block lies in sector (i + k) mod
 sectors, so the swarm spreads out at once and every robot passes over every part of
-the arena. The block's centre cell is reserved, as GCFA's server does. No pheromones:
+the arena. The block's centre cell is reserved, as GCFA's server does, and the reply
+says which sector it is in (``reply.fields["sector"]``). No pheromones:
 a robot that asks for a waypoint gets none, and a robot that lays one lays nothing.
 
 Its own state is how many blocks each robot has had (``save``/``load``): a restarted
@@ -36,9 +37,10 @@ class SectorServer:
             return Decision()
         k = self.given.get(visit.robot_id, 0)
         self.given[visit.robot_id] = k + 1
-        block = self._least_visited_in(board, (visit.robot_id + k) % self.sectors)
+        sector = (visit.robot_id + k) % self.sectors
+        block = self._least_visited_in(board, sector)
         board.reserve((block,))
-        return Decision(block=block)
+        return Decision(block=block, fields={"sector": sector})  # the brain hears which sector
 
     def _least_visited_in(self, board, sector: int) -> tuple[int, int]:
         counts = board.visits + board.reservations

@@ -53,6 +53,7 @@ def test_each_robot_is_given_its_sectors_in_turn_and_a_restarted_server_goes_on(
     # robot 0 is sent to sectors 0, 1, 2: its blocks go round the nest
     angles = [np.arctan2(r[0].block[1] + 0.5 - n / 2, r[0].block[0] + 0.5 - n / 2) % (2 * np.pi) for r in want]
     assert [int(a // (np.pi / 2)) for a in angles] == [0, 1, 2]
+    assert [r[0].fields for r in want] == [{"sector": 0}, {"sector": 1}, {"sector": 2}]  # what the brain hears
     first = CentralServer(sc, np.random.default_rng(5), SqliteStore(tmp_path / "b.sqlite", sc.hash()))
     assert _asks(first, 1) == want[0]
     first.store.close()
