@@ -19,7 +19,7 @@ import msgpack
 
 from protocol.messages import Command
 
-PROTOCOL_VERSION = 7
+PROTOCOL_VERSION = 6
 MAX_BYTES = {  # size caps per kind; larger payloads are rejected before decoding
     "wake": 1024,
     "cmd": 1024,
@@ -377,12 +377,20 @@ def decode(kind: str, payload: bytes | bytearray | memoryview) -> dict[str, Any]
     return check_fields(kind, body)
 
 
+# fields added to a kind since its protocol version: absent (a recorded trace, an older
+# peer), they are these
+ADDED: dict[tuple[str, str], Any] = {("reply", "fields"): {}}
+
+
 def check_fields(kind: str, body: Any) -> dict[str, Any]:
     """The fields of a ``kind`` message, each checked by its schema (a message decoded
     from the wire, or one a brain answers before it is sent anywhere)."""
     out = {}
     for name, check in SCHEMAS[kind]:
         if name not in body:
+            if (kind, name) in ADDED:
+                out[name] = ADDED[kind, name]
+                continue
             raise ProtocolError("missing-field", f"{kind} message lacks {name}")
         out[name] = check(name, body[name])
     if kind in WHOLE_CHECKS:

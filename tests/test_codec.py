@@ -192,3 +192,15 @@ def test_a_message_over_its_cap_is_not_encoded():
     with pytest.raises(codec.ProtocolError) as exc:
         codec.encode("request", ServerRequest(0, 0, 0, tuple((1.0, 1.0) for _ in range(4000))), tick=1)
     assert exc.value.reason == "too-large"
+
+
+def test_a_reply_carries_a_strategy_s_fields_and_one_without_them_is_read_as_none():
+    reply = ServerReply(3, 2, True, None, (4, 5), None, {"sector": 2, "why": "east", "w": 0.5, "new": True})
+    back = codec.decode("reply", codec.encode("reply", reply, deliver_tick=11))
+    assert codec.as_message(ServerReply, back) == reply
+    body = msgpack.unpackb(codec.encode("reply", ServerReply(3, 2, True), deliver_tick=11))
+    del body["fields"]  # as a recorded trace or an older peer has it
+    assert codec.decode("reply", msgpack.packb(body))["fields"] == {}
+    for bad in ({"k" * 33: 1}, {"x": "t" * 33}, {"x": [1]}, {"x": float("nan")}, {str(i): i for i in range(9)}):
+        with pytest.raises(codec.ProtocolError):
+            codec.decode("reply", codec.encode("reply", ServerReply(3, 2, True, fields=bad), deliver_tick=11))
