@@ -68,7 +68,7 @@ def test_the_documented_controller_gives_the_inprocess_record_in_lockstep(mywalk
     from deploy.launcher import Launcher
     from deploy.run import run_deployment
 
-    sc = _small(mywalk)
+    sc = _small(mywalk).replace(time_limit_s=500.0)
     expected = behaviour(run_trial(sc))
     record = run_deployment(Launcher(sc), callback_errors="raise")
     assert {k: record[k] for k in expected} == expected

@@ -218,15 +218,21 @@ def test_check_controller_fails_the_brain_broken_for_each_check(tmp_path, monkey
 
 
 @pytest.mark.slow
-def test_check_controller_holds_for_a_sound_plugin_and_the_built_ins(tmp_path, monkeypatch, capsys):
+def test_check_controller_holds_for_a_sound_plugin(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     name = plugin(tmp_path, "straight_sound")
     rows = run_checks(small(name), skip=("lockstep", "paced"))
     assert [r.check for r in rows if not r.held] == [] and len(rows) == 4, rows
-    others = ("repeatable", "memory", "lockstep", "paced")  # tests/test_engine, test_memory, test_distributed
-    for name in ("cpfa", "gcfa", "gcfa_plus"):
-        assert main(["check-controller", name, *(a for c in others for a in ("--skip", c))]) == 0
-    assert "NO" not in capsys.readouterr().out
+
+
+@pytest.mark.distributed
+@pytest.mark.parametrize("name", ["cpfa", "gcfa", "gcfa_plus"])
+def test_every_check_controller_row_holds_for_the_built_ins(name, capsys):
+    """The built-ins are checked as a plugin is: every row, the deployments included (the
+    paced one at 40x, for the test's time)."""
+    assert main(["check-controller", name, "--speed", "40", "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "NO" not in out and out.count("│ yes") == len(CHECKS), out
 
 
 def test_an_unknown_check_is_refused():

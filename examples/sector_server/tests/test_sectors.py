@@ -101,7 +101,7 @@ def test_a_paced_run_under_the_chaos_plan_keeps_every_invariant():
     from deploy.run import run_deployment
 
     sc = load_fault_plan(ROOT / "deploy" / "faults" / "chaos.toml", SMALL.replace(time_limit_s=400.0))
-    record = run_deployment(Launcher(sc, clock="paced", speed=20.0))
+    record = run_deployment(Launcher(sc, clock="paced", speed=40.0))
     assert record["server_strategy"] == "sectors" and record["processes"]["server_restarts"] == 1
     server = record["server"]
     assert server["audit"] and server["counters"]["strategy_restored"] == 1  # it went on from its store
