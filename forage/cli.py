@@ -75,10 +75,12 @@ def _unit(name: str) -> str:
 
 
 def cmd_params(args: argparse.Namespace) -> int:
+    from central_server import strategies
     from protocol.scenario import resolve_params
     from robot_agent.registry import installed, resolve
 
     declared = resolve(args.algorithm).declared if args.algorithm else ()
+    served = strategies.resolve(args.server).declared if args.server else ()
     preset = resolve_params(args.preset, {})
     print(f"{'parameter':34} {args.preset + ' value':>14}  {'unit':6}  meaning")
     marked = 0
@@ -89,15 +91,18 @@ def cmd_params(args: argparse.Namespace) -> int:
         mark = "*" if value != default else " "  # the preset's own value, not the field's default
         marked += mark == "*"
         print(f"{name:34} {value!r:>13}{mark}  {_unit(name):6}  {doc}")
-    if args.algorithm:
-        for p in declared:
+    for group, params in (("plugin", declared), ("strategy", served)):
+        for p in params:
             bounds = f" [{p.lo}, {p.hi}]" if p.lo is not None else ""
             choices = f" ({' | '.join(map(str, p.choices))})" if p.choices else ""
-            print(f"{'plugin.' + p.name:34} {p.default!r:>13}   {'':6}  {p.help}{bounds}{choices}")
+            print(f"{group + '.' + p.name:34} {p.default!r:>13}   {'':6}  {p.help}{bounds}{choices}")
     if marked:
         print(f"\n*: the {args.preset} preset's value, not the parameter's own default")
     if not args.algorithm:
         print(f"\ncontrollers: {', '.join(installed())} (--algorithm NAME adds a plugin's own plugin.* parameters)")
+    if not args.server:
+        names = ", ".join(strategies.SERVERS.installed())
+        print(f"server strategies: {names} (--server NAME adds a plugin's own strategy.* parameters)")
     return 0
 
 
@@ -238,6 +243,7 @@ def build_parser() -> argparse.ArgumentParser:
     sim.set_defaults(func=cmd_sim)
     params = sub.add_parser("params", help="list every parameter with its default")
     params.add_argument("--algorithm", metavar="NAME", help="also list this controller plugin's own parameters")
+    params.add_argument("--server", metavar="NAME", help="also list this server strategy plugin's own parameters")
     params.add_argument("--preset", choices=PRESETS, default="paper", help="the values of this parameter preset")
     params.set_defaults(func=cmd_params)
     sweep = sub.add_parser("sweep", help="run a sweep file's trials (resumable)")

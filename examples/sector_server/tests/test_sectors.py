@@ -121,3 +121,11 @@ def test_a_sweep_against_gcfa_s_server_in_workers_and_on_dask(tmp_path):
     cols = ["collected", "completion_time_s", "distance_m"]
     a, b = (f.sort_values(key).reset_index(drop=True)[key + cols] for f in (local, remote))
     pd.testing.assert_frame_equal(a, b)
+
+
+def test_forage_params_lists_the_strategy_s_own_parameters(capsys):
+    from forage.cli import main
+
+    assert main(["params", "--server", "sectors"]) == 0
+    out = capsys.readouterr().out
+    assert "strategy.sectors" in out and "wedges of the arena around the nest" in out and "[1, 64]" in out
