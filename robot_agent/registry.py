@@ -24,9 +24,9 @@ from protocol.plugins import Found, Kind, PluginError
 from protocol.scenario import PLUGIN, Scenario, plugin_overrides
 from robot_agent.cpfa import CpfaBrain
 from robot_agent.gcfa import GcfaBrain
-from robot_agent.gcfa_plus import GcfaPlusBrain
 
-BUILT_IN: dict[str, type] = {"cpfa": CpfaBrain, "gcfa": GcfaBrain, "gcfa_plus": GcfaPlusBrain}
+# GCFA+ is GCFA's brain built with GCFA+'s parts and switches (its scenario's plus.*)
+BUILT_IN: dict[str, type] = {"cpfa": CpfaBrain, "gcfa": GcfaBrain, "gcfa_plus": GcfaBrain}
 CONTROLLERS = Kind("swarm_forage.controllers", BUILT_IN, "algorithm", "controller")
 ControllerError = PluginError  # a controller that cannot be used; the message names it and what is wrong
 

@@ -14,7 +14,7 @@ from experiments.engine import run_trial
 from protocol.messages import NestTruth, Observation, ServerReply, ServerRequest
 from protocol.record import behaviour
 from protocol.scenario import PlusParams, Scenario
-from robot_agent import gcfa_plus
+from robot_agent import cell_search
 from robot_agent.lane_sweep import LaneSweep
 from robot_agent.registry import make_brain
 
@@ -94,8 +94,9 @@ def test_sweeps_leave_no_point_unsensed_nor_face_a_wall(bounds, flip):
                 shared |= np.abs(grid[:, axis] - e) < 0.07
     ever = np.zeros(len(grid), dtype=bool)
     for sweep in range(6):  # each sweep of the cell draws its own lane shift
-        shift = float(rng.uniform(-gcfa_plus.SHIFT, gcfa_plus.SHIFT))
-        plan = LaneSweep.plan(bounds, b.half, b.spacing, pos, shift, b.inset, b.limit)
+        shift = float(rng.uniform(-cell_search.SHIFT, cell_search.SHIFT))
+        lanes = b.search  # the brain's cell search: the lane sweep
+        plan = LaneSweep.plan(bounds, b.half, lanes.spacing, pos, shift, lanes.inset, lanes.limit)
         pts = [plan.waypoint()]
         while plan.advance():
             pts.append(plan.waypoint())
@@ -106,7 +107,7 @@ def test_sweeps_leave_no_point_unsensed_nor_face_a_wall(bounds, flip):
             assert corner == (-forage, -forage) and bounds[0] == -6.915
         for q in pts:
             assert half - max(abs(q[0]), abs(q[1])) > p.robot.radius_m + p.sensing.proximity_m
-        sensed = sensed_points(pts, gcfa_plus.ARRIVAL_M, step)
+        sensed = sensed_points(pts, cell_search.ARRIVAL_M, step)
         gap = np.min(
             np.abs((grid[:, None, 0] + 1j * grid[:, None, 1]) - (sensed[None, :, 0] + 1j * sensed[None, :, 1])), axis=1
         )
@@ -139,7 +140,7 @@ def test_a_find_in_the_block_is_followed_by_the_resumed_sweep_not_a_new_block():
     c = b.step(obs(0))
     assert c.request.want_block
     c = b.step(obs(1, reply=ServerReply(0, c.request.trip, True, block=(4, 4))))
-    assert c.state == "departing" and c.sense and c.tolerance_m == gcfa_plus.ARRIVAL_M
+    assert c.state == "departing" and c.sense and c.tolerance_m == cell_search.ARRIVAL_M
     c = b.step(obs(200, *c.target, arrived=True))
     assert c.state == "sweep"
     c = b.step(obs(216, 0.5, 0.3, picked_up=True, density=5))  # a find half way along a lane
@@ -177,7 +178,7 @@ def test_each_swept_cell_is_logged_in_its_own_cell():
     for cell in ((0, 5), (13, 7), (6, 0), (4, 13), (0, 0), (13, 13), (4, 8)):
         b.cells, b.pos = [cell], (0.0, 0.0)
         assert b._next_cell()
-        b.sweep.leg = b.sweep.legs - 1
+        b.search.sweep.leg = b.search.sweep.legs - 1
         b.searching_block = True
         b._next_in_block(obs(100, *b.target, arrived=True))
         ((x, y),) = b.queue.freeze()
