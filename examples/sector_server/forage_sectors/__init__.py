@@ -9,7 +9,8 @@ says which sector it is in (``reply.fields["sector"]``). No pheromones:
 a robot that asks for a waypoint gets none, and a robot that lays one lays nothing.
 
 Its own state is how many blocks each robot has had (``save``/``load``): a restarted
-server goes on with each robot's next sector, not its first.
+server goes on with each robot's next sector, not its first. ``forage_sectors.searcher``
+is a brain that uses it (GCFA's brain does too).
 """
 
 from __future__ import annotations

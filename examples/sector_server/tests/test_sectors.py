@@ -80,6 +80,35 @@ def test_it_forages_and_a_seed_gives_one_record():
     assert gcfa["server_strategy"] == "gcfa" and gcfa["collection_times_s"] != a["collection_times_s"]
 
 
+SEARCHER = SMALL.replace(algorithm="sector_searcher", time_limit_s=1500.0)
+
+
+def test_its_brain_searches_the_blocks_it_is_given_and_its_uploads_are_stored():
+    record = run_trial(SEARCHER)
+    c = record["counters"]
+    assert record["collected"] > 0 and "brain_faults" not in record and record["controller_dist"] == "forage-sectors"
+    assert c["blocks"] > 0 and c["uploads.accepted"] > 0 and c.get("rejected", 0) == 0
+
+
+@pytest.mark.distributed
+def test_its_brain_in_lockstep_gives_the_inprocess_record():
+    from deploy.launcher import Launcher
+    from deploy.run import run_deployment
+
+    sc = SEARCHER.replace(time_limit_s=600.0)
+    expected = behaviour(run_trial(sc))
+    record = run_deployment(Launcher(sc), callback_errors="raise")
+    assert {k: record[k] for k in expected} == expected
+
+
+@pytest.mark.slow
+def test_its_brain_passes_check_controller_in_process():
+    from experiments.controller_check import run_checks, small
+
+    rows = run_checks(small("sector_searcher").replace(server="sectors"), skip=("lockstep", "paced"))
+    assert [r.check for r in rows if not r.held] == [], rows
+
+
 @pytest.mark.distributed
 def test_lockstep_under_the_chaos_plan_gives_the_inprocess_record():
     """The server is killed and restarted mid-run: equal to the in-process record only if
