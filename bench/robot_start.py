@@ -49,12 +49,12 @@ def sample(tree: Path, algorithm: str, ref: str | None) -> dict:
 def variants(algorithms: list[str]) -> list[tuple[str, str, str | None]]:
     """(label, algorithm, class ref): a plugin both looked up by name and as the launcher
     hands it to its robots (``--controller module:Class``)."""
-    from robot_agent.registry import BUILT_IN, resolve
+    from robot_agent.registry import CONTROLLERS, resolve
 
     out = []
     for alg in algorithms:
         out.append((alg, alg, None))
-        if alg not in BUILT_IN:
+        if alg not in CONTROLLERS.built_in:
             out.append((f"{alg} (ref)", alg, resolve(alg).ref))
     return out
 

@@ -1,7 +1,8 @@
 """Server strategies: the built-ins, and finding one by name.
 
-A name is a built-in (``cpfa``, ``gcfa``, ``gcfa_plus``), an installed plugin's entry
-point (group ``swarm_forage.servers``) or ``package.module:Class``, found as
+A name is a built-in (``cpfa``, ``gcfa``, ``gcfa_plus``: this project's own entry
+points in pyproject.toml, found as a plugin's are), an installed plugin's entry point
+(group ``swarm_forage.servers``) or ``package.module:Class``, found as
 controllers are (protocol.plugins). A scenario names its strategy in ``server``; left
 empty, a built-in controller's own, and GCFA's for a plugin controller.
 
@@ -67,8 +68,7 @@ class GcfaPlusServer(GcfaServer):
         self.reserve_all, self.near_first = plus.reserve_all, plus.near_first
 
 
-BUILT_IN: dict[str, type] = {"cpfa": CpfaServer, "gcfa": GcfaServer, "gcfa_plus": GcfaPlusServer}
-SERVERS = Kind("swarm_forage.servers", BUILT_IN, "server", "server strategy")
+SERVERS = Kind("swarm_forage.servers", "server", "server strategy")  # built-ins: pyproject.toml
 DEFAULT = "gcfa"  # a plugin controller's, unless it names its own (SERVER)
 
 
@@ -78,7 +78,7 @@ class Strategy(Found):
 
     @property
     def built_in(self) -> bool:
-        return self.name in BUILT_IN
+        return self.name in SERVERS.built_in
 
     @property
     def declared(self) -> tuple[Param, ...]:
@@ -123,7 +123,7 @@ def name_of(scenario: Scenario) -> str:
     else GCFA's (which serves every request the controller API has)."""
     if scenario.server:
         return scenario.server
-    return scenario.algorithm if scenario.algorithm in BUILT_IN else DEFAULT
+    return scenario.algorithm if scenario.algorithm in SERVERS.built_in else DEFAULT
 
 
 def check(scenario: Scenario) -> Strategy:

@@ -15,10 +15,33 @@ import hashlib
 import importlib
 import os
 import sys
+import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 from protocol.scenario import ScenarioError
+
+OWN = "swarm-forage"  # this project's distribution: its own entry points are the built-ins
+PYPROJECT = Path(__file__).resolve().parent.parent / "pyproject.toml"
+
+
+@functools.cache
+def own_entry_points(group: str) -> dict[str, str]:
+    """This project's own plugins of ``group``, name -> ``module:Class``, as its
+    pyproject.toml declares them: read from that file in a source tree (no scan of the
+    installed distributions, which costs a robot process 2 MiB), from the installed
+    metadata otherwise."""
+    if PYPROJECT.exists():
+        project = tomllib.loads(PYPROJECT.read_text(encoding="utf-8")).get("project", {})
+        if project.get("name") == OWN:
+            return dict(project.get("entry-points", {}).get(group, {}))
+    from importlib import metadata
+
+    try:
+        dist = metadata.distribution(OWN)
+    except metadata.PackageNotFoundError:
+        return {}
+    return {ep.name: ep.value for ep in dist.entry_points if ep.group == group}
 
 
 class PluginError(ScenarioError):
@@ -48,10 +71,20 @@ class Found:
 
 
 class Kind:
-    """One kind of plugin: its entry-point group, its built-ins and what a name of it is called."""
+    """One kind of plugin: its entry-point group (this project's own entry points in it
+    are the built-ins) and what a name of it is called."""
 
-    def __init__(self, group: str, built_in: dict[str, type], what: str, noun: str):
-        self.group, self.built_in, self.what, self.noun = group, built_in, what, noun
+    def __init__(self, group: str, what: str, noun: str):
+        self.group, self.what, self.noun = group, what, noun
+
+    @property
+    def built_in(self) -> dict[str, str]:
+        """The built-ins' names and their ``module:Class``."""
+        return own_entry_points(self.group)
+
+    def load_built_in(self, name: str) -> type:
+        module, _, attr = self.built_in[name].partition(":")
+        return getattr(importlib.import_module(module), attr)
 
     def entry_points(self):
         # imported here: importlib.metadata costs a robot process 2 MiB, and a built-in needs none of it
@@ -70,7 +103,10 @@ class Kind:
     def refuse_rivals(self, name: str) -> None:
         """One line if ``name`` is claimed twice: by a built-in and an installed
         distribution's entry point, or by two distributions."""
-        claims = sorted({(ep.dist.name if ep.dist else "?", ep.value) for ep in self.entry_points() if ep.name == name})
+        claims = sorted(
+            {(ep.dist.name if ep.dist else "?", ep.value) for ep in self.entry_points() if ep.name == name}
+            - self._own()
+        )
         said = " and ".join(f"distribution {d} ({v})" for d, v in claims)
         if name in self.built_in and claims:
             raise PluginError(
@@ -83,13 +119,17 @@ class Kind:
                 "uninstall one, or rename its entry point"
             )
 
+    def _own(self) -> set[tuple[str, str]]:
+        """This project's own claims, as the installed entry points list them."""
+        return {(OWN, ref) for ref in self.built_in.values()}
+
     def find(self, name: str) -> Found:
         """The class ``name`` stands for; a PluginError if none, or if two claim it."""
         if name in self.built_in:
-            return Found(name, self.built_in[name])
+            return Found(name, self.load_built_in(name))
         if ":" in name:
             return self.from_path(name)
-        eps = [ep for ep in self.entry_points() if ep.name == name]
+        eps = [ep for ep in self.entry_points() if ep.name == name and (ep.dist and ep.dist.name) != OWN]
         if not eps:
             raise self.unknown(name, f"no such {self.noun}")
         self.refuse_rivals(name)

@@ -1,8 +1,9 @@
 """Finding controllers: an algorithm name -> the brain class that meets ``forage_api``.
 
 Every process that builds a brain goes through ``make_brain`` here: the in-process
-engine, each robot process, sweep and Dask workers. A name is one of the built-ins,
-an installed plugin's entry point (group ``swarm_forage.controllers``) or
+engine, each robot process, sweep and Dask workers. A name is one of the built-ins
+(this project's own entry points in pyproject.toml), an installed plugin's entry
+point (group ``swarm_forage.controllers``) or
 ``package.module:Class``, imported from the Python path or, failing that, from the
 directory forage runs in (the launcher hands that directory to every process it
 starts on ``PYTHONPATH``). ``check`` resolves a scenario's controller before any work:
@@ -22,12 +23,8 @@ from forage_api.brain import world_of
 from forage_api.params import resolve as resolve_params
 from protocol.plugins import Found, Kind, PluginError
 from protocol.scenario import PLUGIN, Scenario, plugin_overrides
-from robot_agent.cpfa import CpfaBrain
-from robot_agent.gcfa import GcfaBrain
 
-# GCFA+ is GCFA's brain built with GCFA+'s parts and switches (its scenario's plus.*)
-BUILT_IN: dict[str, type] = {"cpfa": CpfaBrain, "gcfa": GcfaBrain, "gcfa_plus": GcfaBrain}
-CONTROLLERS = Kind("swarm_forage.controllers", BUILT_IN, "algorithm", "controller")
+CONTROLLERS = Kind("swarm_forage.controllers", "algorithm", "controller")  # built-ins: pyproject.toml
 ControllerError = PluginError  # a controller that cannot be used; the message names it and what is wrong
 
 
@@ -37,7 +34,7 @@ class Controller(Found):
 
     @property
     def built_in(self) -> bool:
-        return self.name in BUILT_IN
+        return self.name in CONTROLLERS.built_in
 
     @property
     def declared(self) -> tuple[Param, ...]:
@@ -79,7 +76,7 @@ def preload(name: str, ref: str) -> None:
     """A robot process: ``name`` is the class the launcher resolved it to, imported by
     its module path (``Controller.ref``), without a scan of the installed distributions
     (2 MiB and 25 ms a robot)."""
-    if name not in BUILT_IN and name not in _RESOLVED:
+    if name not in CONTROLLERS.built_in and name not in _RESOLVED:
         c = CONTROLLERS.from_path(ref, provenance=False)
         _RESOLVED[name] = _checked(Found(name, c.cls, root=c.root))
 

@@ -112,3 +112,22 @@ def test_a_sweep_refuses_to_resume_a_file_made_by_another_version_of_a_plugin(tm
     source_hash.cache_clear()
     with pytest.raises(ScenarioError, match=r"out\.parquet: holds runs of server 'plain:Plain' 1\.0 \(source "):
         run_sweep(sweep, tmp_path / "out.parquet", workers=1)
+
+
+def test_the_built_ins_are_this_project_s_own_entry_points():
+    """Declared once, in pyproject.toml: what pip installed lists them under this
+    distribution, and each name resolves to the class its entry point names."""
+    from importlib import metadata
+
+    from central_server.strategies import SERVERS
+    from central_server.strategies import resolve as strategy
+    from robot_agent.registry import CONTROLLERS
+    from robot_agent.registry import resolve as controller
+
+    for kind, resolve in ((CONTROLLERS, controller), (SERVERS, strategy)):
+        eps = metadata.entry_points(group=kind.group)
+        installed = {ep.name: ep.value for ep in eps if ep.dist.name == "swarm-forage"}
+        assert installed == kind.built_in and set(installed) == {"cpfa", "gcfa", "gcfa_plus"}
+        for name, ref in installed.items():
+            found = resolve(name)
+            assert found.built_in and found.ref == ref
