@@ -217,37 +217,43 @@ def run_checks(
     speed: float = 20.0,
 ) -> list[Row]:
     """Every check's row in order; a check that raises is a row that did not hold."""
-    unknown = sorted(set(skip) - {name for name, _, _ in CHECKS})
-    if unknown:
-        raise ScenarioError(f"--skip {unknown[0]}: no such check (the checks: {', '.join(n for n, _, _ in CHECKS)})")
+    known(CHECKS, skip)
     if "paced" not in skip:
         load_fault_plan(plan, sc)  # a plan that cannot be read: its line before any check runs
+    return run_rows(CHECKS, lambda name, fn: fn(sc, plan, speed) if name == "paced" else fn(sc), skip, report)
+
+
+def known(checks, skip: tuple[str, ...]) -> None:
+    unknown = sorted(set(skip) - {name for name, _, _ in checks})
+    if unknown:
+        raise ScenarioError(f"--skip {unknown[0]}: no such check (the checks: {', '.join(n for n, _, _ in checks)})")
+
+
+def run_rows(checks, call, skip: tuple[str, ...] = (), report: Callable[[Row, float], None] | None = None) -> list[Row]:
+    """Each check's row in order, ``call(name, fn)`` running it (check-controller's and
+    check-server's alike): a check that raises is a row that did not hold, and an "api"
+    row that does not hold ends the table (nothing else can run; the row says why)."""
     rows = []
-    for name, title, fn in CHECKS:
+    for name, title, fn in checks:
         if name in skip:
             continue
         t0 = time.perf_counter()
-        row = _run_check(name, title, fn, sc, plan, speed)
+        try:
+            row = call(name, fn)
+        except ControllerError as exc:  # a controller or a strategy that cannot be used
+            if name != "api":
+                raise
+            row = Row(title, False, str(exc)[:300])
+        except ScenarioError:
+            raise
+        except Exception as exc:
+            row = Row(title, False, f"{type(exc).__name__}: {exc}"[:300])
         rows.append(row)
         if report:
             report(row, time.perf_counter() - t0)
         if name == "api" and not row.held:
             break
     return rows
-
-
-def _run_check(name: str, title: str, fn, sc: Scenario, plan: Path, speed: float) -> Row:
-    """One check's row; a check that raises is a row that did not hold."""
-    try:
-        return fn(sc, plan, speed) if name == "paced" else fn(sc)
-    except ControllerError as exc:
-        if name != "api":
-            raise
-        return Row(title, False, str(exc)[:300])  # nothing else can run: the table says why
-    except ScenarioError:
-        raise
-    except Exception as exc:
-        return Row(title, False, f"{type(exc).__name__}: {exc}"[:300])
 
 
 def collected(record: dict[str, Any]) -> str:

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import json
 import tempfile
-import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -22,11 +21,10 @@ import numpy as np
 from central_server import strategies
 from central_server.server import CentralServer
 from central_server.sqlite_store import SqliteStore
-from experiments.controller_check import CHAOS, Row, collected, same, small
+from experiments.controller_check import CHAOS, Row, collected, known, run_rows, same, small
 from experiments.engine import Trial, run_trial
 from forage_api import Visit, state_bytes
-from protocol.plugins import PluginError
-from protocol.scenario import Scenario, ScenarioError, load_fault_plan
+from protocol.scenario import Scenario, load_fault_plan
 
 STATE_CAP_BYTES = 1 << 20  # a strategy's state, in memory and as stored, at most 1 MiB
 
@@ -146,27 +144,5 @@ CHECKS: list[tuple[str, str, Callable[[Scenario], Row]]] = [
 
 def run_checks(sc: Scenario, skip: tuple[str, ...] = (), report: Callable[[Row, float], None] | None = None):
     """Every check's row in order; a check that raises is a row that did not hold."""
-    unknown = sorted(set(skip) - {name for name, _, _ in CHECKS})
-    if unknown:
-        raise ScenarioError(f"--skip {unknown[0]}: no such check (the checks: {', '.join(n for n, _, _ in CHECKS)})")
-    rows = []
-    for name, title, fn in CHECKS:
-        if name in skip:
-            continue
-        t0 = time.perf_counter()
-        try:
-            row = fn(sc)
-        except PluginError as exc:
-            if name != "api":
-                raise
-            row = Row(title, False, str(exc)[:300])
-        except ScenarioError:
-            raise
-        except Exception as exc:
-            row = Row(title, False, f"{type(exc).__name__}: {exc}"[:300])
-        rows.append(row)
-        if report:
-            report(row, time.perf_counter() - t0)
-        if name == "api" and not row.held:
-            break
-    return rows
+    known(CHECKS, skip)
+    return run_rows(CHECKS, lambda name, fn: fn(sc), skip, report)
