@@ -24,10 +24,6 @@ class Board(VisitationGrid):
         self._reserved: list[tuple[int, int]] = []  # of the request at hand
         self._laid: Waypoint | None = None
 
-    @property
-    def waypoints(self) -> list[Waypoint]:
-        return self.pheromones.waypoints
-
     def centre_of(self, cell: tuple[int, int]) -> tuple[float, float]:
         h = self.arena_m / 2
         return -h + (cell[0] + 0.5) * self.cell_m, -h + (cell[1] + 0.5) * self.cell_m

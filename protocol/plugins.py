@@ -87,10 +87,7 @@ class Kind:
         return getattr(importlib.import_module(module), attr)
 
     def entry_points(self):
-        # imported here: importlib.metadata costs a robot process 2 MiB, and a built-in needs none of it
-        from importlib import metadata
-
-        return metadata.entry_points(group=self.group)
+        return _entry_points(self.group)
 
     def installed(self) -> list[str]:
         """The names taken without a module path: built-ins and entry points."""
@@ -181,6 +178,16 @@ def distribution(module: str) -> tuple[str | None, str | None]:
     if not dists:
         return None, None
     return dists[0], metadata.version(dists[0])
+
+
+@functools.cache
+def _entry_points(group: str):
+    """The installed entry points of ``group``, read once a process (each trial's checks
+    ask again; what is installed does not change under a running process)."""
+    # imported here: importlib.metadata costs a robot process 2 MiB, and a built-in needs none of it
+    from importlib import metadata
+
+    return metadata.entry_points(group=group)
 
 
 @functools.cache
