@@ -135,7 +135,7 @@ def test_a_lost_server_falls_back_to_the_uninformed_search():
     b = brain("gcfa")
     c = b.step(obs(0))
     c = b.step(obs(1, server_lost=True))
-    assert c.state == "departing" and not b.informed and not b.to_block
+    assert c.state == "departing" and not b.informed and not b.blocks.to_block
 
 
 def test_informed_walk_counts_its_steps():
@@ -181,7 +181,7 @@ def test_visit_queue_logs_every_25_s_searching_and_is_bounded():
     b = searching("gcfa", **{"gcfa.queue_max": 20, "cpfa.p_give_up": 0.0})
     for k in range(1, 2000):
         b.step(obs(80 + 8 * k, 1.0, 1.0))
-    assert len(b.queue) == 20  # 1000 s searching -> 40 logs, the oldest dropped
+    assert len(b.log) == 20  # 1000 s searching -> 40 logs, the oldest dropped
 
 
 def test_frozen_batch_is_resent_unchanged_until_acknowledged():
@@ -190,13 +190,13 @@ def test_frozen_batch_is_resent_unchanged_until_acknowledged():
         b.step(obs(80 + 8 * k, 1.0, 1.0))
     b.state = "returning"
     first = b.step(obs(3000, 0.0, 0.0, in_nest=True)).request
-    assert len(first.batch) == 4 and len(b.queue) == 0
+    assert len(first.batch) == 4 and len(b.log) == 0
     b.step(obs(3001, server_lost=True))  # no answer: keep the batch
     b.state = "returning"
     again = b.step(obs(5000, 0.0, 0.0, in_nest=True)).request
     assert (again.trip, again.batch) == (first.trip, first.batch)
     b.step(obs(5001, reply=reply(again.trip)))
-    assert b.pending is None
+    assert b.log.pending is None
 
 
 def test_spread_gate_phase_offsets_a_robots_gates_by_its_id():

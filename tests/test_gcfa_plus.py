@@ -95,7 +95,7 @@ def test_sweeps_leave_no_point_unsensed_nor_face_a_wall(bounds, flip):
     ever = np.zeros(len(grid), dtype=bool)
     for sweep in range(6):  # each sweep of the cell draws its own lane shift
         shift = float(rng.uniform(-cell_search.SHIFT, cell_search.SHIFT))
-        lanes = b.search  # the brain's cell search: the lane sweep
+        lanes = b.blocks.search  # the brain's cell search: the lane sweep
         plan = LaneSweep.plan(bounds, b.half, lanes.spacing, pos, shift, lanes.inset, lanes.limit)
         pts = [plan.waypoint()]
         while plan.advance():
@@ -176,10 +176,11 @@ def test_each_swept_cell_is_logged_in_its_own_cell():
     grid = CentralServer(sc, np.random.default_rng(0)).grid
     b = make_brain(sc, 0, np.random.default_rng(0))
     for cell in ((0, 5), (13, 7), (6, 0), (4, 13), (0, 0), (13, 13), (4, 8)):
-        b.cells, b.pos = [cell], (0.0, 0.0)
-        assert b._next_cell()
-        b.search.sweep.leg = b.search.sweep.legs - 1
-        b.searching_block = True
-        b._next_in_block(obs(100, *b.target, arrived=True))
-        ((x, y),) = b.queue.freeze()
+        blocks = b.blocks
+        blocks.cells, blocks.pos = [cell], (0.0, 0.0)
+        assert blocks._next_cell()
+        blocks.search.sweep.leg = blocks.search.sweep.legs - 1
+        blocks.searching = True
+        blocks._next(obs(100, *b.target, arrived=True))
+        ((x, y),) = b.log.queue.freeze()
         assert grid.cell_of(x, y) == cell

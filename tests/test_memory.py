@@ -36,6 +36,6 @@ def test_brain_and_server_state_stay_bounded_in_long_trials():
         assert max(server) < SERVER_BOUND, server
         assert max(server) < 1.5 * server[0] + 4000  # no growth with time beyond fill-up
         if alg != "cpfa":
-            assert all(len(b.queue) <= 20 for b in t.brains)
-            assert all(b.pending is None or len(b.pending[1]) <= 20 for b in t.brains)
+            assert all(len(b.log) <= 20 for b in t.brains)
+            assert all(b.log.pending is None or len(b.log.pending[1]) <= 20 for b in t.brains)
             assert t.server.counters["uploads.accepted"] > 100
