@@ -13,6 +13,7 @@ import numpy as np
 
 from central_server.grid import VisitationGrid, select_block
 from central_server.pheromones import Pheromones, Waypoint
+from protocol.obstacles import covered_cells
 from protocol.scenario import Scenario
 
 
@@ -23,6 +24,7 @@ class Board(VisitationGrid):
         self.pheromones = Pheromones(p.cpfa.pheromone_decay, p.pheromone.min_weight, p.pheromone.max_waypoints)
         self._reserved: list[tuple[int, int]] = []  # of the request at hand
         self._laid: Waypoint | None = None
+        self.covered = covered_cells(scenario.obstacles, scenario.arena_m, scenario.cell_m)  # [ix, iy]
 
     def centre_of(self, cell: tuple[int, int]) -> tuple[float, float]:
         h = self.arena_m / 2
@@ -34,7 +36,7 @@ class Board(VisitationGrid):
             self._reserved.append((int(ix), int(iy)))
 
     def least_visited_block(self, side: int, rng: np.random.Generator, near_first: bool = False) -> tuple[int, int]:
-        return select_block(self, side, rng, near_first)
+        return select_block(self, side, rng, near_first, self.covered)
 
     def lay(self, x: float, y: float, now_s: float) -> None:
         self.pheromones.lay(x, y, now_s)

@@ -37,13 +37,17 @@ class VisitationGrid(GridGeometry):
 
 
 def select_block(
-    grid: VisitationGrid, side: int, rng: np.random.Generator, near_first: bool = False
+    grid: VisitationGrid, side: int, rng: np.random.Generator, near_first: bool = False, covered=None
 ) -> tuple[int, int]:
     """The centre cell of a block with the least visits, uniformly among ties (near_first:
-    among the ties nearest the nest, then uniformly)."""
+    among the ties nearest the nest, then uniformly); never a block centred on a cell an
+    obstacle covers (``covered``, an n x n bool array)."""
     sums = grid.block_sums(side)
-    ties = np.argwhere(sums == sums.min())  # row-major order: deterministic before the draw
     half = min(side, grid.n) // 2
+    if covered is not None and covered.any():
+        centres = covered[half : half + sums.shape[0], half : half + sums.shape[1]]
+        sums = np.where(centres, np.iinfo(np.int64).max, sums)
+    ties = np.argwhere(sums == sums.min())  # row-major order: deterministic before the draw
     if near_first and len(ties) > 1:
         # squared distance of the centre cell's middle to the nest, in half-cells: exact integers
         d2 = ((2 * (ties + half) + 1 - grid.n) ** 2).sum(axis=1)

@@ -167,6 +167,7 @@ def picture(run: Run, out: str | Path, size_in: float = 8.0, dpi: int = 120) -> 
         fig.colorbar(sc, ax=ax, shrink=0.7, label="collected at (simulated s)")
     if (~took).any():
         ax.scatter(*res[~took].T, s=26, facecolors="none", edgecolors="green", label="resource never collected")
+    draw_obstacles(ax, run.scenario, label="obstacles")
     # the nest above the trajectories that cross it
     ax.add_patch(
         plt.Circle((0, 0), run.nest_radius_m, facecolor="red", edgecolor="black", alpha=0.8, zorder=5, label="nest")
@@ -180,6 +181,19 @@ def picture(run: Run, out: str | Path, size_in: float = 8.0, dpi: int = 120) -> 
     fig.savefig(out)
     plt.close(fig)
     return out
+
+
+def draw_obstacles(ax, scenario, label: str | None = None) -> None:
+    """The scenario's obstacles (protocol.obstacles), solid, above the grid's heat map."""
+    import matplotlib.patches as patches
+
+    for k, o in enumerate(scenario.obstacles if scenario is not None else ()):
+        style = {"facecolor": "dimgrey", "edgecolor": "black", "lw": 0.8, "zorder": 4}
+        style["label"] = label if k == 0 else None
+        if o.kind == "circle":
+            ax.add_patch(patches.Circle(o.points[0], o.radius, **style))
+        else:
+            ax.add_patch(patches.Polygon(o.points, closed=True, **style))
 
 
 def title(run: Run) -> str:
@@ -214,6 +228,7 @@ def film(run: Run, out: str | Path, frames: int = 100, fps: int = 10, size_in: f
         np.zeros((1, 1)), origin="lower", extent=(-half, half, -half, half), cmap="Greys", alpha=0.45, vmin=0, vmax=top
     )
     ax.add_patch(plt.Circle((0, 0), run.nest_radius_m, facecolor="red", edgecolor="black", alpha=0.8, zorder=5))
+    draw_obstacles(ax, run.scenario)
     gone, res = run.gone_at, run.first_resources
     later = ax.scatter([], [], s=16, c=[], cmap="viridis", vmin=0, vmax=max(times[-1], 1), label="resources left")
     never = ax.scatter([], [], s=18, facecolors="none", edgecolors="green")

@@ -5,10 +5,12 @@ share their formatting helpers and the layout's arithmetic."""
 
 from __future__ import annotations
 
+import functools
 import re
 import textwrap
 from typing import Any
 
+import numpy as np
 from rich.console import Group
 from rich.layout import Layout
 from rich.panel import Panel
@@ -17,6 +19,7 @@ from rich.table import Table
 from rich.text import Text
 
 from dashboard.state import DashState
+from protocol.obstacles import Obstacles
 
 GLYPHS = {  # state -> (glyph, colour); upper case while carrying
     "departing": ("d", "cyan"),
@@ -71,7 +74,8 @@ def render_map(state: DashState, width: int, height: int) -> Panel:
     robots = [(r, *glyph_of("dead" if not r["alive"] else r["state"], others)) for r in state.robots()]
     heat = state.show_grid and state.grid is not None
     top = max((v + r for v, r in zip(state.grid["visits"], state.grid["reservations"])), default=0) if heat else 0
-    lines = textwrap.wrap(_legend(others, heat, top), cols)
+    obstacles = state.scenario.obstacles if state.scenario is not None else ()
+    lines = textwrap.wrap(_legend(others, heat, top, bool(obstacles)), cols)
     legend = Text("\n".join(lines), style="dim")
     rows = max(4, height - 2 - len(lines))
     cells = [[(" ", "") for _ in range(cols)] for _ in range(rows)]
@@ -82,6 +86,8 @@ def render_map(state: DashState, width: int, height: int) -> Panel:
         return min(max(r, 0), rows - 1), min(max(c, 0), cols - 1)
 
     bg = _heat_map(state.grid, rows, cols, half) if state.show_grid and state.grid is not None else None
+    for r, c in obstacle_cells(obstacles, rows, cols, half):
+        cells[r][c] = ("█", "grey50")
     nr, nc = at(0.0, 0.0)
     cells[nr][nc] = ("N", "bold white")
     for x, y in t.get("resources", []):
@@ -95,7 +101,21 @@ def render_map(state: DashState, width: int, height: int) -> Panel:
     return Panel(body, title=title, height=height, padding=0)  # the map fills the frame
 
 
-def _legend(others: dict[str, str], heat: bool, top: int = 0) -> str:
+@functools.lru_cache(maxsize=8)
+def obstacle_cells(obstacles: tuple, rows: int, cols: int, half: float) -> tuple[tuple[int, int], ...]:
+    """The map's character cells an obstacle (protocol.obstacles) lies in or passes through."""
+    if not obstacles:
+        return ()
+    w, h = 2 * half / cols, 2 * half / rows
+    xs = -half + (np.arange(cols) + 0.5) * w
+    ys = half - (np.arange(rows) + 0.5) * h
+    z = (xs[None, :] + 1j * ys[:, None]).ravel()  # row by row, as the map is drawn
+    shapes = Obstacles(obstacles)
+    hit = shapes.inside(z) | (shapes.gap(z) <= max(w, h) / 2)
+    return tuple((int(k) // cols, int(k) % cols) for k in np.flatnonzero(hit))
+
+
+def _legend(others: dict[str, str], heat: bool, top: int = 0, obstacles: bool = False) -> str:
     """Every mark the map draws: the nest, resources, each state's letter (upper case while
     carrying) and, with the grid on, what its shades mean, in counts."""
     if others:  # a plugin's run: its states, and the world's own
@@ -103,6 +123,8 @@ def _legend(others: dict[str, str], heat: bool, top: int = 0) -> str:
     else:  # the nest is N; a robot in it, n
         states = [f"{v[0]}={'in-nest' if k == 'nest' else k}" for k, v in GLYPHS.items() if k and k != "rebooting"]
     marks = ["N=nest", "·=resource", *states, "UPPER=carrying"]
+    if obstacles:
+        marks.append("█=obstacle")
     if heat:
         marks.append(f"shade: grid visits + reservations, 0 dark to {top} light")
     return " ".join(marks)

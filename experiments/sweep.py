@@ -51,7 +51,8 @@ def run_guarded(scenario: Scenario, harness: str = "inprocess") -> dict[str, Any
 
 def failed(scenario: Scenario, exc: BaseException) -> dict[str, Any]:
     return {
-        **{k: getattr(scenario, k) for k in SCENARIO_FIELDS},
+        **{k: getattr(scenario, k) for k in SCENARIO_FIELDS if k != "obstacles"},
+        **({"obstacles": [o.to_dict() for o in scenario.obstacles]} if scenario.obstacles else {}),
         "overrides": dict(scenario.overrides),
         "scenario_hash": scenario.hash(),
         "collected": 0,
@@ -87,7 +88,7 @@ def flat_row(trial: Trial, record: dict[str, Any], sweep: str) -> dict[str, Any]
         k: v for k, v in record.items() if k not in ("overrides", "counters", "server", "processes", "robot_counters")
     }
     # as JSON text: a map, or rows of mixed types ([tick, what, robot]), are no Parquet column
-    for field in ("overrides", "counters", "lives", "audit", "controller_params", "server_params"):
+    for field in ("overrides", "obstacles", "counters", "lives", "audit", "controller_params", "server_params"):
         if field in record:
             row[field] = json.dumps(record[field], sort_keys=True)
     for field in ("completion_time_s", "last_pickup_s"):  # a float column whatever finishes first

@@ -67,6 +67,7 @@ class Board(Protocol):
     cell_m: float  # a cell's side
     visits: np.ndarray  # [ix, iy] -> uploaded visits (read-only)
     reservations: np.ndarray  # [ix, iy] -> reservations (read-only)
+    covered: np.ndarray  # [ix, iy] -> whether an obstacle covers the cell's centre (read-only)
 
     def cell_of(self, x: float, y: float) -> Cell:
         """The cell holding (x, y), in metres from the nest."""
@@ -82,7 +83,8 @@ class Board(Protocol):
 
     def least_visited_block(self, side: int, rng: np.random.Generator, near_first: bool = False) -> Cell:
         """The centre cell of a side x side block with the fewest visits and reservations,
-        uniformly among ties (``near_first``: among the ties nearest the nest)."""
+        uniformly among ties (``near_first``: among the ties nearest the nest); never a
+        block centred on a covered cell."""
         ...
 
     def lay(self, x: float, y: float, now_s: float) -> None:

@@ -50,6 +50,7 @@ def build_record(
         "cell_m": scenario.cell_m,
         "time_limit_s": scenario.time_limit_s,
         "overrides": dict(scenario.overrides),
+        **({"obstacles": [o.to_dict() for o in scenario.obstacles]} if scenario.obstacles else {}),
         "scenario_hash": scenario.hash(),
         "harness": harness,
         "collected": len(times),

@@ -20,6 +20,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
+from protocol.obstacles import ObstacleError, Obstacles, check_in_arena, obstacles_of
+
 DISTRIBUTIONS = ("random", "clustered", "powerlaw")
 PRESETS = ("paper", "canonical")
 PLUGIN = "plugin"  # the group of a controller plugin's own parameters (``plugin.<name>``)
@@ -470,6 +474,7 @@ class Scenario:
     time_limit_s: float = 20_000.0
     overrides: tuple[tuple[str, Any], ...] = ()
     server: str = ""  # the server strategy (central_server.strategies); "": the algorithm's own
+    obstacles: tuple = ()  # protocol.obstacles: boxes, circles and polygons in the arena
 
     def __post_init__(self) -> None:
         _check_number("arena_m", self.arena_m, 2.0, 200.0)
@@ -500,6 +505,27 @@ class Scenario:
             raise ScenarioError(
                 f"robots: {self.robots} robots do not fit the start lattice in a {self.arena_m} m arena"
             )
+        self._check_obstacles()
+
+    def _check_obstacles(self) -> None:
+        try:
+            obstacles = obstacles_of(self.obstacles)
+            object.__setattr__(self, "obstacles", obstacles)
+            if not obstacles:
+                return
+            p = self.params
+            cols = math.ceil(math.sqrt(self.robots))
+            lattice = (cols - 1) / 2 * p.robot.start_spacing_m * math.sqrt(2) + p.robot.radius_m
+            check_in_arena(obstacles, self.arena_m, max(p.world.nest_radius_m, lattice) + 2 * p.robot.radius_m)
+        except ObstacleError as exc:
+            raise ScenarioError(str(exc)) from None
+        if p.world.placement == "cpfa_argos":
+            raise ScenarioError("world.placement: cpfa_argos places resources without regard to obstacles")
+        if p.world.layout:
+            points = np.array([complex(x, y) for x, y in layout_points(p.world.layout)])
+            inside = np.flatnonzero(Obstacles(obstacles).inside(points))
+            if len(inside):
+                raise ScenarioError(f"world.layout: position {int(inside[0])} lies inside an obstacle")
 
     @property
     def params(self) -> Params:
@@ -533,6 +559,10 @@ class Scenario:
         d["overrides"] = dict(self.overrides)
         if not self.server:  # the algorithm's own: as a scenario was before it could name one
             del d["server"]
+        if self.obstacles:
+            d["obstacles"] = [o.to_dict() for o in self.obstacles]
+        else:  # an open arena: as a scenario was before it could hold obstacles
+            del d["obstacles"]
         return d
 
     def hash(self) -> str:

@@ -20,7 +20,9 @@ import numpy as np
 from protocol.geometry import GridGeometry
 from protocol.links import LinkLayer
 from protocol.messages import Command, NestTruth, Observation
+from protocol.obstacles import Obstacles
 from protocol.scenario import Scenario, layout_points
+from protocol.seeds import LAYOUT, streams
 from world import cpfa_argos_layouts, distributions, sensing
 from world.argos_body import ArgosBody
 from world.firmware import Firmware
@@ -62,7 +64,24 @@ def place_resources(scenario: Scenario, layout_rng: np.random.Generator) -> np.n
     half = scenario.arena_m / 2 - w.forage_margin_m
     if w.placement == "cpfa_argos":
         return cpfa_argos_layouts.place(scenario.distribution, scenario.resources, half, w.nest_radius_m, layout_rng)
-    return distributions.place(scenario.distribution, scenario.resources, half, layout_rng)
+    free = _clear_of(Obstacles(scenario.obstacles)) if scenario.obstacles else None
+    return distributions.place(scenario.distribution, scenario.resources, half, layout_rng, free)
+
+
+def _clear_of(obstacles: Obstacles):
+    """Placement's rule for a world with obstacles: resources lie outside them, as far from
+    their faces as from each other."""
+
+    def free(points: np.ndarray) -> bool:
+        return bool(obstacles.clear(points[:, 0] + 1j * points[:, 1], distributions.MIN_SPACING_M).all())
+
+    return free
+
+
+def check_placement(scenario: Scenario) -> None:
+    """Place the scenario's resources as its world will, so that a layout that cannot be
+    made (distributions.PlacementError, one line) is said before any process starts."""
+    place_resources(scenario, streams(scenario)[LAYOUT])
 
 
 def wall_side(scenario: Scenario) -> float:
@@ -94,7 +113,8 @@ class World:
         self._sensed = self.resources.copy()
         starts = start_lattice(self.n, p.robot.start_spacing_m)
         walls = wall_side(scenario)
-        self.physics = Physics(walls, p.robot.radius_m, starts)
+        self.obstacles = Obstacles(scenario.obstacles)
+        self.physics = Physics(walls, p.robot.radius_m, starts, scenario.obstacles)
         self.z = self.physics.read()
         self.heading = np.zeros(self.n)  # start heading 0 (docs/model.md)
         if p.robot.body == "argos":
@@ -104,10 +124,12 @@ class World:
         step_m = p.robot.speed_mps * p.world.tick_s
         if p.sensing.proximity == "ring":
             self.proximity = sensing.RingProximitySensor(
-                p.robot.radius_m, p.sensing.proximity_m, walls / 2, step_m, walls / 2 - WALL_RADIUS_M
+                p.robot.radius_m, p.sensing.proximity_m, walls / 2, step_m, walls / 2 - WALL_RADIUS_M, self.obstacles
             )
         else:
-            self.proximity = sensing.ProximitySensor(p.robot.radius_m, p.sensing.proximity_m, walls / 2, step_m)
+            self.proximity = sensing.ProximitySensor(
+                p.robot.radius_m, p.sensing.proximity_m, walls / 2, step_m, self.obstacles
+            )
         self.tick = 0
         self.carrying = np.full(self.n, -1, dtype=np.int64)  # resource index, -1 = none
         self.carried = np.zeros(self.n, dtype=bool)

@@ -1,7 +1,8 @@
 """Resource placements: random, clustered and power-law (docs/model.md, "Resource layouts").
 
 All placements keep resources inside the forage range, at least
-``MIN_SPACING_M`` apart and clear of the nest, and draw from the generator
+``MIN_SPACING_M`` apart and clear of the nest (and of the obstacles, when a ``free``
+rule is given: a draw it refuses is drawn again), and draw from the generator
 handed in, so a seed gives one layout whatever the algorithm.
 """
 
@@ -11,6 +12,8 @@ import math
 
 import numpy as np
 
+from protocol.scenario import ScenarioError
+
 MIN_SPACING_M = 0.10  # docs/model.md: resources at least 0.10 m apart
 NEST_CLEARANCE_M = 0.30  # docs/model.md: none within 0.30 m of the nest centre
 CLUSTER_SPACING_M = 0.15  # docs/model.md: cluster lattice spacing
@@ -18,30 +21,31 @@ CLUSTERS = 4  # docs/model.md: clustered = 4 clusters of N/4
 MAX_TRIES = 100_000
 
 
-class PlacementError(RuntimeError):
-    """The resources cannot be placed in this arena."""
+class PlacementError(ScenarioError):
+    """The resources cannot be placed in this arena (a scenario that cannot be run)."""
 
 
-def place(distribution: str, count: int, half: float, rng: np.random.Generator) -> np.ndarray:
-    """Return ``count`` resource positions, shape (count, 2), inside [-half, half]^2."""
+def place(distribution: str, count: int, half: float, rng: np.random.Generator, free=None) -> np.ndarray:
+    """Return ``count`` resource positions, shape (count, 2), inside [-half, half]^2;
+    ``free(points)``, if given, says whether an (m, 2) array of positions may be used."""
     if distribution == "random":
-        return place_random(count, half, rng)
+        return place_random(count, half, rng, free)
     if distribution == "clustered":
         sizes = [count // CLUSTERS + (1 if i < count % CLUSTERS else 0) for i in range(CLUSTERS)]
-        return place_clusters([_near_square(s) for s in sizes if s], sizes, half, rng)
+        return place_clusters([_near_square(s) for s in sizes if s], sizes, half, rng, free)
     if distribution == "powerlaw":
         shapes, sizes = powerlaw_clusters(count)
-        return place_clusters(shapes, sizes, half, rng)
+        return place_clusters(shapes, sizes, half, rng, free)
     raise PlacementError(f"distribution: unknown {distribution!r}")
 
 
-def place_random(count: int, half: float, rng: np.random.Generator) -> np.ndarray:
+def place_random(count: int, half: float, rng: np.random.Generator, free=None) -> np.ndarray:
     placed = np.empty((0, 2))
     for _ in range(MAX_TRIES):
         if len(placed) == count:
             return placed
         p = rng.uniform(-half, half, size=2)
-        if _clear_of_nest(p) and _spaced(p[None, :], placed):
+        if _clear_of_nest(p) and _spaced(p[None, :], placed) and (free is None or free(p[None, :])):
             placed = np.vstack([placed, p])
     raise PlacementError(f"resources: could not place {count} random resources in the arena")
 
@@ -79,7 +83,7 @@ def powerlaw_clusters(count: int) -> tuple[list[tuple[int, int]], list[int]]:
     return shapes, sizes
 
 
-def place_clusters(shapes, sizes, half: float, rng: np.random.Generator) -> np.ndarray:
+def place_clusters(shapes, sizes, half: float, rng: np.random.Generator, free=None) -> np.ndarray:
     """Place lattice clusters (cols x rows at CLUSTER_SPACING_M) with a uniform corner each.
 
     Clusters are placed largest first; a cluster may not come within MIN_SPACING_M of
@@ -101,6 +105,8 @@ def place_clusters(shapes, sizes, half: float, rng: np.random.Generator) -> np.n
             if not all(_clear_of_nest(q) for q in pts):
                 continue
             if any(_boxes_close(box, other) for other in placed_boxes):
+                continue
+            if free is not None and not free(pts):
                 continue
             placed_boxes.append(box)
             points[i] = pts

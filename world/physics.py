@@ -1,4 +1,4 @@
-"""Differential-drive disc bodies in a walled square arena, stepped by pymunk.
+"""Differential-drive disc bodies in a walled square arena with its obstacles, stepped by pymunk.
 
 Bodies are velocity-controlled: each tick the firmware's forward speeds are
 written for all bodies in one batch call, pymunk resolves contacts with walls
@@ -17,14 +17,29 @@ import pymunk
 import pymunk.batch as batch
 from pymunk._chipmunk import ffi, lib
 
-WALL_RADIUS_M = 0.01  # thin wall segments
+from protocol.obstacles import THICKNESS_M
+
+WALL_RADIUS_M = THICKNESS_M  # thin wall segments, as the obstacles' edges
 COLLISION_SLOP_M = 0.0005  # pymunk's default (0.1) assumes pixels; we work in metres
 SOLVER_ITERATIONS = 10
 FIELDS = batch.BodyFields.POSITION  # read; VELOCITY is written (same packing: x, y)
 
 
+def obstacle_shapes(static: pymunk.Body, obstacles) -> list[pymunk.Shape]:
+    """The static shapes of the scenario's obstacles (protocol.obstacles): a box's or a
+    polygon's edges as wall segments, a circle as a disc."""
+    shapes: list[pymunk.Shape] = []
+    for o in obstacles:
+        if o.kind == "circle":
+            shapes.append(pymunk.Circle(static, o.radius, o.points[0]))
+            continue
+        for a, b in zip(o.points, o.points[1:] + o.points[:1]):
+            shapes.append(pymunk.Segment(static, a, b, THICKNESS_M))
+    return shapes
+
+
 class Physics:
-    def __init__(self, side: float, radius: float, starts: np.ndarray):
+    def __init__(self, side: float, radius: float, starts: np.ndarray, obstacles=()):
         self.space = pymunk.Space()
         self.space.collision_slop = COLLISION_SLOP_M
         self.space.iterations = SOLVER_ITERATIONS
@@ -34,6 +49,9 @@ class Physics:
             wall = pymunk.Segment(self.space.static_body, a, b, WALL_RADIUS_M)
             wall.friction = 0.0
             self.space.add(wall)
+        for shape in obstacle_shapes(self.space.static_body, obstacles):
+            shape.friction = 0.0
+            self.space.add(shape)
         self.bodies = []
         for x, y in starts:
             body = pymunk.Body(1.0, math.inf)

@@ -8,19 +8,21 @@ import numpy as np
 
 
 class ProximitySensor:
-    """Senses, for every body, the nearest wall or body within ``proximity`` of its surface.
+    """Senses, for every body, the nearest wall, obstacle or body within ``proximity`` of
+    its surface.
 
     Body pairs are screened with a full distance matrix only when two bodies could
     have come that close: after a screen whose closest pair had a surface gap g, no
     pair can close in on ``proximity`` for (g - proximity) / (2 * max_closing) ticks.
-    The walls likewise, with (g - proximity) / max_closing. The answer is the same as
-    screening every tick, at a fraction of the cost.
+    The walls and obstacles likewise, with (g - proximity) / max_closing. The answer is the
+    same as screening every tick, at a fraction of the cost.
     """
 
-    def __init__(self, radius: float, proximity: float, half: float, max_step: float):
+    def __init__(self, radius: float, proximity: float, half: float, max_step: float, obstacles=None):
         self.radius = radius
         self.proximity = proximity
         self.half = half
+        self.obstacles = obstacles if obstacles else None  # protocol.obstacles.Obstacles
         self.max_closing = 2.0 * max_step  # bodies can be pushed: a margin of 2 on their speed
         self.next_screen = 0
         self.next_walls = 0
@@ -45,6 +47,8 @@ class ProximitySensor:
         """Which bodies are within sensing range of a wall; with none, when to look again."""
         r, prox = self.radius, self.proximity
         wall_gap = self.half - np.maximum(np.abs(x), np.abs(y))
+        if self.obstacles is not None:
+            wall_gap = np.minimum(wall_gap, self.obstacles.gap(x + 1j * y))
         near = wall_gap <= r + prox
         if not np.count_nonzero(near):
             gap = float(wall_gap.min()) - r
@@ -75,9 +79,15 @@ class ProximitySensor:
         xs, ys, hs = x.tolist(), y.tolist(), heading.tolist()
         if pairs is not None:
             js, dmin = pairs[0].tolist(), pairs[1].tolist()
-        for i in near.nonzero()[0].tolist():
+        idx = near.nonzero()[0].tolist()
+        if self.obstacles is not None:  # each one's nearest obstacle point
+            o_gap, o_at = self.obstacles.nearest(x[idx] + 1j * y[idx])
+            nearest_obstacle = dict(zip(idx, zip(o_gap.tolist(), o_at.real.tolist(), o_at.imag.tolist())))
+        for i in idx:
             xi, yi = xs[i], ys[i]
             gap, ox, oy = min(((h - xi, h, yi), (xi + h, -h, yi), (h - yi, xi, h), (yi + h, xi, -h)))
+            if self.obstacles is not None and nearest_obstacle[i][0] < gap:
+                gap, ox, oy = nearest_obstacle[i]
             gap -= r
             if pairs is not None:
                 dj = dmin[i] - 2 * r
@@ -124,11 +134,11 @@ def ring_reading(t):
 class RingProximitySensor(ProximitySensor):
     """``sensing.proximity = "ring"``: the bearing CPFA-ARGoS's avoidance reads, the angle of
     the mean of the ring's 24 readings as vectors along their rays (BaseController.cpp:
-    325-339), for the bodies whose rays hit a wall face or another body. Same screening as
-    the nearest-obstacle sensor: a ray reaches exactly the proximity range."""
+    325-339), for the bodies whose rays hit a wall face, an obstacle or another body. Same
+    screening as the nearest-obstacle sensor: a ray reaches exactly the proximity range."""
 
-    def __init__(self, radius: float, proximity: float, half: float, max_step: float, face: float):
-        super().__init__(radius, proximity, half, max_step)
+    def __init__(self, radius: float, proximity: float, half: float, max_step: float, face: float, obstacles=None):
+        super().__init__(radius, proximity, half, max_step, obstacles)
         self.face = face  # where the walls' faces are (|x| or |y|)
         self.ray_angles = RING_START_RAD + np.arange(RING_RAYS) * (2 * math.pi / RING_RAYS)
 
@@ -148,6 +158,8 @@ class RingProximitySensor(ProximitySensor):
             with np.errstate(divide="ignore", invalid="ignore"):
                 hit = (wall - start) / along
             np.minimum(t, np.where((hit >= 0) & (along * wall > 0), hit, np.inf), out=t)
+        if self.obstacles is not None:
+            np.minimum(t, self.obstacles.ray_hits(q, u), out=t)
         d = np.abs(z[None, :] - z[idx, None])
         d[np.arange(len(idx)), idx] = np.inf
         rows, others = np.nonzero(d <= 2 * r + reach)  # (sensing body, other body) pairs
