@@ -20,7 +20,7 @@ from protocol import codec
 from protocol.keys import Keys
 from protocol.messages import Command, ServerRequest
 from protocol.record import behaviour
-from protocol.scenario import Scenario
+from protocol.scenario import Scenario, load_scenario
 from protocol.security import OBSERVER
 from protocol.session import config
 
@@ -113,6 +113,16 @@ def test_lockstep_run_gives_the_inprocess_record(algorithm, distribution, seed, 
     assert "cmds_self_woken" not in record["counters"] and "tick_lag_max_ms" not in record["counters"]
     assert "machine_busy_pct" not in record["counters"]
     assert record["robot_counters"]["reply_wakes"] == 0
+
+
+def test_a_lockstep_run_of_the_two_room_world_gives_the_inprocess_record(root):
+    """Obstacles are the world's: the same walls, sensing and placement in both harnesses."""
+    sc = load_scenario(root / "examples" / "worlds" / "two_rooms.toml").replace(time_limit_s=500.0)
+    _, record = deploy(sc, deadline_s=LOCKSTEP_EQUALITY_DEADLINE_S)
+    expected = behaviour(run_trial(sc))
+    assert {k: record[k] for k in expected} == expected
+    assert expected["obstacles"] and expected["collected"] > 0
+    assert record["counters"].get("stalls", 0) == 0
 
 
 def test_a_test_callback_that_raises_stops_the_run_and_fails_the_test():
