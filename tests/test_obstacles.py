@@ -154,6 +154,7 @@ def test_the_server_never_centres_a_block_on_a_covered_cell():
     assert {select_block(grid, 3, np.random.default_rng(k)) for k in range(40)} <= under
 
 
+@pytest.mark.slow
 def test_the_two_room_example_runs_and_its_robots_pass_the_door():
     trial = Trial(load_scenario(TWO_ROOMS).replace(time_limit_s=1500.0))
     north = trial.world.resources.imag > 2.1  # the room beyond the door
