@@ -405,6 +405,18 @@ def _completion(record: dict[str, Any]) -> str:
     return f"censored at {record['time_limit_s']:,.0f} s"
 
 
+def _collection_lines(record: dict[str, Any]) -> list[tuple[str, str]]:
+    if "deliveries_per_min" not in record:
+        return [("collected", f"{record['collected']} / {record['resources']}"), ("completion", _completion(record))]
+    came = f"{record['respawned']:,} came back ({record['respawn']})"
+    if record.get("arrivals_dropped"):
+        came += f", {record['arrivals_dropped']:,} arrivals found no free slot"
+    return [
+        ("delivered", f"{record['collected']:,} in {record['sim_time_s']:,.0f} s (simulated); {came}"),
+        ("rate", f"{record['deliveries_per_min']:.2f} a minute, {record['deliveries_per_min_per_robot']:.3f} a robot"),
+    ]
+
+
 def summary_lines(record: dict[str, Any]) -> list[tuple[str, str]]:
     rows = [
         (
@@ -413,8 +425,7 @@ def summary_lines(record: dict[str, Any]) -> list[tuple[str, str]]:
             f"{record['arena_m']:g} m, {record['resources']} {record['distribution']}, "
             f"seed {record['seed']}",
         ),
-        ("collected", f"{record['collected']} / {record['resources']}"),
-        ("completion", _completion(record)),
+        *_collection_lines(record),
         ("each 10 %", "  ".join("-" if t is None else f"{t:.0f}" for t in record["fraction_times_s"])),
         ("distance", f"{record['distance_m']:,.1f} m"),
         (

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from experiments import fidelity, stats
+from experiments import fidelity, rate_report, stats
 from experiments.bases import bases, label
 
 BASELINE = "cpfa"
@@ -317,14 +317,20 @@ def report(paths, out_dir: str | Path | None = None, make_plots: bool = True):
     frame, unpaired = common_seeds(frame)
     if unpaired:
         title += f" (only the seeds every algorithm of a configuration ran: {unpaired} runs of other seeds left out)"
+    rates = rate_report.is_rate_sweep(frame)
     keys = bases(frame)
     if keys.nunique() > 1:
-        return _by_base(frame, keys, title, out, make_plots)
-    table = summarise(frame)
-    (out / "report.md").write_text(markdown(table, title))
+        return _by_base(frame, keys, title, out, make_plots and not rates, rates)
+    table = _summarise_rates(frame) if rates else summarise(frame)
+    (out / "report.md").write_text(rate_report.markdown(table, title) if rates else markdown(table, title))
     table.to_json(out / "summary.json", orient="records", indent=1)
-    made = _plots(frame, out) if make_plots else []
+    made = _plots(frame, out) if make_plots and not rates else []
     return table, out, made
+
+
+def _summarise_rates(frame: pd.DataFrame) -> pd.DataFrame:
+    """A sweep whose resources come back: its rates (experiments.rate_report)."""
+    return rate_report.summarise(frame, config_columns(frame), algorithms(frame), BASELINE, BOOT_SEED)
 
 
 def once_each(frame: pd.DataFrame) -> tuple[pd.DataFrame, int]:
@@ -351,7 +357,7 @@ def common_seeds(frame: pd.DataFrame) -> tuple[pd.DataFrame, int]:
     return frame[keep].reset_index(drop=True), int((~keep).sum())
 
 
-def _by_base(frame: pd.DataFrame, keys: pd.Series, title: str, out: Path, make_plots: bool):
+def _by_base(frame: pd.DataFrame, keys: pd.Series, title: str, out: Path, make_plots: bool, rates: bool = False):
     """Runs on different bases: a table (and plots) for each, never one pooled table. The
     returned table has a ``base`` column naming each one by what sets it apart."""
     decoded = {k: json.loads(k) for k in dict.fromkeys(keys)}
@@ -363,9 +369,10 @@ def _by_base(frame: pd.DataFrame, keys: pd.Series, title: str, out: Path, make_p
     parts, tables, made = [note], [], []
     for i, (k, name) in enumerate(labels.items(), 1):
         sub = frame[keys == k]
-        table = summarise(sub)
+        table = _summarise_rates(sub) if rates else summarise(sub)
         files = " + ".join(dict.fromkeys(sub["source"]))
-        parts.append(markdown(table, f"{title}: {name} (from {files})").replace("# ", "## ", 1))
+        text = (rate_report.markdown if rates else markdown)(table, f"{title}: {name} (from {files})")
+        parts.append(text.replace("# ", "## ", 1))
         tables.append(table.assign(base=name, files=files))
         if make_plots:
             (out / f"base-{i}").mkdir(exist_ok=True)

@@ -164,7 +164,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 def cmd_report(args: argparse.Namespace) -> int:
     from rich.console import Console
 
-    from experiments import fidelity
+    from experiments import fidelity, rate_report
     from experiments.report import ResultsError, report, rich_table
 
     try:
@@ -172,7 +172,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     except ResultsError as exc:
         print(f"forage report: {exc}", file=sys.stderr)
         return 2
-    show = fidelity.rich_table if "world" in table else rich_table
+    show = fidelity.rich_table if "world" in table else rate_report.rich_table if "per_robot" in table else rich_table
     title = " + ".join(args.results)
     if "base" in table:  # unlike runs: a table each
         print(f"These runs hold {table['base'].nunique()} different scenarios: one table each, never pooled.")

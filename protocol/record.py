@@ -32,13 +32,14 @@ def build_record(
     harness: str,
     oracle_s: float,
     controller: dict[str, Any] | None = None,
+    respawn: dict[str, int] | None = None,
 ) -> dict[str, Any]:
     """The record of one trial; ``controller``: what a plugin's record carries of it
     (robot_agent.registry; a built-in's record carries nothing more)."""
     dt = scenario.params.world.tick_s
     times = [t * dt for t in delivery_ticks]
     total = scenario.resources
-    complete = len(times) == total
+    complete = len(times) == total and respawn is None
     return {
         "algorithm": scenario.algorithm,
         "preset": scenario.preset,
@@ -66,8 +67,24 @@ def build_record(
         "sim_time_s": sim_steps * dt,
         "wall_s": wall_s,
         "counters": dict(sorted(counters.items())),
+        **(rates(scenario, len(times), sim_steps * dt, respawn) if respawn is not None else {}),
         **provenance(),
         **(controller or {}),
+    }
+
+
+def rates(scenario: Scenario, deliveries: int, time_s: float, respawn: dict[str, int]) -> dict[str, Any]:
+    """A trial whose resources come back runs its time: its measures are rates, and it is
+    not censored (it was never to finish)."""
+    per_min = deliveries / (time_s / 60) if time_s > 0 else 0.0
+    return {
+        "censored": False,
+        "respawn": scenario.params.world.respawn,
+        "deliveries_per_min": round(per_min, 6),
+        "deliveries_per_min_per_robot": round(per_min / scenario.robots, 6),
+        "respawned": respawn["came_back"],
+        "arrivals_dropped": respawn["dropped"],
+        "waiting_to_respawn": respawn["waiting"],
     }
 
 

@@ -65,6 +65,19 @@ class WorldParams:
         choices=("ours", "cpfa_argos"),
     )
     layout: str = _p("", "a layout to replay instead: one 'x y' pair (metres) a resource, ';' between")
+    respawn: str = _p(
+        "none",
+        "a delivered resource: gone (none) | back where it lay (in_place) | back at a random free place "
+        "(random), each after respawn_delay_s | gone, and new ones arrive as a Poisson process (poisson)",
+        choices=("none", "in_place", "random", "poisson"),
+    )
+    respawn_delay_s: float = _p(0.0, "respawn in_place or random: this long after its delivery", 0.0, 1e6)
+    arrivals_per_min: float = _p(
+        1.0,
+        "respawn poisson: new resources a minute, at random free places (at most `resources` out at once)",
+        0.0,
+        1e4,
+    )
 
 
 @dataclass(frozen=True)

@@ -12,6 +12,7 @@ import numpy as np
 from protocol.scenario import Scenario
 
 LAYOUT, WORLD, SERVER, FIRST_ROBOT = 0, 1, 2, 3
+RESPAWN = 1_000_000  # a stream of its own past every robot's (at most 1024)
 
 
 def _children(sc: Scenario) -> list[np.random.SeedSequence]:
@@ -26,6 +27,14 @@ def _children(sc: Scenario) -> list[np.random.SeedSequence]:
 
 def streams(sc: Scenario) -> list[np.random.Generator]:
     return [np.random.default_rng(c) for c in _children(sc)]
+
+
+def respawn_rng(sc: Scenario) -> np.random.Generator:
+    """The stream that places resources coming back (world.respawn): a child of the
+    trial's root no other stream is, so the others draw what they drew without it."""
+    replicate = sc.params.world.replicate
+    root = np.random.SeedSequence([sc.seed, replicate] if replicate else sc.seed)
+    return np.random.default_rng(np.random.SeedSequence(root.entropy, spawn_key=(RESPAWN,)))
 
 
 def robot_rng(sc: Scenario, robot_id: int, boot: int = 0) -> np.random.Generator:

@@ -3,6 +3,7 @@ seen by both proximity sensors, kept clear by the placement and by the server's 
 and drawn wherever the arena is."""
 
 import io
+import json
 import math
 from pathlib import Path
 
@@ -20,7 +21,7 @@ from deploy.launcher import Launcher
 from experiments.engine import Trial
 from forage.cli import main
 from protocol.obstacles import THICKNESS_M, Obstacles, covered_cells, obstacles_of
-from protocol.scenario import Scenario, ScenarioError, load_scenario
+from protocol.scenario import Scenario, ScenarioError, load_scenario, scenario_from_mapping
 from world import distributions
 from world.sensing import ProximitySensor, RingProximitySensor
 
@@ -79,7 +80,7 @@ def test_an_open_arena_is_the_scenario_it_was_and_obstacles_travel_as_tables():
     assert "obstacles" not in Scenario().to_dict()
     sc = load_scenario(TWO_ROOMS)
     assert [o.to_dict() for o in sc.obstacles] == [{"box": [-7.0, 1.9, -1.2, 2.1]}, {"box": [0.0, 1.9, 7.0, 2.1]}]
-    again = Scenario(**{k: v for k, v in sc.to_dict().items() if k != "overrides"})
+    again = scenario_from_mapping(json.loads(json.dumps(sc.to_dict())))  # as it travels to each process
     assert again == sc and again.hash() == sc.hash() != sc.replace(obstacles=()).hash()
 
 
@@ -156,7 +157,7 @@ def test_the_server_never_centres_a_block_on_a_covered_cell():
 
 @pytest.mark.slow
 def test_the_two_room_example_runs_and_its_robots_pass_the_door():
-    trial = Trial(load_scenario(TWO_ROOMS).replace(time_limit_s=1500.0))
+    trial = Trial(load_scenario(TWO_ROOMS).replace(time_limit_s=1500.0).with_overrides(**{"world.respawn": "none"}))
     north = trial.world.resources.imag > 2.1  # the room beyond the door
     while not trial.finished:
         trial.tick()

@@ -27,6 +27,7 @@ from world import cpfa_argos_layouts, distributions, sensing
 from world.argos_body import ArgosBody
 from world.firmware import Firmware
 from world.physics import WALL_RADIUS_M, Physics
+from world.respawn import Respawn
 from world.trails import Trails
 
 NEVER = 2**62
@@ -64,8 +65,13 @@ def place_resources(scenario: Scenario, layout_rng: np.random.Generator) -> np.n
     half = scenario.arena_m / 2 - w.forage_margin_m
     if w.placement == "cpfa_argos":
         return cpfa_argos_layouts.place(scenario.distribution, scenario.resources, half, w.nest_radius_m, layout_rng)
-    free = _clear_of(Obstacles(scenario.obstacles)) if scenario.obstacles else None
-    return distributions.place(scenario.distribution, scenario.resources, half, layout_rng, free)
+    return distributions.place(scenario.distribution, scenario.resources, half, layout_rng, placement_rule(scenario))
+
+
+def placement_rule(scenario: Scenario):
+    """What a place must be clear of beyond the nest and the other resources: the
+    obstacles, if there are any (None: nothing more)."""
+    return _clear_of(Obstacles(scenario.obstacles)) if scenario.obstacles else None
 
 
 def _clear_of(obstacles: Obstacles):
@@ -145,6 +151,9 @@ class World:
         self._delivered = np.zeros(self.n, dtype=bool)
         self.left_start = np.zeros(self.n, dtype=bool)  # has had a set-point since time 0
         self.tally = Tally()
+        self.respawn = (
+            None if p.world.respawn == "none" else Respawn(scenario, self.forage_half, placement_rule(scenario))
+        )
         # the link layer's observations and commands in flight: (due tick, robot, message)
         self.links = links if links is not None and (links.active("observations") or links.active("commands")) else None
         self.late_wakes: list[tuple[int, int, Observation]] = []
@@ -157,7 +166,8 @@ class World:
 
     @property
     def done(self) -> bool:
-        return self.delivered == len(self.resources)
+        """Every resource delivered (never, when they come back: such a trial runs its time)."""
+        return self.respawn is None and self.delivered == len(self.resources)
 
     def oracle_s(self) -> float:
         """The oracle lower bound for this layout (world.oracle)."""
@@ -175,12 +185,18 @@ class World:
             "distance_m": float(self.distance.sum()),
             "sim_steps": self.tick,
             "oracle_s": self.oracle_s(),
+            **({} if self.respawn is None else {"respawn": self._respawn_outcome()}),
         }
 
+    def _respawn_outcome(self) -> dict:
+        r = self.respawn
+        return {"came_back": r.came_back, "dropped": r.dropped, "waiting": r.pending()}
+
     def resources_conserved(self) -> bool:
-        """delivered + in the arena + carried == total, at this tick."""
+        """delivered (and not back) + in the arena + carried == total, at this tick."""
         carried = int(np.count_nonzero(self.carried))
-        return self.delivered + int(self.in_arena.sum()) + carried == len(self.resources)
+        gone = self.delivered if self.respawn is None else self.respawn.pending()
+        return gone + int(self.in_arena.sum()) + carried == len(self.resources)
 
     def _in_nest(self) -> np.ndarray:
         return np.abs(self.z) <= self.p.world.nest_radius_m
@@ -240,17 +256,27 @@ class World:
         dropping = self.in_nest & self.carried
         if np.count_nonzero(dropping):
             for i in dropping.nonzero()[0]:
+                if self.respawn is not None:
+                    self.respawn.delivered(self.tick, int(self.carrying[i]))
                 self.carrying[i] = -1
                 self.carried[i] = False
                 self.tally.delivery_ticks.append(self.tick)
                 self.tally.delivery_robots.append(int(i))
                 self._delivered[i] = True
             events |= dropping
+        if self.respawn is not None:
+            self._come_back()
         due = ((self.wake_tick <= self.tick) | events & self.alive).nonzero()[0]
         if self.links is None or not (self.late_wakes or self.links.active("observations")):
             # no wake can be lost or late: each is observed now, in id order (as through the links)
             return {i: self._observe(i) for i in due.tolist()}
         return self._through_links(due)
+
+    def _come_back(self) -> None:
+        """Resources back in the arena this tick (world.respawn)."""
+        for k, place in self.respawn.back(self.tick, self._layout, self.resources[self.in_arena]):
+            self.resources[k] = self._sensed[k] = place
+            self.in_arena[k] = True
 
     def _through_links(self, due) -> dict[int, Observation]:
         """Wakes through the link layer: a lost one is retried next tick (the body keeps its

@@ -50,6 +50,16 @@ def place_random(count: int, half: float, rng: np.random.Generator, free=None) -
     raise PlacementError(f"resources: could not place {count} random resources in the arena")
 
 
+def place_one(half: float, rng: np.random.Generator, placed: np.ndarray, free=None, tries: int = MAX_TRIES):
+    """One more position by the random rule (clear of the nest, spaced from ``placed``,
+    an (m, 2) array, and ``free``), or None if ``tries`` draws found none."""
+    for _ in range(tries):
+        p = rng.uniform(-half, half, size=2)
+        if _clear_of_nest(p) and _spaced(p[None, :], placed) and (free is None or free(p[None, :])):
+            return p
+    return None
+
+
 def _near_square(n: int) -> tuple[int, int]:
     """Columns and rows of a near-square lattice holding n (48/4 = 12 -> 4 x 3)."""
     cols = math.ceil(math.sqrt(n))

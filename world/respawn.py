@@ -1,0 +1,89 @@
+"""Resources that come back (``world.respawn``), so that a trial can run for a fixed time
+and be measured as a rate.
+
+The world keeps ``resources`` slots; a delivered resource's slot is free until it comes
+back: ``in_place`` at the place it was first laid, ``random`` at a free place drawn by
+the random distribution's rule, each ``respawn_delay_s`` after its delivery; or, with
+``poisson``, a delivered resource is gone and new ones arrive at exponential gaps of
+mean 60 / ``arrivals_per_min`` s, each taking a free slot (an arrival that finds none
+is counted and dropped: at most ``resources`` are out at once). Every place is drawn
+from the trial's respawn stream (protocol.seeds.respawn_rng), so the other streams draw
+what they drew without it.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+
+from protocol.scenario import Scenario
+from protocol.seeds import respawn_rng
+from world import distributions
+
+PLACE_TRIES = 1000  # draws for a free place a tick; none found: tried again next tick
+
+
+class Respawn:
+    def __init__(self, scenario: Scenario, half: float, free=None):
+        w, dt = scenario.params.world, scenario.params.world.tick_s
+        self.mode = w.respawn
+        self.half, self.free = half, free
+        self.delay = round(w.respawn_delay_s / dt)
+        self.rng = respawn_rng(scenario)
+        self.due: deque[tuple[int, int]] = deque()  # (tick, slot) in the order they come due
+        self.slots: deque[int] = deque()  # poisson: free slots, in the order they were freed
+        self.dt = dt
+        self.gap_s = 60.0 / w.arrivals_per_min if w.arrivals_per_min > 0 else float("inf")
+        self.next_s = self._gap() if self.mode == "poisson" else float("inf")
+        self.came_back = 0  # resources back in the arena (respawned or arrived)
+        self.dropped = 0  # poisson arrivals that found no free slot
+
+    def _gap(self) -> float:
+        return float(self.rng.exponential(self.gap_s)) if self.gap_s != float("inf") else float("inf")
+
+    def delivered(self, tick: int, slot: int) -> None:
+        if self.mode == "poisson":
+            self.slots.append(slot)
+        else:
+            self.due.append((tick + self.delay, slot))
+
+    def back(self, tick: int, layout: np.ndarray, out: np.ndarray) -> list[tuple[int, complex]]:
+        """The (slot, place) of each resource back in the arena at ``tick``; ``layout``
+        holds each slot's first place, ``out`` the places of those in the arena now."""
+        if self.mode == "poisson":
+            return self._arrivals(tick, out)
+        back = []
+        while self.due and self.due[0][0] <= tick:
+            slot = self.due[0][1]
+            place = complex(layout[slot]) if self.mode == "in_place" else self._place(out, back)
+            if place is None:
+                break  # no free place this tick: it and those after it wait for the next
+            self.due.popleft()
+            back.append((slot, place))
+        self.came_back += len(back)
+        return back
+
+    def _arrivals(self, tick: int, out: np.ndarray) -> list[tuple[int, complex]]:
+        back = []
+        while self.next_s <= tick * self.dt:
+            if not self.slots:
+                self.dropped += 1
+            else:
+                place = self._place(out, back)
+                if place is None:
+                    break  # tried again next tick
+                back.append((self.slots.popleft(), place))
+            self.next_s += self._gap()
+        self.came_back += len(back)
+        return back
+
+    def _place(self, out: np.ndarray, back) -> complex | None:
+        placed = np.concatenate([out, np.array([p for _, p in back], dtype=complex)])
+        xy = np.stack([placed.real, placed.imag], axis=1)
+        p = distributions.place_one(self.half, self.rng, xy, self.free, PLACE_TRIES)
+        return None if p is None else complex(p[0], p[1])
+
+    def pending(self) -> int:
+        """Delivered resources not back yet (their slots)."""
+        return len(self.due) + len(self.slots)
