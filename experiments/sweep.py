@@ -83,12 +83,27 @@ def run_one(scenario: Scenario, harness: str = "inprocess") -> dict[str, Any]:
     return record
 
 
+# a record's fields kept as JSON text in a row: maps, and rows of mixed types
+JSON_FIELDS = ("overrides", "obstacles", "deliveries", "counters", "lives", "audit", "controller_params")
+JSON_FIELDS += ("server_params",)
+
+
 def flat_row(trial: Trial, record: dict[str, Any], sweep: str) -> dict[str, Any]:
     row = {
         k: v for k, v in record.items() if k not in ("overrides", "counters", "server", "processes", "robot_counters")
     }
     # as JSON text: a map, or rows of mixed types ([tick, what, robot]), are no Parquet column
-    for field in ("overrides", "obstacles", "counters", "lives", "audit", "controller_params", "server_params"):
+    fields = (
+        "overrides",
+        "obstacles",
+        "deliveries",
+        "counters",
+        "lives",
+        "audit",
+        "controller_params",
+        "server_params",
+    )
+    for field in fields:
         if field in record:
             row[field] = json.dumps(record[field], sort_keys=True)
     for field in ("completion_time_s", "last_pickup_s"):  # a float column whatever finishes first

@@ -24,6 +24,8 @@ def build_record(
     *,
     delivery_ticks: list[int],
     delivery_robots: list[int],
+    delivery_boots: list[int],
+    delivery_from: list[complex],
     pickup_ticks: list[int],
     distance_m: float,
     sim_steps: int,
@@ -61,6 +63,11 @@ def build_record(
         "fraction_times_s": fraction_times(times, total),
         "collection_times_s": times,
         "collected_by": list(delivery_robots),  # the robot of each delivery, in their order
+        # each delivery: [time_s, robot, its boot (0: its first), where the resource lay: x, y]
+        "deliveries": [
+            [t, r, b, round(z.real, 6), round(z.imag, 6)]
+            for t, r, b, z in zip(times, delivery_robots, delivery_boots, delivery_from)
+        ],
         "distance_m": round(distance_m, 6),
         "oracle_s": round(oracle_s, 6),
         "sim_steps": sim_steps,

@@ -42,6 +42,8 @@ class Tally:
 
     delivery_ticks: list[int] = field(default_factory=list)
     delivery_robots: list[int] = field(default_factory=list)  # who made each delivery
+    delivery_boots: list[int] = field(default_factory=list)  # ... in which of its boots (0: the first)
+    delivery_from: list[complex] = field(default_factory=list)  # ... of the resource that lay where
     pickup_ticks: list[int] = field(default_factory=list)
     wakes: int = 0
     drops: int = 0  # resources dropped by a dead body
@@ -150,6 +152,8 @@ class World:
         self._arrived = np.zeros(self.n, dtype=bool)
         self._delivered = np.zeros(self.n, dtype=bool)
         self.left_start = np.zeros(self.n, dtype=bool)  # has had a set-point since time 0
+        self.boots = np.zeros(self.n, dtype=np.int64)  # each body's brain: 0, then one more each restart
+        self.picked_from = np.zeros(self.n, dtype=complex)  # where the resource carried lay
         self.tally = Tally()
         self.respawn = (
             None if p.world.respawn == "none" else Respawn(scenario, self.forage_half, placement_rule(scenario))
@@ -181,6 +185,8 @@ class World:
         return {
             "delivery_ticks": self.tally.delivery_ticks,
             "delivery_robots": self.tally.delivery_robots,
+            "delivery_boots": self.tally.delivery_boots,
+            "delivery_from": self.tally.delivery_from,
             "pickup_ticks": self.tally.pickup_ticks,
             "distance_m": float(self.distance.sum()),
             "sim_steps": self.tick,
@@ -262,6 +268,8 @@ class World:
                 self.carried[i] = False
                 self.tally.delivery_ticks.append(self.tick)
                 self.tally.delivery_robots.append(int(i))
+                self.tally.delivery_boots.append(int(self.boots[i]))
+                self.tally.delivery_from.append(complex(self.picked_from[i]))
                 self._delivered[i] = True
             events |= dropping
         if self.respawn is not None:
@@ -339,6 +347,7 @@ class World:
         self._sensed[k] = FAR
         self.carrying[i] = k
         self.carried[i] = True
+        self.picked_from[i] = self.resources[k]
         self.tally.pickup_ticks.append(self.tick)
         centre = zi if s.density_at == "robot" else complex(self.resources[k])
         return True, 1 + sensing.count_within(centre, self._sensed, s.density_radius_m)
@@ -395,6 +404,7 @@ class World:
     def revive(self, rid: int) -> None:
         """A restarted brain takes the same body over; it is woken at the next tick."""
         self.alive[rid] = True
+        self.boots[rid] += 1
         self.trails.forget(rid)
         self.wake_tick[rid] = self.tick + 1
         self.sense[rid] = False
