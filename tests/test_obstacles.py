@@ -18,7 +18,7 @@ from dashboard import plot
 from dashboard.render import render_map
 from dashboard.state import DashState
 from deploy.launcher import Launcher
-from experiments.engine import Trial
+from experiments.engine import Trial, run_trial
 from forage.cli import main
 from protocol.obstacles import THICKNESS_M, Obstacles, covered_cells, obstacles_of
 from protocol.scenario import Scenario, ScenarioError, load_scenario, scenario_from_mapping
@@ -157,13 +157,11 @@ def test_the_server_never_centres_a_block_on_a_covered_cell():
 
 @pytest.mark.slow
 def test_the_two_room_example_runs_and_its_robots_pass_the_door():
-    trial = Trial(load_scenario(TWO_ROOMS).replace(time_limit_s=1500.0).with_overrides(**{"world.respawn": "none"}))
-    north = trial.world.resources.imag > 2.1  # the room beyond the door
-    while not trial.finished:
-        trial.tick()
-    record = trial.record(0.0)
-    assert north.sum() > 10 and (~trial.world.in_arena[north]).sum() > north.sum() // 2
-    assert record["obstacles"] == [o.to_dict() for o in trial.scenario.obstacles]
+    sc = load_scenario(TWO_ROOMS).replace(time_limit_s=1500.0)
+    record = run_trial(sc)
+    beyond = [d for d in record["deliveries"] if d[4] > 2.1]  # taken in the room beyond the door
+    assert len(beyond) > 10 and record["respawned"] > 0
+    assert record["obstacles"] == [o.to_dict() for o in sc.obstacles]
 
 
 def test_the_picture_the_film_and_the_dashboard_draw_the_obstacles(tmp_path):
