@@ -35,6 +35,7 @@ from protocol import security
 from protocol.scenario import Scenario
 from protocol.timing import LOCKSTEP_DEADLINE_S, WORLD_GRACE_S, Clock
 from robot_agent.registry import check
+from world import hooks
 from world.core import check_placement
 
 # how many nice levels the robots run below the world and the server (--robot-nice); 0,
@@ -72,6 +73,7 @@ class Launcher:
         self.scenario = scenario
         self.controller = check(scenario)  # an unusable controller: one line, no process started
         self.strategy = strategies.check(scenario)  # and an unusable server strategy
+        hooks.check(scenario)  # and an unusable world hook
         check_placement(scenario)  # and resources that cannot be placed
         self.plan = host  # one host of several (deploy.host_agent); None: this machine runs it all
         self.host_name = host.name if host else security.LOCAL_HOST

@@ -39,6 +39,7 @@ from protocol.record import build_record
 from protocol.scenario import Scenario
 from protocol.seeds import FIRST_ROBOT, LAYOUT, SERVER, WORLD, robot_rng, streams
 from robot_agent.registry import check, make_brain
+from world import hooks
 from world.core import World
 
 Progress = Callable[[int, int], None]  # (tick, delivered)
@@ -64,6 +65,7 @@ class Trial:
     def __init__(self, scenario: Scenario):
         self.controller = check(scenario)  # a clear error before any work
         self.strategy = strategies.check(scenario)
+        hooks.check(scenario)
         rngs = streams(scenario)
         self.scenario = scenario
         faults = scenario.params.faults

@@ -29,6 +29,7 @@ from protocol.scenario import (
     ScenarioError,
 )
 from robot_agent import registry
+from world.hooks import HookFault
 
 FLUSH_S = 5.0
 
@@ -40,6 +41,9 @@ def run_guarded(scenario: Scenario, harness: str = "inprocess") -> dict[str, Any
         record = run_one(scenario, harness)
     except Exception as exc:  # any failure of one trial is that trial's row, not the sweep's end
         return failed(scenario, exc)
+    if record.get("world_fault"):  # the world's hook failed: the run ended there
+        f = record["world_fault"]
+        return failed(scenario, HookFault(f["hook"], f["tick"], f["cause"]))
     faults = record.get("brain_faults")
     if faults and scenario.params.faults.brain_fault == "stop":  # the run ended there: a failed trial
         f = faults[0]
@@ -58,7 +62,7 @@ def failed(scenario: Scenario, exc: BaseException) -> dict[str, Any]:
         "collected": 0,
         "censored": True,
         # a brain's fault says itself (robot, tick, kind, cause); anything else, its type too
-        "error": (str(exc) if isinstance(exc, BrainFault) else f"{type(exc).__name__}: {exc}")[:500],
+        "error": (str(exc) if isinstance(exc, (BrainFault, HookFault)) else f"{type(exc).__name__}: {exc}")[:500],
     }
 
 
@@ -83,27 +87,17 @@ def run_one(scenario: Scenario, harness: str = "inprocess") -> dict[str, Any]:
     return record
 
 
-# a record's fields kept as JSON text in a row: maps, and rows of mixed types
+# a record's fields kept as JSON text in a row: a map, or rows of mixed types ([tick, what,
+# robot]), is no Parquet column
 JSON_FIELDS = ("overrides", "obstacles", "deliveries", "counters", "lives", "audit", "controller_params")
-JSON_FIELDS += ("server_params",)
+JSON_FIELDS += ("server_params", "hook_params", "hook_measures", "world_fault", "series")
 
 
 def flat_row(trial: Trial, record: dict[str, Any], sweep: str) -> dict[str, Any]:
     row = {
         k: v for k, v in record.items() if k not in ("overrides", "counters", "server", "processes", "robot_counters")
     }
-    # as JSON text: a map, or rows of mixed types ([tick, what, robot]), are no Parquet column
-    fields = (
-        "overrides",
-        "obstacles",
-        "deliveries",
-        "counters",
-        "lives",
-        "audit",
-        "controller_params",
-        "server_params",
-    )
-    for field in fields:
+    for field in JSON_FIELDS:
         if field in record:
             row[field] = json.dumps(record[field], sort_keys=True)
     for field in ("completion_time_s", "last_pickup_s"):  # a float column whatever finishes first

@@ -36,6 +36,7 @@ from protocol.scenario import (
     scenario_from_mapping,
 )
 from robot_agent.registry import check, typed
+from world import hooks
 
 SWEEP_KEYS = {
     "name": str,
@@ -214,6 +215,7 @@ def _check_trials(sweep: Sweep) -> None:
             scenario = apply_coords(sweep.base, coords, 0)
             check(scenario)
             strategies.check(scenario)
+            hooks.check(scenario)
         except ScenarioError as exc:
             where = ", ".join(f"{k} = {v!r}" for k, v in coords)
             raise ScenarioError(f"{exc} (the trials with {where})" if where else str(exc)) from None

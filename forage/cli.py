@@ -14,7 +14,7 @@ from typing import Any
 from forage.hosts import add_host_commands
 from forage.options import Parser, above, add_scenario_options, new_file, scenario_from_args
 from forage.trace_commands import add_plot_command, add_series_command
-from forage.up import add_up_command, said_brain_faults
+from forage.up import add_up_command, needs_samples, said_brain_faults, wrote_series
 from forage.watch import add_dash_commands, add_echo_command
 from protocol.scenario import PRESETS, ScenarioError, parameter_doc, parameter_names
 
@@ -37,8 +37,10 @@ def cmd_sim(args: argparse.Namespace) -> int:
     from experiments.engine import run_trial
 
     scenario = scenario_from_args(args)
+    needs_samples("forage sim", args, scenario)
     if args.json:
         record = run_trial(scenario, trace=args.trace)
+        wrote_series(args, record)
         print(json.dumps(record))
         return said_brain_faults("forage sim", record)
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
@@ -58,6 +60,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
             bar.update(task, completed=delivered, sim=tick * dt)
 
         record = run_trial(scenario, progress=progress, trace=args.trace)
+    wrote_series(args, record)
     print_summary(record)
     return said_brain_faults("forage sim", record)
 
@@ -172,6 +175,17 @@ def cmd_report(args: argparse.Namespace) -> int:
     except ResultsError as exc:
         print(f"forage report: {exc}", file=sys.stderr)
         return 2
+    if args.over_time:
+        import pandas as pd
+
+        from experiments import measures
+
+        try:
+            series = measures.of_sweep(pd.concat([pd.read_parquet(p) for p in args.results], ignore_index=True))
+            made += [measures.over_time(series, m, out / f"over_time_{m}.png") for m in args.over_time]
+        except measures.SeriesError as exc:
+            print(f"forage report: {exc}", file=sys.stderr)
+            return 2
     show = fidelity.rich_table if "world" in table else rate_report.rich_table if "per_robot" in table else rich_table
     title = " + ".join(args.results)
     if "base" in table:  # unlike runs: a table each
@@ -240,6 +254,7 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument(
         "--trace", metavar="FILE", type=new_file, help="also write the run as forage up --trace does (for replay, plot)"
     )
+    sim.add_argument("--series", metavar="FILE", type=new_file, help="write the measures over time (world.sample_s)")
     sim.set_defaults(func=cmd_sim)
     params = sub.add_parser("params", help="list every parameter with its default")
     params.add_argument("--algorithm", metavar="NAME", help="also list this controller plugin's own parameters")
@@ -270,6 +285,13 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("results", nargs="+", help="Parquet files read as one; ARGoS runs among them: compare simulators")
     rep.add_argument("--out-dir")
     rep.add_argument("--no-plots", action="store_true")
+    rep.add_argument(
+        "--over-time",
+        metavar="MEASURE",
+        action="append",
+        default=[],
+        help="also draw this measure over time for each group (a sweep with world.sample_s)",
+    )
     rep.set_defaults(func=cmd_report)
     chk = sub.add_parser("check-controller", help="check a controller before trusting its results")
     chk.add_argument("name", help="a built-in, an installed plugin or package.module:Class")

@@ -47,8 +47,12 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
 
 def add_series_command(sub) -> None:
-    series = sub.add_parser("series", help="a trace's time series as Parquet: one row per robot and frame")
-    series.add_argument("trace", help="a trace of forage up --trace")
+    series = sub.add_parser(
+        "series", help="a trace's time series as Parquet (one row per robot and frame), or a sweep's measures over time"
+    )
+    series.add_argument(
+        "trace", help="a trace of forage up --trace, or a sweep's results (.parquet) with world.sample_s"
+    )
     series.add_argument("--out", type=new_file, help="the Parquet file (default: TRACE with .parquet)")
     series.add_argument(
         "--every", type=above(0, inclusive=True), default=1.0, metavar="S", help="at most a frame per S simulated s"
@@ -59,6 +63,9 @@ def add_series_command(sub) -> None:
 def cmd_series(args: argparse.Namespace) -> int:
     from dashboard.replay import TraceError
     from dashboard.series import robot_series
+
+    if args.trace.endswith(".parquet"):
+        return _measures(args)
 
     cut: list[int] = []
     try:
@@ -73,4 +80,20 @@ def cmd_series(args: argparse.Namespace) -> int:
     if cut:
         print(f"forage series: {args.trace}: cut off after t = {end:,.0f} s ({CUT_OFF.format(cut[0])})")
         return 1
+    return 0
+
+
+def _measures(args: argparse.Namespace) -> int:
+    """A sweep's results: their measures over time as one long table (experiments.measures)."""
+    from experiments import measures
+
+    try:
+        frame = measures.read(args.trace)
+    except (OSError, ValueError) as exc:
+        print(f"forage series: {args.trace}: {exc}", file=sys.stderr)
+        return 2
+    out = args.out or str(Path(args.trace).with_suffix(".series.parquet"))
+    frame.to_parquet(out, index=False)
+    trials = frame["trial_key"].nunique() if "trial_key" in frame else 1
+    print(f"forage series: {out}: {len(frame):,} samples of {trials} trials, to t = {frame['time_s'].max():,.0f} s")
     return 0

@@ -49,6 +49,7 @@ def add_up_options(up: argparse.ArgumentParser) -> None:
     up.add_argument("--no-dash", action="store_true", help="print progress lines instead")
     up.add_argument("--json", action="store_true", help="print exactly one JSON run record")
     up.add_argument("--trace", metavar="FILE", type=new_file, help="record telemetry and grid for replay")
+    up.add_argument("--series", metavar="FILE", type=new_file, help="write the measures over time (world.sample_s)")
     up.add_argument("--faults", metavar="FILE", help="fault plan: a [faults] table of faults.*")
     up.add_argument(
         "--insecure",
@@ -72,6 +73,7 @@ def cmd_up(args: argparse.Namespace) -> int:
     scenario = scenario_from_args(args)
     if args.faults:
         scenario = load_fault_plan(args.faults, scenario)
+    needs_samples("forage up", args, scenario)
     try:
         deployment = load_deployment(args.deploy) if args.deploy else None
     except DeploymentError as exc:
@@ -112,6 +114,7 @@ def cmd_up(args: argparse.Namespace) -> int:
         monitor.finish(record, wait=False)
     finally:
         monitor.close()
+    wrote_series(args, record)
     print_record(record, args.json)
     code = code or said_brain_faults("forage up", record)
     if code == 130:
@@ -126,10 +129,28 @@ def cmd_up(args: argparse.Namespace) -> int:
     return code
 
 
+def needs_samples(command: str, args: argparse.Namespace, scenario) -> None:
+    """--series wants samples: refused at the door if the scenario takes none."""
+    if getattr(args, "series", None) and not scenario.params.world.sample_s > 0:
+        from protocol.scenario import ScenarioError
+
+        raise ScenarioError(f"{command} --series: the scenario takes no samples; set world.sample_s (e.g. 30)")
+
+
+def wrote_series(args: argparse.Namespace, record: dict[str, Any]) -> None:
+    if getattr(args, "series", None) and record.get("series"):
+        from experiments import measures
+
+        measures.write(record, args.series)
+
+
 def said_brain_faults(command: str, record: dict[str, Any]) -> int:
     """A run in which a brain failed: one line for each on stderr (naming the robot and
     the cause), and exit 1; else 0."""
     faults = record.get("brain_faults", [])
+    if record.get("world_fault"):
+        print(f"{command}: {record['ended_by']}", file=sys.stderr)
+        return 1
     if not faults:
         return 0
     f, others = faults[0], sorted({g["robot"] for g in faults[1:]})

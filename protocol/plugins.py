@@ -95,7 +95,8 @@ class Kind:
 
     def unknown(self, name: str, what: str) -> PluginError:
         names = ", ".join(self.installed())
-        return PluginError(f"{self.what} {name!r}: {what} (installed: {names}; or package.module:Class)")
+        known = f"installed: {names}" if names else "none installed"
+        return PluginError(f"{self.what} {name!r}: {what} ({known}; or package.module:Class)")
 
     def refuse_rivals(self, name: str) -> None:
         """One line if ``name`` is claimed twice: by a built-in and an installed

@@ -35,6 +35,7 @@ def build_record(
     oracle_s: float,
     controller: dict[str, Any] | None = None,
     respawn: dict[str, int] | None = None,
+    world: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """The record of one trial; ``controller``: what a plugin's record carries of it
     (robot_agent.registry; a built-in's record carries nothing more)."""
@@ -75,6 +76,7 @@ def build_record(
         "wall_s": wall_s,
         "counters": dict(sorted(counters.items())),
         **(rates(scenario, len(times), sim_steps * dt, respawn) if respawn is not None else {}),
+        **(world or {}),  # a world hook's fields and the measures over time (world.core)
         **provenance(),
         **(controller or {}),
     }

@@ -28,7 +28,8 @@ DISTRIBUTIONS = ("random", "clustered", "powerlaw")
 PRESETS = ("paper", "canonical")
 PLUGIN = "plugin"  # the group of a controller plugin's own parameters (``plugin.<name>``)
 STRATEGY = "strategy"  # the group of a server strategy plugin's own (``strategy.<name>``)
-OPEN_GROUPS = (PLUGIN, STRATEGY)  # their names are the plugin's to declare, not this schema's
+HOOK = "hook"  # the group of a world hook's own (``hook.<name>``)
+OPEN_GROUPS = (PLUGIN, STRATEGY, HOOK)  # their names are the plugin's to declare, not this schema's
 
 
 def _in_open_group(name: str) -> bool:
@@ -72,6 +73,8 @@ class WorldParams:
         choices=("none", "in_place", "random", "poisson"),
     )
     respawn_delay_s: float = _p(0.0, "respawn in_place or random: this long after its delivery", 0.0, 1e6)
+    hook: str = _p("", "a world hook (forage_api.world): an installed one's name or package.module:Class")
+    sample_s: float = _p(0.0, "record the measures over time every this many simulated seconds (0: not)", 0.0, 1e6)
     arrivals_per_min: float = _p(
         1.0,
         "respawn poisson: new resources a minute, at random free places (at most `resources` out at once)",

@@ -13,6 +13,7 @@ from protocol.scenario import Scenario
 
 LAYOUT, WORLD, SERVER, FIRST_ROBOT = 0, 1, 2, 3
 RESPAWN = 1_000_000  # a stream of its own past every robot's (at most 1024)
+HOOK = RESPAWN + 1  # the world hook's
 
 
 def _children(sc: Scenario) -> list[np.random.SeedSequence]:
@@ -29,12 +30,22 @@ def streams(sc: Scenario) -> list[np.random.Generator]:
     return [np.random.default_rng(c) for c in _children(sc)]
 
 
-def respawn_rng(sc: Scenario) -> np.random.Generator:
-    """The stream that places resources coming back (world.respawn): a child of the
-    trial's root no other stream is, so the others draw what they drew without it."""
+def _own_child(sc: Scenario, key: int) -> np.random.Generator:
+    """A child of the trial's root that no other stream is, so the others draw what they
+    drew without it."""
     replicate = sc.params.world.replicate
     root = np.random.SeedSequence([sc.seed, replicate] if replicate else sc.seed)
-    return np.random.default_rng(np.random.SeedSequence(root.entropy, spawn_key=(RESPAWN,)))
+    return np.random.default_rng(np.random.SeedSequence(root.entropy, spawn_key=(key,)))
+
+
+def respawn_rng(sc: Scenario) -> np.random.Generator:
+    """The stream that places resources coming back (world.respawn)."""
+    return _own_child(sc, RESPAWN)
+
+
+def hook_rng(sc: Scenario) -> np.random.Generator:
+    """The world hook's stream (world.hook)."""
+    return _own_child(sc, HOOK)
 
 
 def robot_rng(sc: Scenario, robot_id: int, boot: int = 0) -> np.random.Generator:

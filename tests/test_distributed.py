@@ -125,6 +125,16 @@ def test_a_lockstep_run_of_the_two_room_world_gives_the_inprocess_record(root):
     assert record["counters"].get("stalls", 0) == 0
 
 
+def test_a_lockstep_run_with_a_world_hook_gives_the_inprocess_record_and_its_series(root):
+    """The hook runs in the world's process at the tick's one point, from its own stream;
+    the samples come from the world's clock: both equal the engine's, sample for sample."""
+    sc = load_scenario(root / "examples" / "worlds" / "moving_patch.toml").replace(time_limit_s=600.0)
+    _, record = deploy(sc, deadline_s=LOCKSTEP_EQUALITY_DEADLINE_S)
+    expected = behaviour(run_trial(sc))
+    assert {k: record[k] for k in expected} == expected
+    assert len(expected["series"]) == 21 and expected["hook_removed"] > 0 and expected["world_fault"] is None
+
+
 def test_a_test_callback_that_raises_stops_the_run_and_fails_the_test():
     """A monitor's failure never decides a run; a test's callback is not a monitor."""
 

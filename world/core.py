@@ -23,11 +23,13 @@ from protocol.messages import Command, NestTruth, Observation
 from protocol.obstacles import Obstacles
 from protocol.scenario import Scenario, layout_points
 from protocol.seeds import LAYOUT, streams
-from world import cpfa_argos_layouts, distributions, sensing
+from world import cpfa_argos_layouts, distributions, hooks, sensing
 from world.argos_body import ArgosBody
 from world.firmware import Firmware
+from world.hooks import Hooked, HookFault
 from world.physics import WALL_RADIUS_M, Physics
 from world.respawn import Respawn
+from world.series import Sampler
 from world.trails import Trails
 
 NEVER = 2**62
@@ -162,6 +164,19 @@ class World:
         self.links = links if links is not None and (links.active("observations") or links.active("commands")) else None
         self.late_wakes: list[tuple[int, int, Observation]] = []
         self.late_cmds: list[tuple[int, int, Command]] = []
+        self.ended_by: str | None = None  # a world hook ended the trial, or failed
+        self.world_fault: dict | None = None
+        self.free_slots: list[int] = []  # slots a hook may fill: delivered with nothing to bring them back, or removed
+        self.added = self.removed = self.adds_refused = 0  # a hook's resources
+        w = p.world
+        self.sampler = Sampler(w.sample_s, w.tick_s, self.trails.grid.n**2) if w.sample_s > 0 else None
+        self.hook = None
+        if w.hook:
+            try:
+                self.hook = Hooked(scenario)
+            except HookFault as fault:
+                self._hook_failed(fault)
+        self._hook_and_sample("start")
 
     # -- ground truth -------------------------------------------------------
     @property
@@ -170,8 +185,15 @@ class World:
 
     @property
     def done(self) -> bool:
-        """Every resource delivered (never, when they come back: such a trial runs its time)."""
-        return self.respawn is None and self.delivered == len(self.resources)
+        """Every resource delivered (never, when they come back: such a trial runs its time
+        or until its hook ends it), or the world hook ended the trial."""
+        if self.ended_by is not None:
+            return True
+        if self.respawn is not None:
+            return False
+        if self.hook is None:
+            return self.delivered == len(self.resources)
+        return not (self.in_arena.any() or self.carried.any())  # a hook's may have come and gone
 
     def oracle_s(self) -> float:
         """The oracle lower bound for this layout (world.oracle)."""
@@ -192,16 +214,31 @@ class World:
             "sim_steps": self.tick,
             "oracle_s": self.oracle_s(),
             **({} if self.respawn is None else {"respawn": self._respawn_outcome()}),
+            **self._world_outcome(),
         }
+
+    def _world_outcome(self) -> dict:
+        """What a record holds of the hook and the measures over time (nothing without them)."""
+        out: dict = {}
+        if self.scenario.params.world.hook:
+            world = hooks.check(self.scenario).record_fields(self.scenario)
+            world.update(ended_by=self.ended_by, world_fault=self.world_fault, hook_added=self.added)
+            world.update(hook_removed=self.removed, hook_adds_refused=self.adds_refused)
+            world["hook_measures"] = dict(self.hook.measures) if self.hook is not None else {}
+            out["world"] = world
+        if self.sampler is not None:
+            out.setdefault("world", {})["series"] = self.sampler.rows
+        return out
 
     def _respawn_outcome(self) -> dict:
         r = self.respawn
         return {"came_back": r.came_back, "dropped": r.dropped, "waiting": r.pending()}
 
     def resources_conserved(self) -> bool:
-        """delivered (and not back) + in the arena + carried == total, at this tick."""
+        """delivered or removed (and not back) + in the arena + carried == total, at this tick."""
         carried = int(np.count_nonzero(self.carried))
-        gone = self.delivered if self.respawn is None else self.respawn.pending()
+        back = (self.respawn.came_back if self.respawn is not None else 0) + self.added
+        gone = self.delivered + self.removed - back
         return gone + int(self.in_arena.sum()) + carried == len(self.resources)
 
     def _in_nest(self) -> np.ndarray:
@@ -261,24 +298,94 @@ class World:
             self._arrived |= arrived
         dropping = self.in_nest & self.carried
         if np.count_nonzero(dropping):
-            for i in dropping.nonzero()[0]:
-                if self.respawn is not None:
-                    self.respawn.delivered(self.tick, int(self.carrying[i]))
-                self.carrying[i] = -1
-                self.carried[i] = False
-                self.tally.delivery_ticks.append(self.tick)
-                self.tally.delivery_robots.append(int(i))
-                self.tally.delivery_boots.append(int(self.boots[i]))
-                self.tally.delivery_from.append(complex(self.picked_from[i]))
-                self._delivered[i] = True
+            self._deliver(dropping.nonzero()[0])
             events |= dropping
         if self.respawn is not None:
             self._come_back()
+        if self.hook is not None or self.sampler is not None:
+            self._hook_and_sample("tick")
         due = ((self.wake_tick <= self.tick) | events & self.alive).nonzero()[0]
         if self.links is None or not (self.late_wakes or self.links.active("observations")):
             # no wake can be lost or late: each is observed now, in id order (as through the links)
             return {i: self._observe(i) for i in due.tolist()}
         return self._through_links(due)
+
+    def _deliver(self, robots) -> None:
+        """What the robots standing in the nest carried is delivered, in robot-id order."""
+        for i in robots:
+            if self.respawn is not None:
+                self.respawn.delivered(self.tick, int(self.carrying[i]))
+            elif self.hook is not None:
+                self.free_slots.append(int(self.carrying[i]))
+            self.carrying[i] = -1
+            self.carried[i] = False
+            self.tally.delivery_ticks.append(self.tick)
+            self.tally.delivery_robots.append(int(i))
+            self.tally.delivery_boots.append(int(self.boots[i]))
+            self.tally.delivery_from.append(complex(self.picked_from[i]))
+            self._delivered[i] = True
+
+    # -- the world hook and the measures over time ----------------------------------
+    def _hook_and_sample(self, what: str) -> None:
+        if self.hook is not None and self.ended_by is None:
+            try:
+                self._apply_asks(self.hook.call(what, self._state()))
+            except HookFault as fault:
+                self._hook_failed(fault)
+        if self.sampler is not None and self.sampler.due(self.tick):
+            self.sampler.sample(self, self.hook.measures if self.hook is not None else {})
+
+    def _state(self):
+        from forage_api.world import WorldState
+
+        out = np.flatnonzero(self.in_arena)
+        return WorldState(
+            self.tick,
+            self.tick * self.p.world.tick_s,
+            np.column_stack([self.z.real, self.z.imag]),
+            self.carried.copy(),
+            self.alive.copy(),
+            tuple(self.states),
+            np.column_stack([self.resources[out].real, self.resources[out].imag]),
+            out,
+            self.delivered,
+            len(self.free_slots) + (len(self.respawn.slots) if self.respawn is not None else 0),
+        )
+
+    def _apply_asks(self, asks) -> None:
+        """What the hook asked, in order; what cannot be is the hook's fault."""
+        for kind, value in asks:
+            if kind == "end":
+                self.ended_by = f"world hook: {value}"
+            elif kind == "remove":
+                if not (0 <= value < len(self.resources)) or not self.in_arena[value]:
+                    raise HookFault(self.hook.name, self.tick, f"remove({value}): no resource out in that slot")
+                self.in_arena[value] = False
+                self._sensed[value] = FAR
+                self.free_slots.append(value)
+                self.removed += 1
+            else:
+                self._add(complex(*value))
+
+    def _add(self, z: complex) -> None:
+        h = self.forage_half
+        if abs(z.real) > h or abs(z.imag) > h or (self.obstacles and self.obstacles.inside(np.array([z]))[0]):
+            where = f"add({z.real}, {z.imag})"
+            raise HookFault(self.hook.name, self.tick, f"{where}: outside the forage range or in an obstacle")
+        if self.free_slots:
+            k = self.free_slots.pop(0)
+        elif self.respawn is not None and self.respawn.slots:
+            k = self.respawn.slots.popleft()  # poisson: the hook's arrival takes a free slot
+        else:
+            self.adds_refused += 1
+            return
+        self.resources[k] = self._sensed[k] = z
+        self.in_arena[k] = True
+        self.added += 1
+
+    def _hook_failed(self, fault: HookFault) -> None:
+        self.world_fault = fault.as_row()
+        self.ended_by = str(fault)
 
     def _come_back(self) -> None:
         """Resources back in the arena this tick (world.respawn)."""

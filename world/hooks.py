@@ -1,0 +1,116 @@
+"""Finding a world hook (``world.hook``: an installed entry point of group
+``swarm_forage.worlds`` or ``module:Class``) and running it for the world core.
+
+The world calls ``Hooked.start`` and ``Hooked.tick`` (world.core, at the points
+forage_api.world names); what the hook asks is handed back to the world to apply, and a
+hook that raises or asks what cannot be is a ``HookFault``: the world records it and
+ends the trial.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from forage_api import Param
+from forage_api.brain import world_of
+from forage_api.params import resolve as resolve_params
+from forage_api.world import MAX_MEASURES, HookSetup, WorldState
+from protocol.plugins import Found, Kind, PluginError
+from protocol.scenario import HOOK, Scenario, plugin_overrides
+from protocol.seeds import hook_rng
+
+HOOKS = Kind("swarm_forage.worlds", "world.hook", "world hook")  # no built-ins
+
+
+class HookFault(Exception):
+    """A world hook that failed at a tick: what the record keeps, and its one line."""
+
+    def __init__(self, name: str, tick: int, cause: str):
+        super().__init__(f"world hook {name!r} failed at tick {tick}: {cause}")
+        self.name, self.tick, self.cause = name, tick, cause
+
+    def as_row(self) -> dict[str, Any]:
+        return {"hook": self.name, "tick": self.tick, "cause": self.cause}
+
+
+@dataclass(frozen=True)
+class Hook(Found):
+    @property
+    def declared(self) -> tuple[Param, ...]:
+        return tuple(getattr(self.cls, "PARAMS", ()))
+
+    def params(self, scenario: Scenario):
+        return resolve_params(self.declared, plugin_overrides(scenario.overrides, HOOK), repr(self.name), HOOK)
+
+    def record_fields(self, scenario: Scenario) -> dict[str, Any]:
+        return {
+            "hook": self.name,
+            "hook_dist": self.dist,
+            "hook_version": self.version,
+            "hook_source": self.source,
+            "hook_params": self.params(scenario)._asdict(),
+        }
+
+
+_RESOLVED: dict[str, Hook] = {}
+
+
+def check(scenario: Scenario) -> Hook | None:
+    """The scenario's hook, its parameters checked (None: it has none)."""
+    name = scenario.params.world.hook
+    given = plugin_overrides(scenario.overrides, HOOK)
+    if not name:
+        if given:
+            raise PluginError(f"{HOOK}.{next(iter(given))}: no world.hook is named to take it")
+        return None
+    if name not in _RESOLVED:
+        found = HOOKS.find(name)
+        if not callable(getattr(found.cls, "tick", None)) and not callable(getattr(found.cls, "start", None)):
+            raise HOOKS.unknown(name, f"{found.cls.__name__} has neither start(state) nor tick(state)")
+        declared = getattr(found.cls, "PARAMS", ())
+        if not isinstance(declared, tuple) or not all(isinstance(p, Param) for p in declared):
+            raise HOOKS.unknown(name, f"{found.cls.__name__}.PARAMS must be a tuple of forage_api.Param")
+        _RESOLVED[name] = Hook(found.name, found.cls, found.dist, found.version, found.root)
+    hook = _RESOLVED[name]
+    hook.params(scenario)
+    return hook
+
+
+class Hooked:
+    """One trial's hook: built from the scenario, called by the world, its asks checked."""
+
+    def __init__(self, scenario: Scenario):
+        self.found = check(scenario)
+        self.name = self.found.name
+        params = self.found.params(scenario)
+        try:
+            self.hook = self.found.cls(HookSetup(world_of(scenario), hook_rng(scenario), params))
+        except Exception as exc:
+            raise HookFault(self.name, 0, f"building it failed: {type(exc).__name__}: {exc}") from None
+        self.measures: dict[str, float] = {}
+
+    def call(self, what: str, state: WorldState) -> list[tuple[str, Any]]:
+        """The hook's ``what`` (start or tick) on ``state``: what it asked, checked."""
+        fn = getattr(self.hook, what, None)
+        if fn is None:
+            return []
+        try:
+            fn(state)
+        except Exception as exc:
+            raise HookFault(self.name, state.tick, f"{what}() raised {type(exc).__name__}: {exc}") from None
+        out = []
+        for kind, value in state.asked:
+            if kind == "measure":
+                name, v = value
+                if not math.isfinite(v):
+                    raise HookFault(self.name, state.tick, f"measure {name!r} is {v}, not a finite number")
+                if name not in self.measures and len(self.measures) >= MAX_MEASURES:
+                    raise HookFault(self.name, state.tick, f"more than {MAX_MEASURES} measures")
+                self.measures[name] = v
+            elif kind == "add" and not all(map(math.isfinite, value)):
+                raise HookFault(self.name, state.tick, f"add({value[0]}, {value[1]}): not a finite position")
+            else:
+                out.append((kind, value))
+        return out
