@@ -212,6 +212,18 @@ def render_progress(state: DashState) -> Panel:
         else ""
     )
     keys = "q quit · p pause · g grid" + (" · n step · ] [ seek 60 s · + / - speed" if state.replay_speed else "")
+    sc = state.scenario
+    if sc is not None and sc.params.world.respawn != "none":  # a run of fixed time: its rate
+        minutes, limit = t["time_s"] / 60, sc.time_limit_s
+        rate = f"{done / minutes:.2f} a minute" if minutes > 0 else "-"
+        body = Group(
+            Text(
+                f"{paused}delivered {done} ({rate}; they come back)   t = {t['time_s']:,.0f} of {limit:,.0f} s   {pace}"
+            ),
+            Text(tenths or "no tenth reached yet", style="dim"),
+            ProgressBar(total=limit, completed=min(t["time_s"], limit), width=None),
+        )
+        return Panel(body, title="replay: " + plain(state.run) if state.replay_speed else "collection", subtitle=keys)
     share = f"{done * 100 // total}%"  # floored: 43 of 48 is 89 %, not 90
     body = Group(
         Text(f"{paused}delivered {done}/{total} ({share})   t = {t['time_s']:,.0f} s   {pace}{eta}{status}"),

@@ -126,3 +126,20 @@ def test_a_sweep_of_a_respawn_scenario_is_reported_as_rates_with_their_statistic
     assert gcfa["ratio_lo"] <= gcfa["ratio"] <= gcfa["ratio_hi"] and 0 <= gcfa["p_holm"] <= 1
     text = (out / "report.md").read_text()
     assert "deliveries/min" in text and f"{gcfa['ratio']:.2f} [{gcfa['ratio_lo']:.2f}-{gcfa['ratio_hi']:.2f}]" in text
+
+
+def test_the_dashboard_shows_a_respawning_run_s_rate_and_its_clock():
+    import io
+
+    from rich.console import Console
+
+    from dashboard.render import render_progress
+    from dashboard.state import DashState
+
+    state = DashState(scenario=respawning("random"))
+    state.on_telemetry({"wall_s": 1.0, "time_s": 300.0, "total": 12, "delivered": 30, "tick_s": 0.0625, "robots": []})
+    console = Console(file=io.StringIO(), width=120, record=True)
+    console.print(render_progress(state))
+    text = console.export_text()
+    assert "delivered 30 (6.00 a minute; they come back)" in text and "t = 300 of 600 s" in text
+    assert "30/12" not in text
