@@ -24,7 +24,7 @@ class Board(VisitationGrid):
         self.pheromones = Pheromones(p.cpfa.pheromone_decay, p.pheromone.min_weight, p.pheromone.max_waypoints)
         self._reserved: list[tuple[int, int]] = []  # of the request at hand
         self._laid: Waypoint | None = None
-        self.covered = covered_cells(scenario.obstacles, scenario.arena_m, scenario.cell_m)  # [ix, iy]
+        self.covered = covered_cells(scenario.shapes, scenario.arena_m, scenario.cell_m)  # [ix, iy]
 
     def centre_of(self, cell: tuple[int, int]) -> tuple[float, float]:
         h = self.arena_m / 2

@@ -172,9 +172,10 @@ def picture(run: Run, out: str | Path, size_in: float = 8.0, dpi: int = 120) -> 
     ax.add_patch(
         plt.Circle((0, 0), run.nest_radius_m, facecolor="red", edgecolor="black", alpha=0.8, zorder=5, label="nest")
     )
-    ax.plot([half - 1.3, half - 0.3], [-half + 0.3] * 2, color="black", lw=3)
-    ax.text(half - 0.8, -half + 0.45, "1 m", ha="center", fontsize=9)
-    ax.set(xlim=(-half, half), ylim=(-half, half), aspect="equal", xlabel="x (m)", ylabel="y (m)")
+    x0, x1, y0, y1 = view(run)
+    ax.plot([x1 - 1.3, x1 - 0.3], [y0 + 0.3] * 2, color="black", lw=3)
+    ax.text(x1 - 0.8, y0 + 0.45, "1 m", ha="center", fontsize=9)
+    ax.set(xlim=(x0, x1), ylim=(y0, y1), aspect="equal", xlabel="x (m)", ylabel="y (m)")
     ax.set_title(title(run))
     ax.legend(loc="upper left", fontsize=8, framealpha=0.85)
     out = Path(out)
@@ -183,10 +184,31 @@ def picture(run: Run, out: str | Path, size_in: float = 8.0, dpi: int = 120) -> 
     return out
 
 
-def draw_obstacles(ax, scenario, label: str | None = None) -> None:
-    """The scenario's obstacles (protocol.obstacles), solid, above the grid's heat map."""
-    import matplotlib.patches as patches
+def view(run: Run) -> tuple[float, float, float, float]:
+    """What a picture shows (x0, x1, y0, y1): the arena's square, or its boundary's extent
+    with a little room around it."""
+    sc, h = run.scenario, run.half
+    if sc is None or sc.boundary is None:
+        return -h, h, -h, h
+    x0, y0, x1, y1 = sc.boundary.extent()
+    pad = 0.5
+    return max(-h, x0 - pad), min(h, x1 + pad), max(-h, y0 - pad), min(h, y1 + pad)
 
+
+def draw_obstacles(ax, scenario, label: str | None = None) -> None:
+    """The scenario's obstacles (protocol.obstacles), solid, above the grid's heat map; and
+    what lies outside its boundary, shaded, the boundary's edge drawn."""
+    import matplotlib.patches as patches
+    from matplotlib.path import Path as Outline
+
+    if scenario is not None and scenario.boundary is not None:
+        h = scenario.arena_m / 2
+        square = [(-h, -h), (h, -h), (h, h), (-h, h), (-h, -h)]
+        inner = list(reversed(scenario.boundary.points)) + [scenario.boundary.points[-1]]
+        codes = [Outline.MOVETO] + [Outline.LINETO] * 3 + [Outline.CLOSEPOLY]
+        codes += [Outline.MOVETO] + [Outline.LINETO] * (len(inner) - 2) + [Outline.CLOSEPOLY]
+        outside = Outline(square + inner, codes)
+        ax.add_patch(patches.PathPatch(outside, facecolor="silver", edgecolor="black", lw=1.2, zorder=4))
     for k, o in enumerate(scenario.obstacles if scenario is not None else ()):
         style = {"facecolor": "dimgrey", "edgecolor": "black", "lw": 0.8, "zorder": 4}
         style["label"] = label if k == 0 else None
@@ -222,7 +244,8 @@ def film(run: Run, out: str | Path, frames: int = 100, fps: int = 10, size_in: f
     picks = picks[picks < len(times)]
     half = run.half
     fig, ax = plt.subplots(figsize=(size_in, size_in * 1.08), dpi=80, layout="constrained")
-    ax.set(xlim=(-half, half), ylim=(-half, half), aspect="equal", xlabel="x (m)", ylabel="y (m)")
+    x0, x1, y0, y1 = view(run)
+    ax.set(xlim=(x0, x1), ylim=(y0, y1), aspect="equal", xlabel="x (m)", ylabel="y (m)")
     top = max((int(c.max()) for _, c in run.grids), default=1) or 1
     heat = ax.imshow(
         np.zeros((1, 1)), origin="lower", extent=(-half, half, -half, half), cmap="Greys", alpha=0.45, vmin=0, vmax=top

@@ -74,8 +74,9 @@ def render_map(state: DashState, width: int, height: int) -> Panel:
     robots = [(r, *glyph_of("dead" if not r["alive"] else r["state"], others)) for r in state.robots()]
     heat = state.show_grid and state.grid is not None
     top = max((v + r for v, r in zip(state.grid["visits"], state.grid["reservations"])), default=0) if heat else 0
-    obstacles = state.scenario.obstacles if state.scenario is not None else ()
-    lines = textwrap.wrap(_legend(others, heat, top, bool(obstacles)), cols)
+    sc = state.scenario
+    walls = (sc.obstacles, sc.boundary) if sc is not None else ((), None)
+    lines = textwrap.wrap(_legend(others, heat, top, bool(walls[0]) or walls[1] is not None), cols)
     legend = Text("\n".join(lines), style="dim")
     rows = max(4, height - 2 - len(lines))
     cells = [[(" ", "") for _ in range(cols)] for _ in range(rows)]
@@ -86,7 +87,7 @@ def render_map(state: DashState, width: int, height: int) -> Panel:
         return min(max(r, 0), rows - 1), min(max(c, 0), cols - 1)
 
     bg = _heat_map(state.grid, rows, cols, half) if state.show_grid and state.grid is not None else None
-    for r, c in obstacle_cells(obstacles, rows, cols, half):
+    for r, c in obstacle_cells(*walls, rows, cols, half):
         cells[r][c] = ("█", "grey50")
     nr, nc = at(0.0, 0.0)
     cells[nr][nc] = ("N", "bold white")
@@ -102,15 +103,16 @@ def render_map(state: DashState, width: int, height: int) -> Panel:
 
 
 @functools.lru_cache(maxsize=8)
-def obstacle_cells(obstacles: tuple, rows: int, cols: int, half: float) -> tuple[tuple[int, int], ...]:
-    """The map's character cells an obstacle (protocol.obstacles) lies in or passes through."""
-    if not obstacles:
+def obstacle_cells(obstacles: tuple, boundary, rows: int, cols: int, half: float) -> tuple[tuple[int, int], ...]:
+    """The map's character cells an obstacle (protocol.obstacles) lies in or passes through,
+    and those outside the boundary or on it."""
+    if not obstacles and boundary is None:
         return ()
     w, h = 2 * half / cols, 2 * half / rows
     xs = -half + (np.arange(cols) + 0.5) * w
     ys = half - (np.arange(rows) + 0.5) * h
     z = (xs[None, :] + 1j * ys[:, None]).ravel()  # row by row, as the map is drawn
-    shapes = Obstacles(obstacles)
+    shapes = Obstacles(obstacles, boundary)
     hit = shapes.inside(z) | (shapes.gap(z) <= max(w, h) / 2)
     return tuple((int(k) // cols, int(k) % cols) for k in np.flatnonzero(hit))
 

@@ -55,8 +55,9 @@ def run_guarded(scenario: Scenario, harness: str = "inprocess") -> dict[str, Any
 
 def failed(scenario: Scenario, exc: BaseException) -> dict[str, Any]:
     return {
-        **{k: getattr(scenario, k) for k in SCENARIO_FIELDS if k != "obstacles"},
+        **{k: getattr(scenario, k) for k in SCENARIO_FIELDS if k not in ("obstacles", "boundary")},
         **({"obstacles": [o.to_dict() for o in scenario.obstacles]} if scenario.obstacles else {}),
+        **({"boundary": scenario.boundary.to_dict()} if scenario.boundary is not None else {}),
         "overrides": dict(scenario.overrides),
         "scenario_hash": scenario.hash(),
         "collected": 0,
@@ -89,7 +90,7 @@ def run_one(scenario: Scenario, harness: str = "inprocess") -> dict[str, Any]:
 
 # a record's fields kept as JSON text in a row: a map, or rows of mixed types ([tick, what,
 # robot]), is no Parquet column
-JSON_FIELDS = ("overrides", "obstacles", "deliveries", "counters", "lives", "audit", "controller_params")
+JSON_FIELDS = ("overrides", "obstacles", "boundary", "deliveries", "counters", "lives", "audit", "controller_params")
 JSON_FIELDS += ("server_params", "hook_params", "hook_measures", "world_fault", "series")
 
 

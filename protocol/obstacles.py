@@ -1,11 +1,15 @@
-"""Obstacles in the arena: boxes, circles and polygons, static walls every body meets.
+"""Obstacles in the arena: boxes, circles and polygons, static walls every body meets;
+and the arena's own shape, a boundary inside its square.
 
 A scenario lists them (``[[obstacles]]`` tables: ``box = [x0, y0, x1, y1]``,
 ``circle = [x, y, r]`` or ``polygon = [[x, y], ...]``, metres from the nest centre). A
 box's or polygon's edges are walls ``THICKNESS_M`` in radius, as the arena's own; a
-circle is solid. The world builds them into its physics and its proximity sensors from
-this one ``Obstacles`` geometry, resources are never placed in or against them, and the
-server knows which grid cells they cover (``covered_cells``).
+circle is solid. A ``[boundary]`` table (a box or a polygon) walls the arena in to that
+shape: its edges are walls too, and all outside it is blocked, so that an arena may be a
+rectangle of any proportions or any polygon, with the nest anywhere inside it. The world
+builds them into its physics and its proximity sensors from this one ``Obstacles``
+geometry, resources are never placed in or against them, and the server knows which
+grid cells they cover (``covered_cells``).
 """
 
 from __future__ import annotations
@@ -135,10 +139,33 @@ def obstacles_of(items: Any) -> tuple[Obstacle, ...]:
     return tuple(obstacle_of(item, f"obstacles[{k}]") for k, item in enumerate(items))
 
 
-def check_in_arena(obstacles: tuple[Obstacle, ...], arena_m: float, clear_m: float) -> None:
-    """Each obstacle inside the arena, and none within ``clear_m`` of the nest centre
-    (the nest and the robots' start lattice stay open)."""
+def boundary_of(item: Any) -> Obstacle | None:
+    """A scenario's ``boundary``: a box or a polygon (None: the arena's square alone)."""
+    if item is None or item == {} or item == ():
+        return None
+    shape = obstacle_of(item, "boundary")
+    if shape.kind == "circle":
+        raise ObstacleError("boundary: a box or a polygon (a round arena: a polygon of up to 64 vertices)")
+    return shape
+
+
+def check_in_arena(
+    obstacles: tuple[Obstacle, ...], arena_m: float, clear_m: float, boundary: Obstacle | None = None
+) -> None:
+    """Each obstacle, and the boundary, inside the arena's square, and none within
+    ``clear_m`` of the nest centre (the nest and the robots' start lattice stay open)."""
     h = arena_m / 2
+    centre = np.zeros(1, dtype=complex)
+    if boundary is not None:
+        x0, y0, x1, y1 = boundary.extent()
+        if x0 < -h or y0 < -h or x1 > h or y1 > h:
+            raise ObstacleError(f"boundary: reaches past the arena's square (±{h:g} m): make arena_m larger")
+        edges = Obstacles((), boundary)
+        if edges.inside(centre)[0] or edges.gap(centre)[0] < clear_m:
+            raise ObstacleError(
+                f"boundary: the nest must lie inside it, at least {clear_m:.2f} m from its edges "
+                "(the nest and the robots' start lattice must stay open)"
+            )
     shapes = Obstacles(obstacles)
     for k, o in enumerate(obstacles):
         x0, y0, x1, y1 = o.extent()
@@ -153,11 +180,14 @@ def check_in_arena(obstacles: tuple[Obstacle, ...], arena_m: float, clear_m: flo
 
 
 class Obstacles:
-    """The obstacles' geometry over whole arrays of points (complex x + iy)."""
+    """The obstacles' geometry, and the boundary's, over whole arrays of points (complex
+    x + iy): the boundary's edges are walls as an obstacle's are, and outside it counts as
+    inside an obstacle."""
 
-    def __init__(self, obstacles: tuple[Obstacle, ...]):
+    def __init__(self, obstacles: tuple[Obstacle, ...], boundary: Obstacle | None = None):
         self.items = obstacles
-        polys = [o for o in obstacles if o.kind != "circle"]
+        self.boundary = boundary
+        polys = [o for o in obstacles if o.kind != "circle"] + ([boundary] if boundary is not None else [])
         a, b, owner = [], [], []
         for k, o in enumerate(polys):
             pts = [complex(*p) for p in o.points]
@@ -172,7 +202,12 @@ class Obstacles:
         self.r = np.array([o.radius for o in circles], dtype=float)
 
     def __bool__(self) -> bool:
-        return bool(self.items)
+        return bool(self.items) or self.boundary is not None
+
+    @property
+    def walls(self) -> tuple[Obstacle, ...]:
+        """Every shape whose outline is a wall: the obstacles, then the boundary."""
+        return self.items + ((self.boundary,) if self.boundary is not None else ())
 
     def nearest(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """For each point: the distance to the nearest obstacle (an edge's centre line, as
@@ -211,8 +246,9 @@ class Obstacles:
             with np.errstate(divide="ignore", invalid="ignore"):
                 cross_x = ax + (y - ay) * (bx - ax) / (by - ay)
             crossings = spans & (x < cross_x)
-            for k in range(self.polygons):  # even-odd, polygon by polygon
-                inside |= crossings[:, self.owner == k].sum(axis=1) % 2 == 1
+            for k in range(self.polygons):  # even-odd, polygon by polygon (the boundary: outside it)
+                odd = crossings[:, self.owner == k].sum(axis=1) % 2 == 1
+                inside |= ~odd if self.boundary is not None and k == self.polygons - 1 else odd
         if len(self.c):
             inside |= (np.abs(z[:, None] - self.c) < self.r).any(axis=1)
         return inside
@@ -257,12 +293,12 @@ def _ray_discs(q, u, c, r) -> np.ndarray:
     return np.where((disc >= 0) & (hit >= 0), hit, np.inf).min(axis=-1)
 
 
-def covered_cells(obstacles: tuple[Obstacle, ...], arena_m: float, cell_m: float) -> np.ndarray:
+def covered_cells(shapes: Obstacles, arena_m: float, cell_m: float) -> np.ndarray:
     """The grid's cells (an n x n bool array, [ix, iy]) whose centre lies inside an
-    obstacle: no robot can search them."""
+    obstacle or outside the boundary: no robot can search them."""
     n = math.ceil(arena_m / cell_m - 1e-9)
-    if not obstacles:
+    if not shapes:
         return np.zeros((n, n), dtype=bool)
     centres = (np.arange(n) + 0.5) * cell_m - arena_m / 2
     z = (centres[:, None] + 1j * centres[None, :]).ravel()  # [ix, iy] row-major
-    return Obstacles(obstacles).inside(z).reshape(n, n)
+    return shapes.inside(z).reshape(n, n)

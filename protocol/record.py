@@ -55,6 +55,7 @@ def build_record(
         "time_limit_s": scenario.time_limit_s,
         "overrides": dict(scenario.overrides),
         **({"obstacles": [o.to_dict() for o in scenario.obstacles]} if scenario.obstacles else {}),
+        **({"boundary": scenario.boundary.to_dict()} if scenario.boundary is not None else {}),
         "scenario_hash": scenario.hash(),
         "harness": harness,
         "collected": len(times),

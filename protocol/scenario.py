@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from protocol.obstacles import ObstacleError, Obstacles, check_in_arena, obstacles_of
+from protocol.obstacles import ObstacleError, Obstacles, boundary_of, check_in_arena, obstacles_of
 
 DISTRIBUTIONS = ("random", "clustered", "powerlaw")
 PRESETS = ("paper", "canonical")
@@ -491,6 +491,7 @@ class Scenario:
     overrides: tuple[tuple[str, Any], ...] = ()
     server: str = ""  # the server strategy (central_server.strategies); "": the algorithm's own
     obstacles: tuple = ()  # protocol.obstacles: boxes, circles and polygons in the arena
+    boundary: Any = None  # protocol.obstacles: the arena's shape inside its square, a box or a polygon
 
     def __post_init__(self) -> None:
         _check_number("arena_m", self.arena_m, 2.0, 200.0)
@@ -525,27 +526,37 @@ class Scenario:
 
     def _check_obstacles(self) -> None:
         try:
-            obstacles = obstacles_of(self.obstacles)
+            obstacles, boundary = obstacles_of(self.obstacles), boundary_of(self.boundary)
             object.__setattr__(self, "obstacles", obstacles)
-            if not obstacles:
+            object.__setattr__(self, "boundary", boundary)
+            object.__setattr__(self, "_shapes", Obstacles(obstacles, boundary))
+            if not self.shapes:
                 return
             p = self.params
             cols = math.ceil(math.sqrt(self.robots))
             lattice = (cols - 1) / 2 * p.robot.start_spacing_m * math.sqrt(2) + p.robot.radius_m
-            check_in_arena(obstacles, self.arena_m, max(p.world.nest_radius_m, lattice) + 2 * p.robot.radius_m)
+            clear = max(p.world.nest_radius_m, lattice) + 2 * p.robot.radius_m
+            check_in_arena(obstacles, self.arena_m, clear, boundary)
         except ObstacleError as exc:
             raise ScenarioError(str(exc)) from None
         if p.world.placement == "cpfa_argos":
             raise ScenarioError("world.placement: cpfa_argos places resources without regard to obstacles")
         if p.world.layout:
             points = np.array([complex(x, y) for x, y in layout_points(p.world.layout)])
-            inside = np.flatnonzero(Obstacles(obstacles).inside(points))
+            inside = np.flatnonzero(self.shapes.inside(points))
             if len(inside):
-                raise ScenarioError(f"world.layout: position {int(inside[0])} lies inside an obstacle")
+                raise ScenarioError(
+                    f"world.layout: position {int(inside[0])} lies inside an obstacle or outside the boundary"
+                )
 
     @property
     def params(self) -> Params:
         return self._params  # type: ignore[attr-defined]
+
+    @property
+    def shapes(self) -> Obstacles:
+        """The obstacles' and the boundary's geometry (protocol.obstacles)."""
+        return self._shapes  # type: ignore[attr-defined]
 
     @property
     def plus(self) -> PlusParams | None:
@@ -579,6 +590,10 @@ class Scenario:
             d["obstacles"] = [o.to_dict() for o in self.obstacles]
         else:  # an open arena: as a scenario was before it could hold obstacles
             del d["obstacles"]
+        if self.boundary is not None:
+            d["boundary"] = self.boundary.to_dict()
+        else:  # the square alone: as a scenario was before it could have another shape
+            del d["boundary"]
         return d
 
     def hash(self) -> str:

@@ -209,8 +209,10 @@ def test_summary_is_the_record_in_human_form(recorded):
 def test_forage_up_in_tmux_shows_map_progress_and_robots_and_ends_clean(root, tmp_path):
     session = f"forage-test-{time.monotonic_ns()}"
     trace = tmp_path / "run.trace"
-    cmd = f"cd {root} && {root}/.venv/bin/python -m forage up --robots 6 --arena 8 --resources 14 --seed 2"
-    cmd += f" --trace {trace}; sleep 30"
+    world = tmp_path / "pillar.toml"  # an obstacle the map draws
+    world.write_text("[[obstacles]]\nbox = [1.5, 1.5, 3.5, 2.0]\n")
+    cmd = f"cd {root} && {root}/.venv/bin/python -m forage up --scenario {world} --robots 6 --arena 8 --resources 14"
+    cmd += f" --seed 2 --trace {trace}; sleep 30"
     subprocess.run(["tmux", "new-session", "-d", "-s", session, "-x", "100", "-y", "30", cmd], check=True)
 
     def pane() -> str:
@@ -231,6 +233,7 @@ def test_forage_up_in_tmux_shows_map_progress_and_robots_and_ends_clean(root, tm
         assert shots, pane()
         first = shots[0]
         assert "arena 8 m" in first and "delivered" in first and "robots (6)" in first
+        assert first.count("█") >= 6 and "█=obstacle" in first
         assert len(shots) >= 2 and shots[-1] != shots[0]  # it updates
         while time.monotonic() < deadline and "run summary" not in pane():
             time.sleep(0.5)

@@ -5,6 +5,7 @@ and drawn wherever the arena is."""
 import io
 import json
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -143,7 +144,7 @@ def test_both_sensors_see_an_obstacle_ahead_and_aside(ring):
 
 def test_the_server_never_centres_a_block_on_a_covered_cell():
     sc = Scenario(obstacles=[{"box": [-7.0, -7.0, -2.0, -2.0]}])
-    covered = covered_cells(sc.obstacles, sc.arena_m, sc.cell_m)
+    covered = covered_cells(sc.shapes, sc.arena_m, sc.cell_m)
     assert covered.sum() == 25 and covered[:5, :5].all()
     grid = VisitationGrid(sc.arena_m, sc.cell_m)
     grid.visits[5:, :] = 5
@@ -180,3 +181,36 @@ def test_the_picture_the_film_and_the_dashboard_draw_the_obstacles(tmp_path):
     console.print(render_map(state, 60, 30))
     text = console.export_text()
     assert text.count("█") > 10 and "█=obstacle" in text
+
+
+CORRIDOR = ROOT / "examples" / "worlds" / "corridor.toml"
+
+
+@pytest.mark.parametrize(
+    "boundary, says",
+    [
+        ({"box": [-3.0, -3.0, 20.0, 3.0]}, "boundary: reaches past the arena's square (±17 m)"),
+        ({"box": [-0.5, -3.0, 16.0, 3.0]}, "boundary: the nest must lie inside it, at least 0.89 m from its edges"),
+        ({"box": [2.0, -3.0, 16.0, 3.0]}, "boundary: the nest must lie inside it"),
+        ({"circle": [0.0, 0.0, 5.0]}, "boundary: a box or a polygon"),
+    ],
+)
+def test_a_boundary_that_cannot_be_is_refused_in_one_line(boundary, says):
+    with pytest.raises(ScenarioError, match=re.escape(says)):
+        load_scenario(CORRIDOR).replace(boundary=boundary)
+
+
+def test_a_boundary_shapes_the_arena_for_bodies_resources_and_the_server():
+    sc = load_scenario(CORRIDOR).replace(time_limit_s=300.0)
+    assert scenario_from_mapping(json.loads(json.dumps(sc.to_dict()))) == sc
+    assert "boundary" not in Scenario().to_dict() and sc.hash() != sc.replace(boundary=None).hash()
+    covered = covered_cells(sc.shapes, sc.arena_m, sc.cell_m)
+    assert covered.sum() == 34 * 34 - 20 * 6  # every cell outside the 20 x 6 m rectangle
+    trial = Trial(sc)
+    inside = ~sc.shapes.inside(trial.world.resources)
+    assert inside.all() and (trial.world.resources.real > -3).all()
+    while not trial.finished:
+        trial.tick()
+        assert not sc.shapes.inside(trial.world.z).any()  # no body ever leaves the rectangle
+    board = trial.server.grid
+    assert board.reservations.sum() > 0 and not (board.covered & (board.reservations > 0)).any()

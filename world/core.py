@@ -74,8 +74,8 @@ def place_resources(scenario: Scenario, layout_rng: np.random.Generator) -> np.n
 
 def placement_rule(scenario: Scenario):
     """What a place must be clear of beyond the nest and the other resources: the
-    obstacles, if there are any (None: nothing more)."""
-    return _clear_of(Obstacles(scenario.obstacles)) if scenario.obstacles else None
+    obstacles and what lies outside the boundary, if there are any (None: nothing more)."""
+    return _clear_of(scenario.shapes) if scenario.shapes else None
 
 
 def _clear_of(obstacles: Obstacles):
@@ -123,8 +123,8 @@ class World:
         self._sensed = self.resources.copy()
         starts = start_lattice(self.n, p.robot.start_spacing_m)
         walls = wall_side(scenario)
-        self.obstacles = Obstacles(scenario.obstacles)
-        self.physics = Physics(walls, p.robot.radius_m, starts, scenario.obstacles)
+        self.obstacles = scenario.shapes  # and the boundary
+        self.physics = Physics(walls, p.robot.radius_m, starts, scenario.shapes.walls)
         self.z = self.physics.read()
         self.heading = np.zeros(self.n)  # start heading 0 (docs/model.md)
         if p.robot.body == "argos":
