@@ -32,9 +32,12 @@ def of_record(record: dict[str, Any]) -> pd.DataFrame:
 
 
 def _counts_filled(frame: pd.DataFrame) -> pd.DataFrame:
-    """A state no robot was in at a sample counts 0 there, not missing."""
+    """A state no robot was in at a sample counts 0 there, not missing; each sample's
+    deliveries (rows of mixed types, no Parquet column) as JSON text."""
     states = [c for c in frame.columns if c.startswith("state.")]
     frame[states] = frame[states].fillna(0).astype("int64")
+    if "deliveries" in frame:
+        frame["deliveries"] = [d if isinstance(d, str) else json.dumps(d) for d in frame["deliveries"]]
     return frame
 
 

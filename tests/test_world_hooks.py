@@ -149,7 +149,10 @@ def test_forage_sim_writes_the_series_and_refuses_it_without_samples(tmp_path, c
     out = tmp_path / "s.parquet"
     assert main(["sim", "--robots", "4", "--arena", "6", "--set", "world.sample_s=20", "--series", str(out)]) == 0
     frame = measures.read(out)
-    assert frame["time_s"].iloc[0] == 0.0 and (np.diff(frame["time_s"]) == 20.0).all()
+    gaps = np.diff(frame["time_s"])
+    assert frame["time_s"].iloc[0] == 0.0 and (gaps[:-1] == 20.0).all() and 0 < gaps[-1] <= 20.0  # and its end
+    told = [d for text in frame["deliveries"] for d in json.loads(text)]  # each delivery once, in order
+    assert len(told) == frame["delivered"].iloc[-1] and [d[0] for d in told] == sorted(d[0] for d in told)
     assert main(["sim", "--robots", "4", "--series", str(tmp_path / "t.parquet")]) == 2
     assert "--series: the scenario takes no samples; set world.sample_s" in capsys.readouterr().err
 

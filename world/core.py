@@ -227,6 +227,7 @@ class World:
             world["hook_measures"] = dict(self.hook.measures) if self.hook is not None else {}
             out["world"] = world
         if self.sampler is not None:
+            self.sampler.last(self, self.hook.measures if self.hook is not None else {})
             out.setdefault("world", {})["series"] = self.sampler.rows
         return out
 
