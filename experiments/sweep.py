@@ -29,6 +29,7 @@ from protocol.scenario import (
     ScenarioError,
 )
 from robot_agent import registry
+from world import hooks
 from world.hooks import HookFault
 
 FLUSH_S = 5.0
@@ -158,8 +159,9 @@ def refuse_other_code(frame: pd.DataFrame, out: Path) -> None:
 
 def refuse_other_plugins(frame: pd.DataFrame, out: Path) -> None:
     """A results file holds one version of each plugin's code: a sweep resumed after a
-    controller or server plugin changed would mix two in one file."""
+    controller, server or world hook plugin changed would mix two in one file."""
     kinds = (("controller", "algorithm", registry.resolve), ("server", "server_strategy", strategies.resolve))
+    kinds += (("hook", "hook", hooks.resolve),)
     for prefix, column, resolve in kinds:
         source = f"{prefix}_source"
         if source not in frame or column not in frame:

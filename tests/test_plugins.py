@@ -131,3 +131,37 @@ def test_the_built_ins_are_this_project_s_own_entry_points():
         for name, ref in installed.items():
             found = resolve(name)
             assert found.built_in and found.ref == ref
+
+
+HOOK = """
+__version__ = "2.0"
+
+
+class Counts:
+    def __init__(self, setup):
+        pass
+
+    def tick(self, state):
+        state.measure("out", len(state.slots))
+"""
+
+
+def test_a_sweep_refuses_to_resume_a_file_made_by_another_version_of_a_world_hook(tmp_path, monkeypatch):
+    from experiments.sweep import run_sweep
+    from experiments.sweep_file import load_sweep
+    from protocol.plugins import source_hash
+
+    (tmp_path / "counts.py").write_text(HOOK)
+    (tmp_path / "s.toml").write_text(
+        "seeds = 1\n[base]\nrobots = 2\narena_m = 4.0\nresources = 2\ntime_limit_s = 30.0\n"
+        '[base.params.world]\nhook = "counts:Counts"\n[axes]\nalgorithm = ["cpfa"]\n'
+    )
+    monkeypatch.chdir(tmp_path)
+    sweep = load_sweep(tmp_path / "s.toml")
+    first = run_sweep(sweep, tmp_path / "out.parquet", workers=1)
+    assert list(first["hook_version"]) == ["2.0"] and first["hook_source"].notna().all()
+    assert len(run_sweep(sweep, tmp_path / "out.parquet", workers=1)) == 1  # the same code: resumed
+    (tmp_path / "counts.py").write_text(HOOK + "\n# a change\n")
+    source_hash.cache_clear()
+    with pytest.raises(ScenarioError, match=r"out\.parquet: holds runs of hook 'counts:Counts' 2\.0 \(source "):
+        run_sweep(sweep, tmp_path / "out.parquet", workers=1)

@@ -65,6 +65,13 @@ def check(scenario: Scenario) -> Hook | None:
         if given:
             raise PluginError(f"{HOOK}.{next(iter(given))}: no world.hook is named to take it")
         return None
+    hook = resolve(name)
+    hook.params(scenario)
+    return hook
+
+
+def resolve(name: str) -> Hook:
+    """The hook a name stands for (imported once per process)."""
     if name not in _RESOLVED:
         found = HOOKS.find(name)
         if not callable(getattr(found.cls, "tick", None)) and not callable(getattr(found.cls, "start", None)):
@@ -73,9 +80,7 @@ def check(scenario: Scenario) -> Hook | None:
         if not isinstance(declared, tuple) or not all(isinstance(p, Param) for p in declared):
             raise HOOKS.unknown(name, f"{found.cls.__name__}.PARAMS must be a tuple of forage_api.Param")
         _RESOLVED[name] = Hook(found.name, found.cls, found.dist, found.version, found.root)
-    hook = _RESOLVED[name]
-    hook.params(scenario)
-    return hook
+    return _RESOLVED[name]
 
 
 class Hooked:
