@@ -34,7 +34,7 @@ from world.trails import Trails
 
 NEVER = 2**62
 NO_WALLS_M = 1e6  # world.walls off: the walls stand so far out that nothing meets them
-FAR = complex(1e9, 1e9)
+FAR = sensing.FAR
 DROP_AHEAD_M = 0.15  # a dead body's load lands this far ahead of its centre (decided)
 
 
@@ -330,59 +330,11 @@ class World:
     def _hook_and_sample(self, what: str) -> None:
         if self.hook is not None and self.ended_by is None:
             try:
-                self._apply_asks(self.hook.call(what, self._state()))
+                self.hook.run(what, self)
             except HookFault as fault:
                 self._hook_failed(fault)
         if self.sampler is not None and self.sampler.due(self.tick):
             self.sampler.sample(self, self.hook.measures if self.hook is not None else {})
-
-    def _state(self):
-        from forage_api.world import WorldState
-
-        out = np.flatnonzero(self.in_arena)
-        return WorldState(
-            self.tick,
-            self.tick * self.p.world.tick_s,
-            np.column_stack([self.z.real, self.z.imag]),
-            self.carried.copy(),
-            self.alive.copy(),
-            tuple(self.states),
-            np.column_stack([self.resources[out].real, self.resources[out].imag]),
-            out,
-            self.delivered,
-            len(self.free_slots) + (len(self.respawn.slots) if self.respawn is not None else 0),
-        )
-
-    def _apply_asks(self, asks) -> None:
-        """What the hook asked, in order; what cannot be is the hook's fault."""
-        for kind, value in asks:
-            if kind == "end":
-                self.ended_by = f"world hook: {value}"
-            elif kind == "remove":
-                if not (0 <= value < len(self.resources)) or not self.in_arena[value]:
-                    raise HookFault(self.hook.name, self.tick, f"remove({value}): no resource out in that slot")
-                self.in_arena[value] = False
-                self._sensed[value] = FAR
-                self.free_slots.append(value)
-                self.removed += 1
-            else:
-                self._add(complex(*value))
-
-    def _add(self, z: complex) -> None:
-        h = self.forage_half
-        if abs(z.real) > h or abs(z.imag) > h or (self.obstacles and self.obstacles.inside(np.array([z]))[0]):
-            where = f"add({z.real}, {z.imag})"
-            raise HookFault(self.hook.name, self.tick, f"{where}: outside the forage range or in an obstacle")
-        if self.free_slots:
-            k = self.free_slots.pop(0)
-        elif self.respawn is not None and self.respawn.slots:
-            k = self.respawn.slots.popleft()  # poisson: the hook's arrival takes a free slot
-        else:
-            self.adds_refused += 1
-            return
-        self.resources[k] = self._sensed[k] = z
-        self.in_arena[k] = True
-        self.added += 1
 
     def _hook_failed(self, fault: HookFault) -> None:
         self.world_fault = fault.as_row()

@@ -13,6 +13,8 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from forage_api import Param
 from forage_api.brain import world_of
 from forage_api.params import resolve as resolve_params
@@ -20,6 +22,7 @@ from forage_api.world import MAX_MEASURES, HookSetup, WorldState
 from protocol.plugins import Found, Kind, PluginError
 from protocol.scenario import HOOK, Scenario, plugin_overrides
 from protocol.seeds import hook_rng
+from world.sensing import FAR
 
 HOOKS = Kind("swarm_forage.worlds", "world.hook", "world hook")  # no built-ins
 
@@ -96,6 +99,41 @@ class Hooked:
             raise HookFault(self.name, 0, f"building it failed: {type(exc).__name__}: {exc}") from None
         self.measures: dict[str, float] = {}
 
+    def run(self, what: str, world) -> None:
+        """The hook's ``what`` (start or tick) on the world (world.core.World) as it stands,
+        and what it asked applied to it, in order."""
+        for kind, value in self.call(what, state_of(world)):
+            if kind == "end":
+                world.ended_by = f"world hook: {value}"
+            elif kind == "remove":
+                self._remove(world, value)
+            else:
+                self._add(world, complex(*value))
+
+    def _remove(self, world, slot: int) -> None:
+        if not (0 <= slot < len(world.resources)) or not world.in_arena[slot]:
+            raise HookFault(self.name, world.tick, f"remove({slot}): no resource out in that slot")
+        world.in_arena[slot] = False
+        world._sensed[slot] = FAR
+        world.free_slots.append(slot)
+        world.removed += 1
+
+    def _add(self, world, z: complex) -> None:
+        h = world.forage_half
+        if abs(z.real) > h or abs(z.imag) > h or (world.obstacles and world.obstacles.inside(np.array([z]))[0]):
+            where = f"add({z.real}, {z.imag})"
+            raise HookFault(self.name, world.tick, f"{where}: outside the forage range or in an obstacle")
+        if world.free_slots:
+            k = world.free_slots.pop(0)
+        elif world.respawn is not None and world.respawn.slots:
+            k = world.respawn.slots.popleft()  # poisson: the hook's arrival takes a free slot
+        else:
+            world.adds_refused += 1
+            return
+        world.resources[k] = world._sensed[k] = z
+        world.in_arena[k] = True
+        world.added += 1
+
     def call(self, what: str, state: WorldState) -> list[tuple[str, Any]]:
         """The hook's ``what`` (start or tick) on ``state``: what it asked, checked."""
         fn = getattr(self.hook, what, None)
@@ -119,3 +157,20 @@ class Hooked:
             else:
                 out.append((kind, value))
         return out
+
+
+def state_of(world) -> WorldState:
+    """What a hook sees of the world (copies of the truth)."""
+    out = np.flatnonzero(world.in_arena)
+    return WorldState(
+        world.tick,
+        world.tick * world.p.world.tick_s,
+        np.column_stack([world.z.real, world.z.imag]),
+        world.carried.copy(),
+        world.alive.copy(),
+        tuple(world.states),
+        np.column_stack([world.resources[out].real, world.resources[out].imag]),
+        out,
+        world.delivered,
+        len(world.free_slots) + (len(world.respawn.slots) if world.respawn is not None else 0),
+    )

@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 
+FAR = complex(1e9, 1e9)  # where a resource out of the arena is kept: beyond every sensor's reach
+
 
 class ProximitySensor:
     """Senses, for every body, the nearest wall, obstacle or body within ``proximity`` of
