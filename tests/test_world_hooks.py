@@ -193,3 +193,11 @@ def test_a_sweep_s_series_join_its_rows_and_are_drawn_over_time_for_two_groups(t
     assert len(measures.read(tmp_path / "long.parquet")) == len(series)
     table, _, _ = report(results)  # respawning: reported as rates
     assert "per_robot" in table
+
+
+def test_the_samples_show_the_faults_in_force():
+    faults = {"faults.server_down_at_s": 100.0, "faults.server_down_s": 200.0, "faults.crash_robots": 2}
+    faults.update({"faults.crash_at_s": 150.0})
+    rows = run_trial(SMALL.with_overrides(**{"world.sample_s": 50.0, **faults}))["series"]
+    assert [r["server_down"] for r in rows[:8]] == [0, 0, 1, 1, 1, 1, 0, 0]  # [100, 300) s
+    assert [r["alive"] for r in rows[:5]] == [6, 6, 6, 6, 4]  # the crash at the end of the 150 s tick

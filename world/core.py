@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from protocol.exchange import FaultSchedule
 from protocol.geometry import GridGeometry
 from protocol.links import LinkLayer
 from protocol.messages import Command, NestTruth, Observation
@@ -169,7 +170,8 @@ class World:
         self.free_slots: list[int] = []  # slots a hook may fill: delivered with nothing to bring them back, or removed
         self.added = self.removed = self.adds_refused = 0  # a hook's resources
         w = p.world
-        self.sampler = Sampler(w.sample_s, w.tick_s, self.trails.grid.n**2) if w.sample_s > 0 else None
+        outage = FaultSchedule.of(scenario) if p.faults.server_down_s > 0 else None
+        self.sampler = Sampler(w.sample_s, w.tick_s, self.trails.grid.n**2, outage) if w.sample_s > 0 else None
         self.hook = None
         if w.hook:
             try:

@@ -2,7 +2,8 @@
 simulated seconds, from its own clock, the same in every harness, and at the trial's end.
 
 Each sample is one row: ``time_s``; ``delivered`` (so far), ``out`` (resources in the
-arena), ``carrying`` and ``alive`` (robots); ``state.<name>``, the robots in each state
+arena), ``carrying`` and ``alive`` (robots: a crash in force shows here); with a server
+outage in the fault plan, ``server_down`` (1 while it is in force); ``state.<name>``, the robots in each state
 their brains last reported; ``coverage``, the share of grid cells a body has stood in
 since time 0; ``wakes`` (observations sent so far) and, with link faults, the link
 layer's observations and commands lost so far (``lost.<family>``); and each measure a world hook recorded
@@ -19,12 +20,15 @@ from typing import Any
 
 import numpy as np
 
+from protocol.exchange import FaultSchedule
+
 MAX_SAMPLES = 100_000
 
 
 class Sampler:
-    def __init__(self, every_s: float, tick_s: float, cells: int):
+    def __init__(self, every_s: float, tick_s: float, cells: int, faults: FaultSchedule | None = None):
         self.every = max(1, round(every_s / tick_s))
+        self.faults = faults  # the fault plan in ticks: the outage in force at a sample
         self.tick_s = tick_s
         self.cells = cells
         self.seen: set[int] = set()  # grid cells a body has stood in
@@ -55,6 +59,8 @@ class Sampler:
             "coverage": round(len(self.seen) / self.cells, 6),
             "wakes": w.tally.wakes,
         }
+        if self.faults is not None:
+            row["server_down"] = int(self.faults.server_down(w.tick))
         row.update({f"state.{s or 'none'}": n for s, n in sorted(Counter(w.states).items())})
         if w.links is not None:  # the world's own families: the same in every harness
             row.update({f"lost.{f}": w.links.counters.get(f"{f}.lost", 0) for f in ("observations", "commands")})
