@@ -2,6 +2,7 @@
 scripts/dashboard_trace.py from a real deployment), and end to end in tmux."""
 
 import json
+import re
 import shutil
 import subprocess
 import time
@@ -206,13 +207,15 @@ def test_summary_is_the_record_in_human_form(recorded):
 
 @pytest.mark.distributed  # real processes, real Zenoh sessions
 @pytest.mark.skipif(shutil.which("tmux") is None, reason="tmux is not installed")
-def test_forage_up_in_tmux_shows_map_progress_and_robots_and_ends_clean(root, tmp_path):
+def test_a_paced_forage_up_in_tmux_shows_map_obstacles_progress_and_robots_and_ends_clean(root, tmp_path):
+    """The main job's screen, on the paced clock (the dashboard reads the world's telemetry
+    alike on both clocks), with a time limit so that it ends in seconds."""
     session = f"forage-test-{time.monotonic_ns()}"
     trace = tmp_path / "run.trace"
     world = tmp_path / "pillar.toml"  # an obstacle the map draws
     world.write_text("[[obstacles]]\nbox = [1.5, 1.5, 3.5, 2.0]\n")
     cmd = f"cd {root} && {root}/.venv/bin/python -m forage up --scenario {world} --robots 6 --arena 8 --resources 14"
-    cmd += f" --seed 2 --trace {trace}; sleep 30"
+    cmd += f" --seed 2 --clock paced --speed 40 --time-limit 400 --trace {trace}; sleep 30"
     subprocess.run(["tmux", "new-session", "-d", "-s", session, "-x", "100", "-y", "30", cmd], check=True)
 
     def pane() -> str:
@@ -232,17 +235,19 @@ def test_forage_up_in_tmux_shows_map_progress_and_robots_and_ends_clean(root, tm
             time.sleep(0.7)
         assert shots, pane()
         first = shots[0]
-        assert "arena 8 m" in first and "delivered" in first and "robots (6)" in first
+        assert "arena 8 m" in first and "delivered" in first and "robots (6)" in first and "40x real time" in first
         assert first.count("█") >= 6 and "█=obstacle" in first
         assert len(shots) >= 2 and shots[-1] != shots[0]  # it updates
         while time.monotonic() < deadline and "run summary" not in pane():
             time.sleep(0.5)
         end = pane()
-        assert "run summary" in end and "14 / 14" in end
+        assert "run summary" in end and "censored at 400 s" in end
         assert "╭" not in end  # the live screen is gone: the terminal is clean
+        collected = re.search(r"collected\s*│\s*(\d+) / 14", end)
+        assert collected, end
         # the trace it recorded replays to the end it showed
         assert {kind for _, kind, _ in frames(str(trace))} == {"scenario", "telemetry", "grid", "procs"}
-        assert replayed(str(trace)).telemetry["delivered"] == 14
+        assert replayed(str(trace)).telemetry["delivered"] == int(collected.group(1))
     finally:
         subprocess.run(["tmux", "kill-session", "-t", session], capture_output=True)
 

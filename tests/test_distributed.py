@@ -117,7 +117,7 @@ def test_lockstep_run_gives_the_inprocess_record(algorithm, distribution, seed, 
 
 def test_a_lockstep_run_of_the_two_room_world_gives_the_inprocess_record(root):
     """Obstacles are the world's: the same walls, sensing and placement in both harnesses."""
-    sc = load_scenario(root / "examples" / "worlds" / "two_rooms.toml").replace(time_limit_s=500.0)
+    sc = load_scenario(root / "examples" / "worlds" / "two_rooms.toml").replace(robots=8, time_limit_s=300.0)
     _, record = deploy(sc, deadline_s=LOCKSTEP_EQUALITY_DEADLINE_S)
     expected = behaviour(run_trial(sc))
     assert {k: record[k] for k in expected} == expected
@@ -128,11 +128,12 @@ def test_a_lockstep_run_of_the_two_room_world_gives_the_inprocess_record(root):
 def test_a_lockstep_run_with_a_world_hook_gives_the_inprocess_record_and_its_series(root):
     """The hook runs in the world's process at the tick's one point, from its own stream;
     the samples come from the world's clock: both equal the engine's, sample for sample."""
-    sc = load_scenario(root / "examples" / "worlds" / "moving_patch.toml").replace(time_limit_s=600.0)
+    sc = load_scenario(root / "examples" / "worlds" / "moving_patch.toml").replace(robots=8, time_limit_s=420.0)
     _, record = deploy(sc, deadline_s=LOCKSTEP_EQUALITY_DEADLINE_S)
     expected = behaviour(run_trial(sc))
     assert {k: record[k] for k in expected} == expected
-    assert len(expected["series"]) == 21 and expected["hook_removed"] > 0 and expected["world_fault"] is None
+    assert len(expected["series"]) == 15 and expected["hook_removed"] > 0 and expected["collected"] > 0
+    assert expected["world_fault"] is None
 
 
 def test_a_test_callback_that_raises_stops_the_run_and_fails_the_test():
