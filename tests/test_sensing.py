@@ -174,7 +174,7 @@ def test_the_ring_equals_its_body_by_body_reading_in_crowds_and_at_walls():
         z = rng.uniform(-0.95, 0.95, 12) + 1j * rng.uniform(-0.95, 0.95, 12)
         heading = rng.uniform(-math.pi, math.pi, 12)
         near = np.ones(12, dtype=bool)
-        got, want = ring._bearings(near, z.real, z.imag, heading, None), ring_one_body_at_a_time(ring, near, z, heading)
+        got, want = ring._bearings(near, z, heading, None), ring_one_body_at_a_time(ring, near, z, heading)
         assert got.keys() == want.keys()
         assert all(math.isclose(got[i], want[i], abs_tol=1e-9) for i in got)
         checked += len(got)

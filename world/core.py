@@ -24,7 +24,7 @@ from protocol.messages import Command, NestTruth, Observation
 from protocol.obstacles import Obstacles
 from protocol.scenario import Scenario, layout_points
 from protocol.seeds import LAYOUT, streams
-from world import cpfa_argos_layouts, distributions, hooks, sensing
+from world import cpfa_argos_layouts, distributions, hooks, kernels, sensing
 from world.argos_body import ArgosBody
 from world.firmware import Firmware
 from world.hooks import Hooked, HookFault
@@ -282,23 +282,17 @@ class World:
         # only a body that can react to an obstacle asks about one: the same answer, cheaper
         near = self.proximity.sense(self.tick, self.z, self.heading, fw.ready_to_avoid(self.tick))
         speed, turn = fw.steer(self.tick, self.heading, near)
-        z0 = self.z
-        self.z = self.physics.step(speed * np.exp(1j * self.heading), dt)
-        heading = self.heading + turn * dt  # a new array: observations hold no views
-        heading += math.pi
-        heading %= 2 * math.pi
-        heading -= math.pi
+        z0, n = self.z, self.n
+        velocity, heading = np.empty(n, dtype=np.complex128), np.empty(n)  # new arrays: observations hold no views
+        kernels.move(speed, self.heading, turn, dt, velocity, heading)
+        self.z = self.physics.step(velocity, dt)
         self.heading = heading
-        self.distance += np.abs(self.z - z0)
         self.trails.update(self.tick, self.z)
-        was_in = self.in_nest
-        self.in_nest = self._in_nest()
-        entered = np.greater(self.in_nest, was_in)
-        if np.count_nonzero(entered):
-            self.nest_visits += entered
-        events = arrived | entered
-        if np.count_nonzero(arrived):
-            self._arrived |= arrived
+        was_in, self.in_nest, events = self.in_nest, np.empty(n, dtype=bool), np.empty(n, dtype=bool)
+        kernels.moved(
+            self.z, z0, self.distance, p.world.nest_radius_m, was_in, self.in_nest, self.nest_visits, arrived,
+            self._arrived, events,
+        )  # fmt: skip
         dropping = self.in_nest & self.carried
         if np.count_nonzero(dropping):
             self._deliver(dropping.nonzero()[0])
@@ -307,7 +301,7 @@ class World:
             self._come_back()
         if self.hook is not None or self.sampler is not None:
             self._hook_and_sample("tick")
-        due = ((self.wake_tick <= self.tick) | events & self.alive).nonzero()[0]
+        due = kernels.due(self.wake_tick, self.tick, events, self.alive)
         if self.links is None or not (self.late_wakes or self.links.active("observations")):
             # no wake can be lost or late: each is observed now, in id order (as through the links)
             return {i: self._observe(i) for i in due.tolist()}

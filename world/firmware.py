@@ -15,8 +15,9 @@ import math
 
 import numpy as np
 
-from protocol.geometry import TWO_PI, wrap
+from protocol.geometry import wrap
 from protocol.scenario import Params
+from world import kernels
 
 
 class Firmware:
@@ -31,6 +32,8 @@ class Firmware:
         self.avoid_heading = np.zeros(n)
         self._avoid_last = -1  # the latest manoeuvre end ever set
         self._bearing_limit = math.radians(params.avoid.bearing_deg)
+        self._dz = np.zeros(n, dtype=np.complex128)  # each body's offset to its set-point, this tick
+        self._dist = np.zeros(n)
 
     def set_point(self, i: int, target, tolerance: float, at: complex = 0j, stop: bool = False) -> None:
         """A new set-point (None: stop where you are). ``at`` and ``stop`` are for the argos
@@ -53,11 +56,8 @@ class Firmware:
 
     def arrive(self, z) -> np.ndarray:
         """Mark the bodies that reached their set-point now, and clear it."""
-        self._dz = dz = self.target - z
-        self._dist = dist = np.abs(dz)
-        arrived = self.has_target & (dist <= self._tol)
-        if np.count_nonzero(arrived):
-            self.has_target &= ~arrived
+        arrived = np.empty(len(z), dtype=bool)
+        kernels.arrive(self.target, z, self.has_target, self._tol, self._dz, self._dist, arrived)
         return arrived
 
     def ready_to_avoid(self, tick: int) -> np.ndarray:
@@ -71,7 +71,6 @@ class Firmware:
         nearest obstacle in range.
         """
         p = self.p.robot
-        dz, dist = self._dz, self._dist
         moving = self.has_target
         for i, b in obstacles.items():  # in body order, for one deterministic rng stream
             if moving[i] and self.avoid_until[i] < tick and abs(b) <= self._bearing_limit:
@@ -82,24 +81,24 @@ class Firmware:
                 end = tick + turn_ticks + round(drive_s / self.dt)
                 self.avoid_until[i] = end
                 self._avoid_last = max(self._avoid_last, end)
-        # math.atan2, not np.arctan2: numpy's AVX-512 arctan2 differs from libm's in the last
-        # bits, and a record must not depend on the machine's instruction set
-        desired = np.array([math.atan2(y, x) for y, x in zip(dz.imag.tolist(), dz.real.tolist())])
-        speed = dist * (1 / self.dt)
-        if self._avoid_last >= tick:  # (an upper bound of avoid_until: halt lowers it)
-            avoiding = self.avoid_until >= tick
-            np.copyto(desired, self.avoid_heading, where=avoiding)
-            np.copyto(speed, p.speed_mps, where=avoiding)
-        err = desired - heading
-        err += math.pi
-        err %= TWO_PI
-        err -= math.pi
-        turn = err * (1 / self.dt)
-        np.minimum(turn, p.turn_rate_rps, out=turn)
-        np.maximum(turn, -p.turn_rate_rps, out=turn)
-        turn *= moving
-        # drive when aligned, never overshooting the set-point within one tick
-        np.minimum(speed, p.speed_mps, out=speed)
-        np.abs(err, out=err)
-        speed *= moving & (err <= p.turn_tolerance_rad)
+        # libm's atan2 (kernels.steer), not np.arctan2: numpy's AVX-512 arctan2 differs from
+        # libm's in the last bits, and a record must not depend on the machine's instruction set
+        speed, turn = np.empty(len(heading)), np.empty(len(heading))
+        any_avoiding = self._avoid_last >= tick  # (an upper bound of avoid_until: halt lowers it)
+        kernels.steer(
+            self._dz,
+            self._dist,
+            heading,
+            moving,
+            self.avoid_until,
+            self.avoid_heading,
+            tick,
+            any_avoiding,
+            self.dt,
+            p.speed_mps,
+            p.turn_rate_rps,
+            p.turn_tolerance_rad,
+            speed,
+            turn,
+        )
         return speed, turn

@@ -6,7 +6,12 @@ import math
 
 import numpy as np
 
+from world import kernels
+
 FAR = complex(1e9, 1e9)  # where a resource out of the arena is kept: beyond every sensor's reach
+NO_GAPS = np.empty(0)  # the kernels' "none": no obstacles, no pairs screened
+NO_PAIRS = np.empty(0, dtype=np.int64)
+NO_OBSTACLE = np.empty((0, 3))
 
 
 class ProximitySensor:
@@ -34,8 +39,7 @@ class ProximitySensor:
         bodies in the boolean mask ``asking`` (all when None)."""
         if tick < self.next_walls and tick < self.next_screen:
             return {}
-        x, y = z.real, z.imag
-        near = self._near_walls(tick, x, y)
+        near = self._near_walls(tick, z)
         pairs = self._nearest_pairs(tick, z) if len(z) > 1 and tick >= self.next_screen else None
         if pairs is not None:
             near |= pairs[2]
@@ -43,63 +47,46 @@ class ProximitySensor:
             near &= asking  # after the schedule above, which must not depend on who asks
         if not np.count_nonzero(near):
             return {}
-        return self._bearings(near, x, y, heading, pairs)
+        return self._bearings(near, z, heading, pairs)
 
-    def _near_walls(self, tick: int, x, y):
-        """Which bodies are within sensing range of a wall; with none, when to look again."""
+    def _near_walls(self, tick: int, z):
+        """Which bodies are within sensing range of a wall or an obstacle; with none, when
+        to look again."""
         r, prox = self.radius, self.proximity
-        wall_gap = self.half - np.maximum(np.abs(x), np.abs(y))
-        if self.obstacles is not None:
-            wall_gap = np.minimum(wall_gap, self.obstacles.gap(x + 1j * y))
-        near = wall_gap <= r + prox
-        if not np.count_nonzero(near):
-            gap = float(wall_gap.min()) - r
-            self.next_walls = tick + max(1, int((gap - prox) / self.max_closing))
+        near = np.empty(len(z), dtype=bool)
+        gaps = NO_GAPS if self.obstacles is None else self.obstacles.gap(z.real + 1j * z.imag)
+        count, least = kernels.near_walls(z, self.half, gaps, r + prox, near)
+        if not count:
+            self.next_walls = tick + max(1, int((least - r - prox) / self.max_closing))
         return near
 
     def _nearest_pairs(self, tick: int, z):
         """(each body's nearest other body, its distance, whether it is within range), and
         when to screen the pairs again."""
-        r, prox = self.radius, self.proximity
-        d = np.abs(z[None, :] - z[:, None])
-        d.flat[:: len(z) + 1] = np.inf  # the diagonal: np.fill_diagonal, without its checks
-        js = d.argmin(axis=1)
-        nearest = d[np.arange(len(z)), js]  # d.min(axis=1), at a third of its cost
-        pair_near = nearest <= 2 * r + prox
-        if np.count_nonzero(pair_near):
+        r, prox, n = self.radius, self.proximity, len(z)
+        js, nearest, pair_near = np.empty(n, dtype=np.int64), np.empty(n), np.empty(n, dtype=bool)
+        count, least = kernels.nearest_pairs(z, 2 * r + prox, js, nearest, pair_near)
+        if count:
             self.next_screen = tick + 1
         else:
-            gap = float(nearest.min()) - 2 * r
-            self.next_screen = tick + max(1, int((gap - prox) / (2 * self.max_closing)))
+            self.next_screen = tick + max(1, int((least - 2 * r - prox) / (2 * self.max_closing)))
         return js, nearest, pair_near
 
-    def _bearings(self, near, x, y, heading, pairs) -> dict[int, float]:
-        """The bearing of the nearest obstacle (wall or body) of each body in ``near``."""
-        r, prox, h = self.radius, self.proximity, self.half
-        found = {}
-        # plain floats from here on: the same values, without a numpy scalar per access
-        xs, ys, hs = x.tolist(), y.tolist(), heading.tolist()
-        if pairs is not None:
-            js, dmin = pairs[0].tolist(), pairs[1].tolist()
-        idx = near.nonzero()[0].tolist()
-        if self.obstacles is not None:  # each one's nearest obstacle point
-            o_gap, o_at = self.obstacles.nearest(x[idx] + 1j * y[idx])
-            nearest_obstacle = dict(zip(idx, zip(o_gap.tolist(), o_at.real.tolist(), o_at.imag.tolist())))
-        for i in idx:
-            xi, yi = xs[i], ys[i]
-            gap, ox, oy = min(((h - xi, h, yi), (xi + h, -h, yi), (h - yi, xi, h), (yi + h, xi, -h)))
-            if self.obstacles is not None and nearest_obstacle[i][0] < gap:
-                gap, ox, oy = nearest_obstacle[i]
-            gap -= r
-            if pairs is not None:
-                dj = dmin[i] - 2 * r
-                if dj < gap:
-                    j = js[i]
-                    gap, ox, oy = dj, xs[j], ys[j]
-            if gap <= prox + 1e-12:
-                b = math.atan2(oy - yi, ox - xi) - hs[i]
-                found[i] = (b + math.pi) % (2 * math.pi) - math.pi
-        return found
+    def _bearings(self, near, z, heading, pairs) -> dict[int, float]:
+        """The bearing of the nearest obstacle (wall, obstacle or body) of each body in ``near``."""
+        obstacle = NO_OBSTACLE
+        if self.obstacles is not None:  # each near one's nearest obstacle point
+            idx = near.nonzero()[0]
+            o_gap, o_at = self.obstacles.nearest(z.real[idx] + 1j * z.imag[idx])
+            obstacle = np.zeros((len(z), 3))
+            obstacle[idx, 0], obstacle[idx, 1], obstacle[idx, 2] = o_gap, o_at.real, o_at.imag
+        with_pairs = pairs is not None
+        js, dmin = (pairs[0], pairs[1]) if with_pairs else (NO_PAIRS, NO_GAPS)
+        found, bearing = np.empty(len(z), dtype=np.int64), np.empty(len(z))
+        k = kernels.bearings(
+            near, z, heading, with_pairs, js, dmin, obstacle, self.radius, self.proximity, self.half, found, bearing
+        )
+        return dict(zip(found[:k].tolist(), bearing[:k].tolist()))
 
 
 def nearest_within(z: complex, points: np.ndarray, r: float) -> int:
@@ -144,9 +131,8 @@ class RingProximitySensor(ProximitySensor):
         self.face = face  # where the walls' faces are (|x| or |y|)
         self.ray_angles = RING_START_RAD + np.arange(RING_RAYS) * (2 * math.pi / RING_RAYS)
 
-    def _bearings(self, near, x, y, heading, pairs) -> dict[int, float]:
+    def _bearings(self, near, z, heading, pairs) -> dict[int, float]:
         r, reach, face = self.radius, self.proximity, self.face
-        z = x + 1j * y
         idx = near.nonzero()[0]
         u = np.exp(1j * (heading[idx, None] + self.ray_angles))  # each ray's direction, a row a body
         q = z[idx, None] + r * u  # where each ray starts, on the body's edge
