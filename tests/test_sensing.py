@@ -179,3 +179,26 @@ def test_the_ring_equals_its_body_by_body_reading_in_crowds_and_at_walls():
         assert all(math.isclose(got[i], want[i], abs_tol=1e-9) for i in got)
         checked += len(got)
     assert checked > 100  # most bodies in these crowds see something
+
+
+def test_the_compiled_screens_give_numpy_s_distances_bit_for_bit_ties_included():
+    """The kernels stand in for numpy's arrays (world/kernels.py): the same nearest body,
+    the lowest index of equals as argmin gives, and the same distance, to the last bit."""
+    from world import kernels
+
+    rng = np.random.default_rng(5)
+    for n in (2, 3, 16, 64, 300):
+        z = rng.uniform(-20, 20, n) + 1j * rng.uniform(-20, 20, n)
+        z[: n // 3] = np.round(z[: n // 3])  # a lattice: equal distances, equal x
+        z[-1] = z[0]  # two bodies on one spot
+        d = np.abs(z[None, :] - z[:, None])
+        d.flat[:: n + 1] = np.inf
+        want_js = d.argmin(axis=1)
+        want = d[np.arange(n), want_js]
+        js, nearest, near = np.empty(n, dtype=np.int64), np.empty(n), np.empty(n, dtype=bool)
+        count, least = kernels.nearest_pairs(z, 1.0, js, nearest, near)
+        assert (js == want_js).all() and (nearest == want).all() and least == want.min()
+        assert (near == (want <= 1.0)).all() and count == int((want <= 1.0).sum())
+        flat = np.abs(z)
+        got = np.array([kernels.cabs(c.real, c.imag) for c in z.tolist()])
+        assert (got == flat).all()

@@ -147,18 +147,31 @@ def due(wake_tick, tick, events, alive):
 
 @njit(cache=True)
 def nearest_pairs(z, reach, js, nearest, near) -> tuple:
-    """Each body's nearest other body (the first of equals, as argmin), its distance, and
-    whether that is within ``reach``; returns (how many are, the least distance)."""
+    """Each body's nearest other body (of equals, the lowest index, as argmin over a row of
+    the distance matrix), its distance, and whether that is within ``reach``; returns (how
+    many are, the least distance).
+
+    Exact without the matrix: the bodies taken in order of x, each one's search stops on
+    either side at the first body whose x alone is farther than the nearest found (a
+    distance is never less than its x part: ``cabs`` is the larger part times a factor of
+    at least 1)."""
     n = len(z)
+    order = np.argsort(z.real, kind="mergesort")
     count, least = 0, math.inf
-    for i in range(n):
-        best, at = math.inf, 0
-        for j in range(n):
-            if j != i:
+    for k in range(n):
+        i = order[k]
+        best, at = math.inf, n
+        for step in (1, -1):
+            m = k + step
+            while 0 <= m < n:
+                j = order[m]
                 d = z[j] - z[i]
+                if abs(d.real) > best:
+                    break
                 dj = cabs(d.real, d.imag)
-                if dj < best:
+                if dj < best or (dj == best and j < at):
                     best, at = dj, j
+                m += step
         js[i], nearest[i] = at, best
         near[i] = best <= reach
         count += near[i]
