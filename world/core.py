@@ -288,15 +288,14 @@ class World:
         self.z = self.physics.step(velocity, dt)
         self.heading = heading
         self.trails.update(self.tick, self.z)
-        was_in, self.in_nest, events = self.in_nest, np.empty(n, dtype=bool), np.empty(n, dtype=bool)
-        kernels.moved(
+        was_in, self.in_nest = self.in_nest, np.empty(n, dtype=bool)
+        dropping, events = np.empty(n, dtype=bool), np.empty(n, dtype=bool)
+        drops = kernels.moved(
             self.z, z0, self.distance, p.world.nest_radius_m, was_in, self.in_nest, self.nest_visits, arrived,
-            self._arrived, events,
+            self._arrived, self.carried, dropping, events,
         )  # fmt: skip
-        dropping = self.in_nest & self.carried
-        if np.count_nonzero(dropping):
+        if drops:
             self._deliver(dropping.nonzero()[0])
-            events |= dropping
         if self.respawn is not None:
             self._come_back()
         if self.hook is not None or self.sampler is not None:

@@ -113,11 +113,14 @@ def move(speed, heading, turn, dt, velocity, turned) -> None:
 
 
 @njit(cache=True)
-def moved(z, z0, distance, nest_radius, was_in, in_nest, nest_visits, arrived, arrived_since, events) -> int:
+def moved(
+    z, z0, distance, nest_radius, was_in, in_nest, nest_visits, arrived, arrived_since, carried, dropping, events
+) -> int:
     """After the physics: each body's distance driven, whether it stands in the nest and
-    entered it now (a nest visit), and its events (arrived or entered); ``arrived_since``
-    keeps an arrival until the brain is told. Returns how many entered."""
-    entered = 0
+    entered it now (a nest visit), whether it drops a load there (``dropping``) and its
+    events (arrived, entered or dropping); ``arrived_since`` keeps an arrival until the
+    brain is told. Returns how many drop a load."""
+    drops = 0
     for i in range(len(z)):
         d = z[i] - z0[i]
         distance[i] += cabs(d.real, d.imag)
@@ -125,11 +128,12 @@ def moved(z, z0, distance, nest_radius, was_in, in_nest, nest_visits, arrived, a
         came = in_nest[i] and not was_in[i]
         if came:
             nest_visits[i] += 1
-            entered += 1
         if arrived[i]:
             arrived_since[i] = True
-        events[i] = arrived[i] or came
-    return entered
+        dropping[i] = in_nest[i] and carried[i]
+        drops += dropping[i]
+        events[i] = arrived[i] or came or dropping[i]
+    return drops
 
 
 @njit(cache=True)
@@ -231,3 +235,35 @@ def bearings(near, z, heading, with_pairs, js, dmin, obstacle, radius, proximity
             bearing[k] = (b + math.pi) % TWO_PI - math.pi
             k += 1
     return k
+
+
+@njit(cache=True)
+def nearest_within(z, points, r) -> int:
+    """The index of the nearest point (the first of equals) if it lies within r of z, or -1."""
+    best, at = math.inf, -1
+    for k in range(len(points)):
+        d = points[k] - z
+        dk = cabs(d.real, d.imag)
+        if dk < best or at < 0:
+            best, at = dk, k
+    return at if at >= 0 and best <= r else -1
+
+
+@njit(cache=True)
+def first_within(z, points, r) -> int:
+    """The index of the first point, in the array's order, within r of z, or -1."""
+    for k in range(len(points)):
+        d = points[k] - z
+        if cabs(d.real, d.imag) <= r:
+            return k
+    return -1
+
+
+@njit(cache=True)
+def count_within(z, points, r) -> int:
+    """How many points lie within r of z."""
+    count = 0
+    for k in range(len(points)):
+        d = points[k] - z
+        count += cabs(d.real, d.imag) <= r
+    return count

@@ -66,6 +66,8 @@ class Physics:
         self._mine = rows  # the batch rows of our bodies (the static body has a row too)
         self._idx = order[rows]  # body index of each of those rows
         self._identity = bool((self._idx == np.arange(self.n)).all())
+        if self._identity and len(rows) and (rows == np.arange(rows[0], rows[0] + len(rows))).all():
+            self._mine = slice(int(rows[0]), int(rows[0]) + len(rows))  # one run of rows: a slice, not a gather
         self._vel = np.zeros(len(order), dtype=np.complex128)  # the static body's stays 0
         self._set_buf = batch.Buffer()
         self._set_buf.set_float_buf(self._vel.view(np.float64))
@@ -115,7 +117,7 @@ class Physics:
         if self._view is None or self._view[0] != arr.arr:  # (re)allocated: a new view
             size = ffi.sizeof("cpFloat") * arr.num
             self._view = (arr.arr, np.frombuffer(ffi.buffer(arr.arr, size), dtype=np.float64).view(np.complex128))
-        z = self._view[1][self._mine]  # fancy indexing copies: the batch buffer is reused
+        z = self._view[1][self._mine].copy()  # a copy: the batch buffer is reused
         if not self._identity:
             z[self._idx] = z.copy()
         return z

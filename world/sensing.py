@@ -91,19 +91,16 @@ class ProximitySensor:
 
 def nearest_within(z: complex, points: np.ndarray, r: float) -> int:
     """Index of the nearest point (complex array) within r of z, or -1."""
-    d = np.abs(points - z)
-    k = int(d.argmin())
-    return k if d[k] <= r else -1
+    return kernels.nearest_within(z, points, r)
 
 
 def first_within(z: complex, points: np.ndarray, r: float) -> int:
     """Index of the first point (complex array) in the array's order within r of z, or -1."""
-    hits = np.flatnonzero(np.abs(points - z) <= r)
-    return int(hits[0]) if len(hits) else -1
+    return kernels.first_within(z, points, r)
 
 
 def count_within(z: complex, points: np.ndarray, r: float) -> int:
-    return int(np.count_nonzero(np.abs(points - z) <= r))
+    return kernels.count_within(z, points, r)
 
 
 # The foot-bot's proximity ring (ARGoS plugins/robots/foot-bot/simulator/footbot_entity.cpp:
