@@ -4,7 +4,10 @@ The other commit is checked out in a temporary directory (``git worktree``); eac
 is a process of its own in one tree or the other (the run's children import that tree's
 code), pairs alternate which tree goes first, so the machine's drift falls on both:
 
-1. in-process engine, the default scenario (GCFA): simulated s per wall s;
+1. in-process engine, the default scenario, GCFA and CPFA: simulated s per wall s; and
+   256 robots (CPFA, the arena grown at the paper's density, 3 resources a robot, 300
+   simulated s): robot-seconds per wall second. Each after a one-second trial in the
+   same process, whose wall time is shown too (the process's one-off start);
 2. lockstep, 16 robots, the default scenario: the world's CPU per message (its CPU time
    while the clock ran, over wakes + answers), and the speed;
 3. paced 1x at 128 robots, GCFA with spread gates: the wake-to-answer p99, and the
@@ -40,9 +43,18 @@ from protocol.scenario import Scenario
 
 kind, seed, limit = sys.argv[1], int(sys.argv[2]), float(sys.argv[3])
 robots, seconds = int(sys.argv[4]), float(sys.argv[5])
-if kind == "inprocess":
-    r = run_trial(Scenario(algorithm="gcfa", seed=seed, time_limit_s=limit))
-    print(json.dumps({"speed": r["sim_time_s"] / r["wall_s"]}))
+if kind.startswith("inprocess"):
+    # a one-second trial first: the process's one-off start (imports, compiled code
+    # loaded), apart from the trial measured, as in a sweep's worker
+    first = run_trial(Scenario(seed=seed, time_limit_s=1.0))["wall_s"]
+if kind in ("inprocess", "inprocess-cpfa"):
+    r = run_trial(Scenario(algorithm="cpfa" if kind.endswith("cpfa") else "gcfa", seed=seed, time_limit_s=limit))
+    print(json.dumps({"speed": r["sim_time_s"] / r["wall_s"], "first_trial_s": first}))
+    sys.exit(0)
+if kind == "inprocess-256":
+    sc = Scenario(algorithm="cpfa", robots=256, arena_m=56.0, resources=768, seed=seed, time_limit_s=300.0)
+    r = run_trial(sc)
+    print(json.dumps({"robot_s": 256 * r["sim_time_s"] / r["wall_s"], "first_trial_s": first}))
     sys.exit(0)
 cpu = WorldCpu()
 if kind == "lockstep":
@@ -113,6 +125,8 @@ def main() -> None:
             trees = {"this": HERE, "base": tree}
             if args.pairs:
                 compare("inprocess", "speed", args.pairs, trees, args)
+                compare("inprocess-cpfa", "speed", args.pairs, trees, args)
+                compare("inprocess-256", "robot_s", args.pairs, trees, args)
                 compare("lockstep", "cpu_us", args.pairs, trees, args)
             if args.paced_pairs:
                 compare("paced", "p99_ms", args.paced_pairs, trees, args)

@@ -267,3 +267,33 @@ def count_within(z, points, r) -> int:
         d = points[k] - z
         count += cabs(d.real, d.imag) <= r
     return count
+
+
+@njit(cache=True)
+def sense(tick, z, heading, asking, schedule, radius, proximity, half, max_closing, work, found, bearing) -> int:
+    """The nearest-obstacle sensor's tick in an arena without obstacles, in one call: the
+    walls' screen, the pairs' screen when it is due, and the bearings of the bodies in
+    ``asking`` that have something within range (into ``found`` and ``bearing``; returns
+    how many). ``schedule`` holds the ticks the two screens are next due at, moved on as
+    world.sensing.ProximitySensor describes; ``work`` is (near, pair_near, js, dmin)."""
+    if tick < schedule[0] and tick < schedule[1]:
+        return 0
+    near, pair_near, js, dmin = work
+    n = len(z)
+    count, least = near_walls(z, half, np.empty(0), radius + proximity, near)
+    if not count:
+        schedule[0] = tick + max(1, int((least - radius - proximity) / max_closing))
+    with_pairs = n > 1 and tick >= schedule[1]
+    if with_pairs:
+        count, least = nearest_pairs(z, 2 * radius + proximity, js, dmin, pair_near)
+        if count:
+            schedule[1] = tick + 1
+        else:
+            schedule[1] = tick + max(1, int((least - 2 * radius - proximity) / (2 * max_closing)))
+    any_near = False
+    for i in range(n):
+        near[i] = (near[i] or (with_pairs and pair_near[i])) and asking[i]
+        any_near = any_near or near[i]
+    if not any_near:
+        return 0
+    return bearings(near, z, heading, with_pairs, js, dmin, np.empty((0, 3)), radius, proximity, half, found, bearing)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy import empty
 
 from world import kernels
 
@@ -18,25 +19,57 @@ class ProximitySensor:
     """Senses, for every body, the nearest wall, obstacle or body within ``proximity`` of
     its surface.
 
-    Body pairs are screened with a full distance matrix only when two bodies could
-    have come that close: after a screen whose closest pair had a surface gap g, no
+    Body pairs are screened (each body's nearest, kernels.nearest_pairs) only when two
+    bodies could have come that close: after a screen whose closest pair had a surface gap g, no
     pair can close in on ``proximity`` for (g - proximity) / (2 * max_closing) ticks.
     The walls and obstacles likewise, with (g - proximity) / max_closing. The answer is the
     same as screening every tick, at a fraction of the cost.
     """
 
+    FUSED = True  # its bearings are kernels.bearings: without obstacles, kernels.sense does the tick
+
     def __init__(self, radius: float, proximity: float, half: float, max_step: float, obstacles=None):
+        self._schedule = np.zeros(2, dtype=np.int64)
+        self._work = None
         self.radius = radius
         self.proximity = proximity
         self.half = half
         self.obstacles = obstacles if obstacles else None  # protocol.obstacles.Obstacles
         self.max_closing = 2.0 * max_step  # bodies can be pushed: a margin of 2 on their speed
-        self.next_screen = 0
+        self.next_screen = 0  # (held in _schedule, which kernels.sense moves on)
         self.next_walls = 0
+
+    @property
+    def next_walls(self) -> int:
+        return int(self._schedule[0])
+
+    @next_walls.setter
+    def next_walls(self, tick: int) -> None:
+        self._schedule[0] = tick
+
+    @property
+    def next_screen(self) -> int:
+        return int(self._schedule[1])
+
+    @next_screen.setter
+    def next_screen(self, tick: int) -> None:
+        self._schedule[1] = tick
 
     def sense(self, tick: int, z, heading, asking=None) -> dict[int, float]:
         """{body index: bearing of its nearest obstacle relative to its heading}, for the
         bodies in the boolean mask ``asking`` (all when None)."""
+        if self.FUSED and self.obstacles is None:  # the screens and the bearings in one call
+            n = len(z)
+            if self._work is None or len(self._work[0]) != n:  # near, pair_near, js, dmin; found, bearing
+                i64 = np.int64
+                self._work = (empty(n, bool), empty(n, bool), empty(n, i64), empty(n), empty(n, i64), empty(n))
+            ask = np.ones(n, dtype=bool) if asking is None else asking
+            found, bearing = self._work[4], self._work[5]
+            k = kernels.sense(
+                tick, z, heading, ask, self._schedule, self.radius, self.proximity, self.half, self.max_closing,
+                self._work[:4], found, bearing,
+            )  # fmt: skip
+            return dict(zip(found[:k].tolist(), bearing[:k].tolist())) if k else {}
         if tick < self.next_walls and tick < self.next_screen:
             return {}
         near = self._near_walls(tick, z)
@@ -122,6 +155,8 @@ class RingProximitySensor(ProximitySensor):
     the mean of the ring's 24 readings as vectors along their rays (BaseController.cpp:
     325-339), for the bodies whose rays hit a wall face, an obstacle or another body. Same
     screening as the nearest-obstacle sensor: a ray reaches exactly the proximity range."""
+
+    FUSED = False  # its own bearings
 
     def __init__(self, radius: float, proximity: float, half: float, max_step: float, face: float, obstacles=None):
         super().__init__(radius, proximity, half, max_step, obstacles)
