@@ -369,22 +369,24 @@ class World:
 
     def _observe(self, i: int) -> Observation:
         picked, density = False, 0
-        if self.sense[i] and not self.carried[i]:
+        carried = self.carried.item(i)  # .item: the Python value, without a numpy scalar on the way
+        if not carried and self.sense.item(i):
             picked, density = self._try_pickup(i)
-        zi = complex(self.z[i])
+            carried = picked
+        zi = self.z.item(i)
         # in the fields' order, not by keyword: twice as fast, and this runs at every wake
         obs = Observation(
             i,
             self.tick,
             zi.real,
             zi.imag,
-            float(self.heading[i]),
-            bool(self.in_nest[i]),
-            bool(self.carried[i]),
-            bool(self._arrived[i]),
+            self.heading.item(i),
+            self.in_nest.item(i),
+            carried,
+            self._arrived.item(i),
             picked,
             density,
-            bool(self._delivered[i]),
+            self._delivered.item(i),
         )
         self._arrived[i] = False
         self._delivered[i] = False
@@ -393,7 +395,7 @@ class World:
 
     def _try_pickup(self, i: int) -> tuple[bool, int]:
         s = self.p.sensing
-        zi = complex(self.z[i])
+        zi = self.z.item(i)
         find = sensing.first_within if s.pick == "first" else sensing.nearest_within
         k = find(zi, self._sensed, s.reach_m)
         if k < 0:
@@ -409,7 +411,7 @@ class World:
 
     def command(self, rid: int, cmd: Command) -> None:
         """Apply a brain's answer to its body (call in robot-id order)."""
-        if not self.alive[rid]:
+        if not self.alive.item(rid):
             return
         if self.links is not None and self.links.active("commands"):
             delay = self.links.decide("commands", rid)
@@ -423,9 +425,9 @@ class World:
         self._apply(rid, cmd)
 
     def _apply(self, rid: int, cmd: Command) -> None:
-        if not self.alive[rid]:
+        if not self.alive.item(rid):
             return
-        self.firmware.set_point(rid, cmd.target, cmd.tolerance_m, complex(self.z[rid]), cmd.stop)
+        self.firmware.set_point(rid, cmd.target, cmd.tolerance_m, self.z.item(rid), cmd.stop)
         if cmd.target is not None:
             self.left_start[rid] = True
         self.wake_tick[rid] = max(cmd.wake_tick, self.tick + 1)
