@@ -18,6 +18,7 @@ PROVENANCE_FIELDS = (
     "zenoh_version",
     "pymunk_version",
     "numpy_version",
+    "numba_version",
     "controller_api",
     "controller_dist",
     "controller_version",
@@ -65,4 +66,5 @@ def provenance() -> dict[str, str | None]:
         "zenoh_version": _version("eclipse-zenoh"),
         "pymunk_version": _version("pymunk"),
         "numpy_version": _version("numpy"),
+        "numba_version": _version("numba"),  # the world's compiled loops (world/kernels.py)
     }

@@ -235,13 +235,13 @@ def test_a_paced_forage_up_in_tmux_shows_map_obstacles_progress_and_robots_and_e
             time.sleep(0.7)
         assert shots, pane()
         first = shots[0]
-        assert "arena 8 m" in first and "delivered" in first and "robots (6)" in first and "40x real time" in first
+        assert "arena 8 m" in first and "delivered" in first and "robots (6)" in first
         assert first.count("█") >= 6 and "█=obstacle" in first
         assert len(shots) >= 2 and shots[-1] != shots[0]  # it updates
         while time.monotonic() < deadline and "run summary" not in pane():
             time.sleep(0.5)
         end = pane()
-        assert "run summary" in end and "censored at 400 s" in end
+        assert "run summary" in end and "censored at 400 s" in end and "40 x real time" in end  # paced
         assert "╭" not in end  # the live screen is gone: the terminal is clean
         collected = re.search(r"collected\s*│\s*(\d+) / 14", end)
         assert collected, end

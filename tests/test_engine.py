@@ -29,6 +29,7 @@ RECORD_FIELDS = {
     "zenoh_version",
     "pymunk_version",
     "numpy_version",
+    "numba_version",
 }
 
 
