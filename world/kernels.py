@@ -239,10 +239,15 @@ def bearings(near, z, heading, with_pairs, js, dmin, obstacle, radius, proximity
 
 @njit(cache=True)
 def nearest_within(z, points, r) -> int:
-    """The index of the nearest point (the first of equals) if it lies within r of z, or -1."""
+    """The index of the nearest point (the first of equals) if it lies within r of z, or -1.
+    A point whose larger coordinate offset alone is no nearer than the nearest so far is
+    passed over without its distance: ``cabs`` is never less than that offset."""
     best, at = math.inf, -1
     for k in range(len(points)):
         d = points[k] - z
+        ax, ay = abs(d.real), abs(d.imag)
+        if at >= 0 and (ax >= best or ay >= best):
+            continue
         dk = cabs(d.real, d.imag)
         if dk < best or at < 0:
             best, at = dk, k
@@ -254,7 +259,7 @@ def first_within(z, points, r) -> int:
     """The index of the first point, in the array's order, within r of z, or -1."""
     for k in range(len(points)):
         d = points[k] - z
-        if cabs(d.real, d.imag) <= r:
+        if abs(d.real) <= r and abs(d.imag) <= r and cabs(d.real, d.imag) <= r:
             return k
     return -1
 
@@ -265,7 +270,8 @@ def count_within(z, points, r) -> int:
     count = 0
     for k in range(len(points)):
         d = points[k] - z
-        count += cabs(d.real, d.imag) <= r
+        if abs(d.real) <= r and abs(d.imag) <= r:
+            count += cabs(d.real, d.imag) <= r
     return count
 
 
