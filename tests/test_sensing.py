@@ -196,7 +196,9 @@ def test_the_compiled_screens_give_numpy_s_distances_bit_for_bit_ties_included()
         want_js = d.argmin(axis=1)
         want = d[np.arange(n), want_js]
         js, nearest, near = np.empty(n, dtype=np.int64), np.empty(n), np.empty(n, dtype=bool)
-        count, least = kernels.nearest_pairs(z, 1.0, js, nearest, near)
+        order = rng.permutation(n)  # any order it was left in
+        count, least = kernels.nearest_pairs(z, 1.0, order, js, nearest, near)
+        assert (np.diff(z.real[order]) >= 0).all()
         assert (js == want_js).all() and (nearest == want).all() and least == want.min()
         assert (near == (want <= 1.0)).all() and count == int((want <= 1.0).sum())
         flat = np.abs(z)

@@ -150,17 +150,32 @@ def due(wake_tick, tick, events, alive):
 
 
 @njit(cache=True)
-def nearest_pairs(z, reach, js, nearest, near) -> tuple:
+def sort_by_x(z, order) -> None:
+    """``order`` (a permutation of the bodies, kept from the last call) put in order of x
+    by insertion: bodies move little in a tick, so it is nearly sorted already."""
+    for k in range(1, len(order)):
+        i = order[k]
+        x = z[i].real
+        m = k - 1
+        while m >= 0 and z[order[m]].real > x:
+            order[m + 1] = order[m]
+            m -= 1
+        order[m + 1] = i
+
+
+@njit(cache=True)
+def nearest_pairs(z, reach, order, js, nearest, near) -> tuple:
     """Each body's nearest other body (of equals, the lowest index, as argmin over a row of
     the distance matrix), its distance, and whether that is within ``reach``; returns (how
     many are, the least distance).
 
-    Exact without the matrix: the bodies taken in order of x, each one's search stops on
-    either side at the first body whose x alone is farther than the nearest found (a
-    distance is never less than its x part: ``cabs`` is the larger part times a factor of
-    at least 1)."""
+    Exact without the matrix: the bodies taken in order of x (``order``, sorted here),
+    each one's search stops on either side at the first body whose x alone is farther
+    than the nearest found, and passes over one whose y alone is (a distance is never
+    less than either part: ``cabs`` is the larger part times a factor of at least 1).
+    The order equal x's come in changes nothing: ties go to the lowest index."""
     n = len(z)
-    order = np.argsort(z.real, kind="mergesort")
+    sort_by_x(z, order)
     count, least = 0, math.inf
     for k in range(n):
         i = order[k]
@@ -169,13 +184,15 @@ def nearest_pairs(z, reach, js, nearest, near) -> tuple:
             m = k + step
             while 0 <= m < n:
                 j = order[m]
+                m += step
                 d = z[j] - z[i]
                 if abs(d.real) > best:
                     break
+                if abs(d.imag) > best:
+                    continue
                 dj = cabs(d.real, d.imag)
                 if dj < best or (dj == best and j < at):
                     best, at = dj, j
-                m += step
         js[i], nearest[i] = at, best
         near[i] = best <= reach
         count += near[i]
@@ -276,12 +293,13 @@ def count_within(z, points, r) -> int:
 
 
 @njit(cache=True)
-def sense(tick, z, heading, asking, schedule, radius, proximity, half, max_closing, work, found, bearing) -> int:
+def sense(tick, z, heading, asking, schedule, radius, proximity, half, max_closing, work, order, found, bearing) -> int:
     """The nearest-obstacle sensor's tick in an arena without obstacles, in one call: the
     walls' screen, the pairs' screen when it is due, and the bearings of the bodies in
     ``asking`` that have something within range (into ``found`` and ``bearing``; returns
     how many). ``schedule`` holds the ticks the two screens are next due at, moved on as
-    world.sensing.ProximitySensor describes; ``work`` is (near, pair_near, js, dmin)."""
+    world.sensing.ProximitySensor describes; ``work`` is (near, pair_near, js, dmin) and
+    ``order`` the bodies' order of x, kept from call to call."""
     if tick < schedule[0] and tick < schedule[1]:
         return 0
     near, pair_near, js, dmin = work
@@ -291,7 +309,7 @@ def sense(tick, z, heading, asking, schedule, radius, proximity, half, max_closi
         schedule[0] = tick + max(1, int((least - radius - proximity) / max_closing))
     with_pairs = n > 1 and tick >= schedule[1]
     if with_pairs:
-        count, least = nearest_pairs(z, 2 * radius + proximity, js, dmin, pair_near)
+        count, least = nearest_pairs(z, 2 * radius + proximity, order, js, dmin, pair_near)
         if count:
             schedule[1] = tick + 1
         else:

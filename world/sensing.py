@@ -30,7 +30,7 @@ class ProximitySensor:
 
     def __init__(self, radius: float, proximity: float, half: float, max_step: float, obstacles=None):
         self._schedule = np.zeros(2, dtype=np.int64)
-        self._work = None
+        self._work = self._order = None
         self.radius = radius
         self.proximity = proximity
         self.half = half
@@ -67,7 +67,7 @@ class ProximitySensor:
             found, bearing = self._work[4], self._work[5]
             k = kernels.sense(
                 tick, z, heading, ask, self._schedule, self.radius, self.proximity, self.half, self.max_closing,
-                self._work[:4], found, bearing,
+                self._work[:4], self._order_of(n), found, bearing,
             )  # fmt: skip
             return dict(zip(found[:k].tolist(), bearing[:k].tolist())) if k else {}
         if tick < self.next_walls and tick < self.next_screen:
@@ -81,6 +81,12 @@ class ProximitySensor:
         if not np.count_nonzero(near):
             return {}
         return self._bearings(near, z, heading, pairs)
+
+    def _order_of(self, n: int) -> np.ndarray:
+        """The bodies in order of x as the last pair screen left them (kernels.sort_by_x)."""
+        if self._order is None or len(self._order) != n:
+            self._order = np.arange(n)
+        return self._order
 
     def _near_walls(self, tick: int, z):
         """Which bodies are within sensing range of a wall or an obstacle; with none, when
@@ -98,7 +104,7 @@ class ProximitySensor:
         when to screen the pairs again."""
         r, prox, n = self.radius, self.proximity, len(z)
         js, nearest, pair_near = np.empty(n, dtype=np.int64), np.empty(n), np.empty(n, dtype=bool)
-        count, least = kernels.nearest_pairs(z, 2 * r + prox, js, nearest, pair_near)
+        count, least = kernels.nearest_pairs(z, 2 * r + prox, self._order_of(n), js, nearest, pair_near)
         if count:
             self.next_screen = tick + 1
         else:
