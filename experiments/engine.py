@@ -137,6 +137,9 @@ class Trial:
     def _wake(self, tick: int) -> Answered:
         """The woken brains' answers, each judged, with the replies due to them attached; a
         brain the judge faults is named in the event, its verdict kept for the record."""
+        if not self.observations:  # three ticks in four wake nobody
+            self.answers = {}
+            return Answered(tick, (), ())
         replies, self.answers, failed = self.replies, {}, []
         for rid, obs in self.observations.items():  # the world hands them over in id order
             if rid in replies and replies[rid][0] <= obs.tick:

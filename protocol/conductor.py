@@ -123,7 +123,7 @@ class Conductor:
 
     def _answered(self, event: Answered) -> list[Instruction]:
         tick, robots, failed = event
-        apply = Apply(tick, tuple(sorted(robots)))
+        apply = Apply(tick, tuple(sorted(robots)) if robots else ())
         if not failed:  # the common tick
             return [apply, SERVE]
         self.failed.update(failed)

@@ -62,7 +62,7 @@ class Firmware:
 
     def ready_to_avoid(self, tick: int) -> np.ndarray:
         """The bodies a newly sensed obstacle can set off (moving, not already avoiding)."""
-        return self.has_target & (self.avoid_until < tick)
+        return kernels.ready(self.has_target, self.avoid_until, tick, np.empty(len(self.has_target), dtype=bool))
 
     def steer(self, tick: int, heading, obstacles: dict[int, float]):
         """(speed, turn) for this tick, after ``arrive``.

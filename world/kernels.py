@@ -72,6 +72,14 @@ def arrive(target, z, has_target, tol, dz, dist, arrived) -> int:
 
 
 @njit(cache=True)
+def ready(has_target, avoid_until, tick, out):
+    """The bodies a newly sensed obstacle can set off (moving, not already avoiding)."""
+    for i in range(len(has_target)):
+        out[i] = has_target[i] and avoid_until[i] < tick
+    return out
+
+
+@njit(cache=True)
 def steer(
     dz, dist, heading, moving, avoid_until, avoid_heading, tick, any_avoiding, dt, top, rate, aligned, speed, turn
 ):
