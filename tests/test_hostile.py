@@ -637,7 +637,9 @@ POISONED = Scenario(algorithm="gcfa", robots=4, arena_m=6.0, resources=6, seed=3
 def _assert_not_poisoned(launcher, record, replies):
     from deploy.store_audit import ledger_cells
 
-    assert record["sim_time_s"] == POISONED.time_limit_s and record["counters"]["conserved"]
+    # to its time limit, or (paced: the race can go faster) to its last resource
+    ended = record["sim_time_s"] == POISONED.time_limit_s or record["collected"] == POISONED.resources
+    assert ended and record["counters"]["conserved"], (record["sim_time_s"], record["collected"])
     assert replies and all(r.split(":")[0] in REFUSED for r in replies), replies
     assert "not-this-visit" in {r.split(":")[0] for r in replies}  # some came while it stood in the nest
     server = record["server"]["counters"]

@@ -16,6 +16,10 @@ numpy's own and are written here as numpy computes them:
 Angles are libm's (``math.atan2``, ``math.cos``, ``math.sin``), as the numpy code's were.
 Compiled once and cached beside this file (``cache=True``), so a process pays the
 compilation only the first time.
+
+One module of a little over 300 lines: every kernel rests on ``cabs`` and the sensor's
+compose one another (``sense`` is ``near_walls``, ``nearest_pairs`` and ``bearings``), so
+the rules that keep the records equal are read in one place.
 """
 
 from __future__ import annotations
