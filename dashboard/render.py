@@ -218,11 +218,14 @@ def render_progress(state: DashState) -> Panel:
     if sc is not None and sc.params.world.respawn != "none":  # a run of fixed time: its rate
         minutes, limit = t["time_s"] / 60, sc.time_limit_s
         rate = f"{done / minutes:.2f} a minute" if minutes > 0 else "-"
+        # the tenths are of the first ``total`` deliveries: with resources coming back, a
+        # trial has no last one
+        first = f"the first {t['total']} deliveries, each tenth at: " + tenths if tenths else ""
         body = Group(
             Text(
                 f"{paused}delivered {done} ({rate}; they come back)   t = {t['time_s']:,.0f} of {limit:,.0f} s   {pace}"
             ),
-            Text(tenths or "no tenth reached yet", style="dim"),
+            Text(first or f"no tenth of the first {t['total']} deliveries yet", style="dim"),
             ProgressBar(total=limit, completed=min(t["time_s"], limit), width=None),
         )
         return Panel(body, title="replay: " + plain(state.run) if state.replay_speed else "collection", subtitle=keys)
@@ -440,7 +443,10 @@ def summary_lines(record: dict[str, Any]) -> list[tuple[str, str]]:
             f"seed {record['seed']}",
         ),
         *_collection_lines(record),
-        ("each 10 %", "  ".join("-" if t is None else f"{t:.0f}" for t in record["fraction_times_s"])),
+        (
+            "each 10 %" if "deliveries_per_min" not in record else f"each 10 % of the first {record['resources']}",
+            "  ".join("-" if t is None else f"{t:.0f}" for t in record["fraction_times_s"]),
+        ),
         ("distance", f"{record['distance_m']:,.1f} m"),
         (
             "speed",

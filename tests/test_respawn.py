@@ -142,4 +142,8 @@ def test_the_dashboard_shows_a_respawning_run_s_rate_and_its_clock():
     console.print(render_progress(state))
     text = console.export_text()
     assert "delivered 30 (6.00 a minute; they come back)" in text and "t = 300 of 600 s" in text
-    assert "30/12" not in text
+    assert "30/12" not in text and "the first 12 deliveries, each tenth at: 10%:300" in text
+    fresh = DashState(scenario=respawning("random"))
+    fresh.on_telemetry({"wall_s": 1.0, "time_s": 5.0, "total": 12, "delivered": 0, "tick_s": 0.0625, "robots": []})
+    console.print(render_progress(fresh))
+    assert "no tenth of the first 12 deliveries yet" in console.export_text()
