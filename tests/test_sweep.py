@@ -93,6 +93,16 @@ def test_a_finished_sweep_does_no_work_on_rerun_and_takes_no_other_scenario_or_t
         run_sweep(load_sweep(tiny), out, workers=1)
 
 
+def rows_so_far(out) -> int:
+    """The rows a running sweep has written. A read that overlaps the sweep's replace of
+    the file can fail (CI saw pyarrow's "Couldn't deserialize thrift" once); the file
+    itself is whole, written beside and moved into place, so such a look is tried again."""
+    try:
+        return len(pd.read_parquet(out)) if out.exists() else 0
+    except OSError:
+        return 0
+
+
 @pytest.mark.slow
 def test_killed_half_way_and_rerun_gives_every_row_once(tiny, tmp_path, root):
     out = tmp_path / "k.parquet"
@@ -112,7 +122,7 @@ def test_killed_half_way_and_rerun_gives_every_row_once(tiny, tmp_path, root):
     proc = subprocess.Popen(cmd, cwd=root, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline:
-        if out.exists() and len(pd.read_parquet(out)) >= 3:
+        if rows_so_far(out) >= 3:
             break
         time.sleep(0.2)
     proc.send_signal(signal.SIGKILL)
@@ -135,7 +145,7 @@ def test_ctrl_c_keeps_the_finished_trials_says_how_many_and_a_finished_rerun_say
         cmd, cwd=root, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=ignoring
     )
     deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and not (out.exists() and len(pd.read_parquet(out)) >= 2):
+    while time.monotonic() < deadline and rows_so_far(out) < 2:
         time.sleep(0.1)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
