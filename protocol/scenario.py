@@ -69,10 +69,17 @@ class WorldParams:
     respawn: str = _p(
         "none",
         "a delivered resource: gone (none) | back where it lay (in_place) | back at a random free place "
-        "(random), each after respawn_delay_s | gone, and new ones arrive as a Poisson process (poisson)",
-        choices=("none", "in_place", "random", "poisson"),
+        "(random), each after respawn_delay_s | its cluster back whole at a free place by the distribution's "
+        "rule, after respawn_delay_s from the last one's delivery (distribution) | gone, and new ones arrive "
+        "as a Poisson process (poisson)",
+        choices=("none", "in_place", "random", "distribution", "poisson"),
     )
-    respawn_delay_s: float = _p(0.0, "respawn in_place or random: this long after its delivery", 0.0, 1e6)
+    respawn_delay_s: float = _p(
+        0.0,
+        "respawn in_place or random: this long after its delivery; distribution: after its cluster's last",
+        0.0,
+        1e6,
+    )
     hook: str = _p("", "a world hook (forage_api.world): an installed one's name or package.module:Class")
     sample_s: float = _p(0.0, "record the measures over time every this many simulated seconds (0: not)", 0.0, 1e6)
     arrivals_per_min: float = _p(
@@ -523,6 +530,13 @@ class Scenario:
                 f"robots: {self.robots} robots do not fit the start lattice in a {self.arena_m} m arena"
             )
         self._check_obstacles()
+        self._check_respawn()
+
+    def _check_respawn(self) -> None:
+        w = self.params.world
+        if w.respawn == "distribution" and (w.layout or w.placement != "ours"):
+            which = "a replayed layout (world.layout)" if w.layout else "world.placement = cpfa_argos"
+            raise ScenarioError(f"world.respawn: distribution lays clusters by our placement's rule; {which} has none")
 
     def _check_obstacles(self) -> None:
         try:

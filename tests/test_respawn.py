@@ -30,7 +30,7 @@ def run(sc: Scenario, each_tick=None) -> Trial:
     return trial
 
 
-@pytest.mark.parametrize("mode", ["in_place", "random", "poisson"])
+@pytest.mark.parametrize("mode", ["in_place", "random", "distribution", "poisson"])
 def test_a_trial_runs_its_time_and_is_measured_as_a_rate(mode):
     record = run(respawning(mode, arrivals_per_min=6.0)).record(0.0)
     assert record["sim_time_s"] == SMALL.time_limit_s and record["collected"] > SMALL.resources
@@ -67,6 +67,51 @@ def test_random_places_keep_clear_of_nest_obstacles_and_each_other():
         assert (np.abs(out) >= distributions.NEST_CLEARANCE_M).all()
 
     assert run(sc, watch).world.respawn.came_back > 5
+
+
+def test_distribution_brings_each_cluster_back_whole_by_its_rule_after_its_last_delivery():
+    sc = respawning("distribution", respawn_delay_s=20.0).replace(distribution="clustered", time_limit_s=1800.0)
+    sc = sc.replace(obstacles=[{"box": [1.5, -4.0, 1.7, 2.0]}])
+    delay = round(20.0 / sc.params.world.tick_s)
+    shapes, sizes = distributions.clusters("clustered", sc.resources)
+    assert sizes == [3, 3, 3, 3] and shapes == [(2, 2)] * 4
+    last: dict[int, int] = {}  # cluster -> tick its last resource was delivered
+    comebacks = []
+
+    def watch(trial):
+        w = trial.world
+        for c in range(4):
+            slots = range(3 * c, 3 * c + 3)
+            gone = [k for k in slots if not w.in_arena[k] and k not in w.carrying]
+            if len(gone) == 3:
+                last.setdefault(c, w.tick)
+            elif c in last:  # back: all three at once, the delay after the last delivery
+                assert not gone and w.tick - last.pop(c) == delay
+                z = w.resources[list(slots)]
+                lattice = (z - z[0]) / distributions.CLUSTER_SPACING_M  # 2 to a row, from the corner
+                assert np.allclose(lattice, [0, 1, 1j])
+                assert Obstacles(sc.obstacles).clear(z, distributions.MIN_SPACING_M).all()
+                assert (np.abs(z) >= distributions.NEST_CLEARANCE_M).all()
+                comebacks.append(c)
+
+    trial = run(sc, watch)
+    assert len(comebacks) >= 2 and trial.world.respawn.came_back == 3 * len(comebacks)
+
+
+def test_distribution_on_random_layouts_is_random_respawn():
+    random, by_rule = (run_trial(respawning(mode, respawn_delay_s=5.0)) for mode in ("random", "distribution"))
+    named = {"wall_s", "respawn", "overrides", "scenario_hash"}  # what names the scenario, not what it did
+    assert by_rule["respawned"] > 5
+    assert {k: v for k, v in by_rule.items() if k not in named} == {k: v for k, v in random.items() if k not in named}
+
+
+def test_distribution_respawn_refuses_layouts_it_has_no_rule_for():
+    with pytest.raises(
+        ScenarioError, match=r"^world.respawn: distribution .*a replayed layout \(world.layout\) has none$"
+    ):
+        respawning("distribution", layout=";".join(f"{(k - 6) / 2} 2.0" for k in range(12)))
+    with pytest.raises(ScenarioError, match="world.placement = cpfa_argos has none"):
+        respawning("distribution", placement="cpfa_argos")
 
 
 def test_poisson_arrivals_keep_at_most_the_slots_out_and_count_those_that_found_none():

@@ -30,12 +30,20 @@ def place(distribution: str, count: int, half: float, rng: np.random.Generator, 
     ``free(points)``, if given, says whether an (m, 2) array of positions may be used."""
     if distribution == "random":
         return place_random(count, half, rng, free)
+    return place_clusters(*clusters(distribution, count), half, rng, free)
+
+
+def clusters(distribution: str, count: int) -> tuple[list[tuple[int, int]], list[int]]:
+    """The distribution's clusters in the layout's order: each one's (cols, rows) and item
+    count (``random``: ``count`` clusters of one); a cluster's items are consecutive."""
+    if distribution == "random":
+        return [(1, 1)] * count, [1] * count
     if distribution == "clustered":
         sizes = [count // CLUSTERS + (1 if i < count % CLUSTERS else 0) for i in range(CLUSTERS)]
-        return place_clusters([_near_square(s) for s in sizes if s], sizes, half, rng, free)
+        sizes = [s for s in sizes if s]
+        return [_near_square(s) for s in sizes], sizes
     if distribution == "powerlaw":
-        shapes, sizes = powerlaw_clusters(count)
-        return place_clusters(shapes, sizes, half, rng, free)
+        return powerlaw_clusters(count)
     raise PlacementError(f"distribution: unknown {distribution!r}")
 
 
@@ -103,10 +111,7 @@ def place_clusters(shapes, sizes, half: float, rng: np.random.Generator, free=No
     placed_boxes: list[tuple[float, float, float, float]] = []
     points: dict[int, np.ndarray] = {}
     for i in order:
-        cols, _rows = shapes[i]
-        n = sizes[i]
-        offsets = np.array([(k % cols, k // cols) for k in range(n)], dtype=float)
-        offsets *= CLUSTER_SPACING_M
+        offsets = _lattice(shapes[i][0], sizes[i])
         w, h = offsets[:, 0].max(), offsets[:, 1].max()
         for _ in range(MAX_TRIES):
             corner = rng.uniform([-half, -half], [half - w, half - h])
@@ -124,6 +129,40 @@ def place_clusters(shapes, sizes, half: float, rng: np.random.Generator, free=No
         else:
             raise PlacementError(f"resources: could not place a {shapes[i]} cluster in the arena")
     return np.vstack([points[i] for i in range(len(shapes))])
+
+
+def place_cluster(
+    cols: int, n: int, half: float, rng: np.random.Generator, placed: np.ndarray, free=None, tries: int = MAX_TRIES
+):
+    """One more cluster of ``n`` items, ``cols`` to a row, by the clustered rule: a uniform
+    corner, every item clear of the nest and ``free``, and no position of ``placed`` (an
+    (m, 2) array) within MIN_SPACING_M of its box; an (n, 2) array, or None if ``tries``
+    draws found none. A cluster of one is a position by the random rule (place_one)."""
+    if n == 1:
+        p = place_one(half, rng, placed, free, tries)
+        return None if p is None else p[None, :]
+    offsets = _lattice(cols, n)
+    w, h = offsets[:, 0].max(), offsets[:, 1].max()
+    m = MIN_SPACING_M
+    for _ in range(tries):
+        corner = rng.uniform([-half, -half], [half - w, half - h])
+        pts = corner + offsets
+        if not all(_clear_of_nest(q) for q in pts):
+            continue
+        if len(placed):
+            x, y = placed[:, 0], placed[:, 1]
+            near = (x > corner[0] - m) & (x < corner[0] + w + m) & (y > corner[1] - m) & (y < corner[1] + h + m)
+            if near.any():
+                continue
+        if free is not None and not free(pts):
+            continue
+        return pts
+    return None
+
+
+def _lattice(cols: int, n: int) -> np.ndarray:
+    """A cluster's item offsets from its lower-left corner, row by row, CLUSTER_SPACING_M apart."""
+    return np.array([(k % cols, k // cols) for k in range(n)], dtype=float) * CLUSTER_SPACING_M
 
 
 def _clear_of_nest(p: np.ndarray) -> bool:
