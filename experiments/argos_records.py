@@ -1,7 +1,9 @@
 """ARGoS reference runs as records of our format.
 
 scripts/argos/run.py runs CPFA-ARGoS in ARGoS through our loop functions, which write
-each run's delivery times as JSON (``{"resources", "sim_time_s", "delivery_s"}``), and
+each run's delivery times as JSON (``{"resources", "sim_time_s", "delivery_s"}``, and
+since they track who carries what, ``deliveries``: ``[time_s, robot, x, y, picked_s]``
+each), and
 build.sh writes the commits it built from to ``versions.txt`` (``name commit`` lines).
 This module turns the two into a record with the fields of ours that ARGoS can give, so
 the reference runs are read and reported by the same code as our own, and so a committed
@@ -49,6 +51,32 @@ def delivery_times(log: Any, resources: int, time_limit_s: float) -> list[float]
     return sorted(times)
 
 
+def deliveries_of(log: Any, sc: Scenario, times: list[float]) -> list[list] | None:
+    """The log's deliveries as our records' ``[time_s, robot, boot, x, y]`` (boot 0: ARGoS
+    restarts no brain), checked against its delivery times; None for a log without them."""
+    rows = log.get("deliveries")
+    if rows is None:
+        return None
+    if not isinstance(rows, list) or len(rows) != len(times):
+        raise LogError(f"deliveries: expected {len(times)} rows, one a delivery")
+    half = sc.arena_m / 2
+    out = []
+    for row in rows:
+        ok = (
+            isinstance(row, list)
+            and len(row) == 5
+            and all(isinstance(v, int | float) and not isinstance(v, bool) for v in row)
+        )
+        if not ok or not float(row[1]).is_integer() or not 0 <= row[1] < sc.robots:
+            raise LogError(f"deliveries: {row!r} is not [time_s, robot, x, y, picked_s]")
+        if abs(row[2]) > half or abs(row[3]) > half or not 0 <= row[4] <= row[0]:
+            raise LogError(f"deliveries: {row!r} lies outside the arena or was picked up after it came in")
+        out.append([float(row[0]), int(row[1]), 0, round(float(row[2]), 6), round(float(row[3]), 6)])
+    if sorted(r[0] for r in out) != times:
+        raise LogError("deliveries: their times are not the delivery times")
+    return sorted(out)
+
+
 def record_from_log(
     sc: Scenario,
     log: Any,
@@ -66,6 +94,7 @@ def record_from_log(
     if isinstance(sim_time_s, bool) or not isinstance(sim_time_s, int | float) or sim_time_s < 0:
         raise LogError(f"sim_time_s {sim_time_s!r} is not a time")
     complete = len(times) == sc.resources
+    deliveries = deliveries_of(log, sc, times)
     return {
         **sc.to_dict(),
         "scenario_hash": sc.hash(),
@@ -75,6 +104,7 @@ def record_from_log(
         "censored": not complete,
         "fraction_times_s": fraction_times(times, sc.resources),
         "collection_times_s": times,
+        **({"deliveries": deliveries, "collected_by": [d[1] for d in deliveries]} if deliveries is not None else {}),
         "sim_time_s": float(sim_time_s),
         "wall_s": float(wall_s),
         "argos_commit": versions.get("argos3"),

@@ -62,6 +62,16 @@ def test_a_committed_argos_log_converts_to_a_record_of_our_format():
     assert complete["fraction_times_s"][4] == 704.5625  # 50 %: the third of six
 
 
+def test_a_log_s_deliveries_become_the_record_s_as_ours_are_made():
+    sc = small_trials()[0].scenario
+    log = {"resources": 6, "sim_time_s": 10, "delivery_s": [7.5, 5.0, 7.5]}
+    log["deliveries"] = [[7.5, 2, 1.0, -2.0, 6.0], [5.0, 0, 0.5, 0.25, 1.0], [7.5, 1, -1.0, 2.0, 2.0]]
+    rec = record_from_log(sc, log, versions(), wall_s=1.0)
+    assert rec["deliveries"] == [[5.0, 0, 0, 0.5, 0.25], [7.5, 1, 0, -1.0, 2.0], [7.5, 2, 0, 1.0, -2.0]]
+    assert rec["collected_by"] == [0, 1, 2] and rec["collection_times_s"] == [5.0, 7.5, 7.5]
+    assert "deliveries" not in record_from_log(sc, {**log, "deliveries": None}, versions(), wall_s=1.0)
+
+
 @pytest.mark.parametrize(
     "log, says",
     [
@@ -74,6 +84,15 @@ def test_a_committed_argos_log_converts_to_a_record_of_our_format():
         ({"resources": 6, "sim_time_s": 10, "delivery_s": [True]}, "True"),
         ({"resources": 6, "sim_time_s": 10, "delivery_s": [1.0] * 7}, "7 deliveries"),
         ({"resources": 6, "sim_time_s": "x", "delivery_s": []}, "sim_time_s"),
+        ({"resources": 6, "sim_time_s": 10, "delivery_s": [5.0], "deliveries": []}, "expected 1 rows"),
+        ({"resources": 6, "sim_time_s": 10, "delivery_s": [5.0], "deliveries": [[5.0, 99, 0, 0, 1]]}, "not \\[time_s"),
+        ({"resources": 6, "sim_time_s": 10, "delivery_s": [5.0], "deliveries": [[5.0, 1.5, 0, 0, 1]]}, "not \\[time_s"),
+        ({"resources": 6, "sim_time_s": 10, "delivery_s": [5.0], "deliveries": [[5.0, 1, 9e9, 0, 1]]}, "outside"),
+        ({"resources": 6, "sim_time_s": 10, "delivery_s": [5.0], "deliveries": [[5.0, 1, 0, 0, 6.0]]}, "after"),
+        (
+            {"resources": 6, "sim_time_s": 10, "delivery_s": [5.0], "deliveries": [[4.0, 1, 0, 0, 1]]},
+            "not the delivery",
+        ),
     ],
 )
 def test_a_log_that_our_loop_functions_could_not_have_written_is_refused(log, says):
