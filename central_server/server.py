@@ -266,12 +266,13 @@ class CentralServer:
         return self._check_visit(req, truth) or self._check_plausible(req, truth)
 
     def _reachable(self, x: float, y: float) -> bool:
-        """Whether a body can be at (x, y): inside the walls; with none, within a cell of
-        the arena's edge, which a body kept in by its targets' forage range overshoots by
-        centimetres; its visit counts in the edge cell, as the ARGoS harness's GCFA grid
-        counts it (scripts/argos/gcfa/visit_grid.cpp, CellOf). Refused, the robot's batch
-        would be resent, and refused, at each of its later nest visits."""
-        return self.grid.inside(x, y, 0.0 if self.scenario.params.world.walls else self.grid.cell_m)
+        """Whether a body can be at (x, y) (Scenario.reach_m: inside the walls; with none,
+        within a cell of the arena's edge). Such a visit counts in the edge cell, as the
+        ARGoS harness's GCFA grid counts it (scripts/argos/gcfa/visit_grid.cpp, CellOf).
+        Refused, the robot's batch would be resent, and refused, at each of its later nest
+        visits."""
+        r = self.scenario.reach_m
+        return -r <= x <= r and -r <= y <= r
 
     def _check_visit(self, req: ServerRequest, truth: NestTruth) -> Refused | None:
         """One request served per nest visit and boot, and its trips never go back."""

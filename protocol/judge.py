@@ -68,7 +68,7 @@ class Judge:
 
     def __init__(self, scenario: Scenario, boot_id: int):
         robot = scenario.params.robot
-        self.boot_id, self.half = boot_id, scenario.arena_m / 2
+        self.boot_id, self.half = boot_id, scenario.reach_m
         self.near = min(self.half, codec.MAX_COORD)  # a target the fast path takes lies within
         self.watch = StepWatch(robot.step_cpu_s)
         self.cap_bytes = robot.brain_memory_mib * 2**20

@@ -578,6 +578,15 @@ class Scenario:
         return self.params.plus if self.algorithm == "gcfa_plus" else None
 
     @property
+    def reach_m(self) -> float:
+        """How far from the centre, in x and in y, a body can be, and so a brain's target
+        and an uploaded position may lie: the walls' half-side; without walls a cell more,
+        as a body kept in only by its targets' forage range overshoots the edge by
+        centimetres, and a brain's next target from there lies past it (CPFA-ARGoS's walk
+        and survey; its body, world.argos_body, replaces a target outside the forage range)."""
+        return self.arena_m / 2 + (0.0 if self.params.world.walls else self.cell_m)
+
+    @property
     def start_ticks(self) -> int:
         """The time-0 nest decisions are spread over this many ticks (robot i's at tick
         i mod start_ticks): 1 with global gates, one search gate with spread gates. Within

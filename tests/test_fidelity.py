@@ -256,35 +256,36 @@ def test_the_committed_argos_runs_name_both_commits_and_cover_each_layout_once(r
         assert not argos["git_dirty"].any()
 
 
-def shortest_first(runs: str, sweep: Path, count: int = 1):
-    """A committed batch's runs by trial key, and its ``count`` seed-index-0 trials that
-    ran the shortest (the cheapest to run again), shortest first."""
+def shortest_first(runs: str, sweep: Path, count: int = 1, algorithm: str | None = None):
+    """A committed batch's runs by trial key, and its ``count`` seed-index-0 trials (of
+    ``algorithm``, if named) that ran the shortest (the cheapest to run again), shortest first."""
     stored = pd.read_parquet(FIDELITY / "results" / f"{runs}.parquet").set_index("trial_key")
-    first = [t for t in load_sweep(sweep).trials() if t.index == 0]
+    first = [t for t in load_sweep(sweep).trials() if t.index == 0 and algorithm in (None, t.scenario.algorithm)]
     return stored, sorted(first, key=lambda t: stored.loc[t.key, "sim_time_s"])[:count]
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize(
-    "sweep, runs",
+    "sweep, runs, algorithm",
     [
-        ("cpfa_argos.toml", "ours"),
-        ("cpfa_argos_profile.toml", "profile"),
-        ("exp2_profile.toml", "exp2_profile"),
-        ("profile_items.toml", "profile_items"),
-        ("profile_replicate.toml", "profile_replicate"),
-        ("gcfa_argos_profile.toml", "gcfa_profile"),
-        ("shipped_profile.toml", "shipped_profile"),
-        ("exp2_shipped_profile.toml", "exp2_shipped_profile"),
-        ("exp2_profile_nowalls.toml", "exp2_profile_nowalls"),
+        ("cpfa_argos.toml", "ours", None),
+        ("cpfa_argos_profile.toml", "profile", None),
+        ("exp2_profile.toml", "exp2_profile", None),
+        ("profile_items.toml", "profile_items", None),
+        ("profile_replicate.toml", "profile_replicate", None),
+        ("gcfa_argos_profile.toml", "gcfa_profile", None),
+        ("shipped_profile.toml", "shipped_profile", None),
+        ("exp2_shipped_profile.toml", "exp2_shipped_profile", None),
+        ("exp2_profile_nowalls.toml", "exp2_profile_nowalls", None),
+        ("exp2_profile_nowalls.toml", "exp2_profile_nowalls", "gcfa"),  # a GCFA brain's targets past the edge
     ],
 )
-def test_our_committed_runs_are_what_this_code_gives(sweep, runs):
+def test_our_committed_runs_are_what_this_code_gives(sweep, runs, algorithm):
     """A trial of each of our committed batches, run again (of seed index 0, the one that
-    ran the shortest): the same deliveries."""
+    ran the shortest, of ``algorithm`` if named): the same deliveries."""
     from experiments.sweep import run_one
 
-    stored, (trial,) = shortest_first(runs, FIDELITY / sweep)
+    stored, (trial,) = shortest_first(runs, FIDELITY / sweep, algorithm=algorithm)
     rec = run_one(trial.scenario)
     assert rec["collection_times_s"] == list(stored.loc[trial.key, "collection_times_s"])
 

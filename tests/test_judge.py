@@ -62,3 +62,16 @@ def test_the_fast_path_and_the_field_checks_give_one_verdict(cmd):
     assert fast == slow
     if fast[0] == "taken":
         assert fast[1] is cmd
+
+
+def test_without_walls_a_target_may_lie_a_cell_past_the_edge_where_a_body_can_be():
+    """A body kept in only by its targets overshoots the edge; its brain's next target from
+    there (CPFA-ARGoS's walk and survey) lies past it, and is taken within a cell."""
+    bare = SCENARIO.with_overrides(**{"world.walls": False})
+    assert bare.reach_m == HALF + SCENARIO.cell_m and SCENARIO.reach_m == HALF
+    for target, taken in [((HALF + 0.06, 0.0), True), ((0.0, -HALF - SCENARIO.cell_m), True),
+                          ((HALF + SCENARIO.cell_m + 1e-9, 0.0), False)]:  # fmt: skip
+        cmd = Command(target, 41)
+        got = verdict(lambda cmd=cmd: Judge(bare, 0).ask(Answers(cmd), OBS))
+        assert (got[0] == "taken") == taken, (target, got)
+        assert verdict(lambda cmd=cmd: Judge(SCENARIO, 0).ask(Answers(cmd), OBS))[1] == "out-of-arena"

@@ -47,6 +47,7 @@ LIVE_EVERY_S = 0.1  # the telemetry's latency percentiles, at most ten times a w
 class WorldMachine:
     def __init__(self, scenario: Scenario, keys: Keys, clock: Clock, controller: dict[str, Any] | None = None):
         self.scenario = scenario
+        self.reach = scenario.reach_m  # how far out a target may lie (the judge's bound)
         self._live: dict[str, float] = {}  # the latest answers' percentiles, and when they were taken
         self._live_at = -LIVE_EVERY_S
         self.controller = dict(controller or {})  # the record's controller fields: the launcher's to resolve
@@ -147,7 +148,7 @@ class WorldMachine:
             raise codec.ProtocolError(
                 "impostor", f"cmd of robot {fields['robot_id']} boot {fields['boot_id']} on robot {rid}'s key"
             )
-        target, half = fields["target"], self.world.half
+        target, half = fields["target"], self.reach
         if target is not None and not (abs(target[0]) <= half and abs(target[1]) <= half):
             raise codec.ProtocolError("out-of-arena", f"target {target} outside the arena")
         if fields["self_woken"]:
