@@ -238,6 +238,7 @@ ARGOS_BATCHES = [  # (committed runs, their sweep file, the controller each algo
     ("exp2_argos", "exp2_argos", {"cpfa": "ours, grid off", "gcfa": "ours, grid on"}),
     ("exp2_argos_shipped", "exp2_argos_shipped", {"cpfa": "ours, grid off", "gcfa": "ours, grid on"}),
     ("exp2_argos_nowalls", "exp2_argos_nowalls", {"cpfa": "ours, grid off", "gcfa": "ours, grid on"}),
+    ("where_argos", "where_argos", {"cpfa": "ours, grid off", "gcfa": "ours, grid on"}),
 ]
 
 
@@ -278,6 +279,7 @@ def shortest_first(runs: str, sweep: Path, count: int = 1, algorithm: str | None
         ("exp2_shipped_profile.toml", "exp2_shipped_profile", None),
         ("exp2_profile_nowalls.toml", "exp2_profile_nowalls", None),
         ("exp2_profile_nowalls.toml", "exp2_profile_nowalls", "gcfa"),  # a GCFA brain's targets past the edge
+        ("where_profile.toml", "where_profile", None),
     ],
 )
 def test_our_committed_runs_are_what_this_code_gives(sweep, runs, algorithm):
@@ -335,6 +337,35 @@ def test_the_committed_runs_rebuild_the_setup_table_and_its_pairs_are_the_same_l
         assert all(seeds[(t.index, t.scenario.distribution)] == t.scenario.seed for t in bare)
         assert {t.scenario.params.world.walls for t in bare} == {False}
         assert {t.scenario.params.world.walls for t in walled} == {True}
+
+
+def test_the_committed_runs_rebuild_where_the_time_goes_and_say_who_delivered_what():
+    """docs/results/where_time_goes.md is what scripts/where_time_goes.py makes of the
+    committed runs, docs/results.md shows its tables; every run of both batches names each
+    delivery's robot and place, each of the layout's resources once; and ARGoS's runs,
+    whose loop functions now track who carries what, are the very runs of exp2_argos and
+    exp2_argos_nowalls on the same layouts (the tracking changes nothing)."""
+    table = script("where_time_goes").table()
+    assert (TABLE.parent / "where_time_goes.md").read_text() == table
+    shown = (TABLE.parent.parent / "results.md").read_text()
+    assert all(part.strip() in shown for part in table.split("\n\n"))  # its three tables
+    for name in ("where_argos", "where_profile"):
+        runs = pd.read_parquet(FIDELITY / "results" / f"{name}.parquet").set_index("trial_key")
+        assert not runs["git_dirty"].any() and ("error" not in runs or runs["error"].isna().all())
+        for trial in load_sweep(FIDELITY / f"{name}.toml").trials():
+            sc, run = trial.scenario, runs.loc[trial.key]
+            deliveries = json.loads(run["deliveries"])
+            assert [d[0] for d in deliveries] == list(run["collection_times_s"])
+            layout = place_resources(sc, streams(sc)[LAYOUT])
+            if not run["censored"]:  # each of the layout's resources delivered once
+                got = np.array(sorted((d[3], d[4]) for d in deliveries))
+                assert np.allclose(got, np.array(sorted(map(tuple, layout))), atol=1e-5)
+    where = pd.read_parquet(FIDELITY / "results" / "where_argos.parquet")
+    for walls, batch in ((True, "exp2_argos"), (False, "exp2_argos_nowalls")):
+        before = pd.read_parquet(FIDELITY / "results" / f"{batch}.parquet")
+        before = before[before["distribution"] == "random"].set_index(["seed", "algorithm"])["collection_times_s"]
+        now = where[where["axis.world.walls"] == walls].set_index(["seed", "algorithm"])["collection_times_s"]
+        assert len(now) == 60 and all(list(now[k]) == list(before[k]) for k in now.index)
 
 
 def test_the_cluster_figures_follow_each_cluster_by_its_own_deliveries():
