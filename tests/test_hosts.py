@@ -306,9 +306,11 @@ def test_paced_hosts_cut_off_killed_and_lost_come_back_and_deliver(hosts, tmp_pa
     * third host (robots 4-7): its agent and all its processes SIGKILLed at 150 s, with at
       least half the resources out, and a new agent started 5 s later.
 
-    It runs to a time limit 400 s past the last loss, not to the last resource (whose tail
-    is long): every resource is still accounted for, delivered, lying or carried."""
-    speed, scenario = 40.0, SCENARIO.replace(resources=24, time_limit_s=900.0)
+    It runs to a time limit 700 s past the last loss, not to the last resource (whose tail
+    is long): every resource is still accounted for, delivered, lying or carried. The
+    lost host's restarted robots, their memory empty, first deliver some 300 s after it
+    (seen at 801-880 s): a limit of 900 s left some runs without one."""
+    speed, scenario = 40.0, SCENARIO.replace(resources=24, time_limit_s=1200.0)
     away_s, cut_at, down_at = 5.0, 100.0, 500.0
     plan = {
         "partition_host": "swarm-a",
