@@ -59,6 +59,11 @@ def parts(frame: pd.DataFrame) -> dict[str, pd.Series]:
     return out
 
 
+def from_edge(xy: np.ndarray, half: float) -> np.ndarray:
+    """Each (x, y)'s distance to the nearest edge of the square arena of half-side ``half``."""
+    return half - np.abs(xy).max(axis=1)
+
+
 def deliveries(row) -> list[list]:
     """A run's deliveries, [time_s, robot, boot, x, y] each (JSON text in a results file)."""
     return json.loads(row["deliveries"]) if isinstance(row["deliveries"], str) else list(row["deliveries"])
@@ -112,7 +117,7 @@ def last_table(batches) -> list[str]:
                         continue
                     xy = np.array([[d[3], d[4]] for d in last])
                     near.append(np.median(np.hypot(xy[:, 0], xy[:, 1])))
-                    to_edge = half - np.abs(xy).max(axis=1)
+                    to_edge = from_edge(xy, half)
                     edge.append(np.median(to_edge))
                     close.append(np.mean(to_edge <= EDGE_M))
                     robots.append(len({d[1] for d in last}))
@@ -133,7 +138,7 @@ def by_place(row, half: float) -> tuple[float, float]:
         return float("nan"), float("nan")
     d = deliveries(row)
     t = np.array([x[0] for x in d])
-    edge = half - np.maximum(np.abs([x[3] for x in d]), np.abs([x[4] for x in d])) <= EDGE_M
+    edge = from_edge(np.array([[x[3], x[4]] for x in d]), half) <= EDGE_M
     return float(np.median(t[edge])), float(np.median(t[~edge]))
 
 
@@ -141,7 +146,7 @@ def edge_share(row, half: float) -> float:
     """The share of a run's deliveries (its layout's resources, when all came in) that lay
     within EDGE_M of the edge."""
     d = deliveries(row)
-    return float(np.mean([half - max(abs(x[3]), abs(x[4])) <= EDGE_M for x in d]))
+    return float(np.mean(from_edge(np.array([[x[3], x[4]] for x in d]), half) <= EDGE_M))
 
 
 def place_table(batches, rng) -> list[str]:

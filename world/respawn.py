@@ -101,10 +101,8 @@ class Respawn:
         while self.due and self.due[0][0] <= tick:
             c = self.due[0][1]
             slots = self.members[c]
-            placed = np.concatenate([out, np.array([p for _, p in back], dtype=complex)])
-            xy = np.stack([placed.real, placed.imag], axis=1)
             pts = distributions.place_cluster(
-                self.shapes[c][0], len(slots), self.half, self.rng, xy, self.free, PLACE_TRIES
+                self.shapes[c][0], len(slots), self.half, self.rng, _taken(out, back), self.free, PLACE_TRIES
             )
             if pts is None:
                 break  # no free place this tick: it and those after it wait for the next
@@ -116,11 +114,16 @@ class Respawn:
         return back
 
     def _place(self, out: np.ndarray, back) -> complex | None:
-        placed = np.concatenate([out, np.array([p for _, p in back], dtype=complex)])
-        xy = np.stack([placed.real, placed.imag], axis=1)
-        p = distributions.place_one(self.half, self.rng, xy, self.free, PLACE_TRIES)
+        p = distributions.place_one(self.half, self.rng, _taken(out, back), self.free, PLACE_TRIES)
         return None if p is None else complex(p[0], p[1])
 
     def pending(self) -> int:
         """Delivered resources not back yet (their slots)."""
         return self.waiting if self.mode == "distribution" else len(self.due) + len(self.slots)
+
+
+def _taken(out: np.ndarray, back: list[tuple[int, complex]]) -> np.ndarray:
+    """The places a new one must keep clear of, an (m, 2) array: those out, and those
+    already back this tick."""
+    placed = np.concatenate([out, np.array([p for _, p in back], dtype=complex)])
+    return np.stack([placed.real, placed.imag], axis=1)
