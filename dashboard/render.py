@@ -23,6 +23,7 @@ from protocol.obstacles import Obstacles
 
 GLYPHS = {  # state -> (glyph, colour); upper case while carrying
     "departing": ("d", "cyan"),
+    "to_block": ("t", "cyan"),
     "searching": ("s", "yellow"),
     "spiral": ("o", "magenta"),
     "sweep": ("w", "magenta"),

@@ -92,7 +92,7 @@ def run_one(scenario: Scenario, harness: str = "inprocess") -> dict[str, Any]:
 # a record's fields kept as JSON text in a row: a map, or rows of mixed types ([tick, what,
 # robot]), is no Parquet column
 JSON_FIELDS = ("overrides", "obstacles", "boundary", "deliveries", "counters", "lives", "audit", "controller_params")
-JSON_FIELDS += ("server_params", "hook_params", "hook_measures", "world_fault", "series")
+JSON_FIELDS += ("server_params", "hook_params", "hook_measures", "world_fault", "series", "time_use")
 
 
 def flat_row(trial: Trial, record: dict[str, Any], sweep: str) -> dict[str, Any]:

@@ -82,6 +82,7 @@ class WorldParams:
     )
     hook: str = _p("", "a world hook (forage_api.world): an installed one's name or package.module:Class")
     sample_s: float = _p(0.0, "record the measures over time every this many simulated seconds (0: not)", 0.0, 1e6)
+    time_use: bool = _p(False, "record where the robots' time goes: phases, the edge, finds, give-ups (docs/worlds.md)")
     arrivals_per_min: float = _p(
         1.0,
         "respawn poisson: new resources a minute, at random free places (at most `resources` out at once)",

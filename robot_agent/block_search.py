@@ -19,6 +19,7 @@ from robot_agent import motion
 from robot_agent.cell_search import ARRIVAL_M, Lanes, Spiral
 
 DEPARTING, SEARCHING = "departing", "searching"
+TO_BLOCK = "to_block"  # the state it reports on the way to the block: departing, to be told apart
 SLACK_S = 10.0  # a leg not done in 3 x its travel time + this is blocked: go on to the next
 
 
@@ -109,10 +110,10 @@ class BlockSearch:
         if not (self.m.sense_travel or self.m.sweep):
             sense = p.sensing.detect_while_travelling
             wake = b.next_gate(obs.tick, b.search_gate) if sense else NEVER
-            return b.command(obs, DEPARTING, b.target, wake, p.search.arrival_m, sense)
+            return b.command(obs, TO_BLOCK, b.target, wake, p.search.arrival_m, sense)
         sense = self.m.sense_travel or p.sensing.detect_while_travelling
         tol = ARRIVAL_M if self.m.sweep else p.search.arrival_m
-        return self.aim(obs, DEPARTING, tol, sense)
+        return self.aim(obs, TO_BLOCK, tol, sense)
 
     def departing(self, obs: Observation) -> Command:
         """A wake on the way to the block."""

@@ -156,7 +156,7 @@ def test_gcfa_departs_to_the_block_and_spirals_through_its_nine_cells():
     _, c = leave_nest(b, block=(4, 4))
     cx, cy = c.target
     assert 0.0 <= cx <= 1.0 and 0.0 <= cy <= 1.0  # a point in the centre cell (4, 4)
-    assert c.tolerance_m == 0.224 and c.state == "departing"
+    assert c.tolerance_m == 0.224 and c.state == "to_block"
     tick, points = 100, [c.target]
     c = b.step(obs(tick, cx, cy, arrived=True))
     while c.state == "spiral":

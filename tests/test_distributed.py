@@ -103,11 +103,14 @@ def test_lockstep_run_gives_the_inprocess_record(algorithm, distribution, seed, 
     sc = SMALL.replace(algorithm=algorithm, distribution=distribution, seed=seed)
     if profile == "argos":
         sc = sc.replace(preset="canonical")
-    sc = sc.with_overrides(**{"search.gate_phase": phase, "world.profile": profile})
+    # where the time goes is the world's, sampled from its clock: GCFA's phases and the argos body's avoids
+    use = algorithm == "gcfa" or profile == "argos"
+    sc = sc.with_overrides(**{"search.gate_phase": phase, "world.profile": profile, "world.time_use": use})
     _, record = deploy(sc, deadline_s=LOCKSTEP_EQUALITY_DEADLINE_S)
     expected = behaviour(run_trial(sc))
     got = {k: record[k] for k in expected}
     assert got == expected
+    assert ("time_use" in expected) == use
     assert record["counters"].get("stalls", 0) == 0
     # lockstep keeps no schedule and no brain wakes itself on a reply
     assert "cmds_self_woken" not in record["counters"] and "tick_lag_max_ms" not in record["counters"]

@@ -140,7 +140,7 @@ def test_a_find_in_the_block_is_followed_by_the_resumed_sweep_not_a_new_block():
     c = b.step(obs(0))
     assert c.request.want_block
     c = b.step(obs(1, reply=ServerReply(0, c.request.trip, True, block=(4, 4))))
-    assert c.state == "departing" and c.sense and c.tolerance_m == cell_search.ARRIVAL_M
+    assert c.state == "to_block" and c.sense and c.tolerance_m == cell_search.ARRIVAL_M
     c = b.step(obs(200, *c.target, arrived=True))
     assert c.state == "sweep"
     c = b.step(obs(216, 0.5, 0.3, picked_up=True, density=5))  # a find half way along a lane
@@ -149,7 +149,7 @@ def test_a_find_in_the_block_is_followed_by_the_resumed_sweep_not_a_new_block():
     c = b.step(obs(400, 0.1, 0.0))
     assert c.request is not None and not c.request.want_block  # it still has its block
     c = b.step(obs(401, 0.1, 0.0, reply=ServerReply(0, c.request.trip, True)))
-    assert c.state == "departing" and c.target == (0.5, 0.3)  # back to where it found
+    assert c.state == "to_block" and c.target == (0.5, 0.3)  # back to where it found
 
 
 def test_server_reserves_the_whole_block_and_hands_out_disjoint_blocks_near_the_nest():

@@ -52,6 +52,7 @@ class ArgosBody:
         self.stack: list[list[tuple[int, float]]] = [[] for _ in range(n)]  # (kind, size): turns in degrees left
         self.wheels = [STOP] * n  # what the wheels are doing; kept until set again
         self.active = np.ones(n, dtype=bool)  # halted bodies neither move nor avoid
+        self.avoids = 0  # avoidance manoeuvres begun (BaseController's collision_counter)
         # ARGoS's dynamics2d runs physics_steps steps a tick and a new wheel speed acts from
         # the second: a tick's motion is 1/physics_steps of the last tick's command
         self.lag = 1 / r.physics_steps
@@ -138,6 +139,7 @@ class ArgosBody:
         """CollisionDetection: an obstacle in the cone drops the plan for a turn away and a step."""
         if not -self.cone <= bearing_deg <= self.cone:
             return
+        self.avoids += 1
         self._stop(i)
         self.stack[i] = [(FORWARD, self.step_m)]
         if bearing_deg <= 0:

@@ -31,6 +31,7 @@ from world.hooks import Hooked, HookFault
 from world.physics import WALL_RADIUS_M, Physics
 from world.respawn import Respawn
 from world.series import Sampler
+from world.time_use import TimeUse
 from world.trails import Trails
 
 NEVER = 2**62
@@ -172,6 +173,7 @@ class World:
         w = p.world
         outage = FaultSchedule.of(scenario) if p.faults.server_down_s > 0 else None
         self.sampler = Sampler(w.sample_s, w.tick_s, self.trails.grid.n**2, outage) if w.sample_s > 0 else None
+        self.time_use = TimeUse(self.n, self.half, self.forage_half, w.tick_s) if w.time_use else None
         self.hook = None
         if w.hook:
             try:
@@ -220,7 +222,8 @@ class World:
         }
 
     def _world_outcome(self) -> dict:
-        """What a record holds of the hook and the measures over time (nothing without them)."""
+        """What a record holds of the hook, the measures over time and the time use
+        (nothing without them)."""
         out: dict = {}
         if self.scenario.params.world.hook:
             world = hooks.check(self.scenario).record_fields(self.scenario)
@@ -231,6 +234,8 @@ class World:
         if self.sampler is not None:
             self.sampler.last(self, self.hook.measures if self.hook is not None else {})
             out.setdefault("world", {})["series"] = self.sampler.rows
+        if self.time_use is not None:
+            out.setdefault("world", {})["time_use"] = self.time_use.counters(getattr(self.firmware, "avoids", None))
         return out
 
     def _respawn_outcome(self) -> dict:
@@ -288,6 +293,8 @@ class World:
         self.z = self.physics.step(velocity, dt)
         self.heading = heading
         self.trails.update(self.tick, self.z)
+        if self.time_use is not None:
+            self.time_use.sample(self.tick, self.z, self.alive)
         was_in, self.in_nest = self.in_nest, np.empty(n, dtype=bool)
         dropping, events = np.empty(n, dtype=bool), np.empty(n, dtype=bool)
         drops = kernels.moved(
@@ -406,6 +413,8 @@ class World:
         self.carried[i] = True
         self.picked_from[i] = self.resources[k]
         self.tally.pickup_ticks.append(self.tick)
+        if self.time_use is not None:
+            self.time_use.picked(i)
         centre = zi if s.density_at == "robot" else complex(self.resources[k])
         return True, 1 + sensing.count_within(centre, self._sensed, s.density_radius_m)
 
@@ -433,6 +442,8 @@ class World:
         self.wake_tick[rid] = max(cmd.wake_tick, self.tick + 1)
         self.sense[rid] = cmd.sense
         self.states[rid] = cmd.state
+        if self.time_use is not None:
+            self.time_use.phase(rid, cmd.state)
 
     # -- faults ---------------------------------------------------------------
     def kill(self, rid: int) -> None:

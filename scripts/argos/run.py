@@ -218,7 +218,9 @@ def run_one(sc: Scenario, build: Path, versions: dict[str, str], keep: Path | No
         if (work / "grid.json").exists():  # GCFA's server: the grid it kept
             grid = json.loads((work / "grid.json").read_text())
             rec["final_visits"] = grid["visits_by_cell"]
-            rec["counters"] = {k: v for k, v in grid.items() if k not in ("n", "visits_by_cell")}
+            rec["counters"] = {k: v for k, v in grid.items() if k not in ("n", "visits_by_cell", "time_use")}
+            if sc.params.world.time_use:  # where the time went, as world/time_use.py says
+                rec["time_use"] = grid["time_use"]
         return rec
 
 

@@ -10,7 +10,7 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(ARGOS REQUIRED argos3_simulator)
 find_path(LUA52_INCLUDE_DIR lua.h PATH_SUFFIXES lua5.2 REQUIRED)
 
-add_library(forage_gcfa MODULE gcfa_controller.cpp gcfa_loop_functions.cpp visit_grid.cpp)
+add_library(forage_gcfa MODULE gcfa_controller.cpp gcfa_loop_functions.cpp time_use.cpp visit_grid.cpp)
 target_include_directories(forage_gcfa PRIVATE
   ${CPFA_SRC} ${CMAKE_CURRENT_SOURCE_DIR}/../loop ${ARGOS_INCLUDE_DIRS} ${LUA52_INCLUDE_DIR})
 target_link_directories(forage_gcfa PRIVATE ${ARGOS_LIBRARY_DIRS})

@@ -67,6 +67,20 @@ void GcfaController::ControlStep() {
     Move();
 }
 
+std::string GcfaController::Phase() const {
+    switch (CPFA_state) {
+        case DEPARTING:
+            return to_block_ ? "to_block" : "departing";
+        case SEARCHING:
+            return in_block_ ? "spiral" : "searching";
+        case RETURNING:
+            return "returning";
+        case SURVEYING:
+            return "surveying";
+    }
+    return "none";
+}
+
 // -- departing ------------------------------------------------------------------------
 void GcfaController::Depart() {
     const Real distance = (GetPosition() - GetTarget()).Length();

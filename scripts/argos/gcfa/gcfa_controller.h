@@ -36,6 +36,10 @@ public:
     void Init(argos::TConfigurationNode& node) override;
     void ControlStep() override;
     void Reset() override;
+    // what our world's time use names this robot's phase (time_use.h), and its avoidance
+    // manoeuvres begun
+    std::string Phase() const;
+    long Avoids() const { return collision_counter; }
 
 private:
     bool AtGate(size_t period) { return SimulationTick() % period == 0; }

@@ -1,6 +1,11 @@
 #include "gcfa_loop_functions.h"
 
+#include <cmath>
 #include <fstream>
+
+#include <argos3/plugins/robots/foot-bot/simulator/footbot_entity.h>
+
+#include "gcfa_controller.h"
 
 void GcfaLoopFunctions::Init(argos::TConfigurationNode& node) {
     ForageLayoutLoopFunctions::Init(node);
@@ -39,6 +44,24 @@ void GcfaLoopFunctions::LayPheromone(const argos::CVector2& site, argos::Real ti
     Count("laid");
 }
 
+void GcfaLoopFunctions::PostStep() {
+    ForageLayoutLoopFunctions::PostStep();
+    // one sample a simulated second, after the step, as our world's
+    const auto per_s = static_cast<argos::UInt32>(std::lround(argos::CPhysicsEngine::GetInverseSimulationClockTick()));
+    const bool sample = GetSpace().GetSimulationClock() % per_s == 0;
+    const argos::Real half = GetSpace().GetArenaSize().GetX() / 2;
+    for (auto& entry : GetSpace().GetEntitiesByType("foot-bot")) {
+        argos::CFootBotEntity& bot = *argos::any_cast<argos::CFootBotEntity*>(entry.second);
+        GcfaController& c = dynamic_cast<GcfaController&>(bot.GetControllableEntity().GetController());
+        const size_t id = std::stoul(entry.first.substr(2));  // "fbN"
+        time_use_.See(id, c.Phase(), c.IsHoldingFood());
+        if (sample) {
+            const argos::CVector3& at = bot.GetEmbodiedEntity().GetOriginAnchor().Position;
+            time_use_.Sample(id, at.GetX(), at.GetY(), half, ForageRangeX.GetMax());
+        }
+    }
+}
+
 void GcfaLoopFunctions::PostExperiment() {
     ForageLayoutLoopFunctions::PostExperiment();
     if (grid_out_.empty()) {
@@ -49,6 +72,13 @@ void GcfaLoopFunctions::PostExperiment() {
     for (const auto& c : counters_) {
         out << ", \"" << c.first << "\": " << c.second;
     }
+    long avoids = 0;
+    for (auto& entry : GetSpace().GetEntitiesByType("foot-bot")) {
+        argos::CFootBotEntity& bot = *argos::any_cast<argos::CFootBotEntity*>(entry.second);
+        avoids += dynamic_cast<GcfaController&>(bot.GetControllableEntity().GetController()).Avoids();
+    }
+    out << ", \"time_use\": ";
+    time_use_.Write(out, avoids);
     out << ", \"visits_by_cell\": [";
     for (int ix = 0; ix < grid_->n(); ++ix) {  // x-major, as our records' final_visits
         for (int iy = 0; iy < grid_->n(); ++iy) {

@@ -13,11 +13,13 @@
 #include <string>
 #include <vector>
 
+#include "time_use.h"
 #include "visit_grid.h"
 
 class GcfaLoopFunctions : public ForageLayoutLoopFunctions {
 public:
     void Init(argos::TConfigurationNode& node) override;
+    void PostStep() override;
     void PostExperiment() override;
 
     // the server: a robot's logged positions, each +1 on its cell, then (uninformed) a block
@@ -47,6 +49,7 @@ private:
     bool reserve_ = true;
     std::string grid_out_;
     std::map<std::string, long> counters_;
+    TimeUse time_use_;
 };
 
 #endif
