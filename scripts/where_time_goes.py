@@ -12,7 +12,10 @@ of 48 delivered: how far they lay from the nest and from the arena's edge, how m
 them are among the other world's last 5 on the same layout, and how many robots took
 them. The third splits each layout's resources by where they lay, within 1 m of the
 arena's edge or further in (the same resources in both worlds), and sets the median
-time each part was delivered at beside ARGoS's.
+time each part was delivered at beside ARGoS's. The last two are the runs' time use
+(world.time_use, docs/worlds.md; in ARGoS our loop functions tally it by the same
+definitions): the share of the robots' time in each phase, at the edge and avoiding; and
+GCFA's blocks, what a block yields and what it costs, medians over the layouts.
 """
 
 from __future__ import annotations
@@ -170,10 +173,74 @@ def place_table(batches, rng) -> list[str]:
     return lines
 
 
+PHASES = ("departing", "to_block", "spiral", "searching", "returning", "nest")
+
+
+def use(row) -> dict:
+    """A run's time use (JSON text in a results file)."""
+    return json.loads(row["time_use"]) if isinstance(row["time_use"], str) else dict(row["time_use"])
+
+
+def robot_s(u: dict) -> float:
+    return sum(v for k, v in u.items() if k.startswith("use.") and k.count(".") == 1 and k != "use.outside_s")
+
+
+def budget_table(batches) -> list[str]:
+    lines = [
+        "| setup | algorithm | world | " + " | ".join(PHASES) + " | at the edge | of the spiral at the edge "
+        "| past the forage range | avoidance steps a robot-minute |",
+        "|---|---|---|" + "---|" * (len(PHASES) + 4),
+    ]
+    for walls, setup in SETUPS:
+        for alg in ALGORITHMS:
+            for world, _ in WORLDS:
+                us = [use(r) for _, r in batches[world][(walls, alg)].iterrows()]
+
+                def median(f, us=us):
+                    return np.median([f(u) for u in us])
+
+                cells = [f"{median(lambda u, p=p: u.get(f'use.{p}_s', 0) / robot_s(u)):.0%}" for p in PHASES]
+                edge = median(lambda u: sum(v for k, v in u.items() if k.startswith("use.edge.")) / robot_s(u))
+                spiral = median(lambda u: u.get("use.edge.spiral_s", 0) / u["use.spiral_s"]) if alg == "gcfa" else None
+                cells += [f"{edge:.0%}", "—" if spiral is None else f"{spiral:.0%}"]
+                cells += [f"{median(lambda u: u['use.outside_s'] / robot_s(u)):.1%}"]
+                cells += [f"{median(lambda u: 60 * u['avoids'] / robot_s(u)):.1f}"]
+                lines.append(f"| {setup} | {alg.upper()} | {world} | " + " | ".join(cells) + " |")
+    return lines
+
+
+BLOCK_COLUMNS = (  # (heading, the figure of one run's time use)
+    ("blocks reached", lambda u: u["blocks_reached"]),
+    ("finds a block", lambda u: u["finds.spiral"] / u["blocks_reached"]),
+    ("give-ups a block", lambda u: u.get("give_ups.spiral", 0) / u["blocks_reached"]),
+    ("finished a block", lambda u: u.get("blocks_finished", 0) / u["blocks_reached"]),
+    ("s to reach one", lambda u: u["use.to_block_s"] / u["blocks_reached"]),
+    ("s in one", lambda u: u["use.spiral_s"] / u["blocks_reached"]),
+    ("finds a spiral robot-hour", lambda u: 3600 * u["finds.spiral"] / u["use.spiral_s"]),
+    ("finds a walking robot-hour", lambda u: 3600 * u.get("finds.searching", 0) / u["use.searching_s"]),
+)
+
+
+def block_table(batches) -> list[str]:
+    lines = [
+        "| setup | world | " + " | ".join(h for h, _ in BLOCK_COLUMNS) + " |",
+        "|---|---|" + "---|" * len(BLOCK_COLUMNS),
+    ]
+    for walls, setup in SETUPS:
+        for world, _ in WORLDS:
+            us = [use(r) for _, r in batches[world][(walls, "gcfa")].iterrows()]
+            cells = [np.median([f(u) for u in us]) for _, f in BLOCK_COLUMNS]
+            shown = [f"{c:,.0f}" if c >= 10 else f"{c:.2f}" for c in cells]
+            lines.append(f"| {setup} | {world} | " + " | ".join(shown) + " |")
+    return lines
+
+
 def table() -> str:
     rng = np.random.default_rng(SEED)
     batches = {world: runs(name) for world, name in WORLDS}
-    return "\n".join([*time_table(batches, rng), "", *last_table(batches), "", *place_table(batches, rng)]) + "\n"
+    tables = [time_table(batches, rng), last_table(batches), place_table(batches, rng)]
+    tables += [budget_table(batches), block_table(batches)]
+    return "\n\n".join("\n".join(t) for t in tables) + "\n"
 
 
 if __name__ == "__main__":

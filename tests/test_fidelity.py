@@ -368,6 +368,22 @@ def test_the_committed_runs_rebuild_where_the_time_goes_and_say_who_delivered_wh
         assert len(now) == 60 and all(list(now[k]) == list(before[k]) for k in now.index)
 
 
+def test_argos_s_time_use_counts_what_its_controller_counts():
+    """The time use our ARGoS loop functions tally from the controller's phase agrees with
+    the controller's own counters, run by run: finds and give-ups in and out of a block,
+    blocks finished; and in both worlds every find is counted once, in some phase."""
+    pairs = {"finds.spiral": "finds_in_block", "finds.searching": "finds_walking"}
+    pairs.update({"give_ups.spiral": "give_ups_in_block", "give_ups.searching": "give_ups_walking"})
+    pairs["blocks_finished"] = "blocks_finished"
+    for name in ("where_argos", "where_profile"):
+        runs = pd.read_parquet(FIDELITY / "results" / f"{name}.parquet")
+        for _, run in runs.iterrows():
+            use, counted = json.loads(run["time_use"]), json.loads(run["counters"])
+            assert sum(v for k, v in use.items() if k.startswith("finds.")) == run["collected"]
+            if name == "where_argos" and run["algorithm"] == "gcfa":
+                assert {k: use.get(k, 0) for k in pairs} == {k: counted.get(c, 0) for k, c in pairs.items()}
+
+
 def test_the_cluster_figures_follow_each_cluster_by_its_own_deliveries():
     # cluster k (resources 12k .. 12k+11) found at 100k + 100 and drained a resource every
     # 10 s, except the last-found cluster's last resource, 400 s after its eleventh
