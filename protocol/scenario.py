@@ -163,6 +163,12 @@ class SearchParams:
         "informed steps only once at the last, the edge left to the body",
         choices=("ours", "argos"),
     )
+    edge_target: str = _p(
+        "kept",
+        "a walk step past the forage range (walk argos): kept: the brain's target stays that step; "
+        "held: where the robot stands, as CPFA-ARGoS's controller takes the body's replacement",
+        choices=("kept", "held"),
+    )
 
 
 @dataclass(frozen=True)

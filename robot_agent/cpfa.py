@@ -51,6 +51,7 @@ class CpfaBrain:
         self.survey_ticks = round(2 * math.pi / p.robot.turn_rate_rps / tick)
         self.survey_turns = p.cpfa.survey == "turns"
         self.body_walk = p.search.walk == "argos"
+        self.edge_held = self.body_walk and p.search.edge_target == "held"
         self.sigma = math.radians(p.cpfa.uninformed_sigma_deg)
         # global gates (the reference: SimulationTick() % period == 0) or, spread, robot i's
         # gates i ticks later, so that a large swarm is not woken in one burst
@@ -203,6 +204,12 @@ class CpfaBrain:
         if self.body_walk:
             heading = obs.heading + turn
             self.target = (obs.x + step * math.cos(heading), obs.y + step * math.sin(heading))
+            if self.edge_held and (abs(self.target[0]) > self.half or abs(self.target[1]) > self.half):
+                # the body turns and stays (world/argos_body.py); the brain's target is where it
+                # stands, so that it is at its target and takes its next step at the next gate
+                step_target, self.target = self.target, (obs.x, obs.y)
+                wake = self.next_gate(obs.tick, self.search_gate)
+                return self.command(obs, self.state_name(), step_target, wake, 0.0, True)
         else:
             self.target, self.walk_heading = motion.step_target(obs.x, obs.y, self.walk_heading + turn, step, self.half)
         return self.search_command(obs, tolerance=0.0)

@@ -220,3 +220,24 @@ def test_spread_gates_spread_the_time_zero_decisions_over_one_search_gate():
         assert c.request is None and c.state == "nest" and c.wake_tick == rid % 8
         c = b.step(obs(rid % 8, 1.0, 1.0))
         assert c.request is not None and c.request.want_block
+
+
+@pytest.mark.parametrize("rule", ["kept", "held"])
+def test_an_informed_step_past_the_forage_range_waits_for_ever_only_if_the_brain_keeps_it(rule):
+    """The argos body turns and stays for a target past the forage range; CPFA-ARGoS's
+    controller then has its own position as its target, at which it is already (held)."""
+    b = brain(**{"search.walk": "argos", "search.edge_target": rule, "cpfa.p_give_up": 0.0})
+    corner = (HALF - 0.01, HALF - 0.01)
+    leave_nest(b, waypoint=corner)
+    here, tick = corner, 100
+    c = b.step(obs(tick, *here, heading=math.pi / 4, arrived=True))
+    while max(map(abs, c.target)) <= HALF:  # the body reaches each step, until one lies past the range
+        here, tick = c.target, tick + 8
+        c = b.step(obs(tick - tick % 8, *here, heading=math.pi / 4))
+    past, steps = c.target, b.informed_steps
+    assert b.target == (here if rule == "held" else past)
+    c = b.step(obs(tick - tick % 8 + 8, *here, heading=math.pi / 4 - 0.65))  # turned, where it stood
+    if rule == "held":
+        assert b.informed_steps == steps + 1 and c.target != past
+    else:
+        assert b.informed_steps == steps and c.target == past
