@@ -1,7 +1,8 @@
 """Where the time goes, layout by layout, in ARGoS and in our world under the argos
 profile: Experiment II's first 30 random layouts (the paper's set, 16 robots, 14 m, 48
 resources), CPFA and GCFA, with the walls and without (where_argos.toml and
-where_profile.toml: the same layouts in both worlds and both setups).
+where_profile.toml: the same layouts in both worlds and both setups), and in our world
+under the model of the edge too (where_model.toml: search.edge_target = "held").
 
     python scripts/where_time_goes.py > docs/results/where_time_goes.md
 
@@ -34,7 +35,8 @@ from experiments.report import load  # noqa: E402
 from experiments.stats import paired_ratio_ci  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent.parent / "experiments" / "fidelity" / "results"
-WORLDS = (("ARGoS", "where_argos"), ("ours", "where_profile"))
+WORLDS = (("ARGoS", "where_argos"), ("ours", "where_profile"), ("ours, edge held", "where_model"))
+OURS = [w for w, _ in WORLDS[1:]]  # each set beside ARGoS
 SETUPS = ((True, "walls"), (False, "no walls"))
 ALGORITHMS = ("cpfa", "gcfa")
 PARTS = (("to 50 %", 0, 5), ("50 % to 90 %", 5, 9), ("last tenth", 9, 10))  # fraction_times_s indices
@@ -86,33 +88,35 @@ def ratio_cell(ours: pd.Series, argos: pd.Series, rng) -> str:
 
 def time_table(batches, rng) -> list[str]:
     lines = [
-        "| setup | algorithm | layouts | completion: ARGoS / ours (s), ours / ARGoS [95 % CI] | "
+        "| setup | algorithm | world | layouts | completion: ARGoS / ours (s), ours / ARGoS [95 % CI] | "
         + " | ".join(f"{label}: ARGoS / ours (s), ratio" for label, _, _ in PARTS)
         + " |",
-        "|---|---|---|---|" + "---|" * len(PARTS),
+        "|---|---|---|---|---|" + "---|" * len(PARTS),
     ]
     for walls, setup in SETUPS:
         for alg in ALGORITHMS:
-            argos, ours = batches["ARGoS"][(walls, alg)], batches["ours"][(walls, alg)]
-            cells = [ratio_cell(ours["completion"], argos["completion"], rng)]
-            a_parts, o_parts = parts(argos), parts(ours)
-            cells += [ratio_cell(o_parts[label], a_parts[label], rng) for label, _, _ in PARTS]
-            n = len(ours.index.intersection(argos.index))
-            lines.append(f"| {setup} | {alg.upper()} | {n} | " + " | ".join(cells) + " |")
+            argos = batches["ARGoS"][(walls, alg)]
+            for world in OURS:
+                ours = batches[world][(walls, alg)]
+                cells = [ratio_cell(ours["completion"], argos["completion"], rng)]
+                a_parts, o_parts = parts(argos), parts(ours)
+                cells += [ratio_cell(o_parts[label], a_parts[label], rng) for label, _, _ in PARTS]
+                n = len(ours.index.intersection(argos.index))
+                lines.append(f"| {setup} | {alg.upper()} | {world} | {n} | " + " | ".join(cells) + " |")
     return lines
 
 
 def last_table(batches) -> list[str]:
     lines = [
         f"| setup | algorithm | world | from the nest (m) | from the edge (m) | within {EDGE_M:g} m of the edge | "
-        f"also among the other world's last {LAST} | robots that took them |",
+        f"also among the other world's last {LAST} (ARGoS's: ours) | robots that took them |",
         "|---|---|---|---|---|---|---|---|",
     ]
     for walls, setup in SETUPS:
         for alg in ALGORITHMS:
             lasts = {w: batches[w][(walls, alg)].apply(last_tenth, axis=1) for w, _ in WORLDS}
             for world, _ in WORLDS:
-                other = lasts["ours" if world == "ARGoS" else "ARGoS"]
+                other = lasts["ours" if world == "ARGoS" else "ARGoS"]  # ARGoS's: beside ours
                 near, edge, close, shared, robots = [], [], [], [], []
                 half = batches[world][(walls, alg)]["arena_m"].iloc[0] / 2
                 for index, last in lasts[world].items():
@@ -154,9 +158,9 @@ def edge_share(row, half: float) -> float:
 
 def place_table(batches, rng) -> list[str]:
     lines = [
-        f"| setup | algorithm | resources within {EDGE_M:g} m of the edge | theirs: ARGoS / ours (s), ours / ARGoS "
-        "[95 % CI] | the others': ARGoS / ours (s), ours / ARGoS [95 % CI] |",
-        "|---|---|---|---|---|",
+        f"| setup | algorithm | world | resources within {EDGE_M:g} m of the edge | theirs: ARGoS / ours (s), "
+        "ours / ARGoS [95 % CI] | the others': ARGoS / ours (s), ours / ARGoS [95 % CI] |",
+        "|---|---|---|---|---|---|",
     ]
     for walls, setup in SETUPS:
         for alg in ALGORITHMS:
@@ -166,10 +170,11 @@ def place_table(batches, rng) -> list[str]:
                 half = frame["arena_m"].iloc[0] / 2
                 pairs = frame.apply(lambda r, half=half: by_place(r, half), axis=1)
                 got[world] = (pairs.map(lambda p: p[0]).dropna(), pairs.map(lambda p: p[1]).dropna())
-            ours = batches["ours"][(walls, alg)]
-            share = ours.apply(lambda r: edge_share(r, r["arena_m"] / 2), axis=1).median()
-            cells = [ratio_cell(got["ours"][k], got["ARGoS"][k], rng) for k in (0, 1)]
-            lines.append(f"| {setup} | {alg.upper()} | {share:.0%} | " + " | ".join(cells) + " |")
+            for world in OURS:
+                ours = batches[world][(walls, alg)]
+                share = ours.apply(lambda r: edge_share(r, r["arena_m"] / 2), axis=1).median()
+                cells = [ratio_cell(got[world][k], got["ARGoS"][k], rng) for k in (0, 1)]
+                lines.append(f"| {setup} | {alg.upper()} | {world} | {share:.0%} | " + " | ".join(cells) + " |")
     return lines
 
 

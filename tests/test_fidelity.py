@@ -280,6 +280,7 @@ def shortest_first(runs: str, sweep: Path, count: int = 1, algorithm: str | None
         ("exp2_profile_nowalls.toml", "exp2_profile_nowalls", None),
         ("exp2_profile_nowalls.toml", "exp2_profile_nowalls", "gcfa"),  # a GCFA brain's targets past the edge
         ("where_profile.toml", "where_profile", None),
+        ("where_model.toml", "where_model", None),
     ],
 )
 def test_our_committed_runs_are_what_this_code_gives(sweep, runs, algorithm):
@@ -349,7 +350,7 @@ def test_the_committed_runs_rebuild_where_the_time_goes_and_say_who_delivered_wh
     assert (TABLE.parent / "where_time_goes.md").read_text() == table
     shown = (TABLE.parent.parent / "results.md").read_text()
     assert all(part.strip() in shown for part in table.split("\n\n"))  # its three tables
-    for name in ("where_argos", "where_profile"):
+    for name in ("where_argos", "where_profile", "where_model"):
         runs = pd.read_parquet(FIDELITY / "results" / f"{name}.parquet").set_index("trial_key")
         assert not runs["git_dirty"].any() and ("error" not in runs or runs["error"].isna().all())
         for trial in load_sweep(FIDELITY / f"{name}.toml").trials():
@@ -375,7 +376,7 @@ def test_argos_s_time_use_counts_what_its_controller_counts():
     pairs = {"finds.spiral": "finds_in_block", "finds.searching": "finds_walking"}
     pairs.update({"give_ups.spiral": "give_ups_in_block", "give_ups.searching": "give_ups_walking"})
     pairs["blocks_finished"] = "blocks_finished"
-    for name in ("where_argos", "where_profile"):
+    for name in ("where_argos", "where_profile", "where_model"):
         runs = pd.read_parquet(FIDELITY / "results" / f"{name}.parquet")
         for _, run in runs.iterrows():
             use, counted = json.loads(run["time_use"]), json.loads(run["counters"])
