@@ -1,6 +1,7 @@
 """What each part of the setup costs CPFA and GCFA, in ARGoS and in our world under its
 profiles: Experiment II (16 robots, 14 m, 48 resources, the paper's parameter set) in the
-harness's setup, in that setup without its walls, and as CPFA-ARGoS ships.
+harness's setup, in that setup without its walls, and as CPFA-ARGoS ships; ours also with
+the model of the edge (search.edge_target = "held").
 
     python scripts/exp2_setups.py > docs/results/exp2_setups.md
 
@@ -29,6 +30,7 @@ RESULTS = Path(__file__).resolve().parent.parent / "experiments" / "fidelity" / 
 WORLDS = (  # (label, harness setup, without walls, as shipped)
     ("ARGoS", "exp2_argos", "exp2_argos_nowalls", "exp2_argos_shipped"),
     ("ours", "exp2_profile", "exp2_profile_nowalls", "exp2_shipped_profile"),
+    ("ours, edge held", "exp2_model", "exp2_model_nowalls", "exp2_shipped_model"),
 )
 DISTRIBUTIONS = ("random", "powerlaw", "clustered")
 ALGORITHMS = ("cpfa", "gcfa")

@@ -2,7 +2,8 @@
 (16 robots, 14 m, 48 resources, the paper's parameter set) in ARGoS in the harness's
 setup, in that setup without its walls and as CPFA-ARGoS ships, in our default world,
 and in our world under the argos profile (with and without walls) and the argos_shipped
-profile, beside the paper's own figures.
+profile, each as it is and with the model of the edge (search.edge_target = "held"),
+beside the paper's own figures.
 
     python scripts/exp2_worlds.py > docs/results/exp2_worlds.md
 
@@ -32,6 +33,9 @@ WORLDS = (  # (label, committed runs)
     ("ours, argos profile", RESULTS / "exp2_profile.parquet"),
     ("ours, argos profile without walls", RESULTS / "exp2_profile_nowalls.parquet"),
     ("ours, argos_shipped profile", RESULTS / "exp2_shipped_profile.parquet"),
+    ("ours, argos profile, edge held", RESULTS / "exp2_model.parquet"),
+    ("ours, argos profile without walls, edge held", RESULTS / "exp2_model_nowalls.parquet"),
+    ("ours, argos_shipped profile, edge held", RESULTS / "exp2_shipped_model.parquet"),
 )
 # The paper's Experiment II (ARGoS): overall "-33 %" (random), "-14 %" (power-law) and no
 # difference (clustered) in its text; the intervals from its Table "Time of the Final

@@ -281,6 +281,9 @@ def shortest_first(runs: str, sweep: Path, count: int = 1, algorithm: str | None
         ("exp2_profile_nowalls.toml", "exp2_profile_nowalls", "gcfa"),  # a GCFA brain's targets past the edge
         ("where_profile.toml", "where_profile", None),
         ("where_model.toml", "where_model", None),
+        ("exp2_model.toml", "exp2_model", None),
+        ("exp2_model_nowalls.toml", "exp2_model_nowalls", "gcfa"),
+        ("exp2_shipped_model.toml", "exp2_shipped_model", None),
     ],
 )
 def test_our_committed_runs_are_what_this_code_gives(sweep, runs, algorithm):
@@ -321,6 +324,21 @@ def test_the_committed_runs_rebuild_the_experiment_ii_table_in_every_world():
     table = script("exp2_worlds").table()
     assert (TABLE.parent / "exp2_worlds.md").read_text() == table
     assert table in (TABLE.parent.parent / "results.md").read_text()
+
+
+def test_the_committed_runs_rebuild_the_model_fit_table_and_its_runs_are_argos_s_layouts():
+    """docs/results/model_fit.md is what scripts/model_fit.py makes of the committed runs,
+    docs/results.md shows it, and each batch under the model ran its ARGoS partner's layouts."""
+    fit = script("model_fit")
+    table = fit.table()
+    assert (TABLE.parent / "model_fit.md").read_text() == table
+    assert table in (TABLE.parent.parent / "results.md").read_text()
+    for _, argos, _, model in fit.SETUPS:
+        theirs = pd.read_parquet(FIDELITY / "results" / f"{argos}.parquet").set_index(["seed", "algorithm"])
+        ours = pd.read_parquet(FIDELITY / "results" / f"{model}.parquet")
+        assert not ours["git_dirty"].any() and ours["git_commit"].nunique() == 1
+        assert set(ours["trial_key"]) == {t.key for t in load_sweep(FIDELITY / f"{model}.toml").trials()}
+        assert all(key in theirs.index for key in zip(ours["seed"], ours["algorithm"]))
 
 
 def test_the_committed_runs_rebuild_the_setup_table_and_its_pairs_are_the_same_layouts():
