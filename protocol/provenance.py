@@ -38,19 +38,24 @@ def _version(dist: str) -> str | None:
         return None
 
 
+GIT_TIMEOUT_S = 60  # a starved git (a loaded machine, a nice'd batch) takes seconds, not minutes
+
+
 @functools.cache
 def provenance() -> dict[str, str | None]:
     try:
         commit = (
             subprocess.run(
-                ["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True, text=True, timeout=5
+                ["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True, text=True, timeout=GIT_TIMEOUT_S
             ).stdout.strip()
             or None
         )
         # uncommitted changes to tracked files: the commit alone does not say what ran, the
         # diff's hash tells two dirty trees at one commit apart
         diff = (
-            subprocess.run(["git", "diff", "HEAD", "--binary"], cwd=ROOT, capture_output=True, timeout=5).stdout
+            subprocess.run(
+                ["git", "diff", "HEAD", "--binary"], cwd=ROOT, capture_output=True, timeout=GIT_TIMEOUT_S
+            ).stdout
             if commit
             else None
         )
