@@ -294,6 +294,8 @@ def test_our_committed_runs_are_what_this_code_gives(sweep, runs, algorithm):
     stored, (trial,) = shortest_first(runs, FIDELITY / sweep, algorithm=algorithm)
     rec = run_one(trial.scenario)
     assert rec["collection_times_s"] == list(stored.loc[trial.key, "collection_times_s"])
+    if "time_use" in rec:  # where the time went, tallied as then
+        assert rec["time_use"] == json.loads(stored.loc[trial.key, "time_use"])
 
 
 ARGOS_BUILD = os.environ.get("FORAGE_ARGOS_BUILD")

@@ -46,12 +46,11 @@ def test_time_use_changes_nothing_and_adds_up(algorithm, profile):
 def test_the_edge_is_within_a_metre_and_outside_is_past_the_forage_range():
     import numpy as np
 
-    use = TimeUse(3, half_m=7.0, forage_half_m=6.915, tick_s=1 / 16)
-    for rid, phase in enumerate(("spiral", "searching", "to_block")):
-        use.phase(rid, phase)
+    use = TimeUse(half_m=7.0, forage_half_m=6.915, tick_s=1 / 16)
+    phases = ["spiral", "searching", "to_block"]
     z = np.array([0.5 + 0.5j, 6.2 - 3j, -2 + 6.95j])
-    use.sample(15, z, np.ones(3, dtype=bool))  # not a whole second: no sample
-    use.sample(16, z, np.ones(3, dtype=bool))
+    use.sample(15, z, np.ones(3, dtype=bool), phases)  # not a whole second: no sample
+    use.sample(16, z, np.ones(3, dtype=bool), phases)
     got = use.counters(None)
     assert got["use.spiral_s"] == got["use.searching_s"] == got["use.to_block_s"] == 1.0
     assert "use.edge.spiral_s" not in got and got["use.edge.searching_s"] == got["use.edge.to_block_s"] == 1.0
@@ -59,12 +58,11 @@ def test_the_edge_is_within_a_metre_and_outside_is_past_the_forage_range():
 
 
 def test_a_search_left_for_the_nest_is_a_give_up_and_a_find_is_not():
-    use = TimeUse(2, half_m=7.0, forage_half_m=6.915, tick_s=1 / 16)
-    for phase in ("to_block", "spiral", "returning"):  # reached, then given up
-        use.phase(0, phase)
-    use.phase(1, "spiral")
-    use.picked(1)
-    use.phase(1, "surveying")  # a find: the survey, then home
-    use.phase(1, "returning")
+    use = TimeUse(half_m=7.0, forage_half_m=6.915, tick_s=1 / 16)
+    for old, new in (("nest", "to_block"), ("to_block", "spiral"), ("spiral", "returning")):  # reached, given up
+        use.phase(old, new)
+    use.picked("spiral")  # a find: the survey, then home
+    for old, new in (("spiral", "surveying"), ("surveying", "returning")):
+        use.phase(old, new)
     got = use.counters(None)
     assert got == {"blocks_reached": 1, "give_ups.spiral": 1, "finds.spiral": 1}

@@ -173,7 +173,7 @@ class World:
         w = p.world
         outage = FaultSchedule.of(scenario) if p.faults.server_down_s > 0 else None
         self.sampler = Sampler(w.sample_s, w.tick_s, self.trails.grid.n**2, outage) if w.sample_s > 0 else None
-        self.time_use = TimeUse(self.n, self.half, self.forage_half, w.tick_s) if w.time_use else None
+        self.time_use = TimeUse(self.half, self.forage_half, w.tick_s) if w.time_use else None
         self.hook = None
         if w.hook:
             try:
@@ -294,7 +294,7 @@ class World:
         self.heading = heading
         self.trails.update(self.tick, self.z)
         if self.time_use is not None:
-            self.time_use.sample(self.tick, self.z, self.alive)
+            self.time_use.sample(self.tick, self.z, self.alive, self.states)
         was_in, self.in_nest = self.in_nest, np.empty(n, dtype=bool)
         dropping, events = np.empty(n, dtype=bool), np.empty(n, dtype=bool)
         drops = kernels.moved(
@@ -414,7 +414,7 @@ class World:
         self.picked_from[i] = self.resources[k]
         self.tally.pickup_ticks.append(self.tick)
         if self.time_use is not None:
-            self.time_use.picked(i)
+            self.time_use.picked(self.states[i])
         centre = zi if s.density_at == "robot" else complex(self.resources[k])
         return True, 1 + sensing.count_within(centre, self._sensed, s.density_radius_m)
 
@@ -441,9 +441,9 @@ class World:
             self.left_start[rid] = True
         self.wake_tick[rid] = max(cmd.wake_tick, self.tick + 1)
         self.sense[rid] = cmd.sense
-        self.states[rid] = cmd.state
         if self.time_use is not None:
-            self.time_use.phase(rid, cmd.state)
+            self.time_use.phase(self.states[rid], cmd.state)
+        self.states[rid] = cmd.state
 
     # -- faults ---------------------------------------------------------------
     def kill(self, rid: int) -> None:

@@ -2,7 +2,7 @@
 brain last reported, tallied in the record's counters, the same in every harness and, by
 the same definitions, in ARGoS (scripts/argos/README.md, docs/worlds.md):
 
-* ``use.<phase>_s``: robot-seconds in each phase, one sample a simulated second;
+* ``use.<phase>_s``: robot-seconds in each phase (the world's ``states``), one sample a simulated second;
   ``use.edge.<phase>_s`` of those with the body's centre within ``EDGE_M`` of the arena's
   edge or past it, and ``use.outside_s`` past the forage range (where no target may lie);
 * ``finds.<phase>``: pick-ups, by the phase the robot was in when it picked;
@@ -25,20 +25,17 @@ SEARCHES = ("spiral", "searching")
 
 
 class TimeUse:
-    def __init__(self, n: int, half_m: float, forage_half_m: float, tick_s: float):
+    def __init__(self, half_m: float, forage_half_m: float, tick_s: float):
         self.every = max(1, round(1.0 / tick_s))
         self.sample_s = self.every * tick_s
         self.inner = half_m - EDGE_M
         self.forage = forage_half_m
-        self.phases = [""] * n
         self.counts: Counter[str] = Counter()
 
-    def phase(self, rid: int, new: str) -> None:
-        """A robot's brain answered with its state ``new``."""
-        old = self.phases[rid]
+    def phase(self, old: str, new: str) -> None:
+        """A robot's brain answered with its state ``new``; it had reported ``old``."""
         if new == old:
             return
-        self.phases[rid] = new
         if new == "returning" and old in SEARCHES:
             self.counts[f"give_ups.{old}"] += 1
         elif old == "to_block" and new == "spiral":
@@ -46,17 +43,17 @@ class TimeUse:
         elif old == "spiral" and new == "searching":
             self.counts["blocks_finished"] += 1
 
-    def picked(self, rid: int) -> None:
-        self.counts[f"finds.{self.phases[rid] or 'none'}"] += 1
+    def picked(self, phase: str) -> None:
+        self.counts[f"finds.{phase or 'none'}"] += 1
 
-    def sample(self, tick: int, z: np.ndarray, alive: np.ndarray) -> None:
+    def sample(self, tick: int, z: np.ndarray, alive: np.ndarray, phases: list[str]) -> None:
         if tick % self.every:
             return
         far = np.maximum(np.abs(z.real), np.abs(z.imag))
         edge = (far > self.inner).tolist()
         outside = int(np.count_nonzero((far > self.forage) & alive))
         for rid in np.flatnonzero(alive).tolist():
-            name = self.phases[rid] or "none"
+            name = phases[rid] or "none"
             self.counts[f"use.{name}_s"] += self.sample_s
             if edge[rid]:
                 self.counts[f"use.edge.{name}_s"] += self.sample_s
